@@ -1,0 +1,32 @@
+# Two commands on a fresh machine with only python3:
+#   make demo   - runs the main job on a shipped sample
+#   make test   - runs the whole test suite
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: demo test lint bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/sttlog plan --start 0,0,0 --goal 100,-100,-0.7853981633974483 --wind -2,-4 \
+	    --airspeed 10 --a-psi 1 --a-beta -1 --delta-max 0.17453292519943295 --method fast
+
+test: $(STAMP)
+	$(BIN)/ruff check sttlog pipelines tests benchmarks
+	$(BIN)/python -m pytest -q
+
+lint: $(STAMP)
+	$(BIN)/ruff check sttlog pipelines tests benchmarks
+
+bench: $(STAMP)
+	$(BIN)/sttlog bench --runs 100000 --seed 1
+
+clean:
+	rm -rf $(VENV) .pytest_cache

@@ -1,0 +1,43 @@
+"""Angle wrapping: the one place for it.
+
+All angles are radians. ``wrap_2pi`` is the paper's M(x) (Nomenclature): the
+representative of x modulo 2 pi in [0, 2 pi).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+TWO_PI = 2.0 * math.pi
+
+
+def wrap_2pi(a: float) -> float:
+    """Return ``a`` mapped to [0, 2 pi) (the paper's M(x))."""
+    r = math.fmod(a, TWO_PI)
+    if r < 0.0:
+        r += TWO_PI
+    if r >= TWO_PI:  # fmod rounding of tiny negative values
+        r = 0.0
+    return r
+
+
+def wrap_pi(a: ArrayLike) -> NDArray[np.float64] | float:
+    """Return ``a`` mapped to [-pi, pi). Works on scalars and arrays."""
+    out = (np.asarray(a, dtype=float) + math.pi) % TWO_PI - math.pi
+    return float(out) if np.ndim(out) == 0 else out
+
+
+def unwrap(a: ArrayLike) -> NDArray[np.float64]:
+    """Unwrap a sequence of angles (rad) so successive samples differ by less than pi.
+
+    NaNs are kept in place and do not break the unwrapping of the finite samples.
+    """
+    arr = np.asarray(a, dtype=float)
+    out = np.full_like(arr, np.nan)
+    ok = np.isfinite(arr)
+    if ok.any():
+        out[ok] = np.unwrap(arr[ok])
+    return out
