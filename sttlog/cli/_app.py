@@ -19,6 +19,15 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
+#: `sttlog bench ...`: benchmarks (never run by the test suite). The planner benchmark is
+#: the group's own callback (`sttlog bench --runs N`); other benchmarks are subcommands.
+bench_app = typer.Typer(
+    help="Benchmarks: planner latency (default), `ingest LOG`, `analyze LOG`.",
+    invoke_without_command=True,
+    add_completion=False,
+)
+app.add_typer(bench_app, name="bench")
+
 F = TypeVar("F", bound=Callable[..., Any])
 
 
