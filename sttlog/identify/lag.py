@@ -1,0 +1,193 @@
+"""Actuator-lag estimate: the lag of delta_r that best explains the yaw rate (eq. 17).
+
+Two lag models are scanned, each with one parameter L (s):
+
+* ``"delay"``: pure transport delay, delta_eff(t) = delta_r(t - L), with sub-sample
+  shifts by linear interpolation;
+* ``"first-order"``: first-order lag with time constant L,
+  tau d(delta_eff)/dt = delta_r - delta_eff, discretised exactly for a command that
+  is linear between samples (first-order hold).
+
+For each L on a grid the fit quality is the R^2 of the least-squares line
+psi_dot = a_psi delta_eff + c over all finite samples; the maximum is refined by a
+parabola through the three best grid points (sub-sample resolution). The model with
+the larger R^2 wins; its lag is the one applied before the fits.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.signal import lfilter, lfilter_zi
+
+from sttlog.identify.regressors import segments
+
+FloatArray = NDArray[np.float64]
+
+LAG_MODELS: tuple[str, ...] = ("delay", "first-order")
+
+
+@dataclass(frozen=True)
+class LagEstimate:
+    """Result of the lag scan.
+
+    Attributes
+    ----------
+    lag_s : float, s, the applied lag (delay or time constant), >= 0.
+    model : str, "delay" or "first-order".
+    r2 : float, R^2 of psi_dot on the lagged delta_r at ``lag_s``.
+    r2_zero : float, R^2 at zero lag (for comparison).
+    grid_s : (m,) s, scanned lags.
+    curves : dict model -> (m,) R^2 along ``grid_s``.
+    at_bound : bool, True when the best lag lies at the top of the scanned range.
+    """
+
+    lag_s: float
+    model: str
+    r2: float
+    r2_zero: float
+    grid_s: FloatArray
+    curves: dict[str, FloatArray]
+    at_bound: bool
+
+
+def apply_lag(delta_r: FloatArray, dt: float, lag_s: float, model: str) -> FloatArray:
+    """Lagged deflection delta_eff (rad) of the logged delta_r (rad), NaN-gap aware.
+
+    Parameters
+    ----------
+    delta_r : (n,) rad on a uniform time base with step ``dt`` (s).
+    lag_s : s, delay (``model="delay"``) or time constant (``model="first-order"``).
+    model : one of :data:`LAG_MODELS`.
+
+    Samples within ``lag_s`` after the start of a finite run (where the lagged value
+    depends on data before the run) are NaN for the delay model; the first-order
+    filter starts each run in steady state.
+    """
+    if model not in LAG_MODELS:
+        raise ValueError(f"lag model must be one of {LAG_MODELS}, got {model!r}")
+    u = np.asarray(delta_r, dtype=float)
+    if lag_s <= 0.0:
+        return u.copy()
+    out = np.full_like(u, np.nan)
+    for i0, i1 in segments(np.isfinite(u)):
+        seg = u[i0:i1]
+        if model == "delay":
+            k = np.arange(seg.size, dtype=float) - lag_s / dt
+            out[i0:i1] = np.interp(k, np.arange(seg.size, dtype=float), seg, left=np.nan)
+        else:
+            a = math.exp(-dt / lag_s)
+            c = (lag_s / dt) * (1.0 - a)
+            b = [1.0 - c, c - a]
+            zi = lfilter_zi(b, [1.0, -a]) * seg[0]  # steady state: y = u = seg[0]
+            out[i0:i1], _ = lfilter(b, [1.0, -a], seg, zi=zi)
+    return out
+
+
+def line_r2(x: FloatArray, y: FloatArray, x_noise_var: float = 0.0) -> float:
+    """R^2 of the least-squares line y = b x + c over samples finite in both.
+
+    With ``x_noise_var`` > 0 (variance of white noise in x, units of x squared) the
+    variance of x is reduced by it first: the R^2 the noise-free x would give. This keeps a
+    smoothing lag filter from scoring better merely because it averages the noise of x.
+    """
+    ok = np.isfinite(x) & np.isfinite(y)
+    m = int(ok.sum())
+    if m < 3:
+        return float("nan")
+    xs, ys = x[ok] - x[ok].mean(), y[ok] - y[ok].mean()
+    sxx, syy = float(xs @ xs) - m * x_noise_var, float(ys @ ys)
+    if sxx <= 0.0 or syy <= 0.0:
+        return float("nan")
+    return float(min(1.0, (xs @ ys) ** 2 / (sxx * syy)))
+
+
+def _parabolic_peak(grid: FloatArray, vals: FloatArray, i: int) -> tuple[float, float]:
+    """Vertex (x, y) of the parabola through grid points i-1, i, i+1 (uniform grid)."""
+    if i <= 0 or i >= grid.size - 1:
+        return float(grid[i]), float(vals[i])
+    y0, y1, y2 = vals[i - 1], vals[i], vals[i + 1]
+    den = y0 - 2.0 * y1 + y2
+    if not np.isfinite(den) or den >= 0.0:
+        return float(grid[i]), float(y1)
+    off = 0.5 * (y0 - y2) / den
+    h = grid[1] - grid[0]
+    return float(grid[i] + off * h), float(y1 - 0.25 * (y0 - y2) * off)
+
+
+def estimate_lag(
+    delta_r: FloatArray,
+    psi_dot: FloatArray,
+    dt: float,
+    *,
+    max_lag_s: float = 0.5,
+    step_s: float | None = None,
+    models: tuple[str, ...] = LAG_MODELS,
+    noise_var: float = 0.0,
+) -> LagEstimate:
+    """Scan lags in [0, max_lag_s] and return the one maximising the psi_dot fit R^2.
+
+    Parameters
+    ----------
+    delta_r : (n,) rad, logged deflection.
+    psi_dot : (n,) rad/s, yaw rate.
+    dt : s, sample interval.
+    max_lag_s : s, upper end of the scan.
+    step_s : s, grid step; default min(dt / 4, 0.005 s).
+    models : lag models to try (see module docstring).
+    noise_var : rad^2, variance of the white noise on delta_r; the score of each lag is the
+        R^2 corrected for the noise left after that lag's filter (see :func:`line_r2`).
+    """
+    step = step_s if step_s is not None else min(dt / 4.0, 0.005)
+    grid = np.arange(0.0, max_lag_s + 0.5 * step, step)
+    curves: dict[str, FloatArray] = {}
+    best = (-math.inf, 0.0, models[0], False)
+    for model in models:
+        vals = np.array(
+            [
+                line_r2(
+                    apply_lag(delta_r, dt, float(L), model),
+                    psi_dot,
+                    noise_var * noise_gain(dt, float(L), model),
+                )
+                for L in grid
+            ]
+        )
+        curves[model] = vals
+        if not np.isfinite(vals).any():
+            continue
+        i = int(np.nanargmax(vals))
+        lag, r2 = _parabolic_peak(grid, vals, i)
+        lag = min(max(lag, 0.0), float(grid[-1]))
+        if r2 > best[0]:
+            best = (r2, lag, model, i == grid.size - 1)
+    r2_zero = line_r2(np.asarray(delta_r, dtype=float), psi_dot, noise_var)
+    r2, lag, model, at_bound = best
+    if not math.isfinite(r2):
+        r2, lag, model = r2_zero, 0.0, models[0]
+    # Report the R^2 actually achieved at the refined lag.
+    nv = noise_var * noise_gain(dt, lag, model)
+    r2 = line_r2(apply_lag(delta_r, dt, lag, model), psi_dot, nv)
+    return LagEstimate(
+        lag_s=lag,
+        model=model,
+        r2=r2,
+        r2_zero=r2_zero,
+        grid_s=grid,
+        curves=curves,
+        at_bound=at_bound,
+    )
+
+
+def noise_gain(dt: float, lag_s: float, model: str, n: int = 4096) -> float:
+    """Variance gain of the lag operator of :func:`apply_lag` on white noise (sum of h^2)."""
+    if lag_s <= 0.0:
+        return 1.0
+    k = min(n, max(64, int(40.0 * lag_s / dt) + 64))
+    impulse = np.zeros(k)
+    impulse[k // 2 if model == "delay" else 1] = 1.0  # zeros before: starts at rest
+    h = apply_lag(impulse, dt, lag_s, model)
+    return float(np.nansum(h**2))

@@ -1,0 +1,168 @@
+"""Regressors of the identification: yaw rate, sideslip and deflection on one time base.
+
+Model (paper eqs. 17-18, quasi-steady regime of assumption 4)::
+
+    psi_dot = a_psi * delta_r          (17)
+    beta    = a_beta * delta_r         (18)
+
+with beta the angle from the heading psi to the air-relative velocity
+(ground velocity minus wind, eqs. 22-23). Frame: x north, y east, psi clockwise
+from north; SI units, radians.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+from scipy.signal import savgol_filter
+
+from sttlog.angles import unwrap, wrap_pi
+from sttlog.errors import IdentificationError
+
+FloatArray = NDArray[np.float64]
+
+#: Savitzky-Golay window used for derivatives, s (rounded to an odd sample count >= 5).
+SG_WINDOW_S = 0.3
+#: Polynomial order of the Savitzky-Golay derivative filters.
+SG_ORDER = 2
+
+
+@dataclass(frozen=True)
+class Regressors:
+    """Time series the fits use, all on the FlightLog's uniform time base.
+
+    Attributes
+    ----------
+    t : (n,) s.
+    delta_r : (n,) rad, side-force surface deflection as logged.
+    psi_dot : (n,) rad/s, yaw rate (measured ``r`` where logged, else SG derivative of psi).
+    beta : (n,) rad or None, air-relative velocity direction minus psi, wrapped to [-pi, pi);
+        None when the log has no wind (beta cannot be formed).
+    airspeed : (n,) m/s, logged airspeed, else |ground velocity - wind|.
+    wx, wy : (n,) m/s, wind north / east (NaN where not logged).
+    dt : float, s, sample interval (median of the time steps).
+    psi_dot_source : str, "measured r", "SG derivative of psi" or "mixed".
+    """
+
+    t: FloatArray
+    delta_r: FloatArray
+    psi_dot: FloatArray
+    beta: FloatArray | None
+    airspeed: FloatArray
+    wx: FloatArray
+    wy: FloatArray
+    dt: float
+    psi_dot_source: str
+
+
+def segments(ok: NDArray[np.bool_]) -> list[tuple[int, int]]:
+    """Half-open index ranges [i0, i1) of the runs of True in ``ok``."""
+    ok = np.asarray(ok, dtype=bool)
+    if ok.size == 0:
+        return []
+    d = np.diff(np.concatenate(([0], ok.astype(np.int8), [0])))
+    starts = np.flatnonzero(d == 1)
+    ends = np.flatnonzero(d == -1)
+    return list(zip(starts.tolist(), ends.tolist(), strict=True))
+
+
+def sg_window(dt: float, window_s: float = SG_WINDOW_S) -> int:
+    """Odd Savitzky-Golay window length (samples, >= 5) spanning about ``window_s`` s."""
+    n = max(5, round(window_s / dt))
+    return n if n % 2 == 1 else n + 1
+
+
+def sg_derivative(y: FloatArray, dt: float, window_s: float = SG_WINDOW_S) -> FloatArray:
+    """Savitzky-Golay first derivative of ``y`` (units of y per s), NaN-gap aware.
+
+    Each run of finite samples is differentiated on its own; runs shorter than the
+    window fall back to ``numpy.gradient`` (and runs of one sample give NaN).
+    """
+    y = np.asarray(y, dtype=float)
+    out = np.full_like(y, np.nan)
+    win = sg_window(dt, window_s)
+    for i0, i1 in segments(np.isfinite(y)):
+        seg = y[i0:i1]
+        if seg.size >= win:
+            out[i0:i1] = savgol_filter(seg, win, SG_ORDER, deriv=1, delta=dt, mode="interp")
+        elif seg.size >= 2:
+            out[i0:i1] = np.gradient(seg, dt)
+    return out
+
+
+def sample_interval(t: FloatArray) -> float:
+    """Median time step of ``t``, s; raises IdentificationError if not increasing."""
+    if t.size < 2:
+        raise IdentificationError(f"too few samples: the log holds {t.size} sample(s)")
+    d = np.diff(t)
+    dt = float(np.median(d))
+    if not math.isfinite(dt) or dt <= 0.0:
+        raise IdentificationError("the log's time base is not increasing; cannot differentiate")
+    return dt
+
+
+def has_wind(table: pd.DataFrame) -> bool:
+    """True when the table holds at least one finite wind sample (wx and wy)."""
+    return bool(np.any(np.isfinite(table["wx"].to_numpy()) & np.isfinite(table["wy"].to_numpy())))
+
+
+def build_regressors(table: pd.DataFrame) -> Regressors:
+    """Form psi_dot, beta and airspeed from a FlightLog table (eqs. 17-18, 22-23).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        FlightLog.table: t (s), psi (rad, clockwise from north), vx, vy (m/s ground
+        velocity north/east), wx, wy (m/s wind north/east), airspeed (m/s),
+        delta_r (rad), r (rad/s yaw rate, NaN where not logged).
+
+    Returns
+    -------
+    Regressors
+        beta = wrap(atan2(vy - wy, vx - wx) - psi); None when no wind is logged.
+    """
+    t = table["t"].to_numpy(dtype=float)
+    dt = sample_interval(t)
+    psi = unwrap(table["psi"].to_numpy(dtype=float))
+    r = table["r"].to_numpy(dtype=float)
+    derived = sg_derivative(psi, dt)
+    measured = np.isfinite(r)
+    psi_dot = np.where(measured, r, derived)
+    if measured.all():
+        source = "measured r"
+    elif not measured.any():
+        source = "SG derivative of psi"
+    else:
+        source = "mixed: measured r, SG derivative of psi where r is missing"
+
+    vx = table["vx"].to_numpy(dtype=float)
+    vy = table["vy"].to_numpy(dtype=float)
+    wx = table["wx"].to_numpy(dtype=float)
+    wy = table["wy"].to_numpy(dtype=float)
+    ax, ay = vx - wx, vy - wy
+    air = np.hypot(ax, ay)
+    airspeed = table["airspeed"].to_numpy(dtype=float)
+    airspeed = np.where(np.isfinite(airspeed), airspeed, air)
+
+    beta: FloatArray | None = None
+    if has_wind(table):
+        with np.errstate(invalid="ignore"):
+            beta = np.asarray(wrap_pi(np.arctan2(ay, ax) - psi), dtype=float)
+        # The direction of a near-zero air velocity is noise: drop it.
+        beta = np.where(air > 0.2 * np.nanmedian(air), beta, np.nan)
+
+    return Regressors(
+        t=t,
+        delta_r=table["delta_r"].to_numpy(dtype=float),
+        psi_dot=psi_dot,
+        beta=beta,
+        airspeed=airspeed,
+        wx=wx,
+        wy=wy,
+        dt=dt,
+        psi_dot_source=source,
+    )
