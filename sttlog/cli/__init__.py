@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+# Importing a command module registers its commands on ``app``.
+from sttlog.cli import bench as _bench  # noqa: F401
+from sttlog.cli import plan as _plan  # noqa: F401
 from sttlog.cli._app import app
 
 __all__ = ["app", "main"]

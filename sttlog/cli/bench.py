@@ -1,0 +1,44 @@
+"""`sttlog bench`: the planner benchmarks (Table 2 of the paper and the rigorous solver)."""
+
+from __future__ import annotations
+
+import json
+from typing import Annotated
+
+import typer
+
+from sttlog.cli._app import bench_app, reports_errors
+from sttlog.errors import InputError
+
+
+@bench_app.callback()
+@reports_errors
+def bench(
+    ctx: typer.Context,
+    runs: Annotated[int, typer.Option(help="Number of random eq. 83 cases.")] = 100_000,
+    seed: Annotated[int, typer.Option(help="Random seed.")] = 1,
+    method: Annotated[str, typer.Option(help="fast or rigorous.")] = "fast",
+    ompl_runs: Annotated[int, typer.Option(help="Cases for the OMPL side-by-side.")] = 2000,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Planner benchmark on the paper's random runs (eq. 83): latency and convergence."""
+    if ctx.invoked_subcommand is not None:
+        return
+    if runs < 1:
+        raise InputError(f"--runs must be >= 1, got {runs}")
+    if method == "fast":
+        from sttlog.planning.bench_fast import format_fast_bench, run_fast_bench
+
+        result = run_fast_bench(runs, seed, ompl_runs=ompl_runs)
+        print(json.dumps(result) if as_json else format_fast_bench(result))
+    elif method == "rigorous":
+        from sttlog.planning.bench_rigorous import run_rigorous_bench
+
+        result = run_rigorous_bench(runs, seed)
+        if as_json:
+            print(json.dumps(result))
+        else:
+            for k, v in result.items():
+                print(f"{k}: {v}")
+    else:
+        raise InputError(f"--method must be fast or rigorous, got {method!r}")

@@ -1,0 +1,177 @@
+"""`sttlog plan` and `sttlog plan-batch`: the planners from the command line.
+
+Frame of every number: x north, y east (m), psi clockwise from north (rad), wind (m/s)
+north and east.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from sttlog.cli._app import app, reports_errors
+from sttlog.errors import InputError
+from sttlog.model import VehicleModel
+from sttlog.planning.fast import plan_fast
+from sttlog.planning.plan import Plan
+
+METHODS = ("fast", "rigorous", "both")
+
+
+def parse_floats(text: str, n: int, name: str) -> tuple[float, ...]:
+    """Parse "a,b,c" into n finite floats; InputError naming the option otherwise."""
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != n:
+        raise InputError(f"--{name} needs {n} comma-separated numbers, got {text!r}")
+    try:
+        vals = tuple(float(p) for p in parts)
+    except ValueError:
+        raise InputError(f"--{name} needs {n} comma-separated numbers, got {text!r}") from None
+    if not all(math.isfinite(v) for v in vals):
+        raise InputError(f"--{name} must be finite, got {text!r}")
+    return vals
+
+
+def _method(method: str) -> str:
+    if method not in METHODS:
+        raise InputError(f"--method must be one of {', '.join(METHODS)}, got {method!r}")
+    return method
+
+
+def _rigorous(start, goal, wind, model: VehicleModel, init: Plan | None) -> dict[str, Any]:
+    """The rigorous plan's JSON, or a not-converged object naming why."""
+    try:
+        from sttlog.planning.rigorous import plan_rigorous
+    except ImportError as err:  # pragma: no cover - only while the solver is absent
+        return {"converged": False, "reason": f"rigorous solver unavailable: {err}"}
+    return plan_rigorous(start, goal, wind, model, init=init).to_json()
+
+
+def case_json(start, goal, wind, model: VehicleModel) -> dict[str, Any]:
+    """The "case" object of the JSON output."""
+    return {
+        "start": list(start), "goal": list(goal), "wind": list(wind),
+        "airspeed": model.airspeed, "a_psi": model.a_psi, "a_beta": model.a_beta,
+        "delta_max": model.delta_max,
+    }
+
+
+def plan_case(start, goal, wind, model: VehicleModel, method: str) -> dict[str, Any]:
+    """Plan one case with the chosen method(s); the `sttlog plan --json` object."""
+    out: dict[str, Any] = {"case": case_json(start, goal, wind, model)}
+    fast = plan_fast(start, goal, wind, model)  # always: it also seeds the rigorous solver
+    out["fast"] = fast.to_json()
+    if method in ("rigorous", "both"):
+        out["rigorous"] = _rigorous(start, goal, wind, model, fast)
+    return out
+
+
+def _summary(obj: dict[str, Any]) -> str:
+    c = obj["case"]
+    lines = [
+        f"start {tuple(c['start'])}  goal {tuple(c['goal'])}  wind {tuple(c['wind'])} m/s",
+        f"V = {c['airspeed']} m/s, a_psi = {c['a_psi']} 1/s, a_beta = {c['a_beta']}, "
+        f"delta_max = {c['delta_max']} rad",
+    ]
+    f = obj.get("fast")
+    if f is not None:
+        if f["converged"]:
+            lines.append(f"fast: {f.get('variant') or f['path_type'] or 'zero-length'} "
+                         f"in {f['time_s']:.4f} s")
+            for s in f["segments"]:
+                lines.append(f"  {s['kind']}  delta_r = {s['delta_r']:+.5f} rad  "
+                             f"for {s['duration_s']:.4f} s")
+        else:
+            lines.append(f"fast: not converged ({f.get('reason', '')})")
+    r = obj.get("rigorous")
+    if r is not None:
+        if r.get("converged"):
+            lines.append(f"rigorous: {r['time_s']:.4f} s  (lambda_x = {r['lambda_x']:.6g}, "
+                         f"lambda_y = {r['lambda_y']:.6g}, "
+                         f"lambda_psi0 = {r['lambda_psi0']:.6g})")
+            for a in r.get("arcs", []):
+                lines.append(f"  {a['kind']:<12} for {a['duration_s']:.4f} s")
+            if f is not None and f.get("converged") and f["time_s"]:
+                ex = (f["time_s"] - r["time_s"]) / r["time_s"] * 100
+                lines.append(f"fast path excess over the optimum: {ex:.3f} %")
+        else:
+            lines.append(f"rigorous: not converged ({r.get('reason', '')})")
+    return "\n".join(lines)
+
+
+ModelOpts = dict[str, float]
+
+
+@app.command()
+@reports_errors
+def plan(
+    start: Annotated[str, typer.Option(help="Start X,Y,PSI (m north, m east, rad).")],
+    goal: Annotated[str, typer.Option(help="Goal X,Y,PSI (m north, m east, rad).")],
+    airspeed: Annotated[float, typer.Option(help="Airspeed V, m/s.")],
+    a_psi: Annotated[float, typer.Option(help="a_psi, 1/s (eq. 17).")],
+    a_beta: Annotated[float, typer.Option(help="a_beta (eq. 18); 0 = bank-to-turn.")],
+    delta_max: Annotated[float, typer.Option(help="delta_r_max, rad (eq. 26).")],
+    wind: Annotated[str, typer.Option(help="Wind WX,WY, m/s north and east.")] = "0,0",
+    method: Annotated[str, typer.Option(help="fast, rigorous or both.")] = "fast",
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Plan the minimum-time path between two waypoints in constant wind."""
+    model = VehicleModel(airspeed, a_psi, a_beta, delta_max)
+    obj = plan_case(parse_floats(start, 3, "start"), parse_floats(goal, 3, "goal"),
+                    parse_floats(wind, 2, "wind"), model, _method(method))
+    print(json.dumps(obj) if as_json else _summary(obj))
+
+
+CSV_COLUMNS = ("x0", "y0", "psi0", "xf", "yf", "psif", "wx", "wy")
+
+
+@app.command("plan-batch")
+@reports_errors
+def plan_batch(
+    cases: Annotated[Path, typer.Argument(help="CSV with columns x0,y0,psi0,xf,yf,psif,wx,wy.")],
+    airspeed: Annotated[float, typer.Option(help="Airspeed V, m/s.")],
+    a_psi: Annotated[float, typer.Option(help="a_psi, 1/s.")],
+    a_beta: Annotated[float, typer.Option(help="a_beta.")],
+    delta_max: Annotated[float, typer.Option(help="delta_r_max, rad.")],
+    method: Annotated[str, typer.Option(help="fast, rigorous or both.")] = "fast",
+) -> None:
+    """Plan every row of a CSV; one JSON object per line on stdout.
+
+    A row that cannot be planned (bad numbers, wind >= airspeed) gets an object with
+    "error" naming the problem; the other rows are planned. Exit status 1 if any row
+    failed, 0 otherwise.
+    """
+    model = VehicleModel(airspeed, a_psi, a_beta, delta_max)
+    _method(method)
+    if not cases.is_file():
+        raise InputError(f"cases file {str(cases)!r} does not exist")
+    failed = 0
+    with cases.open(newline="") as fh:
+        reader = csv.DictReader(fh)
+        missing = [c for c in CSV_COLUMNS if c not in (reader.fieldnames or [])]
+        if missing:
+            raise InputError(
+                f"{cases} lacks the column(s) {', '.join(missing)}; "
+                f"the header must name {','.join(CSV_COLUMNS)}"
+            )
+        for lineno, row in enumerate(reader, start=2):
+            try:
+                vals = [float(row[c]) for c in CSV_COLUMNS]
+                if not all(math.isfinite(v) for v in vals):
+                    raise InputError("non-finite value")
+                obj = plan_case(tuple(vals[0:3]), tuple(vals[3:6]), tuple(vals[6:8]), model,
+                                method)
+            except (InputError, ValueError, TypeError) as err:
+                failed += 1
+                obj = {"line": lineno, "error": str(err)}
+            sys.stdout.write(json.dumps(obj) + "\n")
+    if failed:
+        print(f"sttlog: {failed} row(s) could not be planned (see their \"error\")",
+              file=sys.stderr)
+        raise typer.Exit(1)

@@ -1,0 +1,110 @@
+"""Closed-form integration of the skid-to-turn kinematics under constant controls.
+
+For a constant delta_r over a segment starting at state (x_k, y_k, psi_k) (paper frame:
+x north, y east, psi clockwise from north), with omega = a_psi delta_r and the air
+velocity direction theta = psi + a_beta delta_r (eqs. 17, 24, 25):
+
+    psi(t) = psi_k + omega t                                                 (46)
+    x(t)   = x_k + V/omega [sin(theta_k + omega t) - sin theta_k] + w_x t    (43)
+    y(t)   = y_k - V/omega [cos(theta_k + omega t) - cos theta_k] + w_y t    (44)
+
+and the straight-line limit omega -> 0. Set the wind to zero for the air-mass frame.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sttlog.model import VehicleModel
+
+
+def _phi(omega_t: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """sin(z)/omega-style helpers without cancellation: returns (s, c) with
+    s = sin(z)/z, c = (1 - cos z)/z for z = omega t, stable as z -> 0."""
+    z = omega_t
+    small = np.abs(z) < 1e-4
+    zs = np.where(small, 1.0, z)
+    s = np.where(small, 1.0 - z * z / 6.0, np.sin(zs) / zs)
+    c = np.where(small, z / 2.0 - z**3 / 24.0, (1.0 - np.cos(zs)) / zs)
+    return s, c
+
+
+def propagate(
+    state: tuple[float, float, float],
+    delta_r: float,
+    t: NDArray[np.float64] | float,
+    model: VehicleModel,
+    wind: tuple[float, float] = (0.0, 0.0),
+) -> NDArray[np.float64]:
+    """States after time(s) ``t`` (s) under constant ``delta_r`` (rad).
+
+    Returns an array of shape (..., 3) with columns x, y, psi (m, m, rad).
+    """
+    tt = np.asarray(t, dtype=float)
+    x0, y0, psi0 = state
+    omega = model.a_psi * delta_r
+    theta0 = psi0 + model.a_beta * delta_r
+    s, c = _phi(omega * tt)
+    v = model.airspeed
+    # displacement = V t [cos th0 * s - sin th0 * c, sin th0 * s + cos th0 * c]
+    ct, st = math.cos(theta0), math.sin(theta0)
+    dx = v * tt * (ct * s - st * c) + wind[0] * tt
+    dy = v * tt * (st * s + ct * c) + wind[1] * tt
+    out = np.empty((*tt.shape, 3))
+    out[..., 0] = x0 + dx
+    out[..., 1] = y0 + dy
+    out[..., 2] = psi0 + omega * tt
+    return out
+
+
+def integrate_schedule(
+    start: tuple[float, float, float],
+    schedule: list[tuple[float, float]] | tuple[tuple[float, float], ...],
+    model: VehicleModel,
+    wind: tuple[float, float] = (0.0, 0.0),
+) -> tuple[float, float, float]:
+    """End state (x, y, psi) after a piecewise-constant schedule of (delta_r, duration)."""
+    state = (float(start[0]), float(start[1]), float(start[2]))
+    for delta_r, dur in schedule:
+        s = propagate(state, delta_r, float(dur), model, wind)
+        state = (float(s[0]), float(s[1]), float(s[2]))
+    return state
+
+
+def sample_schedule(
+    start: tuple[float, float, float],
+    schedule: list[tuple[float, float]] | tuple[tuple[float, float], ...],
+    model: VehicleModel,
+    times: NDArray[np.float64],
+    wind: tuple[float, float] = (0.0, 0.0),
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Sample a piecewise-constant schedule at ``times`` (s from the start).
+
+    Returns (states (n, 3) as x, y, psi; delta_r (n,)). Times past the end hold the
+    end state reached by the last segment's extrapolation; on a switching instant the
+    control of the segment that starts there is reported.
+    """
+    times = np.asarray(times, dtype=float)
+    states = np.empty((times.size, 3))
+    delta = np.zeros(times.size)
+    state = (float(start[0]), float(start[1]), float(start[2]))
+    t0 = 0.0
+    n = len(schedule)
+    for i, (d, dur) in enumerate(schedule):
+        t1 = t0 + float(dur)
+        last = i == n - 1
+        mask = (times >= t0) & ((times < t1) | last) if not last else times >= t0
+        if i == 0:
+            mask |= times < 0.0
+        if mask.any():
+            states[mask] = propagate(state, d, np.clip(times[mask] - t0, 0.0, None), model, wind)
+            delta[mask] = d
+        s = propagate(state, d, float(dur), model, wind)
+        state = (float(s[0]), float(s[1]), float(s[2]))
+        t0 = t1
+    if n == 0:
+        states[:] = start
+    return states, delta

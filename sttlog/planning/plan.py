@@ -1,0 +1,114 @@
+"""Plan: the result object every planner returns.
+
+A Plan is a minimum-time path from ``start`` to ``goal`` (paper frame: x north, y east,
+psi clockwise from north; m, rad) in constant ``wind`` (m/s, north and east), for a
+``VehicleModel``. It carries its control as segments and can sample itself at any rate
+in the inertial or the air-mass frame (eq. 79: x = x_tilde + w_x t, y = y_tilde + w_y t).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from sttlog.model import VehicleModel
+from sttlog.planning.kinematics import sample_schedule
+
+State = tuple[float, float, float]
+Frame = Literal["inertial", "air"]
+
+
+@dataclass(frozen=True, slots=True)
+class Segment:
+    """One piece of a piecewise-constant control schedule.
+
+    kind is "R" (clockwise arc), "L" (counter-clockwise arc) or "S" (straight);
+    delta_r in rad; duration in s.
+    """
+
+    kind: str
+    delta_r: float
+    duration: float
+
+
+@dataclass(frozen=True, slots=True)
+class Plan:
+    """A planned path with a piecewise-constant control schedule from t = 0.
+
+    Attributes
+    ----------
+    method : "fast" or another planner's name.
+    start, goal : (x, y, psi), m and rad.
+    wind : (w_x, w_y), m/s.
+    model : the vehicle model used.
+    converged : whether a path reaching the goal was found.
+    time_s : total time, s (nan when not converged).
+    path_type : e.g. "RSL", "RLR" ("" when not converged).
+    segments : the control schedule.
+    reason : why it did not converge, or notes.
+    detail : planner-specific extras (e.g. the candidate variant "RL_sigma R").
+    """
+
+    method: str
+    start: State
+    goal: State
+    wind: tuple[float, float]
+    model: VehicleModel
+    converged: bool
+    time_s: float
+    path_type: str = ""
+    segments: tuple[Segment, ...] = ()
+    reason: str = ""
+    detail: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def schedule(self) -> list[tuple[float, float]]:
+        """The control schedule as (delta_r rad, duration s) pairs."""
+        return [(s.delta_r, s.duration) for s in self.segments]
+
+    def sample_at(
+        self, times: NDArray[np.float64], frame: Frame = "inertial"
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """States (n, 3) as x, y, psi and delta_r (n,) at ``times`` (s from start)."""
+        wind = self.wind if frame == "inertial" else (0.0, 0.0)
+        return sample_schedule(self.start, self.schedule, self.model, times, wind)
+
+    def sample(self, rate_hz: float = 10.0, frame: Frame = "inertial") -> pd.DataFrame:
+        """Sample the path at ``rate_hz`` (the end point is always included).
+
+        Returns a DataFrame with columns t (s), x, y (m), psi (rad), delta_r (rad).
+        """
+        if not self.converged:
+            return pd.DataFrame(columns=["t", "x", "y", "psi", "delta_r"])
+        n = max(2, int(np.ceil(self.time_s * rate_hz)) + 1)
+        times = np.linspace(0.0, self.time_s, n)
+        states, delta = self.sample_at(times, frame)
+        return pd.DataFrame(
+            {"t": times, "x": states[:, 0], "y": states[:, 1], "psi": states[:, 2],
+             "delta_r": delta}
+        )
+
+    def end_state(self, frame: Frame = "inertial") -> State:
+        """State reached at the end of the schedule."""
+        states, _ = self.sample_at(np.array([self.time_s]), frame)
+        return (float(states[0, 0]), float(states[0, 1]), float(states[0, 2]))
+
+    def to_json(self) -> dict[str, Any]:
+        """The planner's JSON object (see `sttlog plan --json`)."""
+        out: dict[str, Any] = {
+            "path_type": self.path_type,
+            "time_s": self.time_s if self.converged else None,
+            "converged": self.converged,
+            "segments": [
+                {"kind": s.kind, "delta_r": s.delta_r, "duration_s": s.duration}
+                for s in self.segments
+            ],
+        }
+        if self.reason:
+            out["reason"] = self.reason
+        out.update(self.detail)
+        return out
