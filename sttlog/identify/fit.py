@@ -12,7 +12,7 @@ plug-in rule for the Bartlett kernel on the OLS residuals in time order,
 ``floor(4 (n/100)^(2/9))`` and never above n/4.
 
 A robust variant (statsmodels RLM with Huber's T norm, t = 1.345) is fitted beside
-it; samples whose residual exceeds 3 robust scale units are flagged as outliers.
+it; samples whose residual exceeds 4 robust scale units are flagged as outliers.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 #: Residual size, in robust scale units, above which a sample is flagged as an outlier.
-OUTLIER_Z = 3.0
+OUTLIER_Z = 4.0
 
 
 @dataclass(frozen=True)

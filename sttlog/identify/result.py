@@ -39,7 +39,7 @@ class Coefficient:
     trim_ci95 : (lo, hi), HAC 95% interval of ``trim``.
     maxlags : int, HAC bandwidth, samples.
     robust_value : float, Huber RLM slope (same correction applied).
-    n_outliers : int, samples flagged by the robust fit (|residual| > 3 robust scales).
+    n_outliers : int, samples flagged by the robust fit (|residual| > 4 robust scales).
     attenuation : float, reliability ratio var(true delta)/var(measured delta) the OLS slope
         was divided by (1 = no correction).
     """

@@ -1,0 +1,175 @@
+"""`sttlog identify LOG`: a_psi and a_beta with intervals, coefficients.json and report.html.
+
+Writes into ``--out`` (default: ``<log stem>_sttlog/`` beside the log), each file atomically
+(temporary file in the same folder, then os.replace); the log itself is only read.
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from sttlog.cli._app import app, reports_errors
+from sttlog.errors import IdentificationError, InputError
+from sttlog.flightlog import FlightLog
+from sttlog.identify import Identification, identify
+from sttlog.identify.files import write_atomic
+from sttlog.identify.report import write_failure_report, write_report
+
+COEFFICIENTS_NAME = "coefficients.json"
+
+
+def _topic(role: str) -> Any:
+    return typer.Option(
+        f"--{role}-topic", help=f"Topic that plays the {role} role (overrides detection)."
+    )
+
+
+def default_out_dir(log_path: Path) -> Path:
+    """``<stem>_sttlog`` beside a .mcap file or a rosbag2 folder."""
+    p = log_path.resolve()
+    stem = p.name if p.is_dir() else p.stem
+    return p.parent / f"{stem}_sttlog"
+
+
+def split_config(path: Path | None) -> tuple[dict[str, Any], float | None]:
+    """Parse a --config TOML: (the reader's part, [vehicle] delta_max or None).
+
+    The reader's sections are documented in :mod:`sttlog.io.config`; identification adds
+    one optional section::
+
+        [vehicle]
+        delta_max = 0.35     # rad, the side-force surface limit delta_r_max (eq. 26)
+    """
+    if path is None:
+        return {}, None
+    try:
+        doc = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"config file {path} not found") from None
+    except tomllib.TOMLDecodeError as err:
+        raise InputError(f"{path}: not valid TOML: {err}") from err
+    vehicle = doc.pop("vehicle", {}) or {}
+    if not isinstance(vehicle, dict):
+        raise InputError(f"{path}: [vehicle] must be a table")
+    unknown = sorted(set(vehicle) - {"delta_max"})
+    if unknown:
+        raise InputError(f"{path}: unknown key(s) {unknown} in [vehicle]; known: ['delta_max']")
+    dmax = vehicle.get("delta_max")
+    if dmax is not None and not isinstance(dmax, int | float):
+        raise InputError(f"{path}: [vehicle] delta_max must be a number (rad), got {dmax!r}")
+    return doc, (float(dmax) if dmax is not None else None)
+
+
+def load_log(path: Path, reader_doc: dict[str, Any], topics: dict[str, str | None]) -> FlightLog:
+    """Read the log with sttlog.io's reader, role topics overridden by ``topics``."""
+    try:
+        from sttlog.io import read_flightlog
+        from sttlog.io.config import config_from_dict
+    except ImportError as err:  # only while the reader is not installed
+        raise InputError(f"the MCAP reader (sttlog.io) is unavailable: {err}") from err
+    cfg = config_from_dict(reader_doc, "config").with_topics(**topics)
+    return read_flightlog(path, cfg)
+
+
+def summary_lines(ident: Identification) -> list[str]:
+    """Human-readable result lines for the terminal."""
+    a = ident.a_psi
+    out = [f"a_psi  = {a.value:.5g} 1/s  95% [{a.ci95[0]:.5g}, {a.ci95[1]:.5g}]  "
+           f"R2 {a.r2:.4f}  n {a.n}"]
+    if ident.a_beta is not None:
+        b = ident.a_beta
+        out.append(f"a_beta = {b.value:.5g}      95% [{b.ci95[0]:.5g}, {b.ci95[1]:.5g}]  "
+                   f"R2 {b.r2:.4f}  n {b.n}")
+    else:
+        out.append("a_beta = not identified (no wind in the log)")
+    out.append(f"V = {ident.airspeed:.3f} m/s, delta_max = {ident.delta_max:.4g} rad "
+               f"({ident.delta_max_source}), rho = {ident.rho:.1f} m, "
+               f"lag = {ident.lag_s:.3f} s ({ident.lag_model})")
+    out += [f"warning: {w}" for w in ident.warnings]
+    return out
+
+
+def run_identify(
+    log: FlightLog,
+    log_path: Path,
+    out_dir: Path,
+    *,
+    delta_max: float | None = None,
+    lag_s: float | None = None,
+) -> tuple[Identification, Path, Path]:
+    """Identify and write coefficients.json and report.html into ``out_dir``.
+
+    Raises IdentificationError (after writing a report.html that says why) when the
+    log is not identifiable.
+    """
+    if out_dir.resolve() == log_path.resolve():
+        raise InputError(f"--out {out_dir} is the log itself; choose another folder")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        ident = identify(log, delta_max=delta_max, lag_s=lag_s)
+    except IdentificationError as err:
+        report = write_failure_report(log, str(err), out_dir)
+        raise IdentificationError(f"{err} (report: {report})") from err
+    text = json.dumps(ident.to_json(), indent=2, allow_nan=False) + "\n"
+    coef = write_atomic(out_dir / COEFFICIENTS_NAME, text)
+    report = write_report(ident, log, out_dir)
+    return ident, coef, report
+
+
+@app.command("identify")
+@reports_errors
+def identify_command(
+    log: Annotated[Path, typer.Argument(help="Flight log: a .mcap file or a rosbag2 folder.")],
+    out: Annotated[
+        Path | None, typer.Option("--out", help="Output folder; default <log stem>_sttlog/.")
+    ] = None,
+    delta_max: Annotated[
+        float | None,
+        typer.Option("--delta-max", help="delta_r_max, rad; default vehicle.delta_max of "
+                     "--config, else the observed 99.5th percentile of |delta_r|."),
+    ] = None,
+    lag: Annotated[
+        float | None,
+        typer.Option("--lag", help="Actuator lag time constant to apply, s (default: estimate)."),
+    ] = None,
+    config: Annotated[
+        Path | None,
+        typer.Option("--config", help="TOML file: the reader's options plus an optional "
+                     "vehicle table with delta_max (rad)."),
+    ] = None,
+    pose_topic: Annotated[str | None, _topic("pose")] = None,
+    velocity_topic: Annotated[str | None, _topic("velocity")] = None,
+    wind_topic: Annotated[str | None, _topic("wind")] = None,
+    rudder_topic: Annotated[str | None, _topic("rudder")] = None,
+    airspeed_topic: Annotated[str | None, _topic("airspeed")] = None,
+    waypoints_topic: Annotated[str | None, _topic("waypoints")] = None,
+) -> None:
+    """Identify a_psi and a_beta (eqs. 17-18) with 95% intervals; write coefficients.json
+    and a self-contained report.html."""
+    if not log.exists():
+        raise InputError(f"log {log} not found")
+    reader_doc, config_dmax = split_config(config)
+    topics = {
+        "pose": pose_topic, "velocity": velocity_topic, "wind": wind_topic,
+        "rudder": rudder_topic, "airspeed": airspeed_topic, "waypoints": waypoints_topic,
+    }
+    flight = load_log(log, reader_doc, topics)
+    out_dir = out if out is not None else default_out_dir(log)
+    dmax = delta_max if delta_max is not None else config_dmax
+    if delta_max is None and config_dmax is not None:
+        # named "config" in the result, not "argument"
+        flight = FlightLog(flight.table, flight.waypoints, {**flight.meta, "delta_max": dmax})
+        dmax = None
+    ident, coef, report = run_identify(flight, log, out_dir, delta_max=dmax, lag_s=lag)
+    for line in summary_lines(ident):
+        typer.echo(line)
+    typer.echo(f"wrote {coef}")
+    typer.echo(f"wrote {report}")
+
+
+__all__ = ["default_out_dir", "identify_command", "run_identify", "split_config"]

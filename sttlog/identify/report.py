@@ -1,0 +1,304 @@
+"""The identification report: reusable HTML sections and one self-contained report.html.
+
+``report_sections`` returns the pieces (HTML fragments with their figures embedded as
+base64 PNGs, plus the stylesheet) so that a larger report (``sttlog analyze``) can embed
+them; ``render_report`` / ``write_report`` make the stand-alone page. When the data are
+not identifiable, ``failure_sections`` / ``write_failure_report`` say why.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import jinja2
+import numpy as np
+
+import sttlog
+from sttlog.errors import SttlogError
+from sttlog.flightlog import FlightLog
+from sttlog.identify import figures
+from sttlog.identify.files import write_atomic
+from sttlog.identify.regressors import build_regressors
+from sttlog.identify.result import Identification
+
+REPORT_NAME = "report.html"
+
+
+@dataclass(frozen=True)
+class Section:
+    """One report section: ``id`` (HTML anchor), ``title`` and its ``html`` fragment."""
+
+    id: str
+    title: str
+    html: str
+
+
+@dataclass(frozen=True)
+class ReportSections:
+    """What a report is made of.
+
+    Attributes
+    ----------
+    title : str, page title.
+    sections : tuple of Section, in display order (summary, warnings, coefficients, figures,
+        sign-off); fragments are self-contained (images are data: URIs).
+    figures : dict name -> base64 PNG, the same images, for reuse elsewhere.
+    css : str, the stylesheet the fragments expect (classes kv, coef, warn, figrow, ...).
+    """
+
+    title: str
+    sections: tuple[Section, ...]
+    figures: dict[str, str]
+    css: str
+
+
+@lru_cache(maxsize=1)
+def _env() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.PackageLoader("sttlog.identify", "templates"),
+        autoescape=jinja2.select_autoescape(["html", "j2"]),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+    )
+
+
+def report_css() -> str:
+    """The report stylesheet (CSS text)."""
+    return resources.files("sttlog.identify").joinpath("templates/report.css").read_text()
+
+
+def _macros() -> Any:
+    return _env().get_template("sections.html.j2").module
+
+
+def _f(v: float | None, fmt: str = ".4g", unit: str = "") -> str:
+    if v is None or not math.isfinite(v):
+        return "n/a"
+    return f"{v:{fmt}}{(' ' + unit) if unit else ''}"
+
+
+def _deg(v: float | None) -> str:
+    if v is None or not math.isfinite(v):
+        return "n/a"
+    return f"{v:.4g} rad ({math.degrees(v):.2f} deg)"
+
+
+def _summary_rows(log: FlightLog) -> list[tuple[str, str]]:
+    tab = log.table
+    t = tab["t"].to_numpy(dtype=float)
+    n = len(tab)
+    rows: list[tuple[str, str]] = [
+        ("source", str(log.meta.get("source", log.meta.get("path", "in-memory FlightLog")))),
+        ("samples", f"{n}"),
+        ("duration", _f(log.duration, ".1f", "s")),
+    ]
+    if n > 1:
+        dt = float(np.median(np.diff(t)))
+        rows.append(("sample rate", _f(1.0 / dt if dt > 0 else math.nan, ".1f", "Hz")))
+    for col, label in (
+        ("delta_r", "delta_r logged"),
+        ("r", "yaw rate r logged"),
+        ("wx", "wind logged"),
+        ("airspeed", "airspeed logged"),
+        ("vx", "ground velocity logged"),
+    ):
+        frac = float(np.isfinite(tab[col].to_numpy(dtype=float)).mean()) if n else 0.0
+        rows.append((label, f"{100 * frac:.1f}% of samples"))
+    d = tab["delta_r"].to_numpy(dtype=float)
+    if np.isfinite(d).any():
+        rows.append(
+            ("delta_r range", f"{_deg(float(np.nanmin(d)))} .. {_deg(float(np.nanmax(d)))}")
+        )
+    topics = log.meta.get("topics") or log.meta.get("roles")
+    if isinstance(topics, dict):
+        for role, topic in topics.items():
+            rows.append((f"role {role}", str(topic)))
+    return rows
+
+
+def _coef_row(name: str, unit: str, c: Any, trim_unit: str) -> list[str]:
+    return [
+        f"{name} ({unit})",
+        _f(c.value),
+        f"[{_f(c.ci95[0])}, {_f(c.ci95[1])}]",
+        _f(c.stderr, ".2g"),
+        f"{_f(c.trim, '.3g')} {trim_unit}",
+        _f(c.r2, ".4f"),
+        f"{_f(c.rmse, '.3g')} {trim_unit}",
+        str(c.n),
+        str(c.maxlags),
+        _f(c.robust_value),
+        str(c.n_outliers),
+    ]
+
+
+def report_sections(ident: Identification, log: FlightLog) -> ReportSections:
+    """Build the identification report's sections and figures.
+
+    Parameters
+    ----------
+    ident : Identification, from :func:`sttlog.identify.identify` on ``log`` (its ``data``
+        holds the arrays; if absent they are recomputed from ``log``).
+    log : FlightLog, the log that was identified.
+    """
+    if ident.data is None:
+        from sttlog.identify.core import identify
+
+        ident = identify(
+            log,
+            delta_max=ident.delta_max,
+            lag_s=ident.lag_s,
+            lag_model=ident.lag_model,
+            quasi_steady_rate=ident.selection.threshold,
+        )
+    data = ident.data
+    assert data is not None
+    reg = data.regressors
+    m = _macros()
+    sel = ident.selection
+
+    summary = [
+        *_summary_rows(log),
+        ("yaw rate used", reg.psi_dot_source),
+        ("quasi-steady threshold",
+         f"|d delta_eff/dt| <= {sel.threshold:.3g} rad/s ({sel.threshold_source})"),
+        ("samples used", f"{sel.n_selected} quasi-steady of {sel.n_valid} valid "
+                         f"({100 * sel.n_selected / max(sel.n_valid, 1):.0f}%)"),
+        ("deflection noise (estimated)", _deg(ident.deflection_noise)),
+    ]
+    rows = [_coef_row("a_psi", "1/s", ident.a_psi, "rad/s")]
+    if ident.a_beta is not None:
+        rows.append(_coef_row("a_beta", "rad/rad", ident.a_beta, "rad"))
+    derived = [
+        ("V (median airspeed)", _f(ident.airspeed, ".3f", "m/s")),
+        ("delta_max", f"{_deg(ident.delta_max)} — {ident.delta_max_source}"),
+        ("rho = V / (|a_psi| delta_max)", _f(ident.rho, ".1f", "m")),
+        ("beta_hat = -a_beta delta_max", _deg(ident.beta_hat) if ident.a_beta else
+         "n/a (no a_beta)"),
+        ("actuator lag applied", f"{ident.lag_s:.4f} s ({ident.lag_model} model)"),
+        ("errors-in-variables correction", f"slopes divided by {ident.a_psi.attenuation:.5f}"),
+    ]
+
+    figs: dict[str, str] = {}
+    cap: dict[str, str] = {}
+    figs["psi_dot_scatter"] = figures.scatter_fit(
+        data.psi_fit, data.delta_eff, reg.psi_dot, value=ident.a_psi.value,
+        trim=ident.a_psi.trim, ci95=ident.a_psi.ci95, ylabel="psi_dot (rad/s)",
+        name="a_psi", unit="1/s",
+    )
+    cap["psi_dot_scatter"] = (
+        "Yaw rate against lag-corrected deflection (eq. 17): least-squares line and its "
+        "95% band (HAC; narrower than the line when the data are good)."
+    )
+    if ident.a_beta is not None and data.beta_fit is not None and reg.beta is not None:
+        figs["beta_scatter"] = figures.scatter_fit(
+            data.beta_fit, data.delta_eff, reg.beta, value=ident.a_beta.value,
+            trim=ident.a_beta.trim, ci95=ident.a_beta.ci95, ylabel="beta (rad)",
+            name="a_beta", unit="",
+        )
+        cap["beta_scatter"] = "Sideslip against lag-corrected deflection (eq. 18), fit and band."
+    res_series = [("psi_dot", reg.t[data.psi_rows], data.psi_fit.residuals, "rad/s")]
+    if data.beta_fit is not None and data.beta_rows is not None:
+        res_series.append(("beta", reg.t[data.beta_rows], data.beta_fit.residuals, "rad"))
+    figs["residuals"] = figures.residuals_over_time(res_series)
+    cap["residuals"] = "Residuals over time: structure or drift means the model misses something."
+    predicted = ident.a_psi.value * data.delta_eff + ident.a_psi.trim
+    figs["psi_dot_time"] = figures.measured_vs_predicted(
+        reg.t, reg.psi_dot, predicted, data.selected, reg.delta_r, data.delta_eff
+    )
+    cap["psi_dot_time"] = "Measured and predicted yaw rate; deflection with the fitted samples."
+    figs["wind_airspeed"] = figures.wind_and_airspeed(reg.t, reg.wx, reg.wy, reg.airspeed)
+    cap["wind_airspeed"] = "Wind and airspeed over time (m/s)."
+    if data.lag.curves:
+        figs["lag_scan"] = figures.lag_scan(
+            data.lag.grid_s, data.lag.curves, ident.lag_s, ident.lag_model
+        )
+        cap["lag_scan"] = "Fit quality against actuator lag; the maximum is the applied lag."
+
+    wide = {"psi_dot_time", "residuals", "wind_airspeed"}
+
+    def items(*names: str) -> list[dict[str, Any]]:
+        return [
+            {"b64": figs[k], "caption": cap[k], "alt": k, "wide": k in wide}
+            for k in names
+            if k in figs
+        ]
+
+    sections = (
+        Section("summary", "Data summary", m.summary(summary)),
+        Section("warnings", f"Warnings ({len(ident.warnings)})", m.warnings(list(ident.warnings))),
+        Section("coefficients", "Coefficients", m.coefficients(rows, derived)),
+        Section("fits", "Fits", m.figures(items("psi_dot_scatter", "beta_scatter"))),
+        Section("time", "Over time", m.figures(items("psi_dot_time", "residuals"))),
+        Section("conditions", "Wind, airspeed and actuator lag",
+                m.figures(items("wind_airspeed", "lag_scan"))),
+        Section("signoff", "Sign-off", m.signoff()),
+    )
+    return ReportSections(
+        title="Skid-to-turn coefficient identification",
+        sections=tuple(Section(s.id, s.title, str(s.html)) for s in sections),
+        figures=figs,
+        css=report_css(),
+    )
+
+
+def failure_sections(log: FlightLog, reason: str) -> ReportSections:
+    """Sections of the report for a log that could not be identified, saying why."""
+    m = _macros()
+    figs: dict[str, str] = {}
+    try:
+        reg = build_regressors(log.table)
+        figs["signals"] = figures.signals_overview(reg.t, reg.delta_r, reg.psi_dot)
+        figs["wind_airspeed"] = figures.wind_and_airspeed(reg.t, reg.wx, reg.wy, reg.airspeed)
+    except (SttlogError, ValueError):
+        pass  # too little data even to plot: the summary and the reason still stand
+    caps = {"signals": "Deflection and yaw rate over time.",
+            "wind_airspeed": "Wind and airspeed over time (m/s)."}
+    items = [{"b64": v, "caption": caps[k], "alt": k, "wide": True} for k, v in figs.items()]
+    sections = (
+        Section("reason", "Not identifiable", str(m.failure(reason))),
+        Section("summary", "Data summary", str(m.summary(_summary_rows(log)))),
+        Section("signals", "Signals", str(m.figures(items))),
+    )
+    return ReportSections(
+        title="Skid-to-turn coefficient identification: not identifiable",
+        sections=sections,
+        figures=figs,
+        css=report_css(),
+    )
+
+
+def render_page(parts: ReportSections, subtitle: str = "") -> str:
+    """One self-contained HTML page from report sections."""
+    return _env().get_template("page.html.j2").render(
+        title=parts.title, subtitle=subtitle, css=parts.css, sections=parts.sections,
+        version=sttlog.__version__,
+    )
+
+
+def _subtitle(log: FlightLog) -> str:
+    src = log.meta.get("path") or log.meta.get("source") or "in-memory FlightLog"
+    return f"Log: {src} — model psi_dot = a_psi delta_r, beta = a_beta delta_r (eqs. 17-18)"
+
+
+def render_report(ident: Identification, log: FlightLog) -> str:
+    """The stand-alone report.html text for an identification."""
+    return render_page(report_sections(ident, log), _subtitle(log))
+
+
+def write_report(ident: Identification, log: FlightLog, out_dir: str | Path) -> Path:
+    """Write ``out_dir/report.html`` atomically (temp file + os.replace); return its path."""
+    return write_atomic(Path(out_dir) / REPORT_NAME, render_report(ident, log))
+
+
+def write_failure_report(log: FlightLog, reason: str, out_dir: str | Path) -> Path:
+    """Write ``out_dir/report.html`` explaining why the log is not identifiable."""
+    return write_atomic(
+        Path(out_dir) / REPORT_NAME, render_page(failure_sections(log, reason), _subtitle(log))
+    )
