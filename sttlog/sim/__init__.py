@@ -5,16 +5,21 @@
 """
 
 from sttlog.sim.config import DEFAULT_MODEL, DEFAULT_WAYPOINTS, NoiseConfig, SimConfig
+from sttlog.sim.mcap_out import TOPICS, truth_path, write_mcap, write_truth
 from sttlog.sim.result import SimResult, SimSignals, WaypointPass
 from sttlog.sim.simulate import simulate
 
 __all__ = [
     "DEFAULT_MODEL",
     "DEFAULT_WAYPOINTS",
+    "TOPICS",
     "NoiseConfig",
     "SimConfig",
     "SimResult",
     "SimSignals",
     "WaypointPass",
     "simulate",
+    "truth_path",
+    "write_mcap",
+    "write_truth",
 ]

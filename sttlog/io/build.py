@@ -1,0 +1,169 @@
+"""Role signals -> one FlightLog table on a uniform time base (vectorised numpy).
+
+Time base: the pose samples' span at the pose topic's median rate (or ``rate_hz``). Each
+signal is linearly interpolated onto it; angles are unwrapped first; a grid point between
+two samples further apart than the signal's gap threshold (``max_gap_s`` or 2.5 sample
+periods, whichever is longer), or outside the signal's span, stays NaN.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from sttlog.angles import unwrap
+from sttlog.errors import LogError
+from sttlog.flightlog import COLUMNS
+from sttlog.io.adapters import RoleSignal
+from sttlog.io.config import ReadConfig
+
+
+def median_period(t: np.ndarray) -> float:
+    """Median spacing of sorted times (s); NaN for fewer than 2 samples."""
+    d = np.diff(t)
+    d = d[d > 0]
+    return float(np.median(d)) if len(d) else float("nan")
+
+
+def resample(t_src: np.ndarray, cols: dict[str, np.ndarray], grid: np.ndarray,
+             max_gap: float) -> dict[str, np.ndarray]:
+    """Linear interpolation of columns sampled at ``t_src`` (s) onto ``grid`` (s).
+
+    Samples are sorted and duplicate times dropped (first kept). NaN where the bracketing
+    samples are more than ``max_gap`` s apart or the grid point is outside the samples.
+    """
+    order = np.argsort(t_src, kind="stable")
+    ts = t_src[order]
+    keep = np.ones(len(ts), dtype=bool)
+    keep[1:] = np.diff(ts) > 0
+    ts = ts[keep]
+    n = len(ts)
+    if n == 0:
+        return {k: np.full(len(grid), np.nan) for k in cols}
+    idx = np.searchsorted(ts, grid, side="right")
+    lo = np.clip(idx - 1, 0, n - 1)
+    hi = np.clip(idx, 0, n - 1)
+    t_lo, t_hi = ts[lo], ts[hi]
+    span = t_hi - t_lo
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w = np.where(span > 0, (grid - t_lo) / np.where(span > 0, span, 1.0), 0.0)
+    tol = 1e-9
+    ok = (grid >= ts[0] - tol) & (grid <= ts[-1] + tol) & (span <= max_gap)
+    out = {}
+    for k, v in cols.items():
+        s = np.asarray(v, dtype=float)[order][keep]
+        r = s[lo] + w * (s[hi] - s[lo])
+        r[~ok] = np.nan
+        out[k] = r
+    return out
+
+
+def _threshold(t: np.ndarray, cfg: ReadConfig) -> float:
+    p = median_period(t)
+    return max(cfg.max_gap_s, 2.5 * p) if np.isfinite(p) else cfg.max_gap_s
+
+
+def _time_sorted(signals: dict[str, RoleSignal], t_rel: dict[str, np.ndarray]
+                 ) -> tuple[dict[str, np.ndarray], dict[str, RoleSignal]]:
+    """Each signal's samples in time order (stable)."""
+    ts, ss = {}, {}
+    for role, sig in signals.items():
+        t = t_rel[role]
+        if len(t) > 1 and np.any(np.diff(t) < 0):
+            o = np.argsort(t, kind="stable")
+            t = t[o]
+            sig = replace(sig, values={k: v[o] for k, v in sig.values.items()})
+        ts[role], ss[role] = t, sig
+    return ts, ss
+
+
+def build_table(signals: dict[str, RoleSignal], t_rel: dict[str, np.ndarray],
+                cfg: ReadConfig) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """The FlightLog table from the role signals.
+
+    Parameters
+    ----------
+    signals : role -> RoleSignal
+        Must hold "pose"; may hold velocity, wind, rudder, airspeed.
+    t_rel : role -> times, s, relative to the first pose sample, on one clock.
+    cfg : ReadConfig
+
+    Returns
+    -------
+    (DataFrame, dict)
+        The table (COLUMNS) and build notes: rate, derived signals, gap counts.
+    """
+    t_rel, signals = _time_sorted(signals, t_rel)
+    pose = signals["pose"]
+    tp = t_rel["pose"]
+    if len(tp) < 2:
+        raise LogError(f"pose topic {pose.topic} has {len(tp)} message(s): too few to "
+                       "build a flight table")
+    # the pose period to the nearest ns (log clocks tick in ns)
+    period = 1.0 / cfg.rate_hz if cfg.rate_hz else round(median_period(tp) * 1e9) / 1e9
+    t_end = float(np.max(tp))
+    n = int(np.floor(t_end / period + 1e-6)) + 1
+    grid = np.arange(n) * period
+    notes: dict[str, Any] = {"rate_hz": 1.0 / period, "derived": [], "nan_rows": {}}
+    table: dict[str, np.ndarray] = {"t": grid}
+
+    pv = dict(pose.values)
+    pv["psi"] = unwrap(pv["psi"])  # before interpolation, in time order
+    table.update(resample(tp, {k: pv[k] for k in ("x", "y", "psi")}, grid,
+                          _threshold(tp, cfg)))
+
+    vel = signals.get("velocity")
+    if vel is not None and "vx" in vel.values:
+        tv = t_rel["velocity"]
+        table.update(resample(tv, {"vx": vel.values["vx"], "vy": vel.values["vy"]}, grid,
+                              _threshold(tv, cfg)))
+    else:
+        keep = np.ones(len(tp), dtype=bool)
+        keep[1:] = np.diff(tp) > 0
+        ts = tp[keep]
+        vx = np.gradient(pv["x"][keep], ts)
+        vy = np.gradient(pv["y"][keep], ts)
+        table.update(resample(ts, {"vx": vx, "vy": vy}, grid, _threshold(ts, cfg)))
+        notes["derived"].append("vx, vy: differentiated pose (no velocity topic)")
+
+    rate_src = next((s for s in (signals.get("velocity"), pose)
+                     if s is not None and "r" in s.values), None)
+    if rate_src is not None:
+        tr = t_rel[rate_src.role]
+        table.update(resample(tr, {"r": rate_src.values["r"]}, grid, _threshold(tr, cfg)))
+    else:
+        table["r"] = np.gradient(table["psi"], grid) if n > 1 else np.full(n, np.nan)
+        notes["derived"].append("r: derivative of the interpolated psi (no measured yaw rate)")
+
+    wind = signals.get("wind")
+    if wind is not None:
+        tw = t_rel["wind"]
+        table.update(resample(tw, {"wx": wind.values["wx"], "wy": wind.values["wy"]}, grid,
+                              _threshold(tw, cfg)))
+    else:
+        table["wx"] = table["wy"] = np.full(n, np.nan)
+        notes["derived"].append("wx, wy: NaN (no wind topic)")
+
+    rud = signals.get("rudder")
+    if rud is not None:
+        tr = t_rel["rudder"]
+        table.update(resample(tr, {"delta_r": rud.values["delta_r"]}, grid, _threshold(tr, cfg)))
+    else:
+        table["delta_r"] = np.full(n, np.nan)
+        notes["derived"].append("delta_r: NaN (no deflection topic)")
+
+    air = signals.get("airspeed")
+    if air is not None:
+        ta = t_rel["airspeed"]
+        table.update(resample(ta, {"airspeed": air.values["airspeed"]}, grid,
+                              _threshold(ta, cfg)))
+    else:
+        table["airspeed"] = np.hypot(table["vx"] - table["wx"], table["vy"] - table["wy"])
+        notes["derived"].append("airspeed: |ground velocity - wind| (no airspeed topic)")
+
+    df = pd.DataFrame({c: table[c] for c in COLUMNS})
+    notes["nan_rows"] = {c: int(v) for c, v in df.isna().sum().items() if v}
+    return df, notes

@@ -1,0 +1,129 @@
+"""How to read a log: topic choices, deflection scaling, frames and time base (TOML file).
+
+Example ``sttlog.toml`` (every key optional)::
+
+    [topics]            # pick the topic of a role (same as --pose-topic etc.)
+    pose = "/odom"
+    velocity = "/vel"
+    wind = "/wind"
+    rudder = "/rudder"
+    airspeed = "/airspeed"
+    waypoints = "/mission"
+
+    [rudder]
+    joint = "rudder_joint"   # sensor_msgs/JointState: which joint is the surface
+    servo_index = 3          # px4_msgs/ActuatorServos: control[] index of the surface
+    scale = 0.35             # rad per unit of the topic's value (servo: rad at control = 1)
+    offset = 0.0             # rad added after scaling
+
+    [frames]
+    world = "auto"           # ROS world frame: "auto" (ENU unless frame_id ends in _ned),
+                             # "enu" or "ned"
+
+    [timebase]
+    rate_hz = 50.0           # uniform table rate; default: the pose topic's median rate
+    max_gap_s = 0.5          # a gap longer than this (or 2.5 sample periods) stays NaN
+    clock = "auto"           # "auto": header stamps where present, else log time; "log"
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from sttlog.errors import InputError
+
+ROLES: tuple[str, ...] = ("pose", "velocity", "wind", "rudder", "airspeed", "waypoints")
+
+
+@dataclass(frozen=True)
+class ReadConfig:
+    """Options of :func:`sttlog.io.read_flightlog` (see the module docstring for the TOML)."""
+
+    topics: dict[str, str] = field(default_factory=dict)
+    rudder_joint: str | None = None
+    servo_index: int | None = None
+    rudder_scale: float | None = None
+    rudder_offset: float = 0.0
+    world_frame: str = "auto"
+    rate_hz: float | None = None
+    max_gap_s: float = 0.5
+    clock: str = "auto"
+    required: tuple[str, ...] = ("pose", "rudder")
+
+    def __post_init__(self) -> None:
+        bad = sorted(set(self.topics) - set(ROLES))
+        if bad:
+            raise InputError(f"unknown role(s) {bad} in topics; roles are {list(ROLES)}")
+        for r, t in self.topics.items():
+            if not isinstance(t, str) or not t:
+                raise InputError(f"topic for role {r!r} must be a non-empty string, got {t!r}")
+        if self.world_frame not in ("auto", "enu", "ned"):
+            raise InputError(f"frames.world must be auto, enu or ned, got {self.world_frame!r}")
+        if self.clock not in ("auto", "log"):
+            raise InputError(f"timebase.clock must be auto or log, got {self.clock!r}")
+        if self.rate_hz is not None and not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
+            raise InputError(f"timebase.rate_hz must be > 0, got {self.rate_hz!r}")
+        if not (math.isfinite(self.max_gap_s) and self.max_gap_s > 0):
+            raise InputError(f"timebase.max_gap_s must be > 0 s, got {self.max_gap_s!r}")
+        if self.rudder_scale is not None and not math.isfinite(self.rudder_scale):
+            raise InputError("rudder.scale must be a finite number (rad per unit)")
+        if self.servo_index is not None and self.servo_index < 0:
+            raise InputError(f"rudder.servo_index must be >= 0, got {self.servo_index}")
+        bad = sorted(set(self.required) - set(ROLES))
+        if bad:
+            raise InputError(f"unknown required role(s) {bad}; roles are {list(ROLES)}")
+
+    def with_topics(self, **overrides: str | None) -> ReadConfig:
+        """A copy with the given role topics set (None values are ignored)."""
+        topics = dict(self.topics)
+        topics.update({k: v for k, v in overrides.items() if v is not None})
+        return replace(self, topics=topics)
+
+
+_SECTIONS: dict[str, dict[str, str]] = {
+    "topics": {r: r for r in ROLES},
+    "rudder": {"joint": "rudder_joint", "servo_index": "servo_index", "scale": "rudder_scale",
+               "offset": "rudder_offset"},
+    "frames": {"world": "world_frame"},
+    "timebase": {"rate_hz": "rate_hz", "max_gap_s": "max_gap_s", "clock": "clock"},
+}
+
+
+def config_from_dict(doc: dict[str, Any], origin: str = "config") -> ReadConfig:
+    """Build a ReadConfig from a parsed TOML document; unknown keys are errors."""
+    kwargs: dict[str, Any] = {}
+    topics: dict[str, str] = {}
+    for sec, body in doc.items():
+        if sec not in _SECTIONS:
+            raise InputError(f"{origin}: unknown section [{sec}]; known: {sorted(_SECTIONS)}")
+        if not isinstance(body, dict):
+            raise InputError(f"{origin}: [{sec}] must be a table")
+        for key, value in body.items():
+            if key not in _SECTIONS[sec]:
+                raise InputError(f"{origin}: unknown key {key!r} in [{sec}]; known: "
+                                 f"{sorted(_SECTIONS[sec])}")
+            if sec == "topics":
+                topics[key] = value
+            else:
+                kwargs[_SECTIONS[sec][key]] = value
+    try:
+        return ReadConfig(topics=topics, **kwargs)
+    except TypeError as err:
+        raise InputError(f"{origin}: {err}") from err
+
+
+def load_config(path: str | os.PathLike[str]) -> ReadConfig:
+    """Read a TOML config file (format in this module's docstring)."""
+    p = Path(path)
+    try:
+        doc = tomllib.loads(p.read_text())
+    except FileNotFoundError:
+        raise InputError(f"config file {p} not found") from None
+    except tomllib.TOMLDecodeError as err:
+        raise InputError(f"{p}: not valid TOML: {err}") from err
+    return config_from_dict(doc, str(p))

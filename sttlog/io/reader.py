@@ -1,0 +1,209 @@
+"""The facade: a ROS 2 MCAP log (file or rosbag2 folder) -> FlightLog.
+
+Summary (mcap) -> roles (schema names, hints, overrides) -> decode the role topics (the Rust
+reader; mcap_ros2 where it cannot) -> role signals in the paper's frame -> one clock ->
+uniform table (:mod:`sttlog.io.build`).
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sttlog.errors import LogError
+from sttlog.flightlog import FlightLog
+from sttlog.io import rerun_mcap, ros2_decode
+from sttlog.io.adapters import ADAPTERS, RoleSignal, merged_request
+from sttlog.io.build import build_table, median_period
+from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
+from sttlog.io.config import ReadConfig
+from sttlog.io.roles import RoleChoice, choose_roles
+from sttlog.io.summary import LogSummary, summarize
+
+ENGINES = ("rerun", "mcap_ros2")
+
+
+class LogWarning(UserWarning):
+    """A log was read with a caveat (cut short, decoded by the fallback, ...)."""
+
+
+def _concat_files(parts: list[TopicColumns]) -> TopicColumns:
+    first = parts[0]
+    return join_parts(first.topic, first.schema, " + ".join(dict.fromkeys(p.engine for p in parts)),
+                      [p.log_time for p in parts], [dict(p.arrays) for p in parts],
+                      dict(first.first))
+
+
+def decode_topics(
+    summary: LogSummary, requests: dict[str, FieldRequest], engine: str = "rerun"
+) -> tuple[dict[str, TopicColumns], list[str]]:
+    """Decode ``requests`` (topic -> fields) from every file of the log.
+
+    With ``engine="rerun"`` the Rust reader is used and any file or topic it cannot decode
+    is decoded with mcap_ros2 instead (said in the returned notes); ``"mcap_ros2"`` uses
+    the reference decoder only.
+    """
+    if engine not in ENGINES:
+        raise LogError(f"engine must be one of {ENGINES}, got {engine!r}")
+    schemas = {t: summary.schema_of(t) for t in requests}
+    per_topic: dict[str, list[TopicColumns]] = {t: [] for t in requests}
+    notes: list[str] = []
+    for f in summary.files:
+        got: dict[str, TopicColumns] = {}
+        if engine == "rerun":
+            try:
+                got = rerun_mcap.decode(f, requests, schemas)
+            except rerun_mcap.EngineError as err:
+                notes.append(f"{f.name}: the Rust reader failed ({err}); decoded with mcap_ros2")
+        todo = {t: r for t, r in requests.items() if t not in got}
+        if engine == "rerun" and got:
+            # topics the Rust reader returned nothing for: retry those with mcap_ros2
+            expected = {c.topic for c in summary.channels if c.count > 0}
+            todo = {t: r for t, r in todo.items() if t in expected}
+        if todo:
+            more, warns = ros2_decode.decode(f, todo, schemas)
+            notes.extend(warns)
+            if engine == "rerun" and got:
+                notes.extend(f"{t}: not decodable by the Rust reader; decoded with mcap_ros2"
+                             for t in more)
+            got.update(more)
+        for t, cols in got.items():
+            per_topic[t].append(cols)
+    out = {t: _concat_files(p) for t, p in per_topic.items() if p}
+    return out, notes
+
+
+def _clock_offsets(sigs: dict[str, RoleSignal]) -> tuple[dict[str, np.ndarray], list[str]]:
+    """Every signal on Unix time, ns: px4 boot times shifted by the median log-time offset."""
+    notes = []
+    px4 = [s for s in sigs.values() if s.clock == "px4" and len(s.t_ns)]
+    offset = 0
+    if px4:
+        d = np.concatenate([s.log_ns.astype(np.int64) - s.t_ns for s in px4])
+        offset = int(np.median(d))
+        notes.append(f"px4 timestamps mapped onto log time: + {offset / 1e9:.6f} s "
+                     "(median log time - timestamp_sample over the px4 topics)")
+    return {r: (s.t_ns + offset if s.clock == "px4" else s.t_ns) for r, s in sigs.items()}, notes
+
+
+def read_flightlog(
+    path: str | os.PathLike[str],
+    *,
+    config: ReadConfig | None = None,
+    pose_topic: str | None = None,
+    velocity_topic: str | None = None,
+    wind_topic: str | None = None,
+    rudder_topic: str | None = None,
+    airspeed_topic: str | None = None,
+    waypoints_topic: str | None = None,
+    engine: str = "rerun",
+) -> FlightLog:
+    """Read a ROS 2 MCAP log into a FlightLog (paper frame, uniform time base).
+
+    Parameters
+    ----------
+    path : path-like
+        A .mcap file or a rosbag2 folder (metadata.yaml + split .mcap files).
+    config : ReadConfig, optional
+        Topics, deflection scaling, frames, time base (see :mod:`sttlog.io.config`).
+    pose_topic, velocity_topic, wind_topic, rudder_topic, airspeed_topic, waypoints_topic
+        Override the detected topic of a role (take precedence over ``config.topics``).
+    engine : {"rerun", "mcap_ros2"}
+        Decoder: the Rust reader (default, falls back per topic) or the reference decoder.
+
+    Returns
+    -------
+    FlightLog
+        ``meta`` holds the files, engine, role topics/types/rates/clocks, frame decisions,
+        time base and warnings. A log cut short loads the complete messages before the cut
+        and warns (``LogWarning`` and ``meta["warnings"]``).
+
+    Raises
+    ------
+    LogError
+        Unreadable file, ambiguous or missing roles, unusable message contents.
+    """
+    cfg = (config or ReadConfig()).with_topics(
+        pose=pose_topic, velocity=velocity_topic, wind=wind_topic, rudder=rudder_topic,
+        airspeed=airspeed_topic, waypoints=waypoints_topic,
+    )
+    summary = summarize(path)
+    choices = choose_roles(summary, cfg)
+    return _read(summary, choices, cfg, engine, Path(path))
+
+
+def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, engine: str,
+          path: Path) -> FlightLog:
+    warn: list[str] = []
+    for f in summary.truncated:
+        warn.append(f"{f.name} was cut short (no summary, no end magic): loaded the complete "
+                    "messages before the cut; a chunk cut in the middle is lost")
+    by_topic: dict[str, list[FieldRequest]] = {}
+    for role, ch in choices.items():
+        by_topic.setdefault(ch.topic, []).append(ADAPTERS[(role, ch.schema)].request)
+    requests = {t: merged_request(r) for t, r in by_topic.items()}
+    decoded, dec_notes = decode_topics(summary, requests, engine)
+
+    sigs: dict[str, RoleSignal] = {}
+    for role, ch in choices.items():
+        cols = decoded.get(ch.topic)
+        if cols is None or len(cols) == 0:
+            if role in cfg.required:
+                raise LogError(f"{role} topic {ch.topic} ({ch.schema}) has no decodable "
+                               "messages" + ("; the file was cut short" if summary.truncated
+                                             else ""))
+            warn.append(f"{role} topic {ch.topic} has no messages: ignored")
+            continue
+        sigs[role] = ADAPTERS[(role, ch.schema)].convert(cols, cfg, role)
+
+    wp_sig = sigs.pop("waypoints", None)
+    t_abs, clock_notes = _clock_offsets(sigs)
+    t0 = int(np.min(t_abs["pose"])) if len(t_abs["pose"]) else 0
+    t_rel = {r: (t - t0) / 1e9 for r, t in t_abs.items()}
+    table, bnotes = build_table(sigs, t_rel, cfg)
+
+    waypoints = (np.stack([wp_sig.values["x"], wp_sig.values["y"]], axis=-1)
+                 if wp_sig is not None else np.zeros((0, 2)))
+    roles_meta: dict[str, Any] = {}
+    for role, ch in choices.items():
+        s = sigs.get(role) if role != "waypoints" else wp_sig
+        cols = decoded.get(ch.topic)
+        tr = t_rel.get(role)
+        roles_meta[role] = {
+            "topic": ch.topic, "type": ch.schema, "how": ch.how,
+            "messages": len(cols) if cols is not None else 0,
+            "rate_hz": (1.0 / p if tr is not None and np.isfinite(p := median_period(np.sort(tr)))
+                        and p > 0 else None),
+            "clock": s.clock if s is not None else None,
+            "engine": cols.engine if cols is not None else None,
+            "notes": list(s.notes) if s is not None else [],
+        }
+    pose = choices["pose"]
+    meta: dict[str, Any] = {
+        "source": str(path),
+        "files": [str(f) for f in summary.files],
+        "engine": engine,
+        "roles": roles_meta,
+        "time_base": {
+            "t0_unix_ns": t0,
+            "rate_hz": bnotes["rate_hz"],
+            "clock": f"pose topic {pose.topic}: {roles_meta['pose']['clock']}",
+            "rule": "header stamps where the type has a header, else MCAP log time; px4 "
+                    "timestamp_sample mapped onto log time",
+        },
+        "frames": "paper: x north, y east, psi clockwise from north; ROS ENU/FLU and px4 "
+                  "NED/FRD converted (see roles[...].notes)",
+        "derived": bnotes["derived"],
+        "nan_rows": bnotes["nan_rows"],
+        "decoding": dec_notes + clock_notes,
+        "summary_notes": list(summary.notes),
+        "warnings": warn,
+        "messages_decoded": int(sum(len(c) for c in decoded.values())),
+    }
+    for w in warn:
+        warnings.warn(w, LogWarning, stacklevel=3)
+    return FlightLog(table=table, waypoints=waypoints, meta=meta)

@@ -1,0 +1,168 @@
+"""The rerun adapter: every use of rerun-sdk in sttlog is in this module.
+
+rerun's Rust MCAP reader (``rerun.chunk.McapReader``, rerun-sdk 0.41) decodes ROS 2 CDR by
+reflection on the schema records and hands back Arrow record batches: one row per message,
+the message as a struct column. Fields go to numpy per chunk, without a per-message Python
+loop. Its API is young (rerun-sdk is pinned to a minor version in pyproject.toml).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import rerun.chunk as rrc
+
+from sttlog.io.columns import Column, FieldRequest, Ragged, TopicColumns, join_parts
+
+ENGINE = "rerun McapReader (ros2_reflection)"
+
+
+class EngineError(Exception):
+    """The Rust reader could not read the file; the caller falls back to mcap_ros2."""
+
+
+@dataclass(frozen=True)
+class RecoveredChannel:
+    """A channel as the Rust reader sees it (used when a file has no summary)."""
+
+    topic: str
+    schema: str
+    count: int
+    rate_hz: float | None
+
+
+@dataclass(frozen=True)
+class RecoveredInfo:
+    """File facts from the Rust reader; ``reconstructed`` when the summary had to be rebuilt."""
+
+    channels: tuple[RecoveredChannel, ...]
+    start_ns: int
+    end_ns: int
+    reconstructed: bool
+    compression: tuple[str, ...]
+
+
+def file_info(path: str | os.PathLike[str]) -> RecoveredInfo:
+    """Channels, counts and time span of one .mcap file, recovering a missing summary."""
+    try:
+        info = rrc.McapReader(str(path), decoders=["ros2_reflection"], recover=True).info()
+    except Exception as err:  # the Rust side raises ValueError/OSError/RuntimeError
+        raise EngineError(str(err)) from err
+    chans = tuple(
+        RecoveredChannel(
+            c.topic, c.schema.name if c.schema is not None else "", int(c.message_count or 0),
+            float(c.frequency_hz[0]) if c.frequency_hz else None,
+        )
+        for c in info.channels
+    )
+    return RecoveredInfo(
+        chans, int(info.message_start_time_ns or 0), int(info.message_end_time_ns or 0),
+        info.summary_source != "embedded", tuple(c.codec for c in info.compression),
+    )
+
+
+def _walk(arr: Any, path: str) -> Column | None:
+    """Follow ``path`` into the struct array ``arr``; None if a field is absent."""
+    offsets: np.ndarray | None = None
+    for seg in path.split("."):
+        is_list = seg.endswith("[]")
+        name = seg[:-2] if is_list else seg
+        typ = arr.type
+        if not pa.types.is_struct(typ) or typ.get_field_index(name) < 0:
+            return None
+        arr = arr.field(name)
+        if is_list:
+            if offsets is not None:
+                raise ValueError(f"{path}: only one [] level is supported")
+            o = arr.offsets.to_numpy()
+            offsets = (o - o[0]).astype(np.int64)
+            arr = arr.flatten()
+    if pa.types.is_list(arr.type) or pa.types.is_fixed_size_list(arr.type) \
+            or pa.types.is_large_list(arr.type):
+        if offsets is not None:
+            raise ValueError(f"{path}: an array inside a list is not supported")
+        o = arr.offsets.to_numpy()
+        return Ragged(arr.flatten().to_numpy(zero_copy_only=False),
+                      (o - o[0]).astype(np.int64))
+    values = arr.to_numpy(zero_copy_only=False)
+    return Ragged(values, offsets) if offsets is not None else values
+
+
+def _first(arr: Any, path: str) -> Any:
+    for seg in path.split("."):
+        if not pa.types.is_struct(arr.type) or arr.type.get_field_index(seg) < 0:
+            return None
+        arr = arr.field(seg)
+    return arr[0].as_py() if len(arr) else None
+
+
+def decode(
+    path: str | os.PathLike[str], requests: Mapping[str, FieldRequest],
+    schemas: Mapping[str, str],
+) -> dict[str, TopicColumns]:
+    """Decode the requested fields of the requested topics of one .mcap file.
+
+    Parameters
+    ----------
+    path : path-like
+        One .mcap file (may be truncated or lack its summary).
+    requests : mapping topic -> FieldRequest
+    schemas : mapping topic -> ROS type name, for the records returned.
+
+    Returns
+    -------
+    dict topic -> TopicColumns
+        Only topics that produced decoded rows; a topic missing here was not decodable by
+        reflection (or had no messages) and is for the caller to retry with mcap_ros2.
+
+    Raises
+    ------
+    EngineError
+        If the Rust reader cannot open or scan the file.
+    """
+    regex = ["^" + re.escape(t) + "$" for t in requests]
+    times: dict[str, list[np.ndarray]] = {}
+    parts: dict[str, list[dict[str, Column]]] = {}
+    firsts: dict[str, dict[str, Any]] = {}
+    try:
+        reader = rrc.McapReader(str(path), decoders=["ros2_reflection"],
+                                include_topic_regex=regex, recover=True)
+        for chunk in reader.stream():
+            topic = chunk.entity_path
+            req = requests.get(topic)
+            if req is None:
+                continue
+            rb = chunk.to_record_batch()
+            names = rb.schema.names
+            msg_cols = [n for n in names if n.endswith(":message")]
+            if not msg_cols or "message_log_time" not in names:
+                continue
+            lists = rb.column(msg_cols[0])
+            msgs = lists.flatten()
+            if len(msgs) != rb.num_rows:
+                raise EngineError(f"{topic}: rows do not hold one message each")
+            lt = rb.column("message_log_time").cast(pa.int64()).to_numpy()
+            cols: dict[str, Column] = {}
+            for fpath in req.arrays:
+                col = _walk(msgs, fpath)
+                if col is not None:
+                    cols[fpath] = col
+            times.setdefault(topic, []).append(lt)
+            parts.setdefault(topic, []).append(cols)
+            if topic not in firsts and len(msgs):
+                firsts[topic] = {f: _first(msgs, f) for f in req.first}
+    except EngineError:
+        raise
+    except Exception as err:
+        raise EngineError(f"{type(err).__name__}: {err}") from err
+    return {
+        t: join_parts(t, schemas.get(t, ""), ENGINE, times[t], parts[t],
+                      firsts.get(t, dict.fromkeys(requests[t].first)))
+        for t in times
+    }

@@ -1,0 +1,166 @@
+"""Write a simulated flight as a ROS 2 MCAP bag with standard message types, plus truth JSON.
+
+Topics (REP-103 frames): ``/odom`` nav_msgs/msg/Odometry (pose in ENU ``map``, twist in the
+FLU body ``base_link``), ``/wind`` geometry_msgs/msg/Vector3Stamped (ENU, m/s), ``/rudder``
+std_msgs/msg/Float64 (delta_r, rad), ``/airspeed`` std_msgs/msg/Float64 (m/s) and
+``/waypoints`` nav_msgs/msg/Path (ENU), written once at the start.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mcap.writer import CompressionType
+from mcap_ros2.writer import Writer
+
+from sttlog.errors import InputError
+from sttlog.frames import enu_attitude_from_psi, paper_to_enu, world_to_body
+from sttlog.io.atomic import atomic_output
+from sttlog.io.msgdefs import schema_text
+from sttlog.sim.result import SimResult
+
+TOPICS: dict[str, tuple[str, str]] = {
+    "pose": ("/odom", "nav_msgs/msg/Odometry"),
+    "wind": ("/wind", "geometry_msgs/msg/Vector3Stamped"),
+    "rudder": ("/rudder", "std_msgs/msg/Float64"),
+    "airspeed": ("/airspeed", "std_msgs/msg/Float64"),
+    "waypoints": ("/waypoints", "nav_msgs/msg/Path"),
+}
+
+_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+                "none": CompressionType.NONE}
+
+
+def _stamp(ns: int) -> dict[str, int]:
+    return {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}
+
+
+def write_mcap(
+    result: SimResult,
+    path: str | os.PathLike[str],
+    *,
+    compression: str = "zstd",
+    chunk_size: int = 1 << 20,
+    airspeed: bool = True,
+    truth_json: bool = True,
+) -> Path:
+    """Write ``result`` to ``path`` (.mcap), atomically, and its truth JSON beside it.
+
+    Parameters
+    ----------
+    result : SimResult
+        The flight; its measured signals are written.
+    path : path-like
+        Output file; replaced atomically (a temp file in the same folder, then os.replace).
+    compression : {"zstd", "lz4", "none"}
+        Chunk compression.
+    chunk_size : int
+        Target uncompressed chunk size, bytes.
+    airspeed : bool
+        Also write the ``/airspeed`` Float64 topic.
+    truth_json : bool
+        Also write ``<path stem>.truth.json`` (see :meth:`SimResult.truth_dict`).
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+    """
+    if compression not in _COMPRESSION:
+        raise InputError(f"compression must be one of {sorted(_COMPRESSION)}, got {compression!r}")
+    out = Path(path)
+    cfg = result.config
+    me = result.measured
+    n = len(me.t)
+    t_ns = np.round((cfg.t0 + me.t) * 1e9).astype(np.int64)
+    q = enu_attitude_from_psi(me.psi, cfg.pitch)
+    x_e, y_e = paper_to_enu(me.x, me.y)
+    ve_x, ve_y = paper_to_enu(me.vx, me.vy)
+    v_body = world_to_body(q, np.stack([ve_x, ve_y, np.zeros(n)], axis=-1))
+    w_body = world_to_body(q, np.stack([np.zeros(n), np.zeros(n), -me.r], axis=-1))
+    wind_e, wind_n = paper_to_enu(me.wx, me.wy)
+    nz = cfg.noise
+    pose_cov = np.zeros(36)
+    pose_cov[[0, 7]] = nz.position**2
+    pose_cov[14] = 1.0
+    pose_cov[[21, 28]] = 1e-4
+    pose_cov[35] = nz.heading**2
+    twist_cov = np.zeros(36)
+    twist_cov[[0, 7, 14]] = nz.velocity**2
+    twist_cov[[21, 28, 35]] = nz.yaw_rate**2
+    pose_cov_l, twist_cov_l = pose_cov.tolist(), twist_cov.tolist()
+    wp_x, wp_y = paper_to_enu(result.waypoints[:, 0], result.waypoints[:, 1])
+
+    # Plain Python lists: fast element access inside the message loop.
+    cols = [a.tolist() for a in (t_ns, x_e, y_e, *q.T, *v_body.T, *w_body.T,
+                                 me.delta_r, me.airspeed, wind_e, wind_n)]
+    (ts, xs, ys, qx, qy, qz, qw, vbx, vby, vbz, wbx, wby, wbz, dr, air, we, wn) = cols
+    alt = float(cfg.altitude)
+    every = cfg.wind_every
+
+    with atomic_output(out) as fh:
+        w = Writer(fh, chunk_size=chunk_size, compression=_COMPRESSION[compression])
+        sch = {role: w.register_msgdef(typ, schema_text(typ)) for role, (_, typ) in TOPICS.items()}
+        tp = {role: topic for role, (topic, _) in TOPICS.items()}
+        hdr0 = {"stamp": _stamp(ts[0]), "frame_id": "map"}
+        poses = [
+            {"header": hdr0, "pose": {"position": {"x": a, "y": b, "z": alt},
+                                      "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}}
+            for a, b in zip(wp_x.tolist(), wp_y.tolist(), strict=True)
+        ]
+        w.write_message(tp["waypoints"], sch["waypoints"], {"header": hdr0, "poses": poses},
+                        log_time=ts[0])
+        for i in range(n):
+            stamp = _stamp(ts[i])
+            hdr = {"stamp": stamp, "frame_id": "map"}
+            odom = {
+                "header": hdr,
+                "child_frame_id": "base_link",
+                "pose": {
+                    "pose": {"position": {"x": xs[i], "y": ys[i], "z": alt},
+                             "orientation": {"x": qx[i], "y": qy[i], "z": qz[i], "w": qw[i]}},
+                    "covariance": pose_cov_l,
+                },
+                "twist": {
+                    "twist": {"linear": {"x": vbx[i], "y": vby[i], "z": vbz[i]},
+                              "angular": {"x": wbx[i], "y": wby[i], "z": wbz[i]}},
+                    "covariance": twist_cov_l,
+                },
+            }
+            w.write_message(tp["pose"], sch["pose"], odom, log_time=ts[i])
+            w.write_message(tp["rudder"], sch["rudder"], {"data": dr[i]}, log_time=ts[i])
+            if airspeed:
+                w.write_message(tp["airspeed"], sch["airspeed"], {"data": air[i]},
+                                log_time=ts[i])
+            if i % every == 0:
+                wind = {"header": hdr, "vector": {"x": we[i], "y": wn[i], "z": 0.0}}
+                w.write_message(tp["wind"], sch["wind"], wind, log_time=ts[i])
+        w.finish()
+    if truth_json:
+        write_truth(result, truth_path(out), topics={tp[r]: TOPICS[r][1] for r in TOPICS
+                                                      if airspeed or r != "airspeed"})
+    return out
+
+
+def truth_path(mcap_path: str | os.PathLike[str]) -> Path:
+    """Where the truth JSON of ``mcap_path`` goes: ``<stem>.truth.json`` beside it."""
+    p = Path(mcap_path)
+    return p.with_name(p.stem + ".truth.json")
+
+
+def write_truth(result: SimResult, path: str | os.PathLike[str],
+                topics: dict[str, str] | None = None) -> Path:
+    """Write :meth:`SimResult.truth_dict` (plus the topics written) as JSON, atomically."""
+    data: dict[str, Any] = result.truth_dict()
+    if topics is not None:
+        data["topics"] = topics
+        data["frames"] = ("odom pose ENU (frame map), twist FLU body (base_link), wind ENU, "
+                          "rudder rad, airspeed m/s, waypoints ENU")
+    with atomic_output(path, "w") as fh:
+        json.dump(data, fh, indent=2)
+        fh.write("\n")
+    return Path(path)
