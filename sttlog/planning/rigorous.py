@@ -301,13 +301,9 @@ def _build(start: tuple[float, float, float], goal: tuple[float, float, float],
             merged.append(RigorousArc(name, float(row[2])))
     letters = {"unsaturated": "U", "upper": "R" if model.a_psi > 0 else "L",
                "lower": "L" if model.a_psi > 0 else "R"}
-    reason = ""
-    if math.isfinite(fast_time) and sol.time_s > fast_time + FAST_MARGIN:
-        reason = (f"extremal found is slower than the fast path ({sol.time_s:.6g} s > "
-                  f"{fast_time:.6g} s): not the optimum")
     return RigorousPlan(
         "rigorous", start, goal, wind, model, True, sol.time_s,
-        path_type="".join(letters[a.kind] for a in merged), reason=reason,
+        path_type="".join(letters[a.kind] for a in merged),
         detail={"form": sol.form, "fast_time_s": fast_time},
         lambda_x=float(sol.z[0]), lambda_y=float(sol.z[1]), lambda_psi0=float(sol.z[2]),
         arcs=tuple(merged), residual=sol.residual, pieces=pieces)
@@ -344,10 +340,9 @@ def plan_rigorous(
 
     Returns
     -------
-    RigorousPlan; converged=False with a reason when no extremal was found (never raises
-    for well-formed input). The returned extremal is the fastest one found among those
-    seeded by fast candidates within 2 % of the best; it is no slower than the fast path
-    unless ``reason`` says so.
+    RigorousPlan; converged=False with a reason when no extremal was found, or when only
+    extremals slower than the fast path were found (never raises). The returned extremal
+    is the fastest one found among those seeded by fast candidates within 2 % of the best.
     """
     try:
         s = tuple(float(v) for v in start)
@@ -382,22 +377,69 @@ def plan_rigorous(
     pb = Problem(s, g, w, model.airspeed, model.a_psi, model.a_beta, model.delta_max)
     best: _Solution | None = None
     notes: list[str] = []
-    for cand in cands[:max_candidates]:
+    solved: set[int] = set()
+    for cand, guess in _attempts(cands[:max_candidates]):
         if best is not None and best.time_s <= fast_time + FAST_MARGIN and (
-                cand.time_s > 1.02 * best.time_s):
+                guess.label.startswith("multi-start") or cand.time_s > 1.02 * best.time_s):
             break
-        for guess in guesses_from_fast(cand):
-            sol, why = _solve_guess(pb, guess)
-            if sol is None:
+        if id(cand) in solved:
+            continue  # this candidate already gave an extremal no slower than the fast path
+        sol, why = _solve_guess(pb, guess)
+        if sol is None:
+            if len(notes) < 8:
                 notes.append(f"{cand.path_type} {why}")
-                continue
-            if best is None or sol.time_s < best.time_s:
-                best = sol
-            break
+            continue
+        if best is None or sol.time_s < best.time_s:
+            best = sol
+        if sol.time_s <= fast_time + FAST_MARGIN and not guess.label.startswith("multi"):
+            solved.add(id(cand))
     if best is None:
-        return _failure(s, g, w, model, "shooting did not converge from any fast-path guess",
-                        {"attempts": notes[:8], "fast_time_s": fast_time})
+        return _failure(s, g, w, model, "shooting did not converge from any fast-path guess "
+                        f"({N_MULTISTART} multi-starts included)",
+                        {"attempts": notes, "fast_time_s": fast_time})
+    if best.time_s > fast_time + FAST_MARGIN:
+        # An extremal, but not the optimum: the fast path is a feasible path that is faster.
+        return _failure(s, g, w, model, f"only a slower extremal was found ({best.time_s:.6g} s "
+                        f"> fast {fast_time:.6g} s)",
+                        {"extremal_time_s": best.time_s, "fast_time_s": fast_time,
+                         "lambda": [float(v) for v in best.z[:3]]})
     return _build(s, g, w, model, best, fast_time)
+
+
+#: Number of perturbed restarts tried when the guesses of the fast candidates fail or
+#: only reach a slower extremal.
+N_MULTISTART = 200
+
+
+def _attempts(cands: list[Plan]) -> Iterator[tuple[Plan, Guess]]:
+    """The guesses to try, in order: each candidate's own (fastest candidate first), then
+    seeded random perturbations of the three fastest candidates' guesses (deterministic).
+
+    Perturbations: phi by N(0, 0.15) rad, |lambda| by a log-normal factor (0.1), lambda_psi
+    by N(0, 0.3) of its |P| = 1 scale, tau by a log-normal factor (0.3), t_e by 5 %.
+    """
+    base: list[tuple[Plan, Guess]] = []
+    for cand in cands:
+        for guess in guesses_from_fast(cand):
+            base.append((cand, guess))
+            yield cand, guess
+    top = [b for b in base if b[0].time_s <= cands[min(2, len(cands) - 1)].time_s]
+    if not top:
+        return
+    rng = np.random.default_rng(0)
+    for k in range(N_MULTISTART):
+        cand, g = top[k % len(top)]
+        z = np.array(g.z, dtype=float)
+        lam = math.hypot(z[0], z[1]) * math.exp(rng.normal(0.0, 0.1))
+        phi = math.atan2(-z[1], -z[0]) + rng.normal(0.0, 0.15)
+        z[0], z[1] = -lam * math.cos(phi), -lam * math.sin(phi)
+        z[2] += rng.normal(0.0, 0.3) * g.scale[2]
+        if g.form == "turnpike":
+            z[3] += rng.normal(0.0, 0.3) * g.scale[3]
+            z[4] *= math.exp(rng.normal(0.0, 0.3))
+        else:
+            z[3] *= math.exp(rng.normal(0.0, 0.05))
+        yield cand, Guess(g.form, tuple(z), g.scale, f"multi-start {k}")
 
 
 def residual_tolerance() -> float:
