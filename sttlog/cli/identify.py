@@ -67,13 +67,11 @@ def split_config(path: Path | None) -> tuple[dict[str, Any], float | None]:
 
 def load_log(path: Path, reader_doc: dict[str, Any], topics: dict[str, str | None]) -> FlightLog:
     """Read the log with sttlog.io's reader, role topics overridden by ``topics``."""
-    try:
-        from sttlog.io import read_flightlog
-        from sttlog.io.config import config_from_dict
-    except ImportError as err:  # only while the reader is not installed
-        raise InputError(f"the MCAP reader (sttlog.io) is unavailable: {err}") from err
+    from sttlog.io import read_flightlog
+    from sttlog.io.config import config_from_dict
+
     cfg = config_from_dict(reader_doc, "config").with_topics(**topics)
-    return read_flightlog(path, cfg)
+    return read_flightlog(path, config=cfg)
 
 
 def summary_lines(ident: Identification) -> list[str]:

@@ -55,6 +55,12 @@ def _delta_max(
     return float(np.nanpercentile(np.abs(delta_r), DELTA_MAX_PERCENTILE)), DELTA_MAX_OBSERVED
 
 
+def measured_yaw_rate(meta: dict[str, Any]) -> bool:
+    """False when the reader says the table's ``r`` is a derivative of psi, not a gyro."""
+    derived = meta.get("derived") or []
+    return not any(isinstance(d, str) and d.startswith("r:") for d in derived)
+
+
 def _signal_std(x: np.ndarray, noise_std: float) -> float:
     """Standard deviation of x once its white noise (std ``noise_std``) is removed."""
     return math.sqrt(max(float(np.nanvar(x)) - noise_std**2, 0.0))
@@ -177,7 +183,7 @@ def identify(
             f"too few samples: the log holds {n_total} rows, identification needs at least "
             f"{MIN_SAMPLES}; log a longer test card"
         )
-    reg = build_regressors(table)
+    reg = build_regressors(table, use_r=measured_yaw_rate(log.meta))
     valid = np.isfinite(reg.delta_r) & np.isfinite(reg.psi_dot)
     n_valid = int(valid.sum())
     if n_valid < MIN_SAMPLES:
@@ -195,7 +201,9 @@ def identify(
         )
     dmax, dmax_source = _delta_max(reg.delta_r, delta_max, log.meta)
 
-    warnings: list[str] = []
+    warnings: list[str] = [
+        f"log reader: {w}" for w in (log.meta.get("warnings") or []) if isinstance(w, str)
+    ]
     if lag_s is None:
         lag = estimate_lag(
             reg.delta_r, reg.psi_dot, reg.dt, max_lag_s=max_lag_s, noise_var=sigma**2

@@ -110,7 +110,7 @@ def has_wind(table: pd.DataFrame) -> bool:
     return bool(np.any(np.isfinite(table["wx"].to_numpy()) & np.isfinite(table["wy"].to_numpy())))
 
 
-def build_regressors(table: pd.DataFrame) -> Regressors:
+def build_regressors(table: pd.DataFrame, *, use_r: bool = True) -> Regressors:
     """Form psi_dot, beta and airspeed from a FlightLog table (eqs. 17-18, 22-23).
 
     Parameters
@@ -119,6 +119,9 @@ def build_regressors(table: pd.DataFrame) -> Regressors:
         FlightLog.table: t (s), psi (rad, clockwise from north), vx, vy (m/s ground
         velocity north/east), wx, wy (m/s wind north/east), airspeed (m/s),
         delta_r (rad), r (rad/s yaw rate, NaN where not logged).
+    use_r : bool
+        False when the table's ``r`` was itself derived from psi by the reader (then the
+        Savitzky-Golay derivative of psi is used everywhere instead).
 
     Returns
     -------
@@ -128,7 +131,7 @@ def build_regressors(table: pd.DataFrame) -> Regressors:
     t = table["t"].to_numpy(dtype=float)
     dt = sample_interval(t)
     psi = unwrap(table["psi"].to_numpy(dtype=float))
-    r = table["r"].to_numpy(dtype=float)
+    r = table["r"].to_numpy(dtype=float) if use_r else np.full(t.size, np.nan)
     derived = sg_derivative(psi, dt)
     measured = np.isfinite(r)
     psi_dot = np.where(measured, r, derived)

@@ -22,6 +22,7 @@ import sttlog
 from sttlog.errors import SttlogError
 from sttlog.flightlog import FlightLog
 from sttlog.identify import figures
+from sttlog.identify.core import identify, measured_yaw_rate
 from sttlog.identify.files import write_atomic
 from sttlog.identify.regressors import build_regressors
 from sttlog.identify.result import Identification
@@ -115,10 +116,18 @@ def _summary_rows(log: FlightLog) -> list[tuple[str, str]]:
         rows.append(
             ("delta_r range", f"{_deg(float(np.nanmin(d)))} .. {_deg(float(np.nanmax(d)))}")
         )
-    topics = log.meta.get("topics") or log.meta.get("roles")
-    if isinstance(topics, dict):
-        for role, topic in topics.items():
-            rows.append((f"role {role}", str(topic)))
+    roles = log.meta.get("roles")
+    if isinstance(roles, dict):
+        for role, info in roles.items():
+            if isinstance(info, dict):
+                rate = info.get("rate_hz")
+                text = f"{info.get('topic')} ({info.get('type')}"
+                text += f", {rate:.1f} Hz)" if isinstance(rate, float) else ")"
+            else:
+                text = str(info)
+            rows.append((f"role {role}", text))
+    for note in log.meta.get("derived") or []:
+        rows.append(("derived by the reader", str(note)))
     return rows
 
 
@@ -148,8 +157,6 @@ def report_sections(ident: Identification, log: FlightLog) -> ReportSections:
     log : FlightLog, the log that was identified.
     """
     if ident.data is None:
-        from sttlog.identify.core import identify
-
         ident = identify(
             log,
             delta_max=ident.delta_max,
@@ -253,7 +260,7 @@ def failure_sections(log: FlightLog, reason: str) -> ReportSections:
     m = _macros()
     figs: dict[str, str] = {}
     try:
-        reg = build_regressors(log.table)
+        reg = build_regressors(log.table, use_r=measured_yaw_rate(log.meta))
         figs["signals"] = figures.signals_overview(reg.t, reg.delta_r, reg.psi_dot)
         figs["wind_airspeed"] = figures.wind_and_airspeed(reg.t, reg.wx, reg.wy, reg.airspeed)
     except (SttlogError, ValueError):

@@ -98,3 +98,22 @@ def test_a_missing_log_is_a_one_line_error(tmp_path):
     result = runner.invoke(app, ["identify", str(tmp_path / "nope.mcap")])
     assert result.exit_code == 2
     assert "not found" in result.output
+
+
+def test_end_to_end_on_a_simulated_mcap_read_by_sttlog_io(tmp_path):
+    from sttlog.sim import write_mcap
+
+    res = sim(8)
+    log_path = write_mcap(res, tmp_path / "card.mcap")
+    before = log_path.read_bytes()
+    result = runner.invoke(app, ["identify", str(log_path), "--delta-max", "0.35"])
+    assert result.exit_code == 0, result.output
+    js = json.loads((tmp_path / "card_sttlog" / "coefficients.json").read_text())
+    truth = res.config.model
+    assert js["a_psi"]["value"] == pytest.approx(truth.a_psi, rel=0.02)
+    assert js["a_beta"]["value"] == pytest.approx(truth.a_beta, rel=0.05)
+    assert js["a_psi"]["ci95"][0] <= truth.a_psi <= js["a_psi"]["ci95"][1]
+    assert js["rho"] == pytest.approx(js["airspeed"] / (js["a_psi"]["value"] * 0.35))
+    assert log_path.read_bytes() == before
+    html = (tmp_path / "card_sttlog" / "report.html").read_text()
+    assert "/odom" in html  # the roles the reader chose are in the data summary
