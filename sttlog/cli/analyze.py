@@ -1,0 +1,146 @@
+"""`sttlog analyze LOG`: the main job.
+
+Reads the log, identifies the coefficients (or takes them), cuts the legs, re-plans every
+leg with the fast and the rigorous planner, and writes coefficients.json, legs.json,
+legs.csv, report.html and recording.rrd into ``--out`` (default ``<log stem>_sttlog/``
+beside the log). The log is only read; every output is written atomically.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from sttlog.analysis import Analysis, AnalyzeOptions, Coefficients, analyze, write_outputs
+from sttlog.cli._app import app, reports_errors
+from sttlog.cli.identify import _topic, default_out_dir, load_log, split_config
+from sttlog.errors import InputError
+from sttlog.legs import DEFAULT_ACCEPTANCE_RADIUS
+from sttlog.waypoints_file import read_waypoints
+
+STAGES = {"load": "reading the log", "identify": "identifying a_psi, a_beta",
+          "replan": "re-planning legs", "report": "writing report.html",
+          "rerun": "writing the Rerun recording"}
+
+
+def _summary_table(a: Analysis) -> Table:
+    tab = Table(title="Legs (times in s)", show_lines=False)
+    for col in ("leg", "WP", "flown", "fast", "type", "optimal", "lost", "rigorous"):
+        tab.add_column(col, justify="right")
+
+    def f(v: float | None) -> str:
+        return "—" if v is None or not math.isfinite(v) else f"{v:.2f}"
+
+    for r in a.results:
+        rig = r.rigorous
+        tab.add_row(
+            str(r.leg.index), f"{r.leg.waypoint_from}→{r.leg.waypoint_to}",
+            f(r.leg.flown_time_s), f(r.fast.time_s) if r.fast.converged else "—",
+            r.fast.detail.get("variant", "") if r.fast.converged else "—",
+            f(r.optimal.time_s), f(r.time_lost_s),
+            "—" if rig is None else ("converged" if rig.converged else "failed"),
+        )
+    return tab
+
+
+@app.command("analyze")
+@reports_errors
+def analyze_command(
+    log: Annotated[Path, typer.Argument(help="Flight log: a .mcap file or a rosbag2 folder.")],
+    out: Annotated[Path | None, typer.Option(
+        "--out", help="Output folder; default <log stem>_sttlog/ beside the log.")] = None,
+    a_psi: Annotated[float | None, typer.Option(
+        "--a-psi", help="a_psi, 1/s (default: identified).")] = None,
+    a_beta: Annotated[float | None, typer.Option(
+        "--a-beta", help="a_beta (default: identified).")] = None,
+    delta_max: Annotated[float | None, typer.Option(
+        "--delta-max", help="delta_r_max, rad (default: vehicle.delta_max of --config, "
+        "else the observed 99.5th percentile of |delta_r|).")] = None,
+    airspeed: Annotated[float | None, typer.Option(
+        "--airspeed", help="V, m/s (default: median airspeed of the log).")] = None,
+    acceptance_radius: Annotated[float, typer.Option(
+        "--acceptance-radius", help="A waypoint is passed at the closest approach within "
+        "this distance, m.")] = DEFAULT_ACCEPTANCE_RADIUS,
+    waypoints: Annotated[Path | None, typer.Option(
+        "--waypoints", help="Waypoints file (CSV with header north,east or east,north; or "
+        "TOML with frame and points) when the log has no waypoints topic.")] = None,
+    rigorous: Annotated[bool, typer.Option(
+        "--rigorous/--no-rigorous", help="Also solve the rigorous optimum per leg.")] = True,
+    dubins: Annotated[bool, typer.Option(
+        "--dubins/--no-dubins", help="Also plan with a_beta = 0 (Fig. 11).")] = True,
+    recording: Annotated[bool, typer.Option(
+        "--recording/--no-recording", help="Write recording.rrd.")] = True,
+    spawn: Annotated[bool, typer.Option("--spawn", help="Open the Rerun viewer too.")] = False,
+    connect: Annotated[str | None, typer.Option(
+        "--connect", help="Also stream to a running Rerun viewer at this URL "
+        "(e.g. rerun+http://127.0.0.1:9876/proxy).")] = None,
+    config: Annotated[Path | None, typer.Option(
+        "--config", help="TOML: the reader's options and an optional [vehicle] "
+        "delta_max.")] = None,
+    pose_topic: Annotated[str | None, _topic("pose")] = None,
+    velocity_topic: Annotated[str | None, _topic("velocity")] = None,
+    wind_topic: Annotated[str | None, _topic("wind")] = None,
+    rudder_topic: Annotated[str | None, _topic("rudder")] = None,
+    airspeed_topic: Annotated[str | None, _topic("airspeed")] = None,
+    waypoints_topic: Annotated[str | None, _topic("waypoints")] = None,
+) -> None:
+    """Re-plan every flown leg with the fast and the rigorous planner; review in Rerun."""
+    if not log.exists():
+        raise InputError(f"log {log} not found")
+    reader_doc, config_dmax = split_config(config)
+    topics = {"pose": pose_topic, "velocity": velocity_topic, "wind": wind_topic,
+              "rudder": rudder_topic, "airspeed": airspeed_topic,
+              "waypoints": waypoints_topic}
+    wp = read_waypoints(waypoints) if waypoints is not None else None
+    coefs = Coefficients(a_psi, a_beta, delta_max if delta_max is not None else config_dmax,
+                         airspeed)
+    opts = AnalyzeOptions(acceptance_radius=acceptance_radius, waypoints=wp,
+                          rigorous=rigorous, dubins=dubins, coefficients=coefs)
+    out_dir = out if out is not None else default_out_dir(log)
+    if out_dir.resolve() == log.resolve():
+        raise InputError(f"--out {out_dir} is the log itself; choose another folder")
+    console = Console(stderr=True)
+    with Progress(TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(),
+                  TimeElapsedColumn(), console=console, transient=False,
+                  disable=not sys.stderr.isatty()) as bar:
+        tasks: dict[str, int] = {}
+
+        def progress(stage: str, done: int, total: int) -> None:
+            if stage not in tasks:
+                tasks[stage] = bar.add_task(STAGES.get(stage, stage), total=max(total, 1))
+            bar.update(tasks[stage], completed=done, total=max(total, 1))
+
+        progress("load", 0, 1)
+        import time
+
+        t0 = time.perf_counter()
+        flight = load_log(log, reader_doc, topics)
+        t_load = time.perf_counter() - t0
+        progress("load", 1, 1)
+        result = analyze(flight, opts, progress)
+        result.timings["load"] = t_load
+        paths = write_outputs(result, out_dir, recording=recording, spawn=spawn,
+                              connect=connect, progress=progress)
+        for stage in ("report", "rerun"):
+            if stage in tasks:
+                progress(stage, 1, 1)
+    out_console = Console()
+    out_console.print(_summary_table(result))
+    lost = [r.time_lost_s for r in result.results if math.isfinite(r.time_lost_s)]
+    n_rig = sum(1 for r in result.results if r.rigorous is not None and r.rigorous.converged)
+    m = result.model
+    out_console.print(
+        f"model: V = {m.airspeed:.2f} m/s, a_psi = {m.a_psi:.4g} 1/s, a_beta = {m.a_beta:.4g}, "
+        f"delta_max = {m.delta_max:.4g} rad; {len(result.results)} legs, rigorous converged "
+        f"on {n_rig}; time lost total {sum(lost):.2f} s")
+    for w in result.warnings:
+        out_console.print(f"warning: {w}")
+    for p in paths.values():
+        out_console.print(f"wrote {p}")

@@ -1,0 +1,195 @@
+"""Cutting a flight into legs between waypoints.
+
+A waypoint is *passed* at the closest approach while the vehicle is within the acceptance
+radius of it; leg i runs from passage i to passage i + 1. Waypoints are taken in mission
+order; after the last one the search goes on from the first (a mission flown in laps), and
+stops when the next waypoint is never reached. A waypoint that is never reached while the
+next one is, is reported as missed and skipped.
+
+Frame: x north, y east (m), psi clockwise from north (rad), t in s of the FlightLog.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sttlog.angles import wrap_pi
+from sttlog.errors import LogError
+from sttlog.flightlog import FlightLog
+
+DEFAULT_ACCEPTANCE_RADIUS = 25.0  # m
+
+
+@dataclass(frozen=True)
+class Passage:
+    """Closest approach to mission waypoint ``waypoint`` at sample ``row``, time ``t`` s."""
+
+    waypoint: int
+    row: int
+    t: float
+    distance: float
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One flown leg between two waypoint passages.
+
+    Attributes
+    ----------
+    index : leg number from 0.
+    waypoint_from, waypoint_to : mission indices of the waypoints it joins.
+    t_start, t_end : passage times, s.
+    start, end : flown states (x, y, psi) at the passages, m and rad (psi in [-pi, pi)).
+    wind : mean wind over the leg (w_x, w_y), m/s.
+    wind_std : standard deviation of each wind component over the leg, m/s.
+    row_start, row_end : FlightLog rows of the passages (inclusive).
+    """
+
+    index: int
+    waypoint_from: int
+    waypoint_to: int
+    t_start: float
+    t_end: float
+    start: tuple[float, float, float]
+    end: tuple[float, float, float]
+    wind: tuple[float, float]
+    wind_std: tuple[float, float]
+    row_start: int
+    row_end: int
+
+    @property
+    def flown_time_s(self) -> float:
+        """Passage-time difference, s."""
+        return self.t_end - self.t_start
+
+
+@dataclass(frozen=True)
+class LegCut:
+    """The legs of a flight, the passages found and what was skipped."""
+
+    legs: tuple[Leg, ...]
+    passages: tuple[Passage, ...]
+    missed: tuple[int, ...]
+    acceptance_radius: float
+    waypoints: np.ndarray  # (N, 2) the mission used, x north / y east, m
+
+
+_EXIT_FACTOR = 1.5  # hysteresis: a visit ends when the distance exceeds 1.5 x the radius
+
+
+def _entries(d: np.ndarray, radius: float, from_row: int) -> tuple[int, int] | None:
+    """First visit at rows >= from_row: from entering the radius until leaving 1.5 x it.
+
+    The hysteresis keeps position noise at the rim from splitting one visit in two.
+    """
+    inside = np.flatnonzero(d[from_row:] < radius)
+    if inside.size == 0:
+        return None
+    first = from_row + int(inside[0])
+    out = np.flatnonzero(~(d[first:] < _EXIT_FACTOR * radius))
+    last = first + int(out[0]) - 1 if out.size else len(d) - 1
+    return first, last
+
+
+def find_passages(
+    x: np.ndarray, y: np.ndarray, t: np.ndarray, waypoints: np.ndarray, radius: float
+) -> tuple[list[Passage], list[int]]:
+    """Waypoint passages in mission order (laps allowed) and the waypoints missed."""
+    n_wp = len(waypoints)
+    dists = [np.hypot(x - wx, y - wy) for wx, wy in waypoints]
+    passages: list[Passage] = []
+    missed: list[int] = []
+    row = 0
+    k = 0
+    misses_in_a_row = 0
+    while misses_in_a_row < n_wp:
+        hit = _entries(dists[k], radius, row)
+        nxt = (k + 1) % n_wp
+        hit_next = _entries(dists[nxt], radius, row)
+        if hit is None or (hit_next is not None and hit_next[0] < hit[0]):
+            if hit is None and hit_next is None:
+                break
+            missed.append(k)
+            misses_in_a_row += 1
+            k = nxt
+            continue
+        first, last = hit
+        seg = dists[k][first : last + 1]
+        best = first + int(np.nanargmin(seg))
+        passages.append(Passage(k, best, float(t[best]), float(dists[k][best])))
+        misses_in_a_row = 0
+        row = last + 1
+        k = nxt
+        if row >= len(t):
+            break
+    return passages, missed
+
+
+def cut_legs(
+    log: FlightLog,
+    waypoints: np.ndarray | None = None,
+    acceptance_radius: float = DEFAULT_ACCEPTANCE_RADIUS,
+) -> LegCut:
+    """Cut ``log`` into legs between consecutive waypoint passages.
+
+    Parameters
+    ----------
+    log : the flight.
+    waypoints : (N, 2) x north, y east, m; default: ``log.waypoints``.
+    acceptance_radius : m; a waypoint counts as passed only within it.
+
+    Raises
+    ------
+    LogError
+        No waypoints, fewer than two passages, or no wind over a leg.
+    """
+    wp = np.asarray(log.waypoints if waypoints is None else waypoints, dtype=float)
+    wp = wp.reshape(-1, 2)
+    if len(wp) < 2:
+        raise LogError(
+            "the log has no waypoints to cut legs at (need at least 2): give them with "
+            "--waypoints FILE (CSV or TOML, x north / y east in m) or --waypoints-topic"
+        )
+    if not (math.isfinite(acceptance_radius) and acceptance_radius > 0):
+        raise LogError(f"acceptance radius must be > 0 m, got {acceptance_radius}")
+    tab = log.table
+    t = tab["t"].to_numpy(float)
+    x = tab["x"].to_numpy(float)
+    y = tab["y"].to_numpy(float)
+    passages, missed = find_passages(x, y, t, wp, acceptance_radius)
+    if len(passages) < 2:
+        raise LogError(
+            f"only {len(passages)} waypoint passage(s) within {acceptance_radius:g} m: no leg "
+            "to analyse; check the waypoints' frame or raise --acceptance-radius"
+        )
+    psi = tab["psi"].to_numpy(float)
+    wx = tab["wx"].to_numpy(float)
+    wy = tab["wy"].to_numpy(float)
+    legs = []
+    for i, (a, b) in enumerate(itertools.pairwise(passages)):
+        sl = slice(a.row, b.row + 1)
+        if not (np.isfinite(wx[sl]).any() and np.isfinite(wy[sl]).any()):
+            raise LogError(
+                f"no wind estimate over leg {i} (t = {a.t:.1f} to {b.t:.1f} s): the "
+                "replanning needs the wind; add a wind topic (--wind-topic)"
+            )
+        legs.append(
+            Leg(
+                index=i,
+                waypoint_from=a.waypoint,
+                waypoint_to=b.waypoint,
+                t_start=a.t,
+                t_end=b.t,
+                start=(float(x[a.row]), float(y[a.row]), float(wrap_pi(psi[a.row]))),
+                end=(float(x[b.row]), float(y[b.row]), float(wrap_pi(psi[b.row]))),
+                wind=(float(np.nanmean(wx[sl])), float(np.nanmean(wy[sl]))),
+                wind_std=(float(np.nanstd(wx[sl])), float(np.nanstd(wy[sl]))),
+                row_start=a.row,
+                row_end=b.row,
+            )
+        )
+    return LegCut(tuple(legs), tuple(passages), tuple(missed), float(acceptance_radius), wp)

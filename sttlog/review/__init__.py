@@ -1,0 +1,1 @@
+"""Review: the Rerun recording of an analysis (flown, fast and optimal paths, signals)."""

@@ -1,0 +1,272 @@
+"""The Rerun recording of an analysis: flown, fast and optimal paths on one timeline.
+
+Entities (timeline ``flight_time``, seconds of the FlightLog):
+
+* ``world/flown`` the flown track; ``world/flown/vehicle`` position and
+  ``world/flown/heading`` heading arrow moving on the timeline;
+* ``world/waypoints`` the mission; ``world/wind`` the mean wind of each leg as an arrow at
+  its midpoint, and ``world/flown/wind`` the measured wind at the vehicle;
+* ``world/legs/<i>/fast`` and ``world/legs/<i>/optimal`` (i as in legs.json) the re-planned
+  paths, with ``.../vehicle`` their planned position over the leg's time span;
+  ``world/legs/<i>/dubins`` the a_beta = 0 plan when computed;
+* ``signals/delta_r``, ``signals/psi_dot/{measured,predicted}``,
+  ``signals/beta/{measured,predicted}`` time series (sent as columns);
+* ``description`` a text explaining the frame and the colours.
+
+Map coordinates: the 2D view's x axis points right and its y axis down, so a point of the
+paper's frame (x north, y east) is drawn at (east, -north): north is up, east is right.
+This display mapping is the only frame change here (see :func:`to_view`).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from sttlog.flightlog import FlightLog
+from sttlog.identify.regressors import build_regressors
+from sttlog.legs import Leg
+from sttlog.replan import LegResult
+
+TIMELINE = "flight_time"
+COLORS = {
+    "flown": (230, 230, 230),
+    "fast": (255, 160, 40),
+    "optimal": (40, 200, 120),
+    "dubins": (170, 110, 255),
+    "waypoints": (255, 220, 0),
+    "wind": (90, 170, 255),
+    "vehicle": (255, 255, 255),
+}
+_WIND_ARROW_S = 10.0  # a wind arrow is the drift over this many seconds, m
+
+
+def to_view(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Paper frame (x north, y east) -> Rerun 2D view (right = east, down = south)."""
+    return np.column_stack([np.asarray(y, float), -np.asarray(x, float)])
+
+
+def _heading_view(psi: np.ndarray, length: float) -> np.ndarray:
+    # a unit vector along psi (cos psi north, sin psi east) in view coordinates
+    return length * np.column_stack([np.sin(psi), -np.cos(psi)])
+
+
+DESCRIPTION = """# sttlog analysis
+
+**Map (north up).** The map is the horizontal plane of the paper's frame: **north up, east
+right**, metres from the log's origin. Headings are clockwise from north.
+
+| colour | what |
+| --- | --- |
+| light grey | the **flown** track; white: the vehicle and its heading now |
+| yellow | mission **waypoints** |
+| orange | the **fast** planner's path of each leg (bang-bang surface) |
+| green | the **optimal** path (rigorous; the fast one where it failed) |
+| purple | the **Dubins** path (a_beta = 0, as if banking to turn) |
+| blue | **wind**: leg mean at its midpoint; measured at the vehicle (10 s drift) |
+
+Each leg's planned paths start at the flown state at the waypoint passage; their dots
+move over the leg's time so that flown and planned positions can be compared at the same
+instant. Time lost = flown time - optimal time (legs.json).
+
+**Plots.** `delta_r`: side-force surface deflection (rad). `psi_dot`: measured yaw rate vs
+a_psi * delta_r (rad/s, eq. 17). `beta`: sideslip from the air-relative velocity vs
+a_beta * delta_r (rad, eq. 18).
+"""
+
+
+def blueprint() -> rrb.Blueprint:
+    """Map on the left; the three signal plots and the description on the right."""
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial2DView(origin="world", name="Map (north up, east right)"),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="signals/delta_r", name="delta_r (rad)"),
+                rrb.TimeSeriesView(origin="signals/psi_dot", name="psi_dot (rad/s)"),
+                rrb.TimeSeriesView(origin="signals/beta", name="beta (rad)"),
+                rrb.TextDocumentView(origin="description", name="What you see"),
+            ),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=True,
+    )
+
+
+def _times(t: np.ndarray) -> list[rr.TimeColumn]:
+    return [rr.TimeColumn(TIMELINE, duration=t)]
+
+
+def _log_static(rec: rr.RecordingStream, waypoints: np.ndarray, legs: Sequence[Leg]) -> None:
+    rec.log("description", rr.TextDocument(DESCRIPTION, media_type=rr.MediaType.MARKDOWN),
+            static=True)
+    wp = np.asarray(waypoints, dtype=float).reshape(-1, 2)
+    if len(wp):
+        rec.log("world/waypoints", rr.Points2D(
+            to_view(wp[:, 0], wp[:, 1]), radii=4.0, colors=COLORS["waypoints"],
+            labels=[f"WP{i}" for i in range(len(wp))], show_labels=True), static=True)
+    if legs:
+        mid = np.array([[(lg.start[0] + lg.end[0]) / 2, (lg.start[1] + lg.end[1]) / 2]
+                        for lg in legs])
+        w = np.array([lg.wind for lg in legs]) * _WIND_ARROW_S
+        rec.log("world/wind", rr.Arrows2D(
+            origins=to_view(mid[:, 0], mid[:, 1]), vectors=to_view(w[:, 0], w[:, 1]),
+            colors=COLORS["wind"], labels=[f"leg {lg.index} wind" for lg in legs]),
+            static=True)
+
+
+def _log_flown(rec: rr.RecordingStream, log: FlightLog) -> None:
+    tab = log.table
+    t = tab["t"].to_numpy(float)
+    x, y, psi = (tab[c].to_numpy(float) for c in ("x", "y", "psi"))
+    ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(t)
+    xy = to_view(x[ok], y[ok])
+    rec.log("world/flown", rr.LineStrips2D([xy], colors=COLORS["flown"], radii=0.6,
+                                           labels=["flown"]), static=True)
+    rec.log("world/flown/vehicle", rr.Points2D.from_fields(colors=COLORS["vehicle"],
+                                                           radii=3.0), static=True)
+    rec.send_columns("world/flown/vehicle", indexes=_times(t[ok]),
+                     columns=rr.Points2D.columns(positions=xy))
+    okh = ok & np.isfinite(psi)
+    rec.log("world/flown/heading", rr.Arrows2D.from_fields(colors=COLORS["vehicle"]),
+            static=True)
+    rec.send_columns(
+        "world/flown/heading", indexes=_times(t[okh]),
+        columns=rr.Arrows2D.columns(origins=to_view(x[okh], y[okh]),
+                                    vectors=_heading_view(psi[okh], 30.0)))
+    wx, wy = tab["wx"].to_numpy(float), tab["wy"].to_numpy(float)
+    okw = ok & np.isfinite(wx) & np.isfinite(wy)
+    if okw.any():
+        rec.log("world/flown/wind", rr.Arrows2D.from_fields(colors=COLORS["wind"]),
+                static=True)
+        rec.send_columns(
+            "world/flown/wind", indexes=_times(t[okw]),
+            columns=rr.Arrows2D.columns(
+                origins=to_view(x[okw], y[okw]),
+                vectors=to_view(wx[okw] * _WIND_ARROW_S, wy[okw] * _WIND_ARROW_S)))
+
+
+def _log_plan(rec: rr.RecordingStream, path: str, plan, t0: float, color, label: str,
+              rate_hz: float) -> None:
+    if plan is None or not plan.converged or plan.time_s <= 0.0:
+        return
+    s = plan.sample(rate_hz=rate_hz)
+    xy = to_view(s["x"].to_numpy(), s["y"].to_numpy())
+    rec.log(path, rr.LineStrips2D([xy], colors=color, radii=0.8, labels=[label]), static=True)
+    rec.log(f"{path}/vehicle", rr.Points2D.from_fields(colors=color, radii=2.5), static=True)
+    rec.send_columns(f"{path}/vehicle", indexes=_times(t0 + s["t"].to_numpy()),
+                     columns=rr.Points2D.columns(positions=xy))
+
+
+def _log_legs(rec: rr.RecordingStream, results: Sequence[LegResult], rate_hz: float) -> None:
+    for r in results:
+        i, t0 = r.leg.index, r.leg.t_start
+        _log_plan(rec, f"world/legs/{i}/fast", r.fast, t0, COLORS["fast"],
+                  f"leg {i} fast {r.fast.path_type} {r.fast.time_s:.2f} s", rate_hz)
+        opt = r.optimal
+        _log_plan(rec, f"world/legs/{i}/optimal", opt, t0, COLORS["optimal"],
+                  f"leg {i} optimal ({r.optimal_source}) {opt.time_s:.2f} s", rate_hz)
+        if r.dubins is not None:
+            _log_plan(rec, f"world/legs/{i}/dubins", r.dubins, t0, COLORS["dubins"],
+                      f"leg {i} Dubins {r.dubins.time_s:.2f} s", rate_hz)
+
+
+def _series(rec: rr.RecordingStream, path: str, t: np.ndarray, v: np.ndarray, name: str,
+            color) -> None:
+    ok = np.isfinite(v) & np.isfinite(t)
+    if not ok.any():
+        return
+    rec.log(path, rr.SeriesLines(colors=color, names=name), static=True)
+    rec.send_columns(path, indexes=_times(t[ok]), columns=rr.Scalars.columns(scalars=v[ok]))
+
+
+def _log_signals(rec: rr.RecordingStream, log: FlightLog, ident) -> None:
+    tab = log.table
+    t = tab["t"].to_numpy(float)
+    _series(rec, "signals/delta_r", t, tab["delta_r"].to_numpy(float), "delta_r",
+            COLORS["fast"])
+    reg = build_regressors(tab)
+    delta_eff = reg.delta_r
+    if ident is not None and ident.data is not None:
+        delta_eff = ident.data.delta_eff
+    _series(rec, "signals/psi_dot/measured", reg.t, reg.psi_dot, "measured", COLORS["flown"])
+    if reg.beta is not None:
+        _series(rec, "signals/beta/measured", reg.t, reg.beta, "measured", COLORS["flown"])
+    if ident is None:
+        return
+    trim = ident.trim or {}
+    _series(rec, "signals/psi_dot/predicted", reg.t,
+            ident.a_psi.value * delta_eff + (trim.get("psi_dot") or 0.0),
+            "a_psi * delta_r", COLORS["optimal"])
+    if ident.a_beta is not None and reg.beta is not None:
+        _series(rec, "signals/beta/predicted", reg.t,
+                ident.a_beta.value * delta_eff + (trim.get("beta") or 0.0),
+                "a_beta * delta_r", COLORS["optimal"])
+
+
+def build_recording(
+    log: FlightLog,
+    results: Sequence[LegResult],
+    ident=None,
+    *,
+    recording_id: str | None = None,
+    plan_rate_hz: float = 10.0,
+    waypoints: np.ndarray | None = None,
+) -> rr.RecordingStream:
+    """A RecordingStream holding the whole analysis (nothing is sent until a sink is set).
+
+    Use :func:`save_recording`, or ``rec.spawn()`` / ``rec.connect_grpc(url)`` afterwards.
+    """
+    rec = rr.RecordingStream("sttlog", recording_id=recording_id)
+    return _fill(rec, log, results, ident, plan_rate_hz, waypoints)
+
+
+def _fill(rec: rr.RecordingStream, log: FlightLog, results: Sequence[LegResult], ident,
+          plan_rate_hz: float, waypoints: np.ndarray | None = None) -> rr.RecordingStream:
+    _log_static(rec, log.waypoints if waypoints is None else waypoints,
+                [r.leg for r in results])
+    _log_flown(rec, log)
+    _log_legs(rec, results, plan_rate_hz)
+    _log_signals(rec, log, ident)
+    return rec
+
+
+def save_recording(
+    path: str | os.PathLike[str],
+    log: FlightLog,
+    results: Sequence[LegResult],
+    ident=None,
+    *,
+    recording_id: str | None = None,
+    spawn: bool = False,
+    connect: str | None = None,
+    waypoints: np.ndarray | None = None,
+) -> Path:
+    """Write the analysis to an .rrd file atomically (temporary file, then rename).
+
+    With ``spawn`` a viewer is started as well, with ``connect`` (a Rerun gRPC URL such as
+    rerun+http://127.0.0.1:9876/proxy) the data also streams to a running viewer.
+    """
+    target = Path(path)
+    tmp = target.with_name(f".{target.name}.tmp")
+    rec = rr.RecordingStream("sttlog", recording_id=recording_id)
+    sinks: list = [rr.FileSink(str(tmp))]
+    if spawn:
+        rec.spawn(connect=False)  # start a viewer; the GrpcSink below streams to it
+        sinks.append(rr.GrpcSink())
+    if connect:
+        sinks.append(rr.GrpcSink(connect))
+    rec.set_sinks(*sinks, default_blueprint=blueprint())
+    try:
+        _fill(rec, log, results, ident, 10.0, waypoints)
+        rec.flush()
+        rec.disconnect()
+        os.replace(tmp, target)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return target
