@@ -304,11 +304,12 @@ def identify(
             warnings.append(f"wind {w:.1f} m/s is near the airspeed {V:.1f} m/s (over 70%)")
     absd = np.abs(reg.delta_r[valid])
     peak = float(absd.max())
-    sat = float(np.mean(absd >= 0.98 * peak)) if peak > 0 else 0.0
+    level = float(np.percentile(absd, DELTA_MAX_PERCENTILE))
+    sat = float(np.mean(absd >= level - 3.0 * sigma)) if level > 0 else 0.0
     if sat > 0.05:
         warnings.append(
-            f"saturation: |delta_r| is within 2% of its peak {peak:.3g} rad on {100 * sat:.0f}% "
-            "of samples; the surface is at its limit much of the time"
+            f"saturation: |delta_r| sits at its top level (~{level:.3g} rad, within 3 noise std) "
+            f"on {100 * sat:.0f}% of samples; the surface is at its limit much of the time"
         )
     if dmax_source != DELTA_MAX_OBSERVED and peak > 1.02 * dmax:
         warnings.append(

@@ -67,3 +67,15 @@ def test_low_excitation_is_warned_about():
     assert any("% of delta_max" in w for w in low)
     assert any("times their noise" in w for w in low)
     assert any(w.startswith("gaps") for w in ident.warnings)
+
+
+def test_saturation_is_warned_about_only_when_the_surface_sits_at_its_limit():
+    hard = identify(sim(1, excitation=2.0).flightlog())
+    assert any(w.startswith("saturation") for w in hard.warnings)
+    normal = identify(sim(1).flightlog())
+    assert not any(w.startswith("saturation") for w in normal.warnings)
+
+
+def test_deflections_beyond_a_given_delta_max_are_warned_about():
+    ident = identify(sim(1).flightlog(), delta_max=0.2)
+    assert any("beyond delta_max = 0.2 rad (argument)" in w for w in ident.warnings)
