@@ -69,7 +69,7 @@ def wxyz_to_xyzw(q: ArrayLike) -> F:
 
 def _unit(q: ArrayLike) -> F:
     a = np.asarray(q, dtype=float)
-    n = np.linalg.norm(a, axis=-1, keepdims=True)
+    n = np.sqrt(np.einsum("...i,...i->...", a, a))[..., None]
     with np.errstate(invalid="ignore", divide="ignore"):
         return a / n
 
@@ -98,10 +98,12 @@ def quaternion_yaw(q_xyzw: ArrayLike) -> F:
 
     It is the direction of the body x axis projected on the world horizontal plane, so it is
     right for any roll and any pitch short of +-90 deg. Measured from world x toward world y:
-    counter-clockwise from east in ENU, clockwise from north in NED.
+    counter-clockwise from east in ENU, clockwise from north in NED. Written with
+    w^2 + x^2 - y^2 - z^2 for R00 it needs no normalisation (both arguments scale by |q|^2).
     """
-    x, y, z, w = np.moveaxis(_unit(q_xyzw), -1, 0)
-    return np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
+    a = np.asarray(q_xyzw, dtype=float)
+    x, y, z, w = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    return np.arctan2(2 * (x * y + w * z), w * w + x * x - y * y - z * z)
 
 
 def quaternion_from_euler(yaw: ArrayLike, pitch: ArrayLike = 0.0, roll: ArrayLike = 0.0) -> F:
@@ -119,14 +121,33 @@ def quaternion_from_euler(yaw: ArrayLike, pitch: ArrayLike = 0.0, roll: ArrayLik
     )
 
 
+def _rotate(q_xyzw: ArrayLike, v: ArrayLike, inverse: bool) -> F:
+    """v' = v + w t + q_v x t with t = 2 q_v x v (unit q); the inverse uses the conjugate."""
+    q = _unit(q_xyzw)
+    a = np.asarray(v, dtype=float)
+    qx, qy, qz, qw = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    if inverse:
+        qx, qy, qz = -qx, -qy, -qz
+    vx, vy, vz = a[..., 0], a[..., 1], a[..., 2]
+    tx = 2 * (qy * vz - qz * vy)
+    ty = 2 * (qz * vx - qx * vz)
+    tz = 2 * (qx * vy - qy * vx)
+    return np.stack(
+        [vx + qw * tx + (qy * tz - qz * ty),
+         vy + qw * ty + (qz * tx - qx * tz),
+         vz + qw * tz + (qx * ty - qy * tx)],
+        axis=-1,
+    )
+
+
 def body_to_world(q_xyzw: ArrayLike, v_body: ArrayLike) -> F:
     """Rotate body-frame vectors (..., 3) into the world frame by body -> world quaternions."""
-    return np.einsum("...ij,...j->...i", rotation_matrix(q_xyzw), np.asarray(v_body, dtype=float))
+    return _rotate(q_xyzw, v_body, inverse=False)
 
 
 def world_to_body(q_xyzw: ArrayLike, v_world: ArrayLike) -> F:
     """Rotate world-frame vectors (..., 3) into the body frame (inverse of body_to_world)."""
-    return np.einsum("...ji,...j->...i", rotation_matrix(q_xyzw), np.asarray(v_world, dtype=float))
+    return _rotate(q_xyzw, v_world, inverse=True)
 
 
 def psi_from_enu_quaternion(q_xyzw: ArrayLike) -> F:

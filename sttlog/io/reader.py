@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import warnings
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -52,24 +53,28 @@ def decode_topics(
     schemas = {t: summary.schema_of(t) for t in requests}
     per_topic: dict[str, list[TopicColumns]] = {t: [] for t in requests}
     notes: list[str] = []
-    for f in summary.files:
+    for i, f in enumerate(summary.files):
+        expected = summary.file_counts[i] if summary.file_counts else {}
         got: dict[str, TopicColumns] = {}
         if engine == "rerun":
             try:
                 got = rerun_mcap.decode(f, requests, schemas)
             except rerun_mcap.EngineError as err:
                 notes.append(f"{f.name}: the Rust reader failed ({err}); decoded with mcap_ros2")
-        todo = {t: r for t, r in requests.items() if t not in got}
-        if engine == "rerun" and got:
-            # topics the Rust reader returned nothing for: retry those with mcap_ros2
-            expected = {c.topic for c in summary.channels if c.count > 0}
-            todo = {t: r for t, r in todo.items() if t in expected}
+        # topics the Rust reader returned fewer messages of than the file holds (a type it
+        # cannot reflect, chunks without message indexes, ...): decode those with mcap_ros2
+        if engine == "rerun":
+            todo = {t: r for t, r in requests.items()
+                    if (len(got[t]) if t in got else 0) < expected.get(t, 0)}
+        else:
+            todo = dict(requests)
         if todo:
             more, warns = ros2_decode.decode(f, todo, schemas)
             notes.extend(warns)
-            if engine == "rerun" and got:
-                notes.extend(f"{t}: not decodable by the Rust reader; decoded with mcap_ros2"
-                             for t in more)
+            if engine == "rerun":
+                notes.extend(f"{f.name} {t}: the Rust reader returned "
+                             f"{len(got[t]) if t in got else 0} of {expected.get(t, 0)} "
+                             "messages; decoded with mcap_ros2" for t in more)
             got.update(more)
         for t, cols in got.items():
             per_topic[t].append(cols)
@@ -84,7 +89,7 @@ def _clock_offsets(sigs: dict[str, RoleSignal]) -> tuple[dict[str, np.ndarray], 
     offset = 0
     if px4:
         d = np.concatenate([s.log_ns.astype(np.int64) - s.t_ns for s in px4])
-        offset = int(np.median(d))
+        offset = int(np.sort(d)[len(d) // 2])  # integer median: ns survive at 1.7e18
         notes.append(f"px4 timestamps mapped onto log time: + {offset / 1e9:.6f} s "
                      "(median log time - timestamp_sample over the px4 topics)")
     return {r: (s.t_ns + offset if s.clock == "px4" else s.t_ns) for r, s in sigs.items()}, notes
@@ -149,6 +154,7 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
     decoded, dec_notes = decode_topics(summary, requests, engine)
 
     sigs: dict[str, RoleSignal] = {}
+    converted: dict[tuple[str, int], RoleSignal] = {}  # Odometry as pose and velocity: once
     for role, ch in choices.items():
         cols = decoded.get(ch.topic)
         if cols is None or len(cols) == 0:
@@ -158,7 +164,12 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
                                              else ""))
             warn.append(f"{role} topic {ch.topic} has no messages: ignored")
             continue
-        sigs[role] = ADAPTERS[(role, ch.schema)].convert(cols, cfg, role)
+        adapter = ADAPTERS[(role, ch.schema)]
+        key = (ch.topic, id(adapter))
+        if key in converted:
+            sigs[role] = replace(converted[key], role=role)
+        else:
+            sigs[role] = converted[key] = adapter.convert(cols, cfg, role)
 
     wp_sig = sigs.pop("waypoints", None)
     t_abs, clock_notes = _clock_offsets(sigs)

@@ -9,13 +9,15 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.reader import make_reader
+from mcap.reader import NonSeekingReader, make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from sttlog.io.columns import Column, FieldRequest, Ragged, TopicColumns, join_parts
+from sttlog.io.source import ends_with_magic
 
 ENGINE = "mcap_ros2"
 
@@ -89,10 +91,13 @@ def decode(
     found_schema: dict[str, str] = {}
     warnings: list[str] = []
     with open(path, "rb") as fh:
-        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        factories = [DecoderFactory()]
+        # a file cut short has no summary to seek with: read it front to back
+        reader = (make_reader(fh, decoder_factories=factories) if ends_with_magic(Path(path))
+                  else NonSeekingReader(fh, decoder_factories=factories))
         try:
             for schema, channel, message, ros in reader.iter_decoded_messages(
-                topics=list(requests), log_time_order=True
+                topics=list(requests), log_time_order=False  # sorted by join_parts
             ):
                 t = channel.topic
                 found_schema[t] = schema.name if schema is not None else ""

@@ -1,7 +1,7 @@
 """What a log holds (topics, types, counts, rates, time span), from its MCAP summary.
 
-Uses the ``mcap`` package's summary section; a file without one (cut short, or written
-without a summary) is scanned by the Rust reader instead, and the summary says so.
+Uses the ``mcap`` package: the summary section where there is one; a file without (cut
+short, or written without a summary) is scanned record by record, and the summary says so.
 """
 
 from __future__ import annotations
@@ -11,10 +11,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mcap.exceptions import McapError
-from mcap.reader import make_reader
+from mcap.reader import breakup_chunk, make_reader
+from mcap.records import Channel, Chunk, Message, Schema
+from mcap.stream_reader import StreamReader
 
 from sttlog.errors import LogError
-from sttlog.io import rerun_mcap
 from sttlog.io.source import ends_with_magic, resolve_files
 
 
@@ -42,6 +43,7 @@ class LogSummary:
     compression: tuple[str, ...]
     truncated: tuple[Path, ...]
     notes: tuple[str, ...]
+    file_counts: tuple[dict[str, int], ...] = ()
 
     @property
     def duration(self) -> float:
@@ -87,19 +89,59 @@ def _one(path: Path) -> _FileSummary:
         comp = {ci.compression or "none" for ci in summary.chunk_indexes}
         return _FileSummary(chans, st.message_start_time, st.message_end_time, comp, None,
                             truncated)
-    try:
-        info = rerun_mcap.file_info(path)
-    except rerun_mcap.EngineError as err:
-        raise LogError(f"{path}: cannot read the MCAP file: {err}") from err
-    chans = {}
-    for c in info.channels:
-        prev = chans.get(c.topic, ("", 0))
-        chans[c.topic] = (c.schema, prev[1] + c.count)
-    why = "cut short (no summary, no end magic)" if truncated else "written without a summary"
+    chans, start, end, comp, complete = _scan(path)
+    why = "cut short (no summary, no end magic)" if truncated or not complete \
+        else "written without a summary"
     note = (f"{path.name}: {why}; scanned front to back, counting the complete messages "
             f"({sum(n for _, n in chans.values())})")
-    return _FileSummary(chans, info.start_ns, info.end_ns, set(info.compression) or {"none"},
-                        note, truncated)
+    return _FileSummary(chans, start, end, comp or {"none"}, note, truncated or not complete)
+
+
+def _scan(path: Path) -> tuple[dict[str, tuple[str, int]], int, int, set[str], bool]:
+    """Count messages per topic by reading every record (no summary needed, no decoding).
+
+    Returns (topic -> (type, count), first and last log time ns, chunk compressions, whether
+    the scan reached the end of the file cleanly).
+    """
+    schemas: dict[int, str] = {}
+    topic_of: dict[int, str] = {}
+    counts: dict[int, int] = {}
+    comp: set[str] = set()
+    start, end = 2**63 - 1, 0
+    complete = True
+
+    def take(rec: object) -> None:
+        nonlocal start, end
+        if isinstance(rec, Message):
+            counts[rec.channel_id] = counts.get(rec.channel_id, 0) + 1
+            start, end = min(start, rec.log_time), max(end, rec.log_time)
+        elif isinstance(rec, Schema):
+            schemas[rec.id] = rec.name
+        elif isinstance(rec, Channel):
+            topic_of[rec.id] = rec.topic
+            schemas.setdefault(-rec.id - 1, "")
+            counts.setdefault(rec.id, 0)
+            chan_schema[rec.id] = rec.schema_id
+
+    chan_schema: dict[int, int] = {}
+    with open(path, "rb") as fh:
+        try:
+            for rec in StreamReader(fh, emit_chunks=True).records:
+                if isinstance(rec, Chunk):
+                    comp.add(rec.compression or "none")
+                    for inner in breakup_chunk(rec):
+                        take(inner)
+                else:
+                    take(rec)
+        except Exception:  # cut short or corrupt tail: keep what was complete
+            complete = False
+    out: dict[str, tuple[str, int]] = {}
+    for cid, topic in topic_of.items():
+        prev = out.get(topic, ("", 0))
+        out[topic] = (schemas.get(chan_schema.get(cid, -1), ""), prev[1] + counts.get(cid, 0))
+    if end == 0:
+        start = 0
+    return out, start, end, comp, complete
 
 
 def summarize(path: str | os.PathLike[str]) -> LogSummary:
@@ -126,4 +168,5 @@ def summarize(path: str | os.PathLike[str]) -> LogSummary:
         compression=tuple(sorted(set().union(*(p.compression for p in parts)))),
         truncated=tuple(f for f, p in zip(files, parts, strict=True) if p.truncated),
         notes=tuple(p.note for p in parts if p.note),
+        file_counts=tuple({t: n for t, (_, n) in p.channels.items()} for p in parts),
     )
