@@ -326,7 +326,68 @@ def sat_switch(sigma: int, psi: float, lpsi: float, lx: float, ly: float, v: flo
     if abs(t) <= lim and abs(t) < abs(best):
         best = t
         nxt = -sigma
+    # (3) jump to an interior minimum of H that becomes lower than H at the bound
+    t = _interior_jump(sigma, psi, lpsi, lx, ly, v, ap, ab, dm, direction,
+                       min(abs(best), lim))
+    if abs(t) < abs(best):
+        best = t
+        nxt = UNSAT
     return best, nxt
+
+
+@_jit
+def _interior_gap(sigma: int, t: float, psi: float, lpsi: float, lx: float, ly: float,
+                  v: float, ap: float, ab: float, dm: float) -> float:
+    """H(sigma dm) - H(delta_bar) at signed time t on the saturated arc sigma (eq. 27 with
+    the wind terms cancelled); -1 where no interior stationary minimum exists."""
+    lam, phi = costate_polar(lx, ly)
+    om = ap * sigma * dm
+    p1 = psi + om * t
+    half = 0.5 * om * t
+    l1 = lpsi - 2.0 * v * lam / om * math.sin(psi + ab * sigma * dm + half - phi) * math.sin(half)
+    ok, db = delta_bar(p1, l1, lx, ly, v, ap, ab)
+    if not ok or not abs(db) < dm:
+        return -1.0
+    hs = -v * lam * math.cos(p1 + ab * sigma * dm - phi) + l1 * ap * sigma * dm
+    hb = -v * lam * math.cos(p1 + ab * db - phi) + l1 * ap * db
+    return hs - hb
+
+
+@_jit
+def _interior_jump(sigma: int, psi: float, lpsi: float, lx: float, ly: float, v: float,
+                   ap: float, ab: float, dm: float, direction: int, lim: float) -> float:
+    """First signed time within |t| < lim where the interior stationary minimum of H
+    (eq. 33) becomes lower than H at the bound sigma dm, or inf.
+
+    Not in the paper (its step 3 takes delta_bar whenever |P| <= 1): with
+    |psi - phi| > pi/2 - |a_beta| delta_max, H is not convex in delta_r and the minimum can
+    jump from the bound to the interior. No closed form: sampled at 1/64 of a turn and
+    refined by bisection on the sign change of _interior_gap.
+    """
+    if not lim > _EPS_T or not math.isfinite(lim):
+        return math.inf
+    step = 2.0 * math.pi / (64.0 * abs(ap) * dm)
+    n = min(int(lim / step) + 1, 100000)
+    h = lim / n
+    ta = _EPS_T
+    ga = _interior_gap(sigma, direction * ta, psi, lpsi, lx, ly, v, ap, ab, dm)
+    for i in range(1, n + 1):
+        tb = i * h
+        gb = _interior_gap(sigma, direction * tb, psi, lpsi, lx, ly, v, ap, ab, dm)
+        if ga <= 0.0 and gb > 1e-13:
+            lo, hi = ta, tb
+            for _ in range(80):
+                mid = 0.5 * (lo + hi)
+                if _interior_gap(sigma, direction * mid, psi, lpsi, lx, ly, v, ap, ab,
+                                 dm) > 0.0:
+                    hi = mid
+                else:
+                    lo = mid
+                if hi - lo <= 1e-13 * (1.0 + hi):
+                    break
+            return direction * hi
+        ta, ga = tb, gb
+    return math.inf
 
 
 @_jit
@@ -388,7 +449,59 @@ def unsat_switch(psi: float, lpsi: float, lx: float, ly: float, v: float, ap: fl
         if direction * t > _EPS_T and abs(t) <= lim and abs(t) < abs(best):
             best = t
             nxt = _SELECT
+    # a bound becoming lower than the interior minimum (the reverse of _interior_jump)
+    t = _bound_jump(psi, lpsi, lx, ly, v, ap, ab, dm, direction, min(abs(best), lim))
+    if abs(t) < abs(best):
+        best = t
+        nxt = _SELECT
     return best, nxt
+
+
+@_jit
+def _bound_gap(t: float, psi: float, lpsi: float, lx: float, ly: float, v: float,
+               ap: float, ab: float, dm: float) -> float:
+    """H(delta_bar) - min H(+-dm) at signed time t on the unsaturated arc (wind cancels)."""
+    lam, phi = costate_polar(lx, ly)
+    _x, _y, p1, l1 = unsat_state(t, 0.0, 0.0, psi, lpsi, lx, ly, v, ap, ab, 0.0, 0.0)
+    ok, db = delta_bar(p1, l1, lx, ly, v, ap, ab)
+    if not ok:
+        return 1.0
+    db = max(-dm, min(dm, db))
+    hb = -v * lam * math.cos(p1 + ab * db - phi) + l1 * ap * db
+    hu = -v * lam * math.cos(p1 + ab * dm - phi) + l1 * ap * dm
+    hl = -v * lam * math.cos(p1 - ab * dm - phi) - l1 * ap * dm
+    return hb - min(hu, hl)
+
+
+@_jit
+def _bound_jump(psi: float, lpsi: float, lx: float, ly: float, v: float, ap: float,
+                ab: float, dm: float, direction: int, lim: float) -> float:
+    """First signed time within |t| < lim where a bound gives a lower H than the interior
+    minimum followed by the unsaturated arc (a jump off the arc; not in the paper), or inf.
+    Sampled at 1/64 of a turn and refined by bisection, as ``_interior_jump``."""
+    if not lim > _EPS_T or not math.isfinite(lim):
+        return math.inf
+    step = 2.0 * math.pi / (64.0 * abs(ap) * dm)
+    n = min(int(lim / step) + 1, 100000)
+    h = lim / n
+    ta = _EPS_T
+    ga = _bound_gap(direction * ta, psi, lpsi, lx, ly, v, ap, ab, dm)
+    for i in range(1, n + 1):
+        tb = i * h
+        gb = _bound_gap(direction * tb, psi, lpsi, lx, ly, v, ap, ab, dm)
+        if ga <= 0.0 and gb > 1e-13:
+            lo, hi = ta, tb
+            for _ in range(80):
+                mid = 0.5 * (lo + hi)
+                if _bound_gap(direction * mid, psi, lpsi, lx, ly, v, ap, ab, dm) > 0.0:
+                    hi = mid
+                else:
+                    lo = mid
+                if hi - lo <= 1e-13 * (1.0 + hi):
+                    break
+            return direction * hi
+        ta, ga = tb, gb
+    return math.inf
 
 
 # ----------------------------------------------------------------------------------------

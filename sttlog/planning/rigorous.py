@@ -247,18 +247,30 @@ def _pieces_turnpike(pb: Problem, z: NDArray[np.float64]) -> NDArray[np.float64]
     return np.array(rows, dtype=float)
 
 
-def _unsat_inside_bounds(pieces: NDArray[np.float64], z: NDArray[np.float64],
-                         pb: Problem) -> bool:
-    """Check the minimum principle inside the linked unsaturated arcs: |delta_bar| <= max."""
+def _obeys_minimum_principle(pieces: NDArray[np.float64], z: NDArray[np.float64],
+                             pb: Problem, n_per_arc: int = 9) -> bool:
+    """Sample every arc and check that its control minimises H over the bounds (up to
+    1e-9) and that delta_bar stays inside the bounds on unsaturated arcs. This guards the
+    two-sided form, whose link only matches the ends of the unsaturated arc."""
     p = pb.prob
-    dm = p[11]
+    v, ap, ab, dm, wx, wy = p[8], p[9], p[10], p[11], p[6], p[7]
+    lx, ly = z[0], z[1]
     for row in pieces:
-        if int(row[0]) != arcs.UNSAT or row[2] <= 0.0:
-            continue
-        for tr in np.linspace(0.0, row[2], 17):
-            d = arcs.unsat_sample(tr, row[2], row[3], row[4], row[5], row[6], row[7], row[8],
-                                  z[0], z[1], p[8], p[9], p[10], p[6], p[7])[4]
-            if abs(d) > dm * (1.0 + 1e-6) + 1e-9:
+        kind, dur = int(row[0]), row[2]
+        for tr in np.linspace(0.0, dur, n_per_arc):
+            if kind == arcs.UNSAT:
+                _x, _y, psi, lp, d = arcs.unsat_sample(tr, dur, row[3], row[4], row[5], row[6],
+                                                       row[7], row[8], lx, ly, v, ap, ab, wx, wy)
+                if abs(d) > dm * (1.0 + 1e-6) + 1e-9:
+                    return False
+                d = max(-dm, min(dm, d))
+            else:
+                _x, _y, psi, lp = arcs.sat_state(kind, tr, *row[3:7], lx, ly, v, ap, ab, dm,
+                                                 wx, wy)
+                d = kind * dm
+            h = arcs.hamiltonian(psi, lp, d, lx, ly, v, ap, ab, wx, wy)
+            _k, dbest = arcs.select_control(psi, lp, lx, ly, v, ap, ab, dm, wx, wy, True)
+            if h > arcs.hamiltonian(psi, lp, dbest, lx, ly, v, ap, ab, wx, wy) + 1e-9:
                 return False
     return True
 
@@ -269,12 +281,9 @@ def _solve_guess(pb: Problem, g: Guess) -> tuple[_Solution | None, str]:
     if not res.ok:
         return None, f"{g.label}: {res.message}"
     z = res.z
-    if g.form == "turnpike":
-        pieces = _pieces_turnpike(pb, z)
-        if not _unsat_inside_bounds(pieces, z, pb):
-            return None, f"{g.label}: the linked unsaturated arc leaves the control bounds"
-    else:
-        pieces = _pieces_single(pb, z)
+    pieces = _pieces_turnpike(pb, z) if g.form == "turnpike" else _pieces_single(pb, z)
+    if not _obeys_minimum_principle(pieces, z, pb):
+        return None, f"{g.label}: the control violates the minimum principle on an arc"
     t_end = float(pieces[-1, 1] + pieces[-1, 2])
     return _Solution(t_end, z, pieces, float(np.max(np.abs(res.r))), g.form), ""
 
