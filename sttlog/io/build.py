@@ -51,7 +51,8 @@ def resample(t_src: np.ndarray, cols: dict[str, np.ndarray], grid: np.ndarray,
     with np.errstate(invalid="ignore", divide="ignore"):
         w = np.where(span > 0, (grid - t_lo) / np.where(span > 0, span, 1.0), 0.0)
     tol = 1e-9
-    ok = (grid >= ts[0] - tol) & (grid <= ts[-1] + tol) & (span <= max_gap)
+    exact = np.abs(grid - t_lo) <= tol  # on a sample: valid whatever the next gap
+    ok = (grid >= ts[0] - tol) & (grid <= ts[-1] + tol) & ((span <= max_gap) | exact)
     out = {}
     for k, v in cols.items():
         s = np.asarray(v, dtype=float)[order][keep]
