@@ -4,7 +4,8 @@ A waypoint is *passed* at the closest approach while the vehicle is within the a
 radius of it; leg i runs from passage i to passage i + 1. Waypoints are taken in mission
 order; after the last one the search goes on from the first (a mission flown in laps), and
 stops when the next waypoint is never reached. A waypoint that is never reached while the
-next one is, is reported as missed and skipped.
+next one is, is reported as missed and skipped (a waypoint flown through on the way to
+another does not count as that one being missed).
 
 Frame: x north, y east (m), psi clockwise from north (rad), t in s of the FlightLog.
 """
@@ -109,9 +110,9 @@ def find_passages(
     while misses_in_a_row < n_wp:
         hit = _entries(dists[k], radius, row)
         nxt = (k + 1) % n_wp
-        hit_next = _entries(dists[nxt], radius, row)
-        if hit is None or (hit_next is not None and hit_next[0] < hit[0]):
-            if hit is None and hit_next is None:
+        if hit is None:
+            # never reached: missed if the vehicle goes on to the next one, else the end
+            if _entries(dists[nxt], radius, row) is None:
                 break
             missed.append(k)
             misses_in_a_row += 1
