@@ -273,7 +273,12 @@ def identify(
             a_beta = _coefficient(beta_fit, noise_var)
             warnings += _fit_warnings("a_beta", a_beta, beta_fit)
 
-    V = float(np.nanmedian(reg.airspeed))
+    fin_v = np.isfinite(reg.airspeed)
+    V = float(np.median(reg.airspeed[fin_v])) if fin_v.any() else math.nan
+    if not fin_v.any():
+        warnings.append(
+            "no airspeed and no ground velocity in the log: V and rho are unknown (null)"
+        )
     rho = V / (abs(a_psi.value) * dmax) if a_psi.value != 0.0 else math.inf
     beta_hat = -a_beta.value * dmax if a_beta is not None else None
 

@@ -156,7 +156,10 @@ def build_regressors(table: pd.DataFrame, *, use_r: bool = True) -> Regressors:
         with np.errstate(invalid="ignore"):
             beta = np.asarray(wrap_pi(np.arctan2(ay, ax) - psi), dtype=float)
         # The direction of a near-zero air velocity is noise: drop it.
-        beta = np.where(air > 0.2 * np.nanmedian(air), beta, np.nan)
+        fin = np.isfinite(air)
+        floor = 0.2 * float(np.median(air[fin])) if fin.any() else np.inf
+        with np.errstate(invalid="ignore"):
+            beta = np.where(air > floor, beta, np.nan)
 
     return Regressors(
         t=t,

@@ -79,3 +79,14 @@ def test_saturation_is_warned_about_only_when_the_surface_sits_at_its_limit():
 def test_deflections_beyond_a_given_delta_max_are_warned_about():
     ident = identify(sim(1).flightlog(), delta_max=0.2)
     assert any("beyond delta_max = 0.2 rad (argument)" in w for w in ident.warnings)
+
+
+def test_without_velocity_or_airspeed_a_psi_still_comes_and_v_is_unknown():
+    res = sim(1)
+    log = with_columns(res.flightlog(), vx=np.nan, vy=np.nan, airspeed=np.nan)
+    ident = identify(log)
+    assert ident.a_psi.value == pytest.approx(res.config.model.a_psi, rel=0.02)
+    assert ident.a_beta is None
+    js = ident.to_json()
+    assert js["airspeed"] is None and js["rho"] is None
+    assert any("V and rho are unknown" in w for w in ident.warnings)
