@@ -76,6 +76,16 @@ def test_table1_rigorous_column_without_a_hand_given_guess(goal, wind, expected)
     assert plan.time_s <= plan_fast(S0, goal, wind, M).time_s + 1e-6
 
 
+@pytest.mark.parametrize("case, paper_difference", [(0, 1.67e-4), (1, 8.65e-3), (2, 1.20e-2)])
+def test_table1_difference_column(case, paper_difference):
+    """Fast minus rigorous time, Table 1 (case 4 is left out: the paper's fast time there
+    is its implementation's bug). Case 1 needs the jumps between a bound and the interior
+    minimum of H; without them the extremal is the fast path itself."""
+    goal, wind, _t = TABLE1[case]
+    diff = plan_fast(S0, goal, wind, M).time_s - plan_rigorous(S0, goal, wind, M).time_s
+    assert diff == pytest.approx(paper_difference, rel=0.02)
+
+
 @pytest.mark.parametrize("goal, wind, expected", TABLE1)
 def test_independent_solve_ivp_check(goal, wind, expected):
     plan = plan_rigorous(S0, goal, wind, M)
