@@ -6,6 +6,7 @@ from __future__ import annotations
 from sttlog.cli import analyze as _analyze  # noqa: F401
 from sttlog.cli import bench as _bench  # noqa: F401
 from sttlog.cli import identify as _identify  # noqa: F401
+from sttlog.cli import logs as _logs  # noqa: F401
 from sttlog.cli import plan as _plan  # noqa: F401
 from sttlog.cli._app import app
 

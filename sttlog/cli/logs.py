@@ -1,0 +1,162 @@
+"""`sttlog info LOG`, `sttlog simulate --out FILE.mcap`, `sttlog bench ingest LOG`.
+
+Thin wrappers: each validates its options, calls one library function, prints the result.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from sttlog.cli._app import app, bench_app, reports_errors
+from sttlog.errors import InputError, LogError
+
+
+def _topic_opt(role: str) -> Any:
+    return typer.Option(f"--{role}-topic", help=f"Topic of the {role} role (overrides detection).")
+
+
+@app.command()
+@reports_errors
+def info(
+    log: Annotated[Path, typer.Argument(help=".mcap file or rosbag2 folder.")],
+    config: Annotated[Path | None, typer.Option("--config", help="TOML reader config.")] = None,
+    pose_topic: Annotated[str | None, _topic_opt("pose")] = None,
+    velocity_topic: Annotated[str | None, _topic_opt("velocity")] = None,
+    wind_topic: Annotated[str | None, _topic_opt("wind")] = None,
+    rudder_topic: Annotated[str | None, _topic_opt("rudder")] = None,
+    airspeed_topic: Annotated[str | None, _topic_opt("airspeed")] = None,
+    waypoints_topic: Annotated[str | None, _topic_opt("waypoints")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Topics, types, message counts and rates, detected roles and time span of a log."""
+    from sttlog.io.config import ReadConfig, load_config
+    from sttlog.io.roles import choose_roles, missing_role_message
+    from sttlog.io.summary import summarize
+
+    cfg = (load_config(config) if config else ReadConfig()).with_topics(
+        pose=pose_topic, velocity=velocity_topic, wind=wind_topic, rudder=rudder_topic,
+        airspeed=airspeed_topic, waypoints=waypoints_topic)
+    s = summarize(log)
+    problems: list[str] = []
+    try:
+        roles = choose_roles(s, ReadConfig(**{**cfg.__dict__, "required": ()}))
+    except LogError as err:
+        roles, problems = {}, [str(err)]
+    for role in cfg.required:
+        if role not in roles and not problems:
+            problems.append(missing_role_message(role, s))
+    doc = {
+        "log": str(log),
+        "files": [str(f) for f in s.files],
+        "compression": list(s.compression),
+        "start_unix_s": s.start_ns / 1e9,
+        "duration_s": s.duration,
+        "messages": s.message_count,
+        "topics": [{"topic": c.topic, "type": c.schema, "count": c.count, "rate_hz": c.rate_hz}
+                   for c in s.channels],
+        "roles": {r: {"topic": c.topic, "type": c.schema, "how": c.how}
+                  for r, c in roles.items()},
+        "problems": problems,
+        "notes": list(s.notes),
+    }
+    if as_json:
+        print(json.dumps(doc, indent=2))
+        return
+    print(f"log       {log}  ({len(s.files)} file{'s' if len(s.files) > 1 else ''}, "
+          f"{', '.join(s.compression)} chunks)")
+    print(f"span      {s.duration:.2f} s from unix {s.start_ns / 1e9:.3f}, "
+          f"{s.message_count} messages")
+    width = max([len(c.topic) for c in s.channels] + [5])
+    tw = max([len(c.schema) for c in s.channels] + [4])
+    print(f"\n{'topic':<{width}}  {'type':<{tw}}  {'count':>8}  {'rate Hz':>8}")
+    for c in s.channels:
+        rate = f"{c.rate_hz:8.2f}" if c.rate_hz else f"{'-':>8}"
+        print(f"{c.topic:<{width}}  {c.schema:<{tw}}  {c.count:>8}  {rate}")
+    print("\nroles")
+    from sttlog.io.config import ROLES
+
+    for r in ROLES:
+        c = roles.get(r)
+        print(f"  {r:<9} " + (f"{c.topic} ({c.schema}, {c.how})" if c else "-"))
+    for p in problems:
+        print(f"\nproblem: {p}")
+    for n in s.notes:
+        print(f"note: {n}")
+
+
+def _pair(text: str, name: str) -> tuple[float, float]:
+    try:
+        a, b = (float(v) for v in text.split(","))
+    except ValueError:
+        raise InputError(f"{name} must be two numbers 'A,B', got {text!r}") from None
+    return a, b
+
+
+@app.command()
+@reports_errors
+def simulate(
+    out: Annotated[Path, typer.Option("--out", help="Output .mcap (truth JSON beside it).")],
+    seed: Annotated[int, typer.Option(help="Random seed (gusts, excitation, noise).")] = 0,
+    duration: Annotated[float | None, typer.Option(
+        help="Flight length, s (the mission is flown cyclically); default: one pass of "
+             "the mission.")] = None,
+    lag: Annotated[float, typer.Option(help="Actuator lag time constant, s.")] = 0.08,
+    wind: Annotated[str, typer.Option(help="Constant wind 'WX,WY' (north, east), m/s.")] = "3,-2",
+    gust: Annotated[float, typer.Option(help="Gust standard deviation, m/s.")] = 0.3,
+    noise: Annotated[float, typer.Option(help="Sensor noise scale (1 = defaults, 0 = none).")]
+    = 1.0,
+    model: Annotated[str | None, typer.Option(
+        help="'V,A_PSI,A_BETA,DELTA_MAX' (m/s, 1/s, rad/rad, rad); default 18,1.2,-0.8,0.35."
+    )] = None,
+    rate: Annotated[float, typer.Option(help="Output rate of pose/deflection, Hz.")] = 50.0,
+    compression: Annotated[str, typer.Option(help="zstd, lz4 or none.")] = "zstd",
+    airspeed_topic: Annotated[bool, typer.Option(
+        "--airspeed-topic/--no-airspeed-topic", help="Write /airspeed (Float64).")] = True,
+) -> None:
+    """Simulate a skid-to-turn flight and write it as a ROS 2 MCAP bag plus truth JSON."""
+    from sttlog.model import VehicleModel
+    from sttlog.sim import DEFAULT_MODEL, NoiseConfig, SimConfig, truth_path, write_mcap
+    from sttlog.sim import simulate as run
+
+    if out.suffix != ".mcap":
+        raise InputError(f"--out must end in .mcap, got {out}")
+    if noise < 0:
+        raise InputError(f"--noise must be >= 0, got {noise}")
+    vm = DEFAULT_MODEL
+    if model is not None:
+        parts = model.split(",")
+        if len(parts) != 4:
+            raise InputError(f"--model must be 'V,A_PSI,A_BETA,DELTA_MAX', got {model!r}")
+        try:
+            vm = VehicleModel(*(float(p) for p in parts))
+        except ValueError:
+            raise InputError(f"--model values must be numbers, got {model!r}") from None
+    cfg = SimConfig(model=vm, seed=seed, duration=duration, lag_tau=lag,
+                    wind=_pair(wind, "--wind"), gust_std=gust,
+                    noise=NoiseConfig().scaled(noise), rate_hz=rate,
+                    sim_hz=max(200.0, rate), wind_rate_hz=min(10.0, rate))
+    res = run(cfg)
+    write_mcap(res, out, compression=compression, airspeed=airspeed_topic)
+    passes = len(res.passes)
+    print(f"wrote {out} ({out.stat().st_size / 1e6:.2f} MB, {res.truth.t[-1]:.1f} s, "
+          f"{passes} waypoint passes, max miss {max(p.distance for p in res.passes):.1f} m)")
+    print(f"wrote {truth_path(out)}")
+
+
+@bench_app.command("ingest")
+@reports_errors
+def bench_ingest(
+    log: Annotated[Path, typer.Argument(help=".mcap file or rosbag2 folder.")],
+    runs: Annotated[int, typer.Option(help="Runs of the FlightLog build (median).")] = 5,
+    baseline_runs: Annotated[int, typer.Option(help="Runs of plain mcap_ros2 decoding.")] = 3,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Messages/s of the whole FlightLog build vs plain mcap_ros2 decoding, and peak memory."""
+    from sttlog.io.bench import format_ingest_bench, run_ingest_bench
+
+    result = run_ingest_bench(log, runs=runs, baseline_runs=baseline_runs)
+    print(json.dumps(result, indent=2) if as_json else format_ingest_bench(result))

@@ -1,0 +1,126 @@
+"""Ingest benchmark: the whole FlightLog build vs plain mcap_ros2 decoding of the same log.
+
+Each side runs in its own Python process so that its peak memory (the process's maximum
+resident set size) is its own. Wall-clock times are medians over the runs. Never run by
+the test suite (timings are not asserted anywhere).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from sttlog.errors import InputError, LogError
+
+
+def _rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
+
+
+def _ours(path: str, runs: int) -> dict[str, Any]:
+    from sttlog.io import read_flightlog, summarize
+
+    summary = summarize(path)
+    before = _rss_mb()
+    times, n = [], 0
+    for _ in range(runs):
+        t = time.perf_counter()
+        log = read_flightlog(path)
+        times.append(time.perf_counter() - t)
+        n = log.meta["messages_decoded"]
+        del log
+    return {"seconds": times, "messages": n, "messages_in_log": summary.message_count,
+            "rss_before_mb": before, "peak_rss_mb": _rss_mb()}
+
+
+def _mcap_ros2(path: str, runs: int) -> dict[str, Any]:
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    from sttlog.io.source import resolve_files
+
+    files = resolve_files(path)
+    before = _rss_mb()
+    times, n = [], 0
+    for _ in range(runs):
+        t = time.perf_counter()
+        n = 0
+        for f in files:
+            with open(f, "rb") as fh:
+                reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+                for _msg in reader.iter_decoded_messages():
+                    n += 1
+        times.append(time.perf_counter() - t)
+    return {"seconds": times, "messages": n, "rss_before_mb": before, "peak_rss_mb": _rss_mb()}
+
+
+def _worker(mode: str, path: str, runs: int) -> dict[str, Any]:
+    cmd = [sys.executable, "-m", "sttlog.io.bench", mode, path, str(runs)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise LogError(f"bench worker {mode} failed: {proc.stderr.strip().splitlines()[-1:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def run_ingest_bench(path: str | os.PathLike[str], runs: int = 5,
+                     baseline_runs: int = 3) -> dict[str, Any]:
+    """Benchmark reading ``path``: ours (median of ``runs``) vs mcap_ros2 (``baseline_runs``).
+
+    Returns a JSON-ready dict: messages, median seconds, messages/s, ratio, peak memory.
+    """
+    if runs < 1 or baseline_runs < 1:
+        raise InputError("--runs and --baseline-runs must be >= 1")
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"{p}: no such file or folder")
+    ours = _worker("ours", str(p), runs)
+    base = _worker("mcap_ros2", str(p), baseline_runs)
+    t_ours = statistics.median(ours["seconds"])
+    t_base = statistics.median(base["seconds"])
+    rate_ours = ours["messages"] / t_ours
+    rate_base = base["messages"] / t_base
+    return {
+        "log": str(p),
+        "messages_in_log": ours["messages_in_log"],
+        "ours": {"what": "read_flightlog: summary, roles, Rust decode, frames, uniform table",
+                 "messages": ours["messages"], "runs": runs, "median_s": t_ours,
+                 "all_s": ours["seconds"], "messages_per_s": rate_ours,
+                 "peak_rss_mb": ours["peak_rss_mb"], "rss_after_import_mb": ours["rss_before_mb"]},
+        "mcap_ros2": {"what": "mcap + mcap_ros2 iter_decoded_messages over every message",
+                      "messages": base["messages"], "runs": baseline_runs, "median_s": t_base,
+                      "all_s": base["seconds"], "messages_per_s": rate_base,
+                      "peak_rss_mb": base["peak_rss_mb"],
+                      "rss_after_import_mb": base["rss_before_mb"]},
+        "speedup": rate_ours / rate_base,
+        "cpus": os.cpu_count(),
+        "load_average_1min": os.getloadavg()[0],
+    }
+
+
+def format_ingest_bench(r: dict[str, Any]) -> str:
+    """Human-readable lines of :func:`run_ingest_bench`'s result."""
+    o, b = r["ours"], r["mcap_ros2"]
+    return "\n".join([
+        f"log: {r['log']} ({r['messages_in_log']} messages)",
+        f"sttlog FlightLog build : {o['messages_per_s'] / 1e6:6.2f} M msg/s  "
+        f"(median {o['median_s']:.3f} s of {o['runs']}, {o['messages']} messages, "
+        f"peak RSS {o['peak_rss_mb']:.0f} MB, {o['rss_after_import_mb']:.0f} MB after import)",
+        f"mcap_ros2 decoding     : {b['messages_per_s'] / 1e6:6.3f} M msg/s  "
+        f"(median {b['median_s']:.3f} s of {b['runs']}, {b['messages']} messages, "
+        f"peak RSS {b['peak_rss_mb']:.0f} MB, {b['rss_after_import_mb']:.0f} MB after import)",
+        f"ratio                  : {r['speedup']:.1f}x   ({r['cpus']} CPUs, load "
+        f"{r['load_average_1min']:.2f})",
+    ])
+
+
+if __name__ == "__main__":  # worker: python -m sttlog.io.bench MODE LOG RUNS
+    mode, log_path, n_runs = sys.argv[1], sys.argv[2], int(sys.argv[3])
+    fn = {"ours": _ours, "mcap_ros2": _mcap_ros2}[mode]
+    print(json.dumps(fn(log_path, n_runs)))
