@@ -42,3 +42,20 @@ def bench(
                 print(f"{k}: {v}")
     else:
         raise InputError(f"--method must be fast or rigorous, got {method!r}")
+
+
+@bench_app.command("analyze")
+@reports_errors
+def bench_analyze(
+    log: Annotated[str, typer.Argument(help="Flight log (.mcap file or rosbag2 folder).")],
+    repeats: Annotated[int, typer.Option(help="Runs; the median of each stage is shown.")] = 3,
+    acceptance_radius: Annotated[float, typer.Option(help="m")] = 25.0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Time `sttlog analyze` end to end on LOG, split by stage (outputs to a temp folder)."""
+    from sttlog.analysis_bench import format_analyze_bench, run_analyze_bench
+
+    if repeats < 1:
+        raise InputError(f"--repeats must be >= 1, got {repeats}")
+    result = run_analyze_bench(log, repeats=repeats, acceptance_radius=acceptance_radius)
+    print(json.dumps(result) if as_json else format_analyze_bench(result))
