@@ -35,6 +35,10 @@ from sttlog.planning.rigorous_solve import TOL, Problem, newton
 
 KIND_NAME = {arcs.UNSAT: "unsaturated", arcs.UPPER: "upper", arcs.LOWER: "lower"}
 
+#: Largest |a_psi/a_beta| * 2 pi / (|a_psi| delta_max) (time constants of the unsaturated
+#: arc per turn) accepted.
+MAX_STIFFNESS = 5e3
+
 #: A found path is accepted as no worse than the fast one within this margin (s).
 FAST_MARGIN = 1e-6
 
@@ -255,13 +259,15 @@ def _obeys_minimum_principle(pieces: NDArray[np.float64], z: NDArray[np.float64]
     p = pb.prob
     v, ap, ab, dm, wx, wy = p[8], p[9], p[10], p[11], p[6], p[7]
     lx, ly = z[0], z[1]
+    # the link residual r_q = q_in - ... is solved to TOL (rad), and delta = -q/a_beta
+    d_tol = 1e-6 * dm + 10.0 * TOL / abs(ab)
     for row in pieces:
         kind, dur = int(row[0]), row[2]
         for tr in np.linspace(0.0, dur, n_per_arc):
             if kind == arcs.UNSAT:
                 _x, _y, psi, lp, d = arcs.unsat_sample(tr, dur, row[3], row[4], row[5], row[6],
                                                        row[7], row[8], lx, ly, v, ap, ab, wx, wy)
-                if abs(d) > dm * (1.0 + 1e-6) + 1e-9:
+                if abs(d) > dm + d_tol:
                     return False
                 d = max(-dm, min(dm, d))
             else:
@@ -370,9 +376,15 @@ def plan_rigorous(
         return _failure(s, g, w, model, "a_beta = 0: the problem is bang-bang/singular (the "
                         "unsaturated arc degenerates to the singular straight); the analytic "
                         "shooting of eqs. 38-54 needs a_beta != 0")
-    if abs(model.a_psi / model.a_beta) * 2.0 * math.pi / model.turn_rate > 1e4:
-        return _failure(s, g, w, model, "|a_psi/a_beta| is too large: the unsaturated arcs "
-                        "are too stiff for double precision (near the bang-bang limit)")
+    stiff = abs(model.a_psi / model.a_beta) * 2.0 * math.pi / model.turn_rate
+    if stiff > MAX_STIFFNESS:
+        # Measured on eq. 83 cases: 100 % converge at 3.6e3 (a_beta = -0.01 with the
+        # paper's other parameters), 91 % at 1.2e4 (the minimum-principle check then
+        # fails on rounding of delta = -q / a_beta).
+        return _failure(s, g, w, model, f"|a_psi/a_beta| is too large: {stiff:.3g} "
+                        f"unsaturated-arc time constants per turn > {MAX_STIFFNESS:g}; the "
+                        "arcs are too stiff for double precision (near the bang-bang limit "
+                        "a_beta = 0)")
     if math.hypot(g[0] - s[0], g[1] - s[1]) < 1e-9 and abs(
             math.remainder(g[2] - s[2], 2.0 * math.pi)) < 1e-12:
         return RigorousPlan("rigorous", s, g, w, model, True, 0.0, reason="start = goal")

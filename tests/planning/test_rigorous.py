@@ -1,6 +1,7 @@
 """The rigorous planner: Table 1, an independent solve_ivp check, random cases, the plan
 object and its failure modes."""
 
+import itertools
 import json
 import math
 
@@ -193,3 +194,19 @@ def test_failures_are_reported_not_raised(model, wind, match):
 def test_bad_input_is_reported_not_raised():
     plan = plan_rigorous(S0, (1.0, float("nan"), 0.0), (0.0, 0.0), M)
     assert not plan.converged and "finite" in plan.reason
+
+
+def test_a_beta_to_zero_limit_approaches_the_fast_path():
+    """As a_beta -> 0 the kinks vanish and the fast (Dubins-in-wind) path becomes optimal:
+    the rigorous gain must shrink towards 0 (it scales like |a_beta|^3), including for the
+    stiff a_beta = -0.01 (unsaturated time constant 0.01 s)."""
+    goal, wind, _t = TABLE1[2]
+    diffs = []
+    for ab in (-1.0, -0.3, -0.1, -0.01):
+        m = VehicleModel(10.0, 1.0, ab, math.pi / 18)
+        rig = plan_rigorous(S0, goal, wind, m)
+        assert rig.converged, rig.reason
+        diffs.append(plan_fast(S0, goal, wind, m).time_s - rig.time_s)
+    assert all(d >= -1e-9 for d in diffs)
+    assert all(b < 0.2 * a for a, b in itertools.pairwise(diffs))
+    assert diffs[-1] < 1e-6
