@@ -43,7 +43,10 @@ COLORS = {
     "wind": (90, 170, 255),
     "vehicle": (255, 255, 255),
 }
+# Drawn bottom to top: flown, Dubins, fast, optimal, then the points and arrows.
+DRAW_ORDER = {"flown": 10.0, "dubins": 20.0, "fast": 30.0, "optimal": 40.0, "points": 50.0}
 _WIND_ARROW_S = 10.0  # a wind arrow is the drift over this many seconds, m
+# Negative radii are UI points (constant on screen at any zoom), positive ones metres.
 
 
 def to_view(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -107,7 +110,8 @@ def _log_static(rec: rr.RecordingStream, waypoints: np.ndarray, legs: Sequence[L
     wp = np.asarray(waypoints, dtype=float).reshape(-1, 2)
     if len(wp):
         rec.log("world/waypoints", rr.Points2D(
-            to_view(wp[:, 0], wp[:, 1]), radii=4.0, colors=COLORS["waypoints"],
+            to_view(wp[:, 0], wp[:, 1]), radii=-5.0, colors=COLORS["waypoints"],
+            draw_order=DRAW_ORDER["points"],
             labels=[f"WP{i}" for i in range(len(wp))], show_labels=True), static=True)
     if legs:
         mid = np.array([[(lg.start[0] + lg.end[0]) / 2, (lg.start[1] + lg.end[1]) / 2]
@@ -115,8 +119,7 @@ def _log_static(rec: rr.RecordingStream, waypoints: np.ndarray, legs: Sequence[L
         w = np.array([lg.wind for lg in legs]) * _WIND_ARROW_S
         rec.log("world/wind", rr.Arrows2D(
             origins=to_view(mid[:, 0], mid[:, 1]), vectors=to_view(w[:, 0], w[:, 1]),
-            colors=COLORS["wind"], labels=[f"leg {lg.index} wind" for lg in legs]),
-            static=True)
+            colors=COLORS["wind"], radii=-1.5), static=True)
 
 
 def _log_flown(rec: rr.RecordingStream, log: FlightLog) -> None:
@@ -125,15 +128,15 @@ def _log_flown(rec: rr.RecordingStream, log: FlightLog) -> None:
     x, y, psi = (tab[c].to_numpy(float) for c in ("x", "y", "psi"))
     ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(t)
     xy = to_view(x[ok], y[ok])
-    rec.log("world/flown", rr.LineStrips2D([xy], colors=COLORS["flown"], radii=0.6,
-                                           labels=["flown"]), static=True)
-    rec.log("world/flown/vehicle", rr.Points2D.from_fields(colors=COLORS["vehicle"],
-                                                           radii=3.0), static=True)
+    rec.log("world/flown", rr.LineStrips2D([xy], colors=COLORS["flown"], radii=-1.0,
+                                           draw_order=DRAW_ORDER["flown"]), static=True)
+    rec.log("world/flown/vehicle", rr.Points2D.from_fields(
+        colors=COLORS["vehicle"], radii=-5.0, draw_order=DRAW_ORDER["points"]), static=True)
     rec.send_columns("world/flown/vehicle", indexes=_times(t[ok]),
                      columns=rr.Points2D.columns(positions=xy))
     okh = ok & np.isfinite(psi)
-    rec.log("world/flown/heading", rr.Arrows2D.from_fields(colors=COLORS["vehicle"]),
-            static=True)
+    rec.log("world/flown/heading", rr.Arrows2D.from_fields(colors=COLORS["vehicle"],
+                                                           radii=-1.5), static=True)
     rec.send_columns(
         "world/flown/heading", indexes=_times(t[okh]),
         columns=rr.Arrows2D.columns(origins=to_view(x[okh], y[okh]),
@@ -141,8 +144,8 @@ def _log_flown(rec: rr.RecordingStream, log: FlightLog) -> None:
     wx, wy = tab["wx"].to_numpy(float), tab["wy"].to_numpy(float)
     okw = ok & np.isfinite(wx) & np.isfinite(wy)
     if okw.any():
-        rec.log("world/flown/wind", rr.Arrows2D.from_fields(colors=COLORS["wind"]),
-                static=True)
+        rec.log("world/flown/wind", rr.Arrows2D.from_fields(colors=COLORS["wind"],
+                                                            radii=-1.5), static=True)
         rec.send_columns(
             "world/flown/wind", indexes=_times(t[okw]),
             columns=rr.Arrows2D.columns(
@@ -150,14 +153,18 @@ def _log_flown(rec: rr.RecordingStream, log: FlightLog) -> None:
                 vectors=to_view(wx[okw] * _WIND_ARROW_S, wy[okw] * _WIND_ARROW_S)))
 
 
-def _log_plan(rec: rr.RecordingStream, path: str, plan, t0: float, color, label: str,
+def _log_plan(rec: rr.RecordingStream, path: str, plan, t0: float, kind: str, label: str,
               rate_hz: float) -> None:
+    color = COLORS[kind]
     if plan is None or not plan.converged or plan.time_s <= 0.0:
         return
     s = plan.sample(rate_hz=rate_hz)
     xy = to_view(s["x"].to_numpy(), s["y"].to_numpy())
-    rec.log(path, rr.LineStrips2D([xy], colors=color, radii=0.8, labels=[label]), static=True)
-    rec.log(f"{path}/vehicle", rr.Points2D.from_fields(colors=color, radii=2.5), static=True)
+    # the label shows on hover and in the selection panel, not drawn over the map
+    rec.log(path, rr.LineStrips2D([xy], colors=color, radii=-1.5, labels=[label],
+                                  show_labels=False, draw_order=DRAW_ORDER[kind]), static=True)
+    rec.log(f"{path}/vehicle", rr.Points2D.from_fields(
+        colors=color, radii=-4.0, draw_order=DRAW_ORDER["points"]), static=True)
     rec.send_columns(f"{path}/vehicle", indexes=_times(t0 + s["t"].to_numpy()),
                      columns=rr.Points2D.columns(positions=xy))
 
@@ -165,13 +172,13 @@ def _log_plan(rec: rr.RecordingStream, path: str, plan, t0: float, color, label:
 def _log_legs(rec: rr.RecordingStream, results: Sequence[LegResult], rate_hz: float) -> None:
     for r in results:
         i, t0 = r.leg.index, r.leg.t_start
-        _log_plan(rec, f"world/legs/{i}/fast", r.fast, t0, COLORS["fast"],
+        _log_plan(rec, f"world/legs/{i}/fast", r.fast, t0, "fast",
                   f"leg {i} fast {r.fast.path_type} {r.fast.time_s:.2f} s", rate_hz)
         opt = r.optimal
-        _log_plan(rec, f"world/legs/{i}/optimal", opt, t0, COLORS["optimal"],
+        _log_plan(rec, f"world/legs/{i}/optimal", opt, t0, "optimal",
                   f"leg {i} optimal ({r.optimal_source}) {opt.time_s:.2f} s", rate_hz)
         if r.dubins is not None:
-            _log_plan(rec, f"world/legs/{i}/dubins", r.dubins, t0, COLORS["dubins"],
+            _log_plan(rec, f"world/legs/{i}/dubins", r.dubins, t0, "dubins",
                       f"leg {i} Dubins {r.dubins.time_s:.2f} s", rate_hz)
 
 
