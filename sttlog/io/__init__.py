@@ -2,11 +2,26 @@
 
 >>> from sttlog.io import read_flightlog
 >>> log = read_flightlog("sample_logs/demo.mcap")
+
+The public names are loaded on first use, so that importing a light submodule (for example
+``sttlog.io.atomic``) does not load the MCAP decoders.
 """
 
-from sttlog.io.config import ROLES, ReadConfig, load_config
-from sttlog.io.reader import LogWarning, decode_topics, read_flightlog
-from sttlog.io.summary import ChannelInfo, LogSummary, summarize
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from sttlog.io.config import ROLES, ReadConfig, load_config
+    from sttlog.io.reader import LogWarning, decode_topics, read_flightlog
+    from sttlog.io.summary import ChannelInfo, LogSummary, summarize
+
+_WHERE = {
+    "ROLES": "config", "ReadConfig": "config", "load_config": "config",
+    "LogWarning": "reader", "decode_topics": "reader", "read_flightlog": "reader",
+    "ChannelInfo": "summary", "LogSummary": "summary", "summarize": "summary",
+}
 
 __all__ = [
     "ROLES",
@@ -19,3 +34,9 @@ __all__ = [
     "read_flightlog",
     "summarize",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _WHERE:
+        return getattr(importlib.import_module(f"sttlog.io.{_WHERE[name]}"), name)
+    raise AttributeError(f"module 'sttlog.io' has no attribute {name!r}")
