@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import pandas as pd
 
@@ -13,8 +15,16 @@ DURATION_S = 120.0
 
 
 def sim(seed: int, **kwargs) -> SimResult:
-    """A 120 s, 50 Hz simulated flight of the default vehicle (truth in ``.config.model``)."""
-    return simulate(SimConfig(duration=DURATION_S, seed=seed, **kwargs))
+    """A 120 s, 50 Hz simulated flight of the default vehicle (truth in ``.config.model``).
+
+    Cached: a SimResult is immutable and ``flightlog()`` builds a fresh table each call.
+    """
+    return _sim(seed, tuple(sorted(kwargs.items())))
+
+
+@lru_cache(maxsize=64)
+def _sim(seed: int, kwargs: tuple) -> SimResult:
+    return simulate(SimConfig(duration=DURATION_S, seed=seed, **dict(kwargs)))
 
 
 def commanded_log(res: SimResult, seed: int) -> FlightLog:
