@@ -210,3 +210,16 @@ def test_a_beta_to_zero_limit_approaches_the_fast_path():
     assert all(d >= -1e-9 for d in diffs)
     assert all(b < 0.2 * a for a, b in itertools.pairwise(diffs))
     assert diffs[-1] < 1e-6
+
+
+@pytest.mark.parametrize("index", [1579, 5594, 7845])
+def test_independent_check_on_hard_random_cases(index):
+    """Eq. 83 cases (seed 0) that needed the multi-start (1579: LSL with a 1.2 s straight;
+    5594: the fast LRL's last arc is 3 ms) or start on an unsaturated arc (7845)."""
+    c = eq83_cases(index + 1, 0)[index]
+    goal = tuple(c[3:6])
+    plan = plan_rigorous(tuple(c[:3]), goal, tuple(c[6:8]), M)
+    assert plan.converged, plan.reason
+    assert plan.time_s <= plan_fast(tuple(c[:3]), goal, tuple(c[6:8]), M).time_s + 1e-6
+    miss, dpsi, hmax, _sol, _ts = _independent_check(plan, goal)
+    assert miss <= 0.5 and dpsi <= 5e-3 and hmax <= 1e-3
