@@ -15,8 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/sttlog plan --start 0,0,0 --goal 100,-100,-0.7853981633974483 --wind -2,-4 \
-	    --airspeed 10 --a-psi 1 --a-beta -1 --delta-max 0.17453292519943295 --method fast
+	$(BIN)/sttlog analyze sample_logs/demo.mcap --out out/demo
 
 test: $(STAMP)
 	$(BIN)/ruff check sttlog pipelines tests benchmarks
