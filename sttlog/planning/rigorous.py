@@ -461,8 +461,3 @@ def _attempts(cands: list[Plan]) -> Iterator[tuple[Plan, Guess]]:
         else:
             z[3] *= math.exp(rng.normal(0.0, 0.05))
         yield cand, Guess(g.form, tuple(z), g.scale, f"multi-start {k}")
-
-
-def residual_tolerance() -> float:
-    """The success threshold on the scaled boundary residual (max norm)."""
-    return TOL
