@@ -43,6 +43,10 @@ def resample(t_src: np.ndarray, cols: dict[str, np.ndarray], grid: np.ndarray,
     n = len(ts)
     if n == 0:
         return {k: np.full(len(grid), np.nan) for k in cols}
+    if n == len(grid) and np.max(np.abs(ts - grid)) <= 1e-9:
+        # sampled on the grid already (same clock and rate as the pose): the values as they
+        # are, which is what interpolation at the samples gives
+        return {k: np.asarray(v, dtype=float)[order][keep] for k, v in cols.items()}
     idx = np.searchsorted(ts, grid, side="right")
     lo = np.clip(idx - 1, 0, n - 1)
     hi = np.clip(idx, 0, n - 1)

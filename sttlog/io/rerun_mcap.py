@@ -67,24 +67,44 @@ def file_info(path: str | os.PathLike[str]) -> RecoveredInfo:
     )
 
 
-def _walk(arr: Any, path: str) -> Column | None:
-    """Follow ``path`` into the struct array ``arr``; None if a field is absent."""
-    offsets: np.ndarray | None = None
-    for seg in path.split("."):
-        is_list = seg.endswith("[]")
-        name = seg[:-2] if is_list else seg
+def _child(arr: Any, name: str, cache: dict[str, Any], key: str) -> Any:
+    """``arr.field(name)`` memoised under ``key`` (the path so far) for this chunk."""
+    got = cache.get(key)
+    if got is None:
         typ = arr.type
         if not pa.types.is_struct(typ) or typ.get_field_index(name) < 0:
             return None
-        arr = arr.field(name)
+        got = cache[key] = arr.field(name)
+    return got
+
+
+def _walk(msgs: Any, path: str, cache: dict[str, Any]) -> Column | None:
+    """Follow ``path`` into the struct array ``msgs``; None if a field is absent.
+
+    ``cache`` holds the child arrays already reached in this chunk (shared prefixes such as
+    ``pose.pose`` are walked once).
+    """
+    offsets: np.ndarray | None = None
+    arr = msgs
+    key = ""
+    for seg in path.split("."):
+        is_list = seg.endswith("[]")
+        name = seg[:-2] if is_list else seg
+        key = f"{key}.{seg}"
+        arr = _child(arr, name, cache, key)
+        if arr is None:
+            return None
         if is_list:
             if offsets is not None:
                 raise ValueError(f"{path}: only one [] level is supported")
             o = arr.offsets.to_numpy()
             offsets = (o - o[0]).astype(np.int64)
-            arr = arr.flatten()
-    if pa.types.is_list(arr.type) or pa.types.is_fixed_size_list(arr.type) \
-            or pa.types.is_large_list(arr.type):
+            flat_key = key + "#flat"
+            if flat_key not in cache:
+                cache[flat_key] = arr.flatten()
+            arr = cache[flat_key]
+    typ = arr.type
+    if pa.types.is_list(typ) or pa.types.is_fixed_size_list(typ) or pa.types.is_large_list(typ):
         if offsets is not None:
             raise ValueError(f"{path}: an array inside a list is not supported")
         o = arr.offsets.to_numpy()
@@ -92,6 +112,17 @@ def _walk(arr: Any, path: str) -> Column | None:
                       (o - o[0]).astype(np.int64))
     values = arr.to_numpy(zero_copy_only=False)
     return Ragged(values, offsets) if offsets is not None else values
+
+
+def _entity_key(name: str) -> str:
+    return re.sub(r"\\(.)", r"\1", name).lstrip("/")
+
+
+def _ns(col: Any) -> np.ndarray:
+    """An Arrow timestamp[ns] column as int64 ns (zero-copy where there are no nulls)."""
+    if col.null_count == 0:
+        return col.to_numpy().view(np.int64)
+    return col.cast(pa.int64()).to_numpy(zero_copy_only=False)
 
 
 def _first(arr: Any, path: str) -> Any:
@@ -127,6 +158,9 @@ def decode(
         If the Rust reader cannot open or scan the file.
     """
     regex = ["^" + re.escape(t) + "$" for t in requests]
+    # rerun names a chunk by an entity path: the topic with a leading "/" and special
+    # characters backslash-escaped; map it back to the topic
+    by_key = {_entity_key(t): t for t in requests}
     times: dict[str, list[np.ndarray]] = {}
     parts: dict[str, list[dict[str, Column]]] = {}
     firsts: dict[str, dict[str, Any]] = {}
@@ -134,10 +168,10 @@ def decode(
         reader = rrc.McapReader(str(path), decoders=["ros2_reflection"],
                                 include_topic_regex=regex, recover=True)
         for chunk in reader.stream():
-            topic = chunk.entity_path
-            req = requests.get(topic)
-            if req is None:
+            topic = by_key.get(_entity_key(chunk.entity_path))
+            if topic is None:
                 continue
+            req = requests[topic]
             rb = chunk.to_record_batch()
             names = rb.schema.names
             msg_cols = [n for n in names if n.endswith(":message")]
@@ -147,10 +181,11 @@ def decode(
             msgs = lists.flatten()
             if len(msgs) != rb.num_rows:
                 raise EngineError(f"{topic}: rows do not hold one message each")
-            lt = rb.column("message_log_time").cast(pa.int64()).to_numpy()
+            lt = _ns(rb.column("message_log_time"))
             cols: dict[str, Column] = {}
+            cache: dict[str, Any] = {}
             for fpath in req.arrays:
-                col = _walk(msgs, fpath)
+                col = _walk(msgs, fpath, cache)
                 if col is not None:
                     cols[fpath] = col
             times.setdefault(topic, []).append(lt)

@@ -131,3 +131,14 @@ def test_summary_counts_rates_and_span(whole):
     assert s.duration == pytest.approx(11.98)
     assert s.start_ns == T0 and s.truncated == ()
     assert np.isclose(whole[1].duration, 11.98)
+
+
+def test_topic_names_without_slash_or_with_spaces_use_the_fast_reader(tmp_path):
+    p = write_bag(tmp_path / "names.mcap", {
+        "odom": ("nav_msgs/msg/Odometry", odometry(TS[:50])),
+        "/a b/rudder-x.1": ("std_msgs/msg/Float64", rudder(TS[:50]))})
+    log = read_flightlog(p, rudder_topic="/a b/rudder-x.1")
+    assert log.meta["decoding"] == []
+    assert log.meta["roles"]["rudder"]["engine"].startswith("rerun")
+    assert log.meta["roles"]["pose"]["engine"].startswith("rerun")
+    np.testing.assert_allclose(log.table["delta_r"], 0.1 * np.sin(log.table["t"]), atol=1e-12)
