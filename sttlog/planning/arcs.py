@@ -41,10 +41,12 @@ Saturated arcs (eqs. 43-46) with delta_r = sigma delta_max, sigma = +1 (upper) o
 
 Switching (eqs. 47-54). Leaving a saturated arc for the unsaturated one happens where
 dH/d delta_r (eq. 31) at the bound vanishes with d2H/d delta_r^2 > 0 (cos u > 0), i.e.
-eq. 52 as a sinusoid in t (solved with atan2 for the phase). We also detect the direct
-jump to the opposite bound where H(+delta_max) = H(-delta_max) (not in the paper: it can
-only happen with |psi - phi| > pi/2 - |a_beta| delta_max, where H is not convex in
-delta_r). Leaving the unsaturated arc: q(t) = -a_beta sigma delta_max, the quadratic of
+eq. 52 as a sinusoid in t (solved with atan2 for the phase). Not in the paper: where
+|psi - phi| > pi/2 - |a_beta| delta_max, H is not convex in delta_r and its minimum can
+jump: to the opposite bound where H(+delta_max) = H(-delta_max) (a sinusoid again), from
+a bound to the interior minimum (``_interior_jump``) and back (``_bound_jump``), the last
+two found by sampling and bisection. Table 1 case 1 switches this way. Leaving the
+unsaturated arc: q(t) = -a_beta sigma delta_max, the quadratic of
 eq. 49 in P written through c_1 - 1 = P_k (q_k - P_k / (1 + s_k)) so that the small root
 is computed from the product of the roots (no cancellation), and t = ln(P/P_k)/a
 (eq. 51). All switching times are searched in a signed direction (dir = +1 forward,
