@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import re
 from collections.abc import Mapping
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -161,43 +162,84 @@ def decode(
     # rerun names a chunk by an entity path: the topic with a leading "/" and special
     # characters backslash-escaped; map it back to the topic
     by_key = {_entity_key(t): t for t in requests}
-    times: dict[str, list[np.ndarray]] = {}
-    parts: dict[str, list[dict[str, Column]]] = {}
-    firsts: dict[str, dict[str, Any]] = {}
     try:
-        reader = rrc.McapReader(str(path), decoders=["ros2_reflection"],
-                                include_topic_regex=regex, recover=True)
-        for chunk in reader.stream():
-            topic = by_key.get(_entity_key(chunk.entity_path))
-            if topic is None:
-                continue
-            req = requests[topic]
-            rb = chunk.to_record_batch()
-            names = rb.schema.names
-            msg_cols = [n for n in names if n.endswith(":message")]
-            if not msg_cols or "message_log_time" not in names:
-                continue
-            lists = rb.column(msg_cols[0])
-            msgs = lists.flatten()
-            if len(msgs) != rb.num_rows:
-                raise EngineError(f"{topic}: rows do not hold one message each")
-            lt = _ns(rb.column("message_log_time"))
-            cols: dict[str, Column] = {}
-            cache: dict[str, Any] = {}
-            for fpath in req.arrays:
-                col = _walk(msgs, fpath, cache)
-                if col is not None:
-                    cols[fpath] = col
-            times.setdefault(topic, []).append(lt)
-            parts.setdefault(topic, []).append(cols)
-            if topic not in firsts and len(msgs):
-                firsts[topic] = {f: _first(msgs, f) for f in req.first}
+        slices = _time_slices(path)
+        if len(slices) == 1:
+            results = [_scan(path, regex, by_key, requests, None)]
+        else:  # the Rust reader releases the GIL while it decodes: one thread per slice
+            with ThreadPoolExecutor(len(slices)) as pool:
+                results = list(pool.map(
+                    lambda sl: _scan(path, regex, by_key, requests, sl), slices))
     except EngineError:
         raise
     except Exception as err:
         raise EngineError(f"{type(err).__name__}: {err}") from err
-    return {
-        t: join_parts(t, schemas.get(t, ""), ENGINE, times[t], parts[t],
-                      firsts.get(t, dict.fromkeys(requests[t].first)))
-        for t in times
-    }
+    out = {}
+    for t in requests:
+        got = [r for r in results if t in r[0]]  # slices in time order
+        if not got:
+            continue
+        times = [a for r in got for a in r[0][t]]
+        parts = [c for r in got for c in r[1][t]]
+        first = next((r[2][t] for r in got if t in r[2]), dict.fromkeys(requests[t].first))
+        out[t] = join_parts(t, schemas.get(t, ""), ENGINE, times, parts, first)
+    return out
+
+
+#: Files at least this big (bytes) with an embedded summary are decoded in parallel slices.
+PARALLEL_MIN_BYTES = 8 << 20
+
+
+def _time_slices(path: str | os.PathLike[str]) -> list[tuple[int, int] | None]:
+    """Half-open log-time ranges [start, end) to decode concurrently ([None]: the whole file).
+
+    Only for large files whose summary is embedded (the chunk index makes a slice cheap).
+    """
+    workers = min(os.cpu_count() or 1, 4)
+    if workers < 2 or os.path.getsize(path) < PARALLEL_MIN_BYTES:
+        return [None]
+    reader = rrc.McapReader(str(path), decoders=["ros2_reflection"], recover=True)
+    if reader.info().summary_source != "embedded":
+        return [None]
+    lo, hi = reader.time_bounds()
+    edges = [lo + (hi + 1 - lo) * i // workers for i in range(workers + 1)]
+    return [(edges[i], edges[i + 1]) for i in range(workers)]
+
+
+Scan = tuple[dict[str, list[np.ndarray]], dict[str, list[dict[str, Column]]],
+             dict[str, dict[str, Any]]]
+
+
+def _scan(path: str | os.PathLike[str], regex: list[str], by_key: dict[str, str],
+          requests: Mapping[str, FieldRequest], window: tuple[int, int] | None) -> Scan:
+    """Decode the chunks of one log-time window: per topic, log times and field columns."""
+    times: dict[str, list[np.ndarray]] = {}
+    parts: dict[str, list[dict[str, Column]]] = {}
+    firsts: dict[str, dict[str, Any]] = {}
+    kw = {} if window is None else {"start_time_ns": window[0], "end_time_ns": window[1]}
+    reader = rrc.McapReader(str(path), decoders=["ros2_reflection"],
+                            include_topic_regex=regex, recover=True, **kw)
+    for chunk in reader.stream():
+        topic = by_key.get(_entity_key(chunk.entity_path))
+        if topic is None:
+            continue
+        req = requests[topic]
+        rb = chunk.to_record_batch()
+        names = rb.schema.names
+        msg_cols = [n for n in names if n.endswith(":message")]
+        if not msg_cols or "message_log_time" not in names:
+            continue
+        msgs = rb.column(msg_cols[0]).flatten()
+        if len(msgs) != rb.num_rows:
+            raise EngineError(f"{topic}: rows do not hold one message each")
+        cols: dict[str, Column] = {}
+        cache: dict[str, Any] = {}
+        for fpath in req.arrays:
+            col = _walk(msgs, fpath, cache)
+            if col is not None:
+                cols[fpath] = col
+        times.setdefault(topic, []).append(_ns(rb.column("message_log_time")))
+        parts.setdefault(topic, []).append(cols)
+        if topic not in firsts and len(msgs):
+            firsts[topic] = {f: _first(msgs, f) for f in req.first}
+    return times, parts, firsts

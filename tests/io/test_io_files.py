@@ -142,3 +142,14 @@ def test_topic_names_without_slash_or_with_spaces_use_the_fast_reader(tmp_path):
     assert log.meta["roles"]["rudder"]["engine"].startswith("rerun")
     assert log.meta["roles"]["pose"]["engine"].startswith("rerun")
     np.testing.assert_allclose(log.table["delta_r"], 0.1 * np.sin(log.table["t"]), atol=1e-12)
+
+
+def test_parallel_time_slices_give_the_same_table(whole, monkeypatch):
+    from sttlog.io import rerun_mcap
+
+    monkeypatch.setattr(rerun_mcap, "PARALLEL_MIN_BYTES", 0)
+    monkeypatch.setattr(rerun_mcap.os, "cpu_count", lambda: 3)
+    assert len(rerun_mcap._time_slices(whole[0])) == 3
+    log = read_flightlog(whole[0])
+    pd.testing.assert_frame_equal(log.table, whole[1].table)
+    assert log.meta["roles"]["pose"]["messages"] == 600
