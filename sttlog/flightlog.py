@@ -39,7 +39,12 @@ class FlightLog:
     waypoints : numpy.ndarray
         (N, 2) array of waypoint positions (x north, y east), m; may be empty (0, 2).
     meta : dict
-        Source topics and types, rates, time base used, frame decisions, warnings.
+        Source topics and types, rates, time base used, frame decisions, warnings. From
+        :func:`sttlog.io.read_flightlog`: ``source``, ``files``, ``engine``, ``roles`` (per
+        role: ``topic``, ``type``, ``how``, ``messages``, ``rate_hz``, ``clock``, ``engine``,
+        ``notes``), ``time_base`` (``t0_unix_ns``, ``rate_hz``, ``clock``), ``derived``,
+        ``nan_rows``, ``decoding``, ``summary_notes``, ``warnings``, ``messages_decoded``.
+        From :meth:`sttlog.sim.SimResult.flightlog`: ``source``, ``rate_hz``, ``truth``.
     """
 
     table: pd.DataFrame
