@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 from sttlog.model import VehicleModel
 from sttlog.planning import arcs
 from sttlog.planning.plan import Frame, Plan
+from sttlog.planning.rigorous_singular import singular_costates, singular_pieces
 from sttlog.planning.rigorous_solve import TOL, Problem, newton
 
 KIND_NAME = {arcs.UNSAT: "unsaturated", arcs.UPPER: "upper", arcs.LOWER: "lower"}
@@ -97,7 +98,11 @@ class RigorousPlan(Plan):
         for i, (ti, k) in enumerate(zip(t, idx, strict=True)):
             kind, t0, dur, x, y, psi, lp, psi_e, lp_e = self.pieces[k]
             tr = min(max(ti - t0, 0.0), dur)
-            if int(kind) == arcs.UNSAT:
+            if int(kind) == arcs.UNSAT and m.a_beta == 0.0:  # the singular straight
+                xs = x + (m.airspeed * math.cos(psi) + wx) * tr
+                ys = y + (m.airspeed * math.sin(psi) + wy) * tr
+                ps, d = psi, 0.0
+            elif int(kind) == arcs.UNSAT:
                 xs, ys, ps, _l, d = arcs.unsat_sample(
                     tr, dur, x, y, psi, lp, psi_e, lp_e, lx, ly, m.airspeed, m.a_psi,
                     m.a_beta, wx, wy)
@@ -373,9 +378,7 @@ def plan_rigorous(
     if math.hypot(*w) >= model.airspeed:
         return _failure(s, g, w, model, "wind speed must be below the airspeed")
     if model.a_beta == 0.0:
-        return _failure(s, g, w, model, "a_beta = 0: the problem is bang-bang/singular (the "
-                        "unsaturated arc degenerates to the singular straight); the analytic "
-                        "shooting of eqs. 38-54 needs a_beta != 0")
+        return _plan_singular(s, g, w, model, init)
     stiff = abs(model.a_psi / model.a_beta) * 2.0 * math.pi / model.turn_rate
     if stiff > MAX_STIFFNESS:
         # Measured on eq. 83 cases: 100 % converge at 3.6e3 (a_beta = -0.01 with the
@@ -425,6 +428,38 @@ def plan_rigorous(
                         {"extremal_time_s": best.time_s, "fast_time_s": fast_time,
                          "lambda": [float(v) for v in best.z[:3]]})
     return _build(s, g, w, model, best, fast_time)
+
+
+def _plan_singular(start: tuple[float, float, float], goal: tuple[float, float, float],
+                   wind: tuple[float, float], model: VehicleModel,
+                   init: Plan | None) -> RigorousPlan:
+    """a_beta = 0 (bang-bang/singular): the fast candidates checked as extremals
+    (sttlog.planning.rigorous_singular), fastest first."""
+    if math.hypot(goal[0] - start[0], goal[1] - start[1]) < 1e-9 and abs(
+            math.remainder(goal[2] - start[2], 2.0 * math.pi)) < 1e-12:
+        return RigorousPlan("rigorous", start, goal, wind, model, True, 0.0,
+                            reason="start = goal")
+    cands = _fast_candidates(start, goal, wind, model)
+    if init is not None and init.converged:
+        cands = [init, *cands]
+    if not cands:
+        return _failure(start, goal, wind, model, "no fast-planner path to start from")
+    fast_time = min(c.time_s for c in cands)
+    for cand in cands:
+        if cand.time_s > fast_time + FAST_MARGIN:
+            break
+        lam = singular_costates(cand)
+        if lam is None:
+            continue
+        got = singular_pieces(cand, *lam)
+        if got is None:
+            continue
+        pieces, worst = got
+        sol = _Solution(cand.time_s, np.array(lam), pieces, worst, "singular (a_beta = 0)")
+        return _build(start, goal, wind, model, sol, fast_time)
+    return _failure(start, goal, wind, model, "a_beta = 0 (bang-bang/singular problem, no "
+                    "unsaturated arcs): no fast path satisfies the minimum principle with "
+                    "H = 0, and the analytic shooting of eqs. 38-54 needs a_beta != 0")
 
 
 #: Number of perturbed restarts tried when the guesses of the fast candidates fail or

@@ -179,7 +179,6 @@ def test_hamiltonian_zero_fixes_the_costate_scale():
 
 
 @pytest.mark.parametrize("model, wind, match", [
-    (VehicleModel(10.0, 1.0, 0.0, math.pi / 18), (0.0, 0.0), "a_beta = 0"),
     (M, (12.0, 0.0), "below the airspeed"),
     (VehicleModel(10.0, 1.0, -1e-6, math.pi / 18), (0.0, 0.0), "too stiff"),
 ])
@@ -223,3 +222,24 @@ def test_independent_check_on_hard_random_cases(index):
     assert plan.time_s <= plan_fast(tuple(c[:3]), goal, tuple(c[6:8]), M).time_s + 1e-6
     miss, dpsi, hmax, _sol, _ts = _independent_check(plan, goal)
     assert miss <= 0.5 and dpsi <= 5e-3 and hmax <= 1e-3
+
+
+def test_a_beta_zero_is_the_bang_bang_singular_limit():
+    """a_beta = 0: the fast (Dubins-in-wind) path, checked as an extremal, is returned;
+    its time is the a_beta -> 0 limit of the shooting solutions."""
+    m0 = VehicleModel(10.0, 1.0, 0.0, math.pi / 18)
+    m1 = VehicleModel(10.0, 1.0, -0.01, math.pi / 18)
+    for goal, wind, _t in TABLE1:
+        p0 = plan_rigorous(S0, goal, wind, m0)
+        assert p0.converged, p0.reason
+        assert p0.time_s == pytest.approx(plan_fast(S0, goal, wind, m0).time_s, abs=1e-9)
+        assert p0.residual < 1e-9
+        end = p0.end_state()
+        assert math.hypot(end[0] - goal[0], end[1] - goal[1]) < 1e-6
+        # H = 0 at the start under the bang-bang control
+        lx, ly, lp = p0.lambda_x, p0.lambda_y, p0.lambda_psi0
+        d = -m0.delta_max * math.copysign(1.0, m0.a_psi * lp) if lp != 0.0 else 0.0
+        h = 1 + lx * (10.0 + wind[0]) + ly * wind[1] + lp * m0.a_psi * d
+        assert abs(h) < 1e-9
+        p1 = plan_rigorous(S0, goal, wind, m1)
+        assert p1.time_s == pytest.approx(p0.time_s, abs=0.02)
