@@ -54,7 +54,7 @@ is computed from the product of the roots (no cancellation), and t = ln(P/P_k)/a
 
 Everything is scalar code compiled with numba (cache=True); set STTLOG_NO_JIT=1 to run
 it as plain Python. a_beta must be non-zero here (a_beta = 0 is the singular,
-bang-bang problem; rigorous.py reports it as not converged).
+bang-bang problem, handled by rigorous_singular.py).
 """
 
 from __future__ import annotations

@@ -15,7 +15,8 @@ analytic arcs (sttlog.planning.arcs) and returns a ``RigorousPlan``. Two shootin
   Single shooting amplifies errors by exp(|a_psi/a_beta| tau) along that arc (e^40 for a
   40 s straight with the paper's parameters), which no double precision Newton survives.
 
-See docs/rigorous.md for the initialization strategy and the failure modes.
+a_beta = 0 (no unsaturated arcs) goes to sttlog.planning.rigorous_singular. See
+docs/rigorous.md for the initialization strategy and the failure modes.
 """
 
 from __future__ import annotations
@@ -354,7 +355,8 @@ def plan_rigorous(
     ----------
     start, goal : (x, y, psi): m north, m east, rad clockwise from north.
     wind : (w_x, w_y), m/s; |w| < V.
-    model : the vehicle model (a_beta != 0; any signs of a_psi and a_beta).
+    model : the vehicle model (any signs of a_psi and a_beta; a_beta = 0 is the
+        bang-bang/singular limit, see rigorous_singular.py).
     init : a fast-planner Plan to start from (default: the fast planner's candidates).
     max_candidates : how many fast candidates (fastest first) may seed the shooting.
 
