@@ -20,15 +20,36 @@ from typing import Any
 from sttlog.errors import InputError, LogError
 
 
+def _status_mb(key: str) -> float | None:
+    """A memory line of /proc/self/status (VmHWM: peak, VmRSS: now), MB; None off Linux."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith(key + ":"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        return None
+    return None
+
+
 def _rss_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
+    """Peak resident memory of this process, MB.
+
+    VmHWM (reset by exec, unlike ru_maxrss, which a child inherits from its parent).
+    """
+    hwm = _status_mb("VmHWM")
+    return hwm if hwm is not None else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+def _now_mb() -> float:
+    now = _status_mb("VmRSS")
+    return now if now is not None else _rss_mb()
 
 
 def _ours(path: str, runs: int) -> dict[str, Any]:
     from sttlog.io import read_flightlog, summarize
 
     summary = summarize(path)
-    before = _rss_mb()
+    before = _now_mb()
     times, n = [], 0
     for _ in range(runs):
         t = time.perf_counter()
@@ -47,7 +68,7 @@ def _mcap_ros2(path: str, runs: int) -> dict[str, Any]:
     from sttlog.io.source import resolve_files
 
     files = resolve_files(path)
-    before = _rss_mb()
+    before = _now_mb()
     times, n = [], 0
     for _ in range(runs):
         t = time.perf_counter()
