@@ -219,8 +219,12 @@ def _scan(path: str | os.PathLike[str], regex: list[str], by_key: dict[str, str]
     kw = {} if window is None else {"start_time_ns": window[0], "end_time_ns": window[1]}
     reader = rrc.McapReader(str(path), decoders=["ros2_reflection"],
                             include_topic_regex=regex, recover=True, **kw)
+    topic_of: dict[str, str | None] = {}
     for chunk in reader.stream():
-        topic = by_key.get(_entity_key(chunk.entity_path))
+        ep = chunk.entity_path
+        if ep not in topic_of:
+            topic_of[ep] = by_key.get(_entity_key(ep))
+        topic = topic_of[ep]
         if topic is None:
             continue
         req = requests[topic]
