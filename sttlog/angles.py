@@ -1,7 +1,9 @@
 """Angle wrapping: the one place for it.
 
 All angles are radians. ``wrap_2pi`` is the paper's M(x) (Nomenclature): the
-representative of x modulo 2 pi in [0, 2 pi).
+representative of x modulo 2 pi in [0, 2 pi). The scalar functions are compiled with
+numba so that the compiled planners use the same code; they can be called from Python
+as well.
 """
 
 from __future__ import annotations
@@ -9,19 +11,26 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 TWO_PI = 2.0 * math.pi
 
 
+@njit(cache=True)
 def wrap_2pi(a: float) -> float:
     """Return ``a`` mapped to [0, 2 pi) (the paper's M(x))."""
-    r = math.fmod(a, TWO_PI)
-    if r < 0.0:
-        r += TWO_PI
-    if r >= TWO_PI:  # fmod rounding of tiny negative values
+    r = a - TWO_PI * math.floor(a / TWO_PI)
+    # floor rounding can leave r == 2 pi (tiny negative a) or r slightly below 0
+    if r >= TWO_PI or r < 0.0:
         r = 0.0
     return r
+
+
+@njit(cache=True)
+def wrap_pi_scalar(a: float) -> float:
+    """Return ``a`` mapped to [-pi, pi)."""
+    return wrap_2pi(a + math.pi) - math.pi
 
 
 def wrap_pi(a: ArrayLike) -> NDArray[np.float64] | float:

@@ -65,6 +65,8 @@ import os
 import numpy as np
 from numba import njit
 
+from sttlog.angles import wrap_pi_scalar
+
 if os.environ.get("STTLOG_NO_JIT"):
 
     def _jit(f):  # debugging switch: plain Python
@@ -89,12 +91,8 @@ _EXP_MAX = 700.0  # largest exp argument used (exp(709) overflows)
 
 @_jit
 def wrap_pi(a: float) -> float:
-    """The principal value of the angle a in (-pi, pi], as atan2(sin a, cos a).
-
-    sttlog.angles is the place for angle wrapping, but its math.fmod cannot be compiled
-    by numba; this identity needs no modular arithmetic (accurate to ~1e-16 rad).
-    """
-    return math.atan2(math.sin(a), math.cos(a))
+    """The principal value of the angle a in (-pi, pi] (sttlog.angles does the wrapping)."""
+    return -wrap_pi_scalar(-a)
 
 
 @_jit

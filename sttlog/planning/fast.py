@@ -52,11 +52,10 @@ from collections.abc import Sequence
 import numpy as np
 from numba import njit
 
+from sttlog.angles import TWO_PI, wrap_2pi
 from sttlog.errors import InputError
 from sttlog.model import VehicleModel
 from sttlog.planning.plan import Plan, Segment
-
-TWO_PI = 2.0 * math.pi
 
 #: Candidate words in search order: (s1, middle, s3, branch). middle 0 = straight S,
 #: 1 = arc of the opposite turn; branch picks the middle-centre solution of CCC words.
@@ -73,17 +72,6 @@ CANDIDATES: tuple[tuple[int, int, int, int], ...] = (
 _CAND = np.array(CANDIDATES, dtype=np.int64)
 _N_SAMPLES = 16  # Chebyshev samples on a piece that is not provably monotone
 _ROOT_TOL = 1e-7  # s: |T_p - T| accepted as a root (a jump is >= 2 pi / Omega)
-
-
-@njit(cache=True, inline="always")
-def _m(a: float) -> float:
-    """The paper's M(x): a mapped to [0, 2 pi)."""
-    r = a - TWO_PI * math.floor(a / TWO_PI)
-    if r >= TWO_PI:
-        r = 0.0
-    if r < 0.0:
-        r = 0.0
-    return r
 
 
 @njit(cache=True)
@@ -109,8 +97,8 @@ def _candidate_time(
                 return math.inf, 0.0, 0.0, 0.0
             ell = math.sqrt(r2 - ec * ec)
             alpha = math.atan2(dy, dx) - math.asin(ec / math.sqrt(r2))
-        p1 = _m(s1 * (alpha - psi0))
-        p3 = _m(s3f * (psif - alpha))
+        p1 = wrap_2pi(s1 * (alpha - psi0))
+        p3 = wrap_2pi(s3f * (psif - alpha))
         return (p1 + p3) / omega + ell / v, p1, ell, p3
     # CCC: s2 = -s1, s3 = s1
     if r2 > 4.0 * e * e:
@@ -130,9 +118,9 @@ def _candidate_time(
     psi_a = math.atan2(-sf * my, -sf * mx) - 0.5 * math.pi
     # n(psi_b) = (c_f - c_m) / (s1 e)
     psi_b = math.atan2(sf * (dy - my), sf * (dx - mx)) - 0.5 * math.pi
-    p1 = _m(sf * (psi_a - psi0))
-    p2 = _m(-sf * (psi_b - psi_a))
-    p3 = _m(sf * (psif - psi_b))
+    p1 = wrap_2pi(sf * (psi_a - psi0))
+    p2 = wrap_2pi(-sf * (psi_b - psi_a))
+    p3 = wrap_2pi(sf * (psif - psi_b))
     return (p1 + p2 + p3) / omega, p1, p2, p3
 
 
@@ -394,6 +382,23 @@ def _solve(
             best = r
             best_i = ci
     return best_i, best[0], best[1], best[2], best[3]
+
+
+def candidate_plans(
+    start: Sequence[float], goal: Sequence[float], wind: Sequence[float],
+    model: VehicleModel,
+) -> list[Plan]:
+    """The Plan of every candidate that intercepts the target (its smallest root each),
+    fastest first. ``plan_fast`` returns the first of them."""
+    s, g, w = _check_inputs(start, goal, wind, model)
+    out = []
+    for ci in range(len(CANDIDATES)):
+        r = _solve_candidate(ci, *s, *g, *w, model.airspeed, model.turn_rate, model.kink,
+                             math.inf)
+        if math.isfinite(r[0]):
+            out.append(plan_from_solution(s, g, w, model, ci, *r))
+    out.sort(key=lambda p: p.time_s)
+    return out
 
 
 def candidate_roots(

@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from sttlog.model import VehicleModel
 from sttlog.planning import arcs
+from sttlog.planning.fast import candidate_plans
 from sttlog.planning.plan import Frame, Plan
 from sttlog.planning.rigorous_singular import singular_costates, singular_pieces
 from sttlog.planning.rigorous_solve import TOL, Problem, newton
@@ -330,21 +331,6 @@ def _build(start: tuple[float, float, float], goal: tuple[float, float, float],
         arcs=tuple(merged), residual=sol.residual, pieces=pieces)
 
 
-def _fast_candidates(start: tuple[float, float, float], goal: tuple[float, float, float],
-                     wind: tuple[float, float], model: VehicleModel) -> list[Plan]:
-    """All fast-planner candidates that intercept the target, fastest first."""
-    from sttlog.planning import fast
-
-    out = []
-    for ci in range(len(fast.CANDIDATES)):
-        r = fast._solve_candidate(ci, *start, *goal, *wind, model.airspeed, model.turn_rate,
-                                  model.kink, math.inf)
-        if math.isfinite(r[0]):
-            out.append(fast.plan_from_solution(start, goal, wind, model, ci, *r))
-    out.sort(key=lambda p: p.time_s)
-    return out
-
-
 def plan_rigorous(
     start: Sequence[float], goal: Sequence[float], wind: Sequence[float],
     model: VehicleModel, *, init: Plan | None = None, max_candidates: int = 8,
@@ -393,7 +379,7 @@ def plan_rigorous(
     if math.hypot(g[0] - s[0], g[1] - s[1]) < 1e-9 and abs(
             math.remainder(g[2] - s[2], 2.0 * math.pi)) < 1e-12:
         return RigorousPlan("rigorous", s, g, w, model, True, 0.0, reason="start = goal")
-    cands = _fast_candidates(s, g, w, model)
+    cands = candidate_plans(s, g, w, model)
     if init is not None and init.converged:
         cands = [init, *[c for c in cands if c.path_type != init.path_type
                          or abs(c.time_s - init.time_s) > 1e-9]]
@@ -441,7 +427,7 @@ def _plan_singular(start: tuple[float, float, float], goal: tuple[float, float, 
             math.remainder(goal[2] - start[2], 2.0 * math.pi)) < 1e-12:
         return RigorousPlan("rigorous", start, goal, wind, model, True, 0.0,
                             reason="start = goal")
-    cands = _fast_candidates(start, goal, wind, model)
+    cands = candidate_plans(start, goal, wind, model)
     if init is not None and init.converged:
         cands = [init, *cands]
     if not cands:
