@@ -1,0 +1,331 @@
+"""The fleet pipeline: many logs, one Dask task each, one table of coefficients.
+
+Stages, each a small function::
+
+    expand_logs(patterns)                     -> log paths          (pipelines.fleet_inputs)
+    plan_tasks(paths, spec)                   -> LogTask per log
+    fleet_client(scheduler, workers)          -> dask.distributed Client (local or remote)
+    run_fleet(client, tasks, out_dir)         -> FleetRow per log, as the tasks finish;
+                                                 fleet.csv / fleet.json rewritten each time
+    write_fleet_report(rows, out_dir, meta)   -> fleet_report.html
+    exit_status(rows)                         -> 0 all ok, 1 some failed
+
+Each task (:func:`pipelines.fleet_task.run_log_task`) writes its log's outputs into
+DIR/<name>/ before it returns, so nothing finished is lost if the run dies. Every file is
+written atomically.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import time
+import uuid
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from pipelines.fleet_inputs import content_hash, expand_logs, output_names
+from pipelines.fleet_row import FleetRow, failed_row, fleet_csv, fleet_json
+from pipelines.fleet_task import (
+    LogTask,
+    run_log_task,
+    settings_fingerprint,
+    write_record,
+)
+
+__all__ = [
+    "EXIT_OK",
+    "EXIT_PARTIAL",
+    "EXIT_USAGE",
+    "FILES",
+    "ONE_THREAD_ENV",
+    "FleetSpec",
+    "default_workers",
+    "exit_status",
+    "expand_logs",
+    "fleet_client",
+    "plan_tasks",
+    "run_fleet",
+    "write_fleet_report",
+    "write_fleet_tables",
+]
+
+#: Exit status of `sttlog fleet`: every log ok (or up to date) / some failed / bad usage.
+EXIT_OK, EXIT_PARTIAL, EXIT_USAGE = 0, 1, 2
+
+#: The fleet's own files in DIR.
+FILES = {"csv": "fleet.csv", "json": "fleet.json", "report": "fleet_report.html"}
+
+#: Worker environment: one thread for every numeric library (1 task = 1 core).
+ONE_THREAD_ENV = {k: "1" for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS",
+                                   "OPENBLAS_NUM_THREADS", "VECLIB_MAXIMUM_THREADS",
+                                   "NUMEXPR_NUM_THREADS", "NUMBA_NUM_THREADS")}
+
+RowCallback = Callable[[FleetRow, int, int], None]  # (row, done, total)
+TaskFunction = Callable[[LogTask], FleetRow]
+
+
+@dataclass(frozen=True)
+class FleetSpec:
+    """The settings that apply to every log of the run.
+
+    Attributes
+    ----------
+    out_dir : Path, DIR.
+    reader_doc : dict, the reader's part of --config.
+    topics : dict, role -> topic overrides.
+    options : sttlog.analysis.AnalyzeOptions
+    recording : bool, write each log's recording.rrd.
+    force : bool, re-analyse logs whose outputs are up to date.
+    """
+
+    out_dir: Path
+    reader_doc: dict[str, Any] = field(default_factory=dict)
+    topics: dict[str, str | None] = field(default_factory=dict)
+    options: Any = None
+    recording: bool = True
+    force: bool = False
+
+    def fingerprint(self) -> str:
+        """The settings' fingerprint (see :func:`pipelines.fleet_task.settings_fingerprint`)."""
+        from sttlog.analysis import AnalyzeOptions
+
+        return settings_fingerprint(self.reader_doc, self.topics,
+                                    self.options or AnalyzeOptions(), self.recording)
+
+
+def plan_tasks(logs: tuple[Path, ...], spec: FleetSpec) -> tuple[LogTask, ...]:
+    """One :class:`LogTask` per log, in the order of ``logs``.
+
+    Raises
+    ------
+    InputError
+        DIR is one of the logs.
+    """
+    from sttlog.analysis import AnalyzeOptions
+    from sttlog.errors import InputError
+
+    out = spec.out_dir.resolve()
+    if out in logs:
+        raise InputError(f"--out {spec.out_dir} is one of the logs; choose another folder")
+    fp = spec.fingerprint()
+    return tuple(
+        LogTask(name=n, path=str(p), out_dir=str(out / n), reader_doc=spec.reader_doc,
+                topics=spec.topics, options=spec.options or AnalyzeOptions(),
+                recording=spec.recording, force=spec.force, fingerprint=fp)
+        for p, n in zip(logs, output_names(logs), strict=True))
+
+
+def default_workers(n_logs: int | None = None) -> int:
+    """Workers of the local cluster: one per CPU this process may use, at most one per log."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cpus = os.cpu_count() or 1
+    return max(1, min(cpus, n_logs)) if n_logs else max(1, cpus)
+
+
+@contextlib.contextmanager
+def fleet_client(scheduler: str | None = None, workers: int | None = None, *,
+                 dashboard_address: str = ":8787", timeout_s: float = 20.0
+                 ) -> Iterator[Any]:
+    """A dask.distributed Client: to ``scheduler``, else to a new LocalCluster.
+
+    The local cluster has ``workers`` worker processes (default :func:`default_workers`),
+    one thread each, and :data:`ONE_THREAD_ENV` in their environment. Both are closed on
+    exit; an existing cluster is left running.
+
+    Raises
+    ------
+    InputError
+        The scheduler cannot be reached.
+    """
+    from distributed import Client, LocalCluster
+
+    from sttlog.errors import InputError
+
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout=f"{timeout_s}s")
+        except (OSError, TimeoutError, ValueError) as err:
+            raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {err}") from err
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
+                           processes=True, dashboard_address=dashboard_address,
+                           env=dict(ONE_THREAD_ENV))
+    try:
+        client = Client(cluster)
+        try:
+            yield client
+        finally:
+            client.close()
+    finally:
+        cluster.close()
+
+
+def _log_size(path: str) -> int:
+    p = Path(path)
+    with contextlib.suppress(OSError):
+        if p.is_file():
+            return p.stat().st_size
+        return sum(f.stat().st_size for f in p.rglob("*") if f.is_file())
+    return 0
+
+
+def _crashed_row(task: LogTask, err: BaseException) -> FleetRow:
+    """The row of a task that did not return (its worker died, or it could not run)."""
+    from distributed import KilledWorker
+
+    try:
+        sha: str | None = content_hash(Path(task.path))
+    except OSError:
+        sha = None
+    what = "worker crashed" if isinstance(err, KilledWorker) else "task failed"
+    row = failed_row(task.name, task.path, sha, f"{what}: {type(err).__name__}: {err}")
+    with contextlib.suppress(Exception):  # best effort: the table has the row anyway
+        from sttlog.analysis import FILES as ANALYSIS_FILES
+
+        out = Path(task.out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        for name in ANALYSIS_FILES.values():
+            (out / name).unlink(missing_ok=True)
+        write_record(out, row, task.fingerprint, [])
+    return row
+
+
+def run_meta(spec: FleetSpec, client: Any | None = None, **extra: Any) -> dict[str, Any]:
+    """fleet.json's header: the settings and where the run ran."""
+    import sttlog
+
+    o = spec.options
+    meta: dict[str, Any] = {
+        "format": "sttlog-fleet/1",
+        "sttlog": sttlog.__version__,
+        "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        "out": str(spec.out_dir.resolve()),
+        "settings": {
+            "fingerprint": spec.fingerprint(),
+            "topics": {k: v for k, v in spec.topics.items() if v is not None},
+            "reader_config": spec.reader_doc,
+            "acceptance_radius": None if o is None else o.acceptance_radius,
+            "rigorous": None if o is None else o.rigorous,
+            "dubins": None if o is None else o.dubins,
+            "given": {} if o is None else {k: v for k, v in vars(o.coefficients).items()
+                                           if v is not None},
+            "waypoints_file": o is not None and o.waypoints is not None,
+            "recording": spec.recording,
+            "force": spec.force,
+        },
+    }
+    if client is not None:
+        info = client.scheduler_info()
+        workers = info.get("workers", {})
+        meta["scheduler"] = info.get("address")
+        meta["workers"] = len(workers)
+        meta["threads"] = sum(int(w.get("nthreads", 0)) for w in workers.values())
+    meta.update(extra)
+    return meta
+
+
+def write_fleet_tables(rows: tuple[FleetRow, ...] | list[FleetRow], out_dir: Path,
+                       meta: dict[str, Any]) -> dict[str, Path]:
+    """Write DIR/fleet.csv and DIR/fleet.json, each atomically."""
+    from sttlog.io.atomic import atomic_output
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = {"csv": out_dir / FILES["csv"], "json": out_dir / FILES["json"]}
+    with atomic_output(paths["csv"], "w") as fh:
+        fh.write(fleet_csv(rows))
+    with atomic_output(paths["json"], "w") as fh:
+        fh.write(json.dumps(fleet_json(rows, meta), indent=2, allow_nan=False) + "\n")
+    return paths
+
+
+def write_fleet_report(rows: tuple[FleetRow, ...] | list[FleetRow], out_dir: Path,
+                       meta: dict[str, Any]) -> Path:
+    """Write DIR/fleet_report.html atomically."""
+    from pipelines.fleet_report import render_fleet_report
+    from sttlog.io.atomic import atomic_output
+
+    path = out_dir / FILES["report"]
+    with atomic_output(path, "w") as fh:
+        fh.write(render_fleet_report(rows, meta))
+    return path
+
+
+def run_fleet(
+    client: Any,
+    tasks: tuple[LogTask, ...],
+    out_dir: Path,
+    meta: dict[str, Any],
+    *,
+    on_row: RowCallback | None = None,
+    task_function: TaskFunction = run_log_task,
+) -> tuple[FleetRow, ...]:
+    """Run one task per log on ``client``; gather the rows as they finish.
+
+    The largest logs are submitted first (shorter tail). After each finished task
+    DIR/fleet.csv and DIR/fleet.json are rewritten with the rows so far. A task that does
+    not return (worker killed: ``KilledWorker``, or any other error) is a failed row.
+
+    Parameters
+    ----------
+    client : distributed.Client
+    tasks : tuple of LogTask
+    out_dir : Path
+        DIR.
+    meta : dict
+        fleet.json's header (see :func:`run_meta`).
+    on_row : callable, optional
+        Called with (row, done, total) after each log.
+    task_function : callable
+        What each task runs (default :func:`run_log_task`).
+
+    Returns
+    -------
+    tuple of FleetRow
+        In the order of ``tasks``.
+    """
+    from distributed import as_completed
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    token = uuid.uuid4().hex[:8]
+    by_key: dict[str, int] = {}
+    futures = []
+    for i, t in enumerate(tasks):
+        fut = client.submit(task_function, t, key=f"sttlog-fleet-{token}-{i}-{t.name}",
+                            pure=False, priority=_log_size(t.path), retries=0)
+        by_key[fut.key] = i
+        futures.append(fut)
+    rows: list[FleetRow | None] = [None] * len(tasks)
+    t0 = time.perf_counter()
+    done = 0
+    for fut in as_completed(futures):
+        i = by_key[fut.key]
+        try:
+            row = fut.result()
+        except Exception as err:  # the task boundary: a worker crash is this log's failure
+            row = _crashed_row(tasks[i], err)
+        fut.release()
+        rows[i] = row
+        done += 1
+        finished = [r for r in rows if r is not None]
+        write_fleet_tables(finished, out_dir, {**meta, "complete": done == len(tasks),
+                                               "wall_time_s": time.perf_counter() - t0})
+        if on_row is not None:
+            on_row(row, done, len(tasks))
+    return tuple(r for r in rows if r is not None)
+
+
+def exit_status(rows: tuple[FleetRow, ...] | list[FleetRow]) -> int:
+    """0 when every log is ok (analysed or up to date), 1 when any failed."""
+    return EXIT_OK if all(r.ok for r in rows) else EXIT_PARTIAL
+

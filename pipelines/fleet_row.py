@@ -1,0 +1,176 @@
+"""One log's line of the fleet table (:class:`FleetRow`) and the table's CSV / JSON forms."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import statistics
+from dataclasses import asdict, dataclass, fields, replace
+from typing import Any
+
+STATUS_OK = "ok"
+STATUS_FAILED = "failed"
+
+
+def _num(v: float | None) -> float | None:
+    """JSON-safe float: None for None, NaN and inf."""
+    if v is None:
+        return None
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+@dataclass(frozen=True)
+class FleetRow:
+    """What the fleet reports about one log.
+
+    Attributes
+    ----------
+    name : str, the log's folder in the output, DIR/<name>/.
+    path : str, absolute path of the log (file or rosbag2 folder).
+    sha256 : str or None, content hash of the log's bytes (None: unreadable).
+    status : "ok" or "failed".
+    reason : str or None, why it failed (the error's message; its type for an unexpected one).
+    skipped : bool, True when the outputs were up to date and the log was not re-analysed
+        (the other fields are those of the run that made them).
+    a_psi, a_psi_ci95_lo, a_psi_ci95_hi : float or None, the a_psi used (1/s) and its
+        identification's 95 % interval (None when given, not identified).
+    a_beta, a_beta_ci95_lo, a_beta_ci95_hi : float or None, likewise for a_beta (rad/rad).
+    airspeed : float or None, V, m/s.
+    delta_max : float or None, delta_r_max, rad.
+    n_legs : int or None, legs re-planned.
+    time_lost_median_s, time_lost_total_s : float or None, flown minus optimal time over the
+        legs, s.
+    rigorous_converged : int or None, legs on which the rigorous planner converged.
+    wall_time_s : float or None, wall-clock time of the analysis of this log, s.
+    log_start_unix_s : float or None, time of the log's first sample (orders the flights).
+    time_lost_legs_s : tuple of float, per-leg time lost, s (fleet.json and the report only).
+    warnings : tuple of str, the analysis' warnings (fleet.json only).
+    """
+
+    name: str
+    path: str
+    sha256: str | None
+    status: str
+    reason: str | None = None
+    skipped: bool = False
+    a_psi: float | None = None
+    a_psi_ci95_lo: float | None = None
+    a_psi_ci95_hi: float | None = None
+    a_beta: float | None = None
+    a_beta_ci95_lo: float | None = None
+    a_beta_ci95_hi: float | None = None
+    airspeed: float | None = None
+    delta_max: float | None = None
+    n_legs: int | None = None
+    time_lost_median_s: float | None = None
+    time_lost_total_s: float | None = None
+    rigorous_converged: int | None = None
+    wall_time_s: float | None = None
+    log_start_unix_s: float | None = None
+    time_lost_legs_s: tuple[float, ...] = ()
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def ok(self) -> bool:
+        """True when the log was analysed."""
+        return self.status == STATUS_OK
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain JSON types (tuples as lists)."""
+        d = asdict(self)
+        d["time_lost_legs_s"] = list(self.time_lost_legs_s)
+        d["warnings"] = list(self.warnings)
+        return d
+
+    @classmethod
+    def from_json(cls, doc: dict[str, Any]) -> FleetRow:
+        """The inverse of :meth:`to_json` (unknown keys ignored)."""
+        known = {f.name for f in fields(cls)}
+        d = {k: v for k, v in doc.items() if k in known}
+        d["time_lost_legs_s"] = tuple(float(v) for v in d.get("time_lost_legs_s") or ())
+        d["warnings"] = tuple(d.get("warnings") or ())
+        return cls(**d)
+
+    def as_skipped(self) -> FleetRow:
+        """This row, marked as taken from up-to-date outputs."""
+        return replace(self, skipped=True)
+
+
+def failed_row(name: str, path: str, sha256: str | None, reason: str,
+               wall_time_s: float | None = None) -> FleetRow:
+    """The row of a log that could not be analysed."""
+    return FleetRow(name=name, path=path, sha256=sha256, status=STATUS_FAILED, reason=reason,
+                    wall_time_s=wall_time_s)
+
+
+def row_from_analysis(name: str, path: str, sha256: str, analysis: Any,
+                      wall_time_s: float) -> FleetRow:
+    """The row of an analysed log.
+
+    Parameters
+    ----------
+    name, path, sha256 : str
+        The log's output name, path and content hash.
+    analysis : sttlog.analysis.Analysis
+        The result of :func:`sttlog.analysis.analyze`.
+    wall_time_s : float
+        Wall-clock time of reading, analysing and writing, s.
+    """
+    m = analysis.model
+    ident = analysis.identification
+
+    def interval(coef_name: str) -> tuple[float | None, float | None]:
+        coef = getattr(ident, coef_name, None) if ident is not None else None
+        if coef is None or analysis.model_source.get(coef_name) != "identified":
+            return None, None
+        return _num(coef.ci95[0]), _num(coef.ci95[1])
+
+    lost = tuple(float(r.time_lost_s) for r in analysis.results if math.isfinite(r.time_lost_s))
+    t0 = analysis.log.meta.get("time_base", {}).get("t0_unix_ns")
+    psi_lo, psi_hi = interval("a_psi")
+    beta_lo, beta_hi = interval("a_beta")
+    return FleetRow(
+        name=name, path=path, sha256=sha256, status=STATUS_OK,
+        a_psi=_num(m.a_psi), a_psi_ci95_lo=psi_lo, a_psi_ci95_hi=psi_hi,
+        a_beta=_num(m.a_beta), a_beta_ci95_lo=beta_lo, a_beta_ci95_hi=beta_hi,
+        airspeed=_num(m.airspeed), delta_max=_num(m.delta_max),
+        n_legs=len(analysis.results),
+        time_lost_median_s=statistics.median(lost) if lost else None,
+        time_lost_total_s=math.fsum(lost) if lost else None,
+        rigorous_converged=sum(1 for r in analysis.results
+                               if r.rigorous is not None and r.rigorous.converged),
+        wall_time_s=float(wall_time_s),
+        log_start_unix_s=float(t0) / 1e9 if t0 is not None else None,
+        time_lost_legs_s=lost,
+        warnings=tuple(str(w) for w in analysis.warnings),
+    )
+
+
+#: fleet.csv columns, in order (the per-leg list and the warnings are in fleet.json only).
+CSV_FIELDS: tuple[str, ...] = tuple(
+    f.name for f in fields(FleetRow) if f.name not in ("time_lost_legs_s", "warnings"))
+
+
+def fleet_csv(rows: tuple[FleetRow, ...] | list[FleetRow]) -> str:
+    """fleet.csv text: one line per log, empty cells where a value does not exist."""
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=CSV_FIELDS, lineterminator="\n", extrasaction="ignore")
+    w.writeheader()
+    for r in rows:
+        d = r.to_json()
+        w.writerow({k: ("" if d[k] is None else d[k]) for k in CSV_FIELDS})
+    return buf.getvalue()
+
+
+def summary_counts(rows: tuple[FleetRow, ...] | list[FleetRow]) -> dict[str, int]:
+    """{"logs", "ok", "failed", "skipped"}."""
+    return {"logs": len(rows), "ok": sum(r.ok for r in rows),
+            "failed": sum(not r.ok for r in rows), "skipped": sum(r.skipped for r in rows)}
+
+
+def fleet_json(rows: tuple[FleetRow, ...] | list[FleetRow], meta: dict[str, Any]
+               ) -> dict[str, Any]:
+    """fleet.json content: ``meta`` (run settings), the counts and one record per log."""
+    return {**meta, "counts": summary_counts(rows), "logs": [r.to_json() for r in rows]}

@@ -1,0 +1,143 @@
+"""`sttlog fleet LOGS... --out DIR`: the analyze pipeline on many logs, on Dask.
+
+One Dask task per log (a local cluster sized to the machine, or ``--scheduler`` for an
+existing one); each log's outputs go to DIR/<log name>/ as its task finishes, the fleet's
+table to DIR/fleet.csv and DIR/fleet.json, the figures to DIR/fleet_report.html.
+
+Exit status: 0 every log ok (analysed, or up to date and skipped); 1 some logs failed (the
+others' outputs are written, the table says why each failed); 2 bad usage or input (a glob
+that matches nothing, a missing path, a bad --config, an unreachable scheduler).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+)
+
+from pipelines.fleet import (
+    FleetSpec,
+    default_workers,
+    exit_status,
+    expand_logs,
+    fleet_client,
+    plan_tasks,
+    run_fleet,
+    run_meta,
+    write_fleet_report,
+    write_fleet_tables,
+)
+from pipelines.fleet_row import FleetRow, summary_counts
+from sttlog.cli import options as opt
+from sttlog.cli._app import app, reports_errors
+from sttlog.cli.identify import split_config
+from sttlog.errors import InputError
+
+
+def _row_line(r: FleetRow) -> str:
+    """One line per finished log."""
+    if not r.ok:
+        return f"[red]failed[/red] {r.name}: {r.reason}"
+    tag = "up to date" if r.skipped else f"{r.wall_time_s:.1f} s"
+    a_psi = "—" if r.a_psi is None else f"{r.a_psi:.4g}"
+    a_beta = "—" if r.a_beta is None else f"{r.a_beta:.4g}"
+    return (f"[green]ok[/green] {r.name}: a_psi {a_psi} 1/s, a_beta {a_beta}, "
+            f"{r.n_legs} legs ({tag})")
+
+
+@app.command("fleet")
+@reports_errors
+def fleet_command(
+    logs: Annotated[list[str], typer.Argument(
+        help="Logs: .mcap files, rosbag2 folders or globs (quote them: 'flights/*.mcap').",
+        show_default=False)],
+    out: Annotated[Path, typer.Option(
+        "--out", help="Output folder: DIR/<log name>/ per log, fleet.csv, fleet.json, "
+        "fleet_report.html.")],
+    scheduler: Annotated[str | None, typer.Option(
+        "--scheduler", help="Address of a running Dask scheduler (tcp://host:8786); "
+        "default: a local cluster.")] = None,
+    workers: Annotated[int | None, typer.Option(
+        "--workers", min=1, help="Worker processes of the local cluster, one thread each "
+        "(default: one per CPU, at most one per log).")] = None,
+    force: Annotated[bool, typer.Option(
+        "--force", help="Re-analyse logs whose outputs are up to date.")] = False,
+    dashboard_address: Annotated[str, typer.Option(
+        "--dashboard-address", help="Dashboard of the local cluster (':0': any free "
+        "port).")] = ":8787",
+    a_psi: opt.APsi = None,
+    a_beta: opt.ABeta = None,
+    delta_max: opt.DeltaMax = None,
+    airspeed: opt.Airspeed = None,
+    acceptance_radius: opt.AcceptanceRadius = opt.DEFAULT_ACCEPTANCE_RADIUS,
+    waypoints: opt.Waypoints = None,
+    rigorous: opt.Rigorous = True,
+    dubins: opt.Dubins = True,
+    recording: opt.Recording = True,
+    config: opt.Config = None,
+    pose_topic: opt.PoseTopic = None,
+    velocity_topic: opt.VelocityTopic = None,
+    wind_topic: opt.WindTopic = None,
+    rudder_topic: opt.RudderTopic = None,
+    airspeed_topic: opt.AirspeedTopic = None,
+    waypoints_topic: opt.WaypointsTopic = None,
+) -> None:
+    """Analyse many logs on Dask: one task per log, one table of coefficients.
+
+    Exit status 0: all ok; 1: some logs failed (partial); 2: bad usage or input.
+    """
+    if scheduler is not None and workers is not None:
+        raise InputError("--workers sizes the local cluster; with --scheduler, size the "
+                         "cluster with its `dask worker` commands")
+    paths = expand_logs(logs)
+    reader_doc, config_dmax = split_config(config)
+    options = opt.analyze_options(
+        a_psi=a_psi, a_beta=a_beta, delta_max=delta_max, airspeed=airspeed,
+        config_delta_max=config_dmax, acceptance_radius=acceptance_radius,
+        waypoints=waypoints, rigorous=rigorous, dubins=dubins)
+    topics = opt.role_topics(pose_topic, velocity_topic, wind_topic, rudder_topic,
+                             airspeed_topic, waypoints_topic)
+    spec = FleetSpec(out_dir=out, reader_doc=reader_doc, topics=topics, options=options,
+                     recording=recording, force=force)
+    tasks = plan_tasks(paths, spec)
+    err = Console(stderr=True, highlight=False)
+    t0 = time.perf_counter()
+    n_workers = workers or (None if scheduler else default_workers(len(tasks)))
+    with fleet_client(scheduler, n_workers, dashboard_address=dashboard_address) as client:
+        where = scheduler or f"local cluster, {n_workers} worker(s) x 1 thread"
+        err.print(f"{len(tasks)} log(s) on {where}", soft_wrap=True)
+        err.print(f"dashboard: {client.dashboard_link}", soft_wrap=True)
+        meta = run_meta(spec, client)
+        with Progress(TextColumn("logs"), BarColumn(), MofNCompleteColumn(),
+                      TimeElapsedColumn(), console=err, transient=False,
+                      disable=not sys.stderr.isatty()) as bar:
+            job = bar.add_task("logs", total=len(tasks))
+
+            def on_row(row: FleetRow, done: int, total: int) -> None:
+                bar.console.print(_row_line(row))
+                bar.update(job, completed=done)
+
+            rows = run_fleet(client, tasks, out, meta, on_row=on_row)
+    meta = {**meta, "complete": True, "wall_time_s": time.perf_counter() - t0}
+    written = write_fleet_tables(rows, out, meta)
+    written["report"] = write_fleet_report(rows, out, meta)
+    c = summary_counts(rows)
+    status = exit_status(rows)
+    stdout = Console(highlight=False)
+    stdout.print(f"{c['logs']} logs: {c['ok']} ok ({c['skipped']} up to date), "
+                 f"{c['failed']} failed; {meta['wall_time_s']:.1f} s")
+    for p in written.values():
+        stdout.print(f"wrote {p}")
+    if status:
+        raise typer.Exit(status)

@@ -1,0 +1,123 @@
+"""Typer options shared by the commands that run the analyze pipeline.
+
+The definitions are those of ``sttlog analyze`` (:mod:`sttlog.cli.analyze`), as reusable
+``Annotated`` aliases, so that ``sttlog fleet`` and ``sttlog analyze`` spell, default and
+document every option the same way. :func:`analyze_options` and :func:`role_topics` turn
+the parsed values into the library's inputs.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from sttlog.analysis import AnalyzeOptions, Coefficients
+from sttlog.cli.identify import _topic
+from sttlog.legs import DEFAULT_ACCEPTANCE_RADIUS
+from sttlog.waypoints_file import read_waypoints
+
+__all__ = [
+    "DEFAULT_ACCEPTANCE_RADIUS",
+    "ABeta",
+    "APsi",
+    "AcceptanceRadius",
+    "Airspeed",
+    "AirspeedTopic",
+    "Config",
+    "DeltaMax",
+    "Dubins",
+    "PoseTopic",
+    "Recording",
+    "Rigorous",
+    "RudderTopic",
+    "VelocityTopic",
+    "Waypoints",
+    "WaypointsTopic",
+    "WindTopic",
+    "analyze_options",
+    "role_topics",
+]
+
+APsi = Annotated[float | None, typer.Option(
+    "--a-psi", help="a_psi, 1/s (default: identified).")]
+ABeta = Annotated[float | None, typer.Option(
+    "--a-beta", help="a_beta (default: identified).")]
+DeltaMax = Annotated[float | None, typer.Option(
+    "--delta-max", help="delta_r_max, rad (default: vehicle.delta_max of --config, "
+    "else the observed 99.5th percentile of |delta_r|).")]
+Airspeed = Annotated[float | None, typer.Option(
+    "--airspeed", help="V, m/s (default: median airspeed of the log).")]
+AcceptanceRadius = Annotated[float, typer.Option(
+    "--acceptance-radius", help="A waypoint is passed at the closest approach within "
+    "this distance, m.")]
+Waypoints = Annotated[Path | None, typer.Option(
+    "--waypoints", help="Waypoints file (CSV with header north,east or east,north; or "
+    "TOML with frame and points) when the log has no waypoints topic.")]
+Rigorous = Annotated[bool, typer.Option(
+    "--rigorous/--no-rigorous", help="Also solve the rigorous optimum per leg.")]
+Dubins = Annotated[bool, typer.Option(
+    "--dubins/--no-dubins", help="Also plan with a_beta = 0 (Fig. 11).")]
+Recording = Annotated[bool, typer.Option(
+    "--recording/--no-recording", help="Write recording.rrd.")]
+Config = Annotated[Path | None, typer.Option(
+    "--config", help="TOML: the reader's options and an optional vehicle table with "
+    "delta_max (rad).")]
+PoseTopic = Annotated[str | None, _topic("pose")]
+VelocityTopic = Annotated[str | None, _topic("velocity")]
+WindTopic = Annotated[str | None, _topic("wind")]
+RudderTopic = Annotated[str | None, _topic("rudder")]
+AirspeedTopic = Annotated[str | None, _topic("airspeed")]
+WaypointsTopic = Annotated[str | None, _topic("waypoints")]
+
+
+def role_topics(
+    pose: str | None = None,
+    velocity: str | None = None,
+    wind: str | None = None,
+    rudder: str | None = None,
+    airspeed: str | None = None,
+    waypoints: str | None = None,
+) -> dict[str, str | None]:
+    """The role -> topic overrides of :func:`sttlog.cli.identify.load_log`."""
+    return {"pose": pose, "velocity": velocity, "wind": wind, "rudder": rudder,
+            "airspeed": airspeed, "waypoints": waypoints}
+
+
+def analyze_options(
+    *,
+    a_psi: float | None = None,
+    a_beta: float | None = None,
+    delta_max: float | None = None,
+    airspeed: float | None = None,
+    config_delta_max: float | None = None,
+    acceptance_radius: float = DEFAULT_ACCEPTANCE_RADIUS,
+    waypoints: Path | None = None,
+    rigorous: bool = True,
+    dubins: bool = True,
+) -> AnalyzeOptions:
+    """The :class:`~sttlog.analysis.AnalyzeOptions` the analyze options ask for.
+
+    Parameters
+    ----------
+    a_psi, a_beta, delta_max, airspeed : float or None
+        Given coefficients (None: identify). ``delta_max`` falls back to
+        ``config_delta_max`` (the [vehicle] delta_max of --config).
+    acceptance_radius : float
+        m.
+    waypoints : Path or None
+        Waypoints file (read here), for logs without a waypoints topic.
+    rigorous, dubins : bool
+        Also run the rigorous planner / the a_beta = 0 model.
+
+    Raises
+    ------
+    InputError
+        The waypoints file cannot be read.
+    """
+    wp = read_waypoints(waypoints) if waypoints is not None else None
+    coefs = Coefficients(a_psi, a_beta, delta_max if delta_max is not None else config_delta_max,
+                         airspeed)
+    return AnalyzeOptions(acceptance_radius=acceptance_radius, waypoints=wp,
+                          rigorous=rigorous, dubins=dubins, coefficients=coefs)
