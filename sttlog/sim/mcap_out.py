@@ -3,7 +3,8 @@
 Topics (REP-103 frames): ``/odom`` nav_msgs/msg/Odometry (pose in ENU ``map``, twist in the
 FLU body ``base_link``), ``/wind`` geometry_msgs/msg/Vector3Stamped (ENU, m/s), ``/rudder``
 std_msgs/msg/Float64 (delta_r, rad), ``/airspeed`` std_msgs/msg/Float64 (m/s) and
-``/waypoints`` nav_msgs/msg/Path (ENU), written once at the start.
+``/waypoints`` nav_msgs/msg/Path (ENU), written once at the start. The truth is also kept
+in the file as an MCAP metadata record ``sttlog_truth`` (key ``json``).
 """
 
 from __future__ import annotations
@@ -139,6 +140,7 @@ def write_mcap(
             if i % every == 0:
                 wind = {"header": hdr, "vector": {"x": we[i], "y": wn[i], "z": 0.0}}
                 w.write_message(tp["wind"], sch["wind"], wind, log_time=ts[i])
+        w.add_metadata("sttlog_truth", {"json": json.dumps(result.truth_dict())})
         w.finish()
     if truth_json:
         write_truth(result, truth_path(out), topics={tp[r]: TOPICS[r][1] for r in TOPICS

@@ -85,3 +85,12 @@ def test_truth_json_beside_the_log(flight):
     assert doc["wind"]["wx"] == 4.0 and doc["lag_tau"] == 0.1
     assert doc["topics"]["/odom"] == "nav_msgs/msg/Odometry"
     assert len(doc["waypoints"]) == len(res.config.waypoints)
+
+
+def test_truth_is_also_an_mcap_metadata_record(flight):
+    from mcap.reader import make_reader
+
+    with open(flight[1], "rb") as fh:
+        recs = list(make_reader(fh).iter_metadata())
+    doc = json.loads(next(r for r in recs if r.name == "sttlog_truth").metadata["json"])
+    assert doc["model"]["a_beta"] == -0.8 and doc["seed"] == 21
