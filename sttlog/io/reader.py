@@ -23,6 +23,7 @@ from sttlog.io.build import build_table, median_period
 from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
 from sttlog.io.config import ReadConfig
 from sttlog.io.roles import RoleChoice, choose_roles
+from sttlog.io.salvage import salvage_partial_chunk
 from sttlog.io.summary import LogSummary, summarize
 
 ENGINES = ("rerun", "mcap_ros2")
@@ -76,6 +77,14 @@ def decode_topics(
                              f"{len(got[t]) if t in got else 0} of {expected.get(t, 0)} "
                              "messages; decoded with mcap_ros2" for t in more)
             got.update(more)
+        if f in summary.truncated:
+            cut = salvage_partial_chunk(f)
+            if cut is not None and cut.messages:
+                more = ros2_decode.decode_salvaged(f, cut, requests, schemas)
+                for t, cols in more.items():
+                    got[t] = _concat_files([got[t], cols]) if t in got else cols
+                notes.append(f"{f.name}: salvaged {len(cut.messages)} complete messages "
+                             f"from the chunk cut at byte {cut.offset}")
         for t, cols in got.items():
             per_topic[t].append(cols)
     out = {t: _concat_files(p) for t, p in per_topic.items() if p}
@@ -146,7 +155,7 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
     warn: list[str] = []
     for f in summary.truncated:
         warn.append(f"{f.name} was cut short (no summary, no end magic): loaded the complete "
-                    "messages before the cut; a chunk cut in the middle is lost")
+                    "messages before the cut")
     by_topic: dict[str, list[FieldRequest]] = {}
     for role, ch in choices.items():
         by_topic.setdefault(ch.topic, []).append(ADAPTERS[(role, ch.schema)].request)

@@ -14,9 +14,12 @@ from typing import Any
 
 import numpy as np
 from mcap.reader import NonSeekingReader, make_reader
+from mcap.records import Channel, Schema
+from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 
 from sttlog.io.columns import Column, FieldRequest, Ragged, TopicColumns, join_parts
+from sttlog.io.salvage import Salvage
 from sttlog.io.source import ends_with_magic
 
 ENGINE = "mcap_ros2"
@@ -121,3 +124,58 @@ def decode(
         out[t] = join_parts(t, (schemas or {}).get(t, found_schema.get(t, "")), ENGINE,
                             [np.asarray(lt, dtype=np.int64)], [cols], firsts.get(t, {}))
     return out, warnings
+
+
+def decode_salvaged(
+    path: str | os.PathLike[str], salvage: Salvage, requests: Mapping[str, FieldRequest],
+    schemas: Mapping[str, str] | None = None,
+) -> dict[str, TopicColumns]:
+    """Decode the messages salvaged from a cut chunk (:mod:`sttlog.io.salvage`).
+
+    Channel and schema definitions come from the complete part of the file (read front to
+    back) and from the partial chunk itself.
+    """
+    chans: dict[int, tuple[str, int, str]] = {}
+    defs: dict[int, Schema] = {}
+    with open(path, "rb") as fh:
+        try:
+            for rec in StreamReader(fh).records:
+                if isinstance(rec, Channel):
+                    chans[rec.id] = (rec.topic, rec.schema_id, rec.message_encoding)
+                elif isinstance(rec, Schema):
+                    defs[rec.id] = rec
+        except Exception:  # the cut: everything before it has been seen
+            pass
+    chans.update(salvage.channels)
+    for sid, (name, enc, data) in salvage.schemas.items():
+        defs[sid] = Schema(id=sid, name=name, encoding=enc, data=data)
+    factory = DecoderFactory()
+    collectors = {t: [_FieldCollector(p) for p in r.arrays] for t, r in requests.items()}
+    times: dict[str, list[int]] = {t: [] for t in requests}
+    firsts: dict[str, dict[str, Any]] = {}
+    decoders: dict[int, Any] = {}
+    for cid, log_time, data in salvage.messages:
+        topic, sid, enc = chans.get(cid, ("", 0, ""))
+        if topic not in requests or sid not in defs:
+            continue
+        if cid not in decoders:
+            decoders[cid] = factory.decoder_for(enc, defs[sid])
+        if decoders[cid] is None:
+            continue
+        ros = decoders[cid](data)
+        times[topic].append(log_time)
+        for c in collectors[topic]:
+            c.add(ros)
+        if topic not in firsts:
+            firsts[topic] = {}
+            for f in requests[topic].first:
+                v = _get(ros, f.split("."))
+                firsts[topic][f] = None if v is _MISSING else v
+    out: dict[str, TopicColumns] = {}
+    for t, lt in times.items():
+        if lt:
+            cols = {p: col for p, c in zip(requests[t].arrays, collectors[t], strict=True)
+                    if (col := c.column()) is not None}
+            out[t] = join_parts(t, (schemas or {}).get(t, ""), ENGINE + " (salvaged)",
+                                [np.asarray(lt, dtype=np.int64)], [cols], firsts.get(t, {}))
+    return out

@@ -153,3 +153,37 @@ def test_parallel_time_slices_give_the_same_table(whole, monkeypatch):
     log = read_flightlog(whole[0])
     pd.testing.assert_frame_equal(log.table, whole[1].table)
     assert log.meta["roles"]["pose"]["messages"] == 600
+
+
+@pytest.mark.parametrize("compression", ["none", "lz4", "zstd"])
+def test_complete_messages_of_the_chunk_cut_in_the_middle_are_salvaged(tmp_path, compression):
+    ts = times(3000, rate=50.0)
+    src = write_bag(tmp_path / f"s_{compression}.mcap", topics(ts), compression=compression,
+                    chunk_size=400_000)
+    full = read_flightlog(src)
+    with open(src, "rb") as fh:
+        summ = make_reader(fh).get_summary()
+    chunks = sorted(summ.chunk_indexes, key=lambda c: c.chunk_start_offset)
+    assert len(chunks) >= 3
+    cut_chunk = chunks[-2]
+    cut = cut_chunk.chunk_start_offset + cut_chunk.chunk_length // 2
+    p = tmp_path / "cut.mcap"
+    p.write_bytes(src.read_bytes()[:cut])
+    with open(src, "rb") as fh:
+        reader = make_reader(fh)
+        in_complete = sum(1 for _, ch, m in reader.iter_messages(topics=["/odom"])
+                          if m.log_time <= chunks[-3].message_end_time)
+        in_cut = sum(1 for _, ch, m in reader.iter_messages(topics=["/odom"])
+                     if cut_chunk.message_start_time <= m.log_time
+                     <= cut_chunk.message_end_time)
+    with pytest.warns(LogWarning, match="cut short"):
+        log = read_flightlog(p)
+    got = log.meta["roles"]["pose"]["messages"]
+    if compression == "none":  # every record before the cut byte: about half the chunk
+        assert 0.35 * in_cut < got - in_complete < 0.65 * in_cut
+        assert any("salvaged" in n for n in log.meta["decoding"])
+    else:  # the finished compression blocks: never fewer than the complete chunks hold
+        assert in_complete <= got < in_complete + in_cut
+    n = len(log.table)
+    for c in ("x", "y", "psi", "vx", "r"):
+        np.testing.assert_allclose(log.table[c], full.table[c].iloc[:n], atol=1e-12, err_msg=c)
