@@ -123,12 +123,18 @@ def _pose_generic(prefix: str, with_twist: bool) -> Convert:
             child = c.first.get("child_frame_id")
             v = np.stack([_f(c, f"twist.twist.linear.{k}") for k in "xyz"], axis=-1)
             w = np.stack([_f(c, f"twist.twist.angular.{k}") for k in "xyz"], axis=-1)
-            v_w = frames.body_to_world(q, v)
-            w_w = frames.body_to_world(q, w)
-            vals["vx"], vals["vy"] = _to_paper(world, v_w[:, 0], v_w[:, 1])
-            vals["r"] = -w_w[:, 2] if world == "enu" else w_w[:, 2]
-            notes.append(f"twist in child frame {child!r} rotated by the attitude into the "
-                         "world (nav_msgs/Odometry definition)")
+            if np.any(v != 0.0):
+                v_w = frames.body_to_world(q, v)
+                vals["vx"], vals["vy"] = _to_paper(world, v_w[:, 0], v_w[:, 1])
+                notes.append(f"twist in child frame {child!r} rotated by the attitude into "
+                             "the world (nav_msgs/Odometry definition)")
+            else:
+                notes.append("twist.linear all zero (not filled by the publisher): ignored")
+            if np.any(w != 0.0):
+                w_w = frames.body_to_world(q, w)
+                vals["r"] = -w_w[:, 2] if world == "enu" else w_w[:, 2]
+            else:
+                notes.append("twist.angular all zero (not filled by the publisher): ignored")
         return _signal(role, c, t, clock, vals, notes)
 
     return convert

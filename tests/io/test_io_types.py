@@ -256,3 +256,16 @@ def test_ned_world_frame_from_frame_id(tmp_path):
     log = read_flightlog(p)
     check(log, ["x", "y", "psi"])
     assert "world NED" in " ".join(log.meta["roles"]["pose"]["notes"])
+
+
+def test_odometry_with_an_unfilled_twist_differentiates_the_pose(tmp_path):
+    msgs = []
+    for ns, m in odometry(TS):
+        m["twist"]["twist"] = {"linear": {"x": 0.0, "y": 0.0, "z": 0.0},
+                               "angular": {"x": 0.0, "y": 0.0, "z": 0.0}}
+        msgs.append((ns, m))
+    p = write_bag(tmp_path / "z.mcap", base(**{"/odom": ("nav_msgs/msg/Odometry", msgs)}))
+    log = read_flightlog(p)
+    check(log, ["vx", "vy"])  # 3 and 2 m/s from the pose, not 0 from the empty twist
+    assert any("all zero" in n for n in log.meta["roles"]["pose"]["notes"])
+    assert any("differentiated pose" in d for d in log.meta["derived"])
