@@ -16,6 +16,7 @@ from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import StreamReader
 
 from sttlog.errors import LogError
+from sttlog.io.salvage import salvage_partial_chunk
 from sttlog.io.source import ends_with_magic, resolve_files
 
 
@@ -92,8 +93,12 @@ def _one(path: Path) -> _FileSummary:
     chans, start, end, comp, complete = _scan(path)
     why = "cut short (no summary, no end magic)" if truncated or not complete \
         else "written without a summary"
-    note = (f"{path.name}: {why}; scanned front to back, counting the complete messages "
-            f"({sum(n for _, n in chans.values())})")
+    note = (f"{path.name}: {why}; scanned front to back, counting the messages of the "
+            f"complete chunks ({sum(n for _, n in chans.values())})")
+    cut = salvage_partial_chunk(path) if truncated or not complete else None
+    if cut is not None and cut.messages:
+        note += (f"; the chunk cut at byte {cut.offset} holds {len(cut.messages)} more "
+                 "complete messages (read too)")
     return _FileSummary(chans, start, end, comp or {"none"}, note, truncated or not complete)
 
 
