@@ -5,7 +5,7 @@
 """
 
 from sttlog.sim.config import DEFAULT_MODEL, DEFAULT_WAYPOINTS, NoiseConfig, SimConfig
-from sttlog.sim.mcap_out import TOPICS, truth_path, write_mcap, write_truth
+from sttlog.sim.mcap_out import TOPICS, read_truth, truth_path, write_mcap, write_truth
 from sttlog.sim.result import SimResult, SimSignals, WaypointPass
 from sttlog.sim.simulate import simulate
 
@@ -18,6 +18,7 @@ __all__ = [
     "SimResult",
     "SimSignals",
     "WaypointPass",
+    "read_truth",
     "simulate",
     "truth_path",
     "write_mcap",

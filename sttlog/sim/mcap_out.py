@@ -166,3 +166,30 @@ def write_truth(result: SimResult, path: str | os.PathLike[str],
         json.dump(data, fh, indent=2)
         fh.write("\n")
     return Path(path)
+
+
+def read_truth(mcap_path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The truth of a simulated log: ``<stem>.truth.json`` beside it, else the file's
+    ``sttlog_truth`` metadata record.
+
+    Raises
+    ------
+    InputError
+        If the log has neither (it was not written by :func:`write_mcap`).
+    """
+    p = Path(mcap_path)
+    side = truth_path(p)
+    if side.is_file():
+        return json.loads(side.read_text())
+    from mcap.reader import make_reader
+
+    try:
+        with open(p, "rb") as fh:
+            for rec in make_reader(fh).iter_metadata():
+                if rec.name == "sttlog_truth":
+                    return json.loads(rec.metadata["json"])
+    except Exception as err:  # not an MCAP, or cut short before its summary
+        raise InputError(f"{p}: no truth JSON beside it and no readable metadata ({err})") \
+            from err
+    raise InputError(f"{p}: no {side.name} beside it and no sttlog_truth metadata record: "
+                     "not a log written by sttlog simulate")

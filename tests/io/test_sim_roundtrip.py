@@ -94,3 +94,18 @@ def test_truth_is_also_an_mcap_metadata_record(flight):
         recs = list(make_reader(fh).iter_metadata())
     doc = json.loads(next(r for r in recs if r.name == "sttlog_truth").metadata["json"])
     assert doc["model"]["a_beta"] == -0.8 and doc["seed"] == 21
+
+
+def test_read_truth_from_the_json_or_the_metadata(flight, tmp_path):
+    from sttlog.errors import InputError
+    from sttlog.sim import read_truth
+
+    res, path = flight
+    assert read_truth(path)["wind"]["wy"] == 2.5
+    alone = write_mcap(res, tmp_path / "alone.mcap", truth_json=False)
+    assert not truth_path(alone).exists()
+    assert read_truth(alone)["seed"] == 21
+    other = tmp_path / "other.mcap"
+    other.write_bytes(b"\x89MCAP0\r\n")
+    with pytest.raises(InputError, match="no truth JSON beside it"):
+        read_truth(other)
