@@ -98,8 +98,11 @@ class FleetSpec:
                                     self.options or AnalyzeOptions(), self.recording)
 
 
-def plan_tasks(logs: tuple[Path, ...], spec: FleetSpec) -> tuple[LogTask, ...]:
+def plan_tasks(logs: tuple[Path, ...], spec: FleetSpec, run_id: str | None = None
+               ) -> tuple[LogTask, ...]:
     """One :class:`LogTask` per log, in the order of ``logs``.
+
+    ``run_id`` (default: a new random token) tags the records this run writes.
 
     Raises
     ------
@@ -113,10 +116,11 @@ def plan_tasks(logs: tuple[Path, ...], spec: FleetSpec) -> tuple[LogTask, ...]:
     if out in logs:
         raise InputError(f"--out {spec.out_dir} is one of the logs; choose another folder")
     fp = spec.fingerprint()
+    run = run_id or uuid.uuid4().hex[:12]
     return tuple(
         LogTask(name=n, path=str(p), out_dir=str(out / n), reader_doc=spec.reader_doc,
                 topics=spec.topics, options=spec.options or AnalyzeOptions(),
-                recording=spec.recording, force=spec.force, fingerprint=fp)
+                recording=spec.recording, force=spec.force, fingerprint=fp, run_id=run)
         for p, n in zip(logs, output_names(logs), strict=True))
 
 
@@ -131,13 +135,14 @@ def default_workers(n_logs: int | None = None) -> int:
 
 @contextlib.contextmanager
 def fleet_client(scheduler: str | None = None, workers: int | None = None, *,
-                 dashboard_address: str = ":8787", timeout_s: float = 20.0
-                 ) -> Iterator[Any]:
+                 dashboard_address: str = ":8787", timeout_s: float = 20.0,
+                 allowed_failures: int = 1) -> Iterator[Any]:
     """A dask.distributed Client: to ``scheduler``, else to a new LocalCluster.
 
     The local cluster has ``workers`` worker processes (default :func:`default_workers`),
-    one thread each, and :data:`ONE_THREAD_ENV` in their environment. Both are closed on
-    exit; an existing cluster is left running.
+    one thread each, and :data:`ONE_THREAD_ENV` in their environment; a task whose worker
+    dies is retried ``allowed_failures`` times before its log fails (``KilledWorker``). Both
+    are closed on exit; an existing cluster is left running (and keeps its own settings).
 
     Raises
     ------
@@ -158,9 +163,15 @@ def fleet_client(scheduler: str | None = None, workers: int | None = None, *,
         finally:
             client.close()
         return
-    cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
-                           processes=True, dashboard_address=dashboard_address,
-                           env=dict(ONE_THREAD_ENV))
+    import dask
+
+    # saturation 1: a worker holds only the task it runs (none queued behind a long log);
+    # allowed-failures: a log whose task kills its worker is retried once, then failed.
+    with dask.config.set({"distributed.scheduler.worker-saturation": 1.0,
+                          "distributed.scheduler.allowed-failures": allowed_failures}):
+        cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
+                               processes=True, dashboard_address=dashboard_address,
+                               env=dict(ONE_THREAD_ENV))
     try:
         client = Client(cluster)
         try:
@@ -197,7 +208,7 @@ def _crashed_row(task: LogTask, err: BaseException) -> FleetRow:
         out.mkdir(parents=True, exist_ok=True)
         for name in ANALYSIS_FILES.values():
             (out / name).unlink(missing_ok=True)
-        write_record(out, row, task.fingerprint, [])
+        write_record(out, row, task.fingerprint, [], task.run_id)
     return row
 
 

@@ -94,16 +94,17 @@ def _hash_files(files: list[Path], root: Path | None) -> str:
         with open(f, "rb") as fh:
             while chunk := fh.read(_CHUNK):
                 h.update(chunk)
-        h.update(b"\0")
+        if root is not None:
+            h.update(b"\0")
     return h.hexdigest()
 
 
 def content_hash(path: Path) -> str:
     """sha256 (hex) of a log's bytes.
 
-    A file: its bytes. A rosbag2 folder: its metadata.yaml and the .mcap files it lists
-    (names and bytes, in order); a folder that is not a readable rosbag2 folder: every file
-    in it. The log is only read.
+    A file: its bytes (what ``sha256sum`` prints). A rosbag2 folder: its metadata.yaml and
+    the .mcap files it lists (names and bytes, in order); a folder that is not a readable
+    rosbag2 folder: every file in it. The log is only read.
 
     Raises
     ------

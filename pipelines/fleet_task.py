@@ -40,6 +40,9 @@ class LogTask:
     recording : bool, also write recording.rrd.
     force : bool, analyse even when the outputs are up to date.
     fingerprint : str, :func:`settings_fingerprint` of the settings above.
+    run_id : str, the run's token, stored in the record: a task re-run within the same run
+        (its worker died after it finished, and the result with it) reports its outputs as
+        this run's work, not as skipped.
     """
 
     name: str
@@ -51,6 +54,7 @@ class LogTask:
     recording: bool = True
     force: bool = False
     fingerprint: str = ""
+    run_id: str = ""
 
 
 def settings_fingerprint(reader_doc: dict[str, Any], topics: dict[str, str | None],
@@ -115,12 +119,13 @@ def up_to_date_row(record: dict[str, Any] | None, out_dir: Path, sha256: str,
         return None
 
 
-def write_record(out_dir: Path, row: FleetRow, fingerprint: str, outputs: list[str]) -> Path:
+def write_record(out_dir: Path, row: FleetRow, fingerprint: str, outputs: list[str],
+                 run_id: str = "") -> Path:
     """Write DIR/<name>/fleet_task.json atomically (after the outputs it lists)."""
     from sttlog.io.atomic import atomic_output
 
     doc = {"format": RECORD_FORMAT, "name": row.name, "log": row.path, "sha256": row.sha256,
-           "fingerprint": fingerprint, "status": row.status,
+           "fingerprint": fingerprint, "run_id": run_id, "status": row.status,
            "finished_utc": datetime.now(UTC).isoformat(timespec="seconds"),
            "outputs": outputs, "row": row.to_json()}
     path = out_dir / RECORD_NAME
@@ -186,9 +191,12 @@ def run_log_task(task: LogTask) -> FleetRow:
         sha = None
         row = failed_row(task.name, task.path, None, f"cannot read the log: {err}")
     if sha is not None and not task.force:
-        kept = up_to_date_row(read_record(out), out, sha, task.fingerprint)
+        record = read_record(out)
+        kept = up_to_date_row(record, out, sha, task.fingerprint)
         if kept is not None:
-            return kept.as_skipped()
+            same_run = bool(task.run_id) and record is not None \
+                and record.get("run_id") == task.run_id
+            return kept if same_run else kept.as_skipped()
     out.mkdir(parents=True, exist_ok=True)
     (out / RECORD_NAME).unlink(missing_ok=True)  # no record = redo, if this run dies now
     outputs: list[str] = []
@@ -202,5 +210,5 @@ def run_log_task(task: LogTask) -> FleetRow:
                              time.perf_counter() - t0)
     if not row.ok:
         _remove_outputs(out)
-    write_record(out, row, task.fingerprint, outputs)
+    write_record(out, row, task.fingerprint, outputs, task.run_id)
     return row

@@ -1,0 +1,105 @@
+"""`sttlog fleet` end to end: four simulated logs, one corrupted, on a local Dask cluster."""
+
+from __future__ import annotations
+
+import base64
+import csv
+import json
+import re
+
+import pytest
+from typer.testing import CliRunner
+
+from pipelines.fleet import EXIT_PARTIAL, EXIT_USAGE
+from sttlog.cli import app
+
+from .conftest import CORRUPT, FLIGHTS
+
+
+@pytest.fixture(scope="module")
+def fleet_run(fleet_logs, tmp_path_factory):
+    """One `sttlog fleet 'DIR/*.mcap' --out OUT --workers 2` (its own LocalCluster)."""
+    out = tmp_path_factory.mktemp("fleet_out")
+    result = CliRunner().invoke(app, ["fleet", str(fleet_logs.folder / "*.mcap"), "--out",
+                                      str(out), "--workers", "2", "--dashboard-address", ":0"])
+    with open(out / "fleet.csv", newline="") as fh:
+        rows = {r["name"]: r for r in csv.DictReader(fh)}
+    return result, out, rows
+
+
+def test_partial_failure_exits_1_with_three_ok_rows_and_one_failed(fleet_run):
+    result, _, rows = fleet_run
+    assert result.exit_code == EXIT_PARTIAL == 1, result.output
+    assert sorted(rows) == sorted([*FLIGHTS, CORRUPT])  # the .truth.json files are not logs
+    assert [n for n, r in rows.items() if r["status"] == "ok"] == sorted(FLIGHTS)
+    assert "3 ok (0 up to date), 1 failed" in result.output
+
+
+def test_good_rows_recover_each_airframe_within_2_and_5_percent(fleet_run, fleet_logs):
+    _, _, rows = fleet_run
+    for name in FLIGHTS:
+        r, truth = rows[name], fleet_logs.truth[name]
+        assert float(r["a_psi"]) == pytest.approx(truth.a_psi, rel=0.02)
+        assert float(r["a_beta"]) == pytest.approx(truth.a_beta, rel=0.05)
+        assert float(r["a_psi_ci95_lo"]) < float(r["a_psi"]) < float(r["a_psi_ci95_hi"])
+        assert float(r["a_beta_ci95_lo"]) < float(r["a_beta"]) < float(r["a_beta_ci95_hi"])
+        assert float(r["airspeed"]) == pytest.approx(18.0, rel=0.01)
+        assert int(r["n_legs"]) == 3  # 4 waypoints
+        assert 0 <= int(r["rigorous_converged"]) <= 3
+        assert float(r["time_lost_total_s"]) >= float(r["time_lost_median_s"])
+        assert len(r["sha256"]) == 64 and r["skipped"] == "False"
+
+
+def test_corrupt_log_is_a_failed_row_with_a_readable_reason(fleet_run, fleet_logs):
+    _, out, rows = fleet_run
+    bad = rows[CORRUPT]
+    assert bad["status"] == "failed"
+    assert bad["reason"] == f"{fleet_logs.path(CORRUPT)}: not an MCAP file"
+    assert bad["a_psi"] == "" and bad["n_legs"] == ""
+    record = json.loads((out / CORRUPT / "fleet_task.json").read_text())
+    assert record["status"] == "failed" and record["outputs"] == []
+    assert not (out / CORRUPT / "coefficients.json").exists()
+
+
+def test_each_log_has_its_own_outputs_matching_its_row(fleet_run):
+    _, out, rows = fleet_run
+    for name in FLIGHTS:
+        folder = out / name
+        for f in ("coefficients.json", "legs.json", "legs.csv", "report.html",
+                  "recording.rrd", "fleet_task.json"):
+            assert (folder / f).is_file(), f"{name}/{f}"
+        coef = json.loads((folder / "coefficients.json").read_text())
+        assert coef["a_psi"]["value"] == pytest.approx(float(rows[name]["a_psi"]), rel=1e-12)
+        assert len(json.loads((folder / "legs.json").read_text())) == int(rows[name]["n_legs"])
+        record = json.loads((folder / "fleet_task.json").read_text())
+        assert record["sha256"] == rows[name]["sha256"] and record["status"] == "ok"
+
+
+def test_fleet_json_holds_the_same_rows_and_the_counts(fleet_run):
+    _, out, rows = fleet_run
+    doc = json.loads((out / "fleet.json").read_text())
+    assert doc["counts"] == {"logs": 4, "ok": 3, "failed": 1, "skipped": 0}
+    assert doc["complete"] is True and doc["workers"] == 2 and doc["threads"] == 2
+    by_name = {r["name"]: r for r in doc["logs"]}
+    for name in FLIGHTS:
+        assert by_name[name]["a_beta"] == pytest.approx(float(rows[name]["a_beta"]), rel=1e-12)
+        assert len(by_name[name]["time_lost_legs_s"]) == 3
+
+
+def test_fleet_report_is_self_contained_with_two_figures_and_the_table(fleet_run):
+    _, out, _ = fleet_run
+    html = (out / "fleet_report.html").read_text()
+    pngs = re.findall(r"src='data:image/png;base64,([A-Za-z0-9+/=]+)'", html)
+    assert len(pngs) == 2
+    assert all(base64.b64decode(p)[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)
+    assert not re.search(r"(src|href)=['\"]https?:", html)
+    assert html.count("<tr class=\"ok\">") == 3 and html.count("<tr class=\"failed\">") == 1
+    assert "not an MCAP file" in html
+
+
+def test_a_glob_that_matches_nothing_is_bad_usage_naming_it(tmp_path):
+    result = CliRunner().invoke(app, ["fleet", str(tmp_path / "none*.mcap"),
+                                      "--out", str(tmp_path / "o")])
+    assert result.exit_code == EXIT_USAGE == 2
+    assert "none*.mcap" in result.output and "matches no log" in result.output
+    assert not (tmp_path / "o").exists()
