@@ -6,6 +6,7 @@ Thin wrappers: each validates its options, calls one library function, prints th
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -126,6 +127,8 @@ def simulate(
         raise InputError(f"--out must end in .mcap, got {out}")
     if noise < 0:
         raise InputError(f"--noise must be >= 0, got {noise}")
+    if not rate > 0:
+        raise InputError(f"--rate must be > 0 Hz, got {rate}")
     vm = DEFAULT_MODEL
     if model is not None:
         parts = model.split(",")
@@ -138,7 +141,8 @@ def simulate(
     cfg = SimConfig(model=vm, seed=seed, duration=duration, lag_tau=lag,
                     wind=_pair(wind, "--wind"), gust_std=gust,
                     noise=NoiseConfig().scaled(noise), rate_hz=rate,
-                    sim_hz=max(200.0, rate), wind_rate_hz=min(10.0, rate))
+                    sim_hz=rate * math.ceil(200.0 / rate),
+                    wind_rate_hz=rate / math.ceil(rate / 10.0))
     res = run(cfg)
     write_mcap(res, out, compression=compression, airspeed=airspeed_topic)
     passes = len(res.passes)

@@ -82,3 +82,13 @@ def test_bench_ingest_reports_both_engines(sim_log):
     assert doc["ours"]["messages"] == doc["mcap_ros2"]["messages"] == doc["messages_in_log"]
     assert doc["messages_in_log"] == 1501 * 3 + 301 + 1
     assert doc["ours"]["peak_rss_mb"] > 0 and doc["speedup"] > 0
+
+
+def test_simulate_at_a_rate_that_10_hz_does_not_divide(tmp_path):
+    out = tmp_path / "r25.mcap"
+    res = runner.invoke(app, ["simulate", "--out", str(out), "--duration", "10", "--rate", "25"])
+    assert res.exit_code == 0, res.output
+    log = read_flightlog(out)
+    assert len(log.table) == 251
+    assert log.meta["roles"]["wind"]["rate_hz"] == pytest.approx(25 / 3)
+    assert log.meta["roles"]["pose"]["rate_hz"] == pytest.approx(25.0)
