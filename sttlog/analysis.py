@@ -23,7 +23,7 @@ import numpy as np
 from sttlog.errors import IdentificationError, InputError
 from sttlog.flightlog import FlightLog
 from sttlog.identify import Identification, identify
-from sttlog.io.atomic import atomic_output
+from sttlog.io.atomic import write_text
 from sttlog.legs import DEFAULT_ACCEPTANCE_RADIUS, LegCut, cut_legs
 from sttlog.model import VehicleModel
 from sttlog.replan import LegResult, replan_leg
@@ -240,12 +240,6 @@ def coefficients_json(analysis: Analysis) -> dict[str, Any]:
     return out
 
 
-def _write_text(path: Path, text: str) -> Path:
-    with atomic_output(path, "w") as fh:
-        fh.write(text)
-    return path
-
-
 def write_outputs(
     analysis: Analysis,
     out_dir: str | Path,
@@ -269,15 +263,15 @@ def write_outputs(
     say = progress or (lambda stage, done, total: None)
     paths: dict[str, Path] = {}
     rows = leg_rows(analysis)
-    paths["coefficients"] = _write_text(
+    paths["coefficients"] = write_text(
         out / FILES["coefficients"],
         json.dumps(coefficients_json(analysis), indent=2, allow_nan=False) + "\n")
-    paths["legs_json"] = _write_text(out / FILES["legs_json"],
+    paths["legs_json"] = write_text(out / FILES["legs_json"],
                                      json.dumps(rows, indent=2, allow_nan=False) + "\n")
-    paths["legs_csv"] = _write_text(out / FILES["legs_csv"], legs_csv(rows))
+    paths["legs_csv"] = write_text(out / FILES["legs_csv"], legs_csv(rows))
     t0 = time.perf_counter()
     say("report", 0, 1)
-    paths["report"] = _write_text(out / FILES["report"], render_analysis_report(analysis))
+    paths["report"] = write_text(out / FILES["report"], render_analysis_report(analysis))
     analysis.timings["report"] = time.perf_counter() - t0
     if recording:
         from sttlog.review.recording import save_recording

@@ -17,8 +17,8 @@ from sttlog.cli._app import app, reports_errors
 from sttlog.errors import IdentificationError, InputError
 from sttlog.flightlog import FlightLog
 from sttlog.identify import Identification, identify
-from sttlog.identify.files import write_atomic
 from sttlog.identify.report import write_failure_report, write_report
+from sttlog.io.atomic import write_text
 
 COEFFICIENTS_NAME = "coefficients.json"
 
@@ -114,7 +114,7 @@ def run_identify(
         report = write_failure_report(log, str(err), out_dir)
         raise IdentificationError(f"{err} (report: {report})") from err
     text = json.dumps(ident.to_json(), indent=2, allow_nan=False) + "\n"
-    coef = write_atomic(out_dir / COEFFICIENTS_NAME, text)
+    coef = write_text(out_dir / COEFFICIENTS_NAME, text)
     report = write_report(ident, log, out_dir)
     return ident, coef, report
 

@@ -23,9 +23,9 @@ from sttlog.errors import SttlogError
 from sttlog.flightlog import FlightLog
 from sttlog.identify import figures
 from sttlog.identify.core import identify, measured_yaw_rate
-from sttlog.identify.files import write_atomic
 from sttlog.identify.regressors import build_regressors
 from sttlog.identify.result import Identification
+from sttlog.io.atomic import write_text
 
 REPORT_NAME = "report.html"
 
@@ -301,11 +301,11 @@ def render_report(ident: Identification, log: FlightLog) -> str:
 
 def write_report(ident: Identification, log: FlightLog, out_dir: str | Path) -> Path:
     """Write ``out_dir/report.html`` atomically (temp file + os.replace); return its path."""
-    return write_atomic(Path(out_dir) / REPORT_NAME, render_report(ident, log))
+    return write_text(Path(out_dir) / REPORT_NAME, render_report(ident, log))
 
 
 def write_failure_report(log: FlightLog, reason: str, out_dir: str | Path) -> Path:
     """Write ``out_dir/report.html`` explaining why the log is not identifiable."""
-    return write_atomic(
+    return write_text(
         Path(out_dir) / REPORT_NAME, render_page(failure_sections(log, reason), _subtitle(log))
     )
