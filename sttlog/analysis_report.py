@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from sttlog.analysis import Analysis, leg_rows
-from sttlog.identify.figures import png_base64
+from sttlog.identify.figures import png_base64, thin
 from sttlog.identify.report import (
     ReportSections,
     Section,
@@ -33,25 +33,37 @@ C_FLOWN, C_FAST, C_OPT, C_WP = "#7f7f7f", "#ff8c1a", "#1a9e5c", "#d4a800"
 def _map_png(a: Analysis) -> str:
     tab = a.log.table
     fig, ax = plt.subplots(figsize=(10, 8))
-    ax.plot(tab["y"], tab["x"], color=C_FLOWN, lw=1.0, label="flown")
-    for k, r in enumerate(a.results):
-        for plan, color, name in ((r.fast, C_FAST, "fast"), (r.optimal, C_OPT, "optimal")):
+    k = thin(len(tab))
+    ax.plot(tab["y"].to_numpy()[k], tab["x"].to_numpy()[k], color=C_FLOWN, lw=1.0,
+            label="flown")
+    # all legs of one planner as one NaN-separated line: one artist, fast to draw
+    for name, color, ls in (("fast", C_FAST, "--"), ("optimal", C_OPT, "-")):
+        xs, ys = [], []
+        for r in a.results:
+            plan = r.fast if name == "fast" else r.optimal
             if plan.converged and plan.time_s > 0:
-                s = plan.sample(rate_hz=5.0)
-                ax.plot(s["y"], s["x"], color=color, lw=1.2, ls="--" if name == "fast" else "-",
-                        label=name if k == 0 else None)
+                smp = plan.sample(rate_hz=2.0)
+                xs += [smp["x"].to_numpy(), [np.nan]]
+                ys += [smp["y"].to_numpy(), [np.nan]]
+        if xs:
+            ax.plot(np.concatenate(ys), np.concatenate(xs), color=color, lw=1.2, ls=ls,
+                    label=name)
     wp = a.cut.waypoints
     if len(wp):
         ax.scatter(wp[:, 1], wp[:, 0], color=C_WP, zorder=5, label="waypoints")
         for i, (x, y) in enumerate(wp):
             ax.annotate(f"WP{i}", (y, x), textcoords="offset points", xytext=(5, 5))
-    for r in a.results:
-        lg = r.leg
-        mx, my = (lg.start[0] + lg.end[0]) / 2, (lg.start[1] + lg.end[1]) / 2
-        ax.annotate("", xy=(my + 10 * lg.wind[1], mx + 10 * lg.wind[0]), xytext=(my, mx),
-                    arrowprops={"arrowstyle": "->", "color": "#3b7dd8"})
-        ax.annotate(f"{lg.index}", (my, mx), color="#3b7dd8", fontsize=9,
-                    textcoords="offset points", xytext=(-12, -12))
+    if a.results:
+        legs = [r.leg for r in a.results]
+        mid = np.array([[(lg.start[0] + lg.end[0]) / 2, (lg.start[1] + lg.end[1]) / 2]
+                        for lg in legs])
+        w = np.array([lg.wind for lg in legs]) * 10.0
+        ax.quiver(mid[:, 1], mid[:, 0], w[:, 1], w[:, 0], angles="xy", scale_units="xy",
+                  scale=1.0, color="#3b7dd8", width=0.003)
+        if len(legs) <= 30:
+            for lg, (mx, my) in zip(legs, mid, strict=True):
+                ax.annotate(f"{lg.index}", (my, mx), color="#3b7dd8", fontsize=9,
+                            textcoords="offset points", xytext=(-12, -12))
     ax.set_xlabel("east y (m)")
     ax.set_ylabel("north x (m)")
     ax.set_aspect("equal", adjustable="datalim")

@@ -32,6 +32,16 @@ C_OTHER = "#b0b0b0"
 C_OUT = "#ff7f0e"
 
 
+#: At most this many samples are drawn per series; longer logs are thinned by a stride
+#: (the fits always use every sample; only the pictures are thinned).
+MAX_DRAWN = 20_000
+
+
+def thin(n: int, limit: int = MAX_DRAWN) -> slice:
+    """Slice taking every k-th of ``n`` samples so that at most ``limit`` are drawn."""
+    return slice(None, None, max(1, -(-n // limit)))
+
+
 def png_base64(fig: Figure) -> str:
     """Render ``fig`` to PNG and return it base64-encoded (ASCII); closes the figure."""
     buf = io.BytesIO()
@@ -61,11 +71,16 @@ def scatter_fit(
     """
     fig, ax = plt.subplots(figsize=(WIDTH_IN / 2, 4.2))
     k = np.isfinite(x_all) & np.isfinite(y_all)
-    ax.scatter(x_all[k], y_all[k] * y_scale, s=3, c=C_OTHER, label="not quasi-steady",
+    xa, ya = x_all[k], y_all[k]
+    sa = thin(xa.size)
+    ax.scatter(xa[sa], ya[sa] * y_scale, s=3, c=C_OTHER, label="not quasi-steady",
                rasterized=True)
     inl = ~fit.outliers
-    ax.scatter(fit.x[inl], fit.y[inl] * y_scale, s=3, c=C_DATA, alpha=0.5,
-               label=f"quasi-steady (n = {fit.n})", rasterized=True)
+    xi, yi = fit.x[inl], fit.y[inl]
+    si = thin(xi.size)
+    shown = "" if si.step == 1 else f", every {si.step}th shown"
+    ax.scatter(xi[si], yi[si] * y_scale, s=3, c=C_DATA, alpha=0.5,
+               label=f"quasi-steady (n = {fit.n}{shown})", rasterized=True)
     if fit.outliers.any():
         ax.scatter(fit.x[~inl], fit.y[~inl] * y_scale, s=10, c=C_OUT, marker="x",
                    label=f"robust-fit outliers ({int(fit.outliers.sum())})")
@@ -90,7 +105,8 @@ def residuals_over_time(
     fig, axes = plt.subplots(len(series), 1, figsize=(WIDTH_IN, 2.4 * len(series)),
                              sharex=True, squeeze=False)
     for ax, (label, t, res, unit) in zip(axes[:, 0], series, strict=True):
-        ax.plot(t, res, ".", ms=2, color=C_DATA, rasterized=True)
+        k = thin(t.size)
+        ax.plot(t[k], res[k], ".", ms=2, color=C_DATA, rasterized=True)
         ax.axhline(0.0, color="k", lw=0.8)
         sd = float(np.std(res)) if res.size else 0.0
         for s in (-3 * sd, 3 * sd):
@@ -114,6 +130,9 @@ def measured_vs_predicted(
     fig, (ax, axd) = plt.subplots(2, 1, figsize=(WIDTH_IN, 5.0), sharex=True,
                                   gridspec_kw={"height_ratios": [3, 2]})
     d = 180.0 / math.pi
+    k = thin(t.size)
+    t, measured, predicted = t[k], measured[k], predicted[k]
+    selected, delta_r, delta_eff = selected[k], delta_r[k], delta_eff[k]
     ax.plot(t, measured * d, color=C_DATA, lw=0.8, label="measured psi_dot")
     ax.plot(t, predicted * d, color=C_FIT, lw=0.8, label="predicted a_psi delta_eff + trim")
     ax.set_ylabel("psi_dot (deg/s)")
@@ -133,6 +152,8 @@ def measured_vs_predicted(
 def wind_and_airspeed(t: FloatArray, wx: FloatArray, wy: FloatArray, airspeed: FloatArray) -> str:
     """Wind components and speed (m/s) with the airspeed (m/s) over time."""
     fig, ax = plt.subplots(figsize=(WIDTH_IN, 3.2))
+    k = thin(t.size)
+    t, wx, wy, airspeed = t[k], wx[k], wy[k], airspeed[k]
     ax.plot(t, airspeed, color="k", lw=0.8, label="airspeed")
     if np.isfinite(wx).any():
         ax.plot(t, np.hypot(wx, wy), color=C_FIT, lw=0.8, label="|wind|")
@@ -169,6 +190,8 @@ def signals_overview(t: FloatArray, delta_r: FloatArray, psi_dot: FloatArray) ->
     """delta_r (deg) and psi_dot (deg/s) over time: the failure report's main figure."""
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(WIDTH_IN, 4.5), sharex=True)
     d = 180.0 / math.pi
+    k = thin(t.size)
+    t, delta_r, psi_dot = t[k], delta_r[k], psi_dot[k]
     a1.plot(t, delta_r * d, color="k", lw=0.8)
     a1.set_ylabel("delta_r (deg)")
     a1.grid(alpha=0.3)
