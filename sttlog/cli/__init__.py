@@ -15,5 +15,13 @@ __all__ = ["app", "main"]
 
 
 def main() -> None:
-    """Console-script entry point."""
-    app()
+    """Console-script entry point.
+
+    BLAS is limited to one thread: sttlog's linear algebra works on long vectors and small
+    matrices, where a multi-threaded OpenBLAS only adds synchronisation, and on a busy
+    2-core machine it made a 180k-element dot product 200 times slower (7.5 ms vs 0.04 ms).
+    """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        app()
