@@ -136,13 +136,18 @@ def default_workers(n_logs: int | None = None) -> int:
 @contextlib.contextmanager
 def fleet_client(scheduler: str | None = None, workers: int | None = None, *,
                  dashboard_address: str = ":8787", timeout_s: float = 20.0,
-                 allowed_failures: int = 1) -> Iterator[Any]:
+                 allowed_failures: int = 1, hang_timeout_s: float | None = None
+                 ) -> Iterator[Any]:
     """A dask.distributed Client: to ``scheduler``, else to a new LocalCluster.
 
     The local cluster has ``workers`` worker processes (default :func:`default_workers`),
     one thread each, and :data:`ONE_THREAD_ENV` in their environment; a task whose worker
     dies is retried ``allowed_failures`` times before its log fails (``KilledWorker``). Both
     are closed on exit; an existing cluster is left running (and keeps its own settings).
+
+    ``hang_timeout_s`` sets the scheduler's ``worker-ttl`` (Dask's default: 300 s): a worker
+    that stops answering that long, as when the reader hangs in compiled code holding the
+    GIL, is restarted and its task counts as a worker death (retried, then failed).
 
     Raises
     ------
@@ -167,8 +172,11 @@ def fleet_client(scheduler: str | None = None, workers: int | None = None, *,
 
     # saturation 1: a worker holds only the task it runs (none queued behind a long log);
     # allowed-failures: a log whose task kills its worker is retried once, then failed.
-    with dask.config.set({"distributed.scheduler.worker-saturation": 1.0,
-                          "distributed.scheduler.allowed-failures": allowed_failures}):
+    settings: dict[str, Any] = {"distributed.scheduler.worker-saturation": 1.0,
+                                "distributed.scheduler.allowed-failures": allowed_failures}
+    if hang_timeout_s is not None:
+        settings["distributed.scheduler.worker-ttl"] = f"{hang_timeout_s}s"
+    with dask.config.set(settings):
         cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
                                processes=True, dashboard_address=dashboard_address,
                                env=dict(ONE_THREAD_ENV))
@@ -199,8 +207,13 @@ def _crashed_row(task: LogTask, err: BaseException) -> FleetRow:
         sha: str | None = content_hash(Path(task.path))
     except OSError:
         sha = None
-    what = "worker crashed" if isinstance(err, KilledWorker) else "task failed"
-    row = failed_row(task.name, task.path, sha, f"{what}: {type(err).__name__}: {err}")
+    if isinstance(err, KilledWorker):  # dask's message: first sentence, one line
+        first = " ".join(str(err).split()).split(". ")[0].rstrip(".")
+        reason = (f"worker crashed: KilledWorker: {first} (killed by the log, out of "
+                  "memory, or hung past the hang timeout)")
+    else:
+        reason = f"task failed: {type(err).__name__}: {err}"
+    row = failed_row(task.name, task.path, sha, reason)
     with contextlib.suppress(Exception):  # best effort: the table has the row anyway
         from sttlog.analysis import FILES as ANALYSIS_FILES
 

@@ -178,7 +178,8 @@ def run_log_task(task: LogTask) -> FleetRow:
     Returns
     -------
     FleetRow
-        ``skipped`` when the outputs were up to date.
+        ``skipped`` when the outputs were up to date (and not ``force``); a log this run
+        already finished (the task re-run after its worker died) is not analysed again.
     """
     from pipelines.fleet_inputs import content_hash
     from sttlog.errors import SttlogError
@@ -190,13 +191,15 @@ def run_log_task(task: LogTask) -> FleetRow:
     except OSError as err:
         sha = None
         row = failed_row(task.name, task.path, None, f"cannot read the log: {err}")
-    if sha is not None and not task.force:
+    if sha is not None:
         record = read_record(out)
         kept = up_to_date_row(record, out, sha, task.fingerprint)
-        if kept is not None:
-            same_run = bool(task.run_id) and record is not None \
-                and record.get("run_id") == task.run_id
-            return kept if same_run else kept.as_skipped()
+        same_run = bool(task.run_id) and record is not None \
+            and record.get("run_id") == task.run_id
+        if kept is not None and same_run:  # done by this run already (result lost since)
+            return kept
+        if kept is not None and not task.force:
+            return kept.as_skipped()
     out.mkdir(parents=True, exist_ok=True)
     (out / RECORD_NAME).unlink(missing_ok=True)  # no record = redo, if this run dies now
     outputs: list[str] = []

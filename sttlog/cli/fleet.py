@@ -73,6 +73,10 @@ def fleet_command(
         "(default: one per CPU, at most one per log).")] = None,
     force: Annotated[bool, typer.Option(
         "--force", help="Re-analyse logs whose outputs are up to date.")] = False,
+    hang_timeout: Annotated[float | None, typer.Option(
+        "--hang-timeout", min=1.0, help="Local cluster: a worker that stops answering this "
+        "long, s (a log that hangs the reader) is restarted; its log is retried once, then "
+        "failed (default: Dask's worker-ttl, 300 s).")] = None,
     dashboard_address: Annotated[str, typer.Option(
         "--dashboard-address", help="Dashboard of the local cluster (':0': any free "
         "port).")] = ":8787",
@@ -100,6 +104,9 @@ def fleet_command(
     if scheduler is not None and workers is not None:
         raise InputError("--workers sizes the local cluster; with --scheduler, size the "
                          "cluster with its `dask worker` commands")
+    if scheduler is not None and hang_timeout is not None:
+        raise InputError("--hang-timeout applies to the local cluster; with --scheduler, "
+                         "set distributed.scheduler.worker-ttl on the scheduler")
     paths = expand_logs(logs)
     reader_doc, config_dmax = split_config(config)
     options = opt.analyze_options(
@@ -114,7 +121,8 @@ def fleet_command(
     err = Console(stderr=True, highlight=False)
     t0 = time.perf_counter()
     n_workers = workers or (None if scheduler else default_workers(len(tasks)))
-    with fleet_client(scheduler, n_workers, dashboard_address=dashboard_address) as client:
+    with fleet_client(scheduler, n_workers, dashboard_address=dashboard_address,
+                      hang_timeout_s=hang_timeout) as client:
         where = scheduler or f"local cluster, {n_workers} worker(s) x 1 thread"
         err.print(f"{len(tasks)} log(s) on {where}", soft_wrap=True)
         err.print(f"dashboard: {client.dashboard_link}", soft_wrap=True)

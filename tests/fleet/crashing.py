@@ -1,17 +1,31 @@
-"""A task function whose worker process dies on one log (a stand-in for a segfault or OOM)."""
+"""Task functions that kill or hang their worker on one log (stand-ins for a segfault, OOM, or
+a reader stuck in compiled code)."""
 
 from __future__ import annotations
 
 import os
+import re
 
 from pipelines.fleet_task import LogTask, run_log_task
 
-#: Logs whose name contains this kill their worker.
+#: Logs whose name contains this kill their worker / hang it.
 CRASH_MARK = "sortie_b"
+HANG_MARK = "sortie_c"
 
 
 def crash_or_analyse(task: LogTask):
     """Kill the worker process on a marked log (no exception, no cleanup); else analyse."""
     if CRASH_MARK in task.name:
         os._exit(13)
+    return run_log_task(task)
+
+
+def hang_or_analyse(task: LogTask):
+    """Hang in C holding the GIL on a marked log (exponential regex, hours); else analyse.
+
+    The worker then stops answering the scheduler, as it does when the MCAP reader spins on a
+    garbled chunk.
+    """
+    if HANG_MARK in task.name:
+        re.match(r"(a+)+$", "a" * 40 + "b")
     return run_log_task(task)

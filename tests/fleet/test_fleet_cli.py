@@ -6,12 +6,15 @@ import base64
 import csv
 import json
 import re
+from html import escape as html_escape
 
 import pytest
 from typer.testing import CliRunner
 
 from pipelines.fleet import EXIT_PARTIAL, EXIT_USAGE
 from sttlog.cli import app
+from sttlog.cli.identify import load_log
+from sttlog.errors import LogError
 
 from .conftest import CORRUPT, FLIGHTS
 
@@ -54,7 +57,11 @@ def test_corrupt_log_is_a_failed_row_with_a_readable_reason(fleet_run, fleet_log
     _, out, rows = fleet_run
     bad = rows[CORRUPT]
     assert bad["status"] == "failed"
-    assert bad["reason"] == f"{fleet_logs.path(CORRUPT)}: not an MCAP file"
+    with pytest.raises(LogError) as what_the_reader_says:
+        load_log(fleet_logs.path(CORRUPT), {}, {})
+    assert bad["reason"] == str(what_the_reader_says.value)  # the reader's own message
+    assert bad["reason"].startswith(f"{fleet_logs.path(CORRUPT)}: ")
+    assert "MCAP" in bad["reason"] and "\n" not in bad["reason"]
     assert bad["a_psi"] == "" and bad["n_legs"] == ""
     record = json.loads((out / CORRUPT / "fleet_task.json").read_text())
     assert record["status"] == "failed" and record["outputs"] == []
@@ -87,14 +94,14 @@ def test_fleet_json_holds_the_same_rows_and_the_counts(fleet_run):
 
 
 def test_fleet_report_is_self_contained_with_two_figures_and_the_table(fleet_run):
-    _, out, _ = fleet_run
+    _, out, rows = fleet_run
     html = (out / "fleet_report.html").read_text()
     pngs = re.findall(r"src='data:image/png;base64,([A-Za-z0-9+/=]+)'", html)
     assert len(pngs) == 2
     assert all(base64.b64decode(p)[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)
     assert not re.search(r"(src|href)=['\"]https?:", html)
     assert html.count("<tr class=\"ok\">") == 3 and html.count("<tr class=\"failed\">") == 1
-    assert "not an MCAP file" in html
+    assert html_escape(rows[CORRUPT]["reason"]) in html
 
 
 def test_a_glob_that_matches_nothing_is_bad_usage_naming_it(tmp_path):

@@ -4,10 +4,18 @@ from __future__ import annotations
 
 import json
 import os
+import threading
 
 import cloudpickle
 
-from pipelines.fleet import FleetSpec, exit_status, plan_tasks, run_fleet, run_meta
+from pipelines.fleet import (
+    FleetSpec,
+    exit_status,
+    fleet_client,
+    plan_tasks,
+    run_fleet,
+    run_meta,
+)
 from pipelines.fleet_inputs import expand_logs
 from sttlog.analysis import AnalyzeOptions
 
@@ -45,3 +53,27 @@ def test_a_worker_crash_is_a_failed_row_and_the_other_logs_finish(cluster_client
     assert table["counts"] == {"logs": 2, "ok": 1, "failed": 1, "skipped": 0}
     # the nanny restarts the dead worker: the cluster is whole again for the next run
     cluster_client.wait_for_workers(2, timeout=60)
+
+
+def test_a_log_that_hangs_its_worker_is_failed_after_the_hang_timeout(fleet_logs, tmp_path):
+    cloudpickle.register_pickle_by_value(crashing)
+    logs = expand_logs([str(fleet_logs.path("sortie_a")), str(fleet_logs.path("sortie_c"))])
+    spec = FleetSpec(out_dir=tmp_path, options=AnalyzeOptions(rigorous=False),
+                     recording=False)
+    rows: list = []
+    with fleet_client(None, 2, dashboard_address=":0", allowed_failures=0,
+                      hang_timeout_s=5) as client:
+        def run() -> None:
+            rows.extend(run_fleet(client, plan_tasks(logs, spec), tmp_path,
+                                  run_meta(spec, client),
+                                  task_function=crashing.hang_or_analyse))
+
+        worker = threading.Thread(target=run, daemon=True)
+        worker.start()
+        worker.join(120)  # a guard against a hung test, not a timing assertion
+        assert not worker.is_alive(), "the hung log was never failed"
+    by_name = {r.name: r for r in rows}
+    assert by_name["sortie_a"].ok
+    hung = by_name["sortie_c"]
+    assert hung.status == "failed" and hung.reason.startswith("worker crashed: KilledWorker")
+    assert "hang timeout" in hung.reason and "\n" not in hung.reason
