@@ -1,6 +1,10 @@
-"""The facade: a ROS 2 MCAP log (file or rosbag2 folder) -> FlightLog.
+"""The facade: a flight log of any supported format -> FlightLog.
 
-Summary (mcap) -> roles (schema names, hints, overrides) -> decode the role topics (the Rust
+Formats (detected from the content, :mod:`sttlog.io.detect`): ROS 2 MCAP (file or rosbag2
+folder), ROS 1 bag and rosbag2 sqlite3 (:mod:`sttlog.io.rosbags_source`), PX4 ULog
+(:mod:`sttlog.io.ulog_source`); each decodes into the same TopicColumns.
+
+Summary -> roles (schema names, hints, overrides) -> decode the role topics (the Rust
 reader; mcap_ros2 where it cannot) -> role signals in the paper's frame -> one clock ->
 uniform table (:mod:`sttlog.io.build`).
 """
@@ -17,16 +21,19 @@ import numpy as np
 
 from sttlog.errors import LogError
 from sttlog.flightlog import FlightLog
-from sttlog.io import rerun_mcap, ros2_decode
+from sttlog.io import px4_adapters, rerun_mcap, ros2_decode
 from sttlog.io.adapters import ADAPTERS, RoleSignal, merged_request
 from sttlog.io.build import build_table, median_period
 from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
 from sttlog.io.config import ReadConfig
+from sttlog.io.detect import MCAP, NAMES, ULOG
+from sttlog.io.format_roles import format_defaults, relabel, rudder_channel
 from sttlog.io.roles import RoleChoice, choose_roles
 from sttlog.io.salvage import salvage_partial_chunk
 from sttlog.io.summary import LogSummary, summarize
 
 ENGINES = ("rerun", "mcap_ros2")
+_REGISTERED = px4_adapters.OUTPUTS  # the px4 ULog adapters are registered on import
 
 
 class LogWarning(UserWarning):
@@ -52,6 +59,14 @@ def decode_topics(
     if engine not in ENGINES:
         raise LogError(f"engine must be one of {ENGINES}, got {engine!r}")
     schemas = {t: summary.schema_of(t) for t in requests}
+    if summary.fmt == ULOG:
+        from sttlog.io.ulog_source import decode_ulog
+
+        return decode_ulog(summary.files[0], requests, schemas)
+    if summary.fmt != MCAP:
+        from sttlog.io.rosbags_source import decode_rosbags
+
+        return decode_rosbags(_bag_path(summary), summary.fmt, requests, schemas)
     per_topic: dict[str, list[TopicColumns]] = {t: [] for t in requests}
     notes: list[str] = []
     for i, f in enumerate(summary.files):
@@ -91,6 +106,12 @@ def decode_topics(
     return out, notes
 
 
+def _bag_path(summary: LogSummary) -> Path:
+    """What rosbags opens: the .bag file, the .db3 file or the rosbag2 folder."""
+    src = summary.extra.get("source")
+    return Path(src) if src else summary.files[0]
+
+
 def _clock_offsets(sigs: dict[str, RoleSignal]) -> tuple[dict[str, np.ndarray], list[str]]:
     """Every signal on Unix time, ns: px4 boot times shifted by the median log-time offset."""
     notes = []
@@ -116,18 +137,21 @@ def read_flightlog(
     waypoints_topic: str | None = None,
     engine: str = "rerun",
 ) -> FlightLog:
-    """Read a ROS 2 MCAP log into a FlightLog (paper frame, uniform time base).
+    """Read a flight log into a FlightLog (paper frame, uniform time base).
 
     Parameters
     ----------
     path : path-like
-        A .mcap file or a rosbag2 folder (metadata.yaml + split .mcap files).
+        A .mcap file or a rosbag2 folder (metadata.yaml + split .mcap files or a .db3), a
+        ROS 1 .bag, a rosbag2 .db3 file or a PX4 .ulg; the format is detected from the
+        content.
     config : ReadConfig, optional
         Topics, deflection scaling, frames, time base (see :mod:`sttlog.io.config`).
     pose_topic, velocity_topic, wind_topic, rudder_topic, airspeed_topic, waypoints_topic
         Override the detected topic of a role (take precedence over ``config.topics``).
     engine : {"rerun", "mcap_ros2"}
-        Decoder: the Rust reader (default, falls back per topic) or the reference decoder.
+        MCAP decoder: the Rust reader (default, falls back per topic) or the reference
+        decoder. Other formats have one decoder each (rosbags, pyulog).
 
     Returns
     -------
@@ -146,21 +170,32 @@ def read_flightlog(
         airspeed=airspeed_topic, waypoints=waypoints_topic,
     )
     summary = summarize(path)
-    choices = choose_roles(summary, cfg)
-    return _read(summary, choices, cfg, engine, Path(path))
+    fd = format_defaults(summary, cfg)
+    choices = relabel(choose_roles(summary, fd.cfg), fd.defaulted)
+    cfg, px4 = rudder_channel(summary, choices, fd.cfg)
+    log = _read(summary, choices, cfg, engine, Path(path))
+    if summary.fmt == ULOG:
+        log.meta["px4"] = {**px4, "time": "ULog timestamps, us since boot",
+                           "info": summary.extra.get("info", {})}
+    return log
 
 
 def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, engine: str,
           path: Path) -> FlightLog:
     warn: list[str] = []
-    for f in summary.truncated:
-        warn.append(f"{f.name} was cut short (no summary, no end magic): loaded the complete "
-                    "messages before the cut")
+    if summary.fmt == MCAP:
+        for f in summary.truncated:
+            warn.append(f"{f.name} was cut short (no summary, no end magic): loaded the "
+                        "complete messages before the cut")
+    else:
+        warn.extend(n for n in summary.notes if "cut short" in n or "damaged" in n)
     by_topic: dict[str, list[FieldRequest]] = {}
     for role, ch in choices.items():
         by_topic.setdefault(ch.topic, []).append(ADAPTERS[(role, ch.schema)].request)
     requests = {t: merged_request(r) for t, r in by_topic.items()}
     decoded, dec_notes = decode_topics(summary, requests, engine)
+    if summary.fmt != MCAP:
+        warn.extend(n for n in dec_notes if "stopped" in n)
 
     sigs: dict[str, RoleSignal] = {}
     converted: dict[tuple[str, int], RoleSignal] = {}  # Odometry as pose and velocity: once
@@ -206,13 +241,17 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
     meta: dict[str, Any] = {
         "source": str(path),
         "files": [str(f) for f in summary.files],
-        "engine": engine,
+        "format": summary.fmt,
+        "format_name": NAMES.get(summary.fmt, summary.fmt),
+        "engine": engine if summary.fmt == MCAP else
+        ("pyulog" if summary.fmt == ULOG else "rosbags"),
         "roles": roles_meta,
         "time_base": {
             "t0_unix_ns": t0,
             "rate_hz": bnotes["rate_hz"],
             "clock": f"pose topic {pose.topic}: {roles_meta['pose']['clock']}",
-            "rule": "header stamps where the type has a header, else MCAP log time; px4 "
+            "rule": "header stamps where the type has a header, else the log time of the "
+                    "message (MCAP/bag record time; ULog timestamp, us since boot); px4 "
                     "timestamp_sample mapped onto log time",
         },
         "frames": "paper: x north, y east, psi clockwise from north; ROS ENU/FLU and px4 "

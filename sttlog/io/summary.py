@@ -7,8 +7,9 @@ short, or written without a summary) is scanned record by record, and the summar
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 from mcap.exceptions import McapError
 from mcap.reader import breakup_chunk, make_reader
@@ -34,7 +35,9 @@ class ChannelInfo:
 class LogSummary:
     """Topics and extent of a log (summed over split files).
 
-    ``notes`` say how it was obtained: a file without a summary, or cut short.
+    ``notes`` say how it was obtained: a file without a summary, or cut short. ``fmt``: the
+    format (:mod:`sttlog.io.detect`), ``detected``: how it was recognised; ``extra``:
+    format-specific facts (PX4 ULog: parameters read, the proposed rudder channel).
     """
 
     files: tuple[Path, ...]
@@ -45,6 +48,9 @@ class LogSummary:
     truncated: tuple[Path, ...]
     notes: tuple[str, ...]
     file_counts: tuple[dict[str, int], ...] = ()
+    fmt: str = "mcap"
+    detected: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
 
     @property
     def duration(self) -> float:
@@ -150,6 +156,33 @@ def _scan(path: Path) -> tuple[dict[str, tuple[str, int]], int, int, set[str], b
 
 
 def summarize(path: str | os.PathLike[str]) -> LogSummary:
+    """Summarize a log of any supported format, detected from its content.
+
+    MCAP file or rosbag2 MCAP folder (:func:`resolve_files`), ROS 1 bag, rosbag2 sqlite3
+    (.db3 file or folder), PX4 ULog.
+
+    Raises
+    ------
+    LogError
+        Unsupported or unreadable format (names what was expected), damaged file.
+    """
+    from sttlog.io.detect import MCAP, ULOG, detect
+
+    det = detect(path)
+    if det.fmt == ULOG:
+        from sttlog.io.ulog_source import summarize_ulog
+
+        s = summarize_ulog(det.path)
+    elif det.fmt != MCAP:
+        from sttlog.io.rosbags_source import summarize_rosbags
+
+        s = summarize_rosbags(det.path, det.fmt)
+    else:
+        s = summarize_mcap(path)
+    return replace(s, fmt=det.fmt, detected=det.how)
+
+
+def summarize_mcap(path: str | os.PathLike[str]) -> LogSummary:
     """Summarize a .mcap file or rosbag2 folder (see :func:`resolve_files`)."""
     files = resolve_files(path)
     parts = [_one(f) for f in files]

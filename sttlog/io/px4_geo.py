@@ -1,0 +1,44 @@
+"""PX4's local projection (``lib/geo`` map_projection): latitude/longitude <-> local NED.
+
+Azimuthal equidistant projection about the reference point (``ref_lat``, ``ref_lon`` of
+vehicle_local_position), Earth radius 6371000 m, as PX4 computes its local x (north) and
+y (east). Kept beside the ULog source: it is geodesy, not a frame rotation of
+:mod:`sttlog.frames`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+EARTH_RADIUS = 6_371_000.0  # m, CONSTANTS_RADIUS_OF_EARTH
+
+
+def project(lat_deg: np.ndarray, lon_deg: np.ndarray, ref_lat_deg: float,
+            ref_lon_deg: float) -> tuple[np.ndarray, np.ndarray]:
+    """Latitude/longitude (deg) -> local (north, east), m."""
+    lat, lon = np.radians(np.asarray(lat_deg, float)), np.radians(np.asarray(lon_deg, float))
+    rlat, rlon = np.radians(ref_lat_deg), np.radians(ref_lon_deg)
+    cos_d = np.cos(lon - rlon)
+    arg = np.clip(np.sin(rlat) * np.sin(lat) + np.cos(rlat) * np.cos(lat) * cos_d, -1.0, 1.0)
+    c = np.arccos(arg)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        k = np.where(np.abs(c) > 0, c / np.sin(c), 1.0)
+    north = k * (np.cos(rlat) * np.sin(lat) - np.sin(rlat) * np.cos(lat) * cos_d) * EARTH_RADIUS
+    east = k * np.cos(lat) * np.sin(lon - rlon) * EARTH_RADIUS
+    return north, east
+
+
+def reproject(north: np.ndarray, east: np.ndarray, ref_lat_deg: float,
+              ref_lon_deg: float) -> tuple[np.ndarray, np.ndarray]:
+    """Local (north, east), m -> latitude/longitude (deg): the inverse of :func:`project`."""
+    x, y = np.asarray(north, float) / EARTH_RADIUS, np.asarray(east, float) / EARTH_RADIUS
+    rlat, rlon = np.radians(ref_lat_deg), np.radians(ref_lon_deg)
+    c = np.hypot(x, y)
+    sin_c, cos_c = np.sin(c), np.cos(c)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lat = np.where(c > 0, np.arcsin(np.clip(cos_c * np.sin(rlat)
+                                                + x * sin_c * np.cos(rlat) / np.where(c > 0, c, 1),
+                                                -1, 1)), rlat)
+        lon = np.where(c > 0, rlon + np.arctan2(y * sin_c, c * np.cos(rlat) * cos_c
+                                                - x * np.sin(rlat) * sin_c), rlon)
+    return np.degrees(lat), np.degrees(lon)

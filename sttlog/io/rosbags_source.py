@@ -1,0 +1,164 @@
+"""ROS 1 bags and rosbag2 sqlite3 (.db3) bags through ``rosbags`` (AnyReader).
+
+Message definitions come from the bag itself (ROS 1 connection records, the rosbag2
+``message_definitions`` table or metadata), so no ROS installation is needed. Messages are
+deserialised one by one by rosbags (pure Python, see ``benchmarks``) and gathered into the
+same :class:`~sttlog.io.columns.TopicColumns` the MCAP engines hand to the adapters. A ROS 1
+bag cut short (no index: the recorder died) is read record by record up to the cut
+(:mod:`sttlog.io.ros1_salvage`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rosbags.highlevel import AnyReader, AnyReaderError
+
+from sttlog.errors import LogError
+from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
+from sttlog.io.detect import DB3, NAMES, ROS1
+from sttlog.io.ros2_decode import _MISSING, _FieldCollector, _get
+from sttlog.io.summary import ChannelInfo, LogSummary
+
+ENGINE = "rosbags"
+
+
+def _open_error(path: Path, fmt: str, err: Exception) -> LogError:
+    what = NAMES[fmt]
+    hint = ""
+    text = str(err)
+    if fmt == ROS1 and ("index" in text.lower() or "header" in text.lower()):
+        hint = ("; a ROS 1 bag cut short has no index: 'rosbag reindex' repairs it (sttlog "
+                "reads the complete chunks of an unindexed bag, but found none here)")
+    if fmt == DB3 and "malformed" in text:
+        hint = "; the sqlite3 file is damaged or cut short ('sqlite3 .recover' may help)"
+    if fmt == ROS1:  # said so that a user who named it .mcap sees what it is
+        return LogError(f"{path}: not an MCAP file but a {what} that rosbags cannot read: "
+                        f"{text}{hint}")
+    return LogError(f"{path}: cannot be read as a {what}: {text}{hint}")
+
+
+def _reader(path: Path) -> AnyReader:
+    return AnyReader([path])
+
+
+def summarize_rosbags(path: Path, fmt: str) -> LogSummary:
+    """Topics, types, counts and span of a ROS 1 bag or rosbag2 sqlite3 bag.
+
+    Raises
+    ------
+    LogError
+        The bag cannot be opened (damaged index or database; says what was expected).
+    """
+    try:
+        with _reader(path) as r:
+            counts: dict[str, list[Any]] = {}
+            for c in r.connections:
+                counts.setdefault(c.topic, [c.msgtype, 0])[1] += int(c.msgcount)
+            n = r.message_count
+            start, end = (int(r.start_time), int(r.end_time) - 1) if n else (0, 0)
+            files = tuple(getattr(x, "path", path) for x in r.readers)
+            files = tuple(Path(f) for f in files)
+            if fmt == DB3:
+                files = tuple(sorted(path.glob("*.db3"))) if path.is_dir() else (path,)
+            comp = _compression(r, fmt)
+    except (AnyReaderError, OSError, ValueError, KeyError) as err:
+        if fmt == ROS1:
+            from sttlog.io.ros1_salvage import summarize_unindexed
+
+            got = summarize_unindexed(path)
+            if got is not None:
+                return got
+        raise _open_error(path, fmt, err) from err
+    span = (end - start) / 1e9
+    channels = tuple(ChannelInfo(t, s, k, (k - 1) / span if span > 0 and k > 1 else None)
+                     for t, (s, k) in sorted(counts.items()))
+    return LogSummary(files=files, channels=channels, start_ns=start, end_ns=end,
+                      compression=comp, truncated=(), notes=(), fmt=fmt,
+                      extra={"source": str(path)})
+
+
+def _compression(r: AnyReader, fmt: str) -> tuple[str, ...]:
+    if fmt == ROS1:
+        kinds = {str(getattr(ci, "compression", "none") or "none")
+                 for x in r.readers for ci in getattr(x, "chunks", {}).values()}
+        return tuple(sorted(kinds)) or ("none",)
+    modes = {str(getattr(x, "compression_mode", "") or "none") for x in r.readers}
+    return tuple(sorted(m.lower() for m in modes)) or ("none",)
+
+
+def collect(
+    messages: Iterable[tuple[str, str, int, Any]], requests: Mapping[str, FieldRequest],
+    schemas: Mapping[str, str], engine: str,
+) -> dict[str, TopicColumns]:
+    """Deserialised messages ``(topic, type, log time ns, message)`` -> TopicColumns.
+
+    Iteration errors are the caller's: whatever was yielded before one is kept.
+    """
+    collectors = {t: [_FieldCollector(p) for p in r.arrays] for t, r in requests.items()}
+    times: dict[str, list[int]] = {t: [] for t in requests}
+    firsts: dict[str, dict[str, Any]] = {}
+    found: dict[str, str] = {}
+    for topic, typ, log_time, msg in messages:
+        found.setdefault(topic, typ)
+        times[topic].append(log_time)
+        for c in collectors[topic]:
+            c.add(msg)
+        if topic not in firsts:
+            firsts[topic] = {}
+            for f in requests[topic].first:
+                v = _get(msg, f.split("."))
+                firsts[topic][f] = None if v is _MISSING else v
+    out: dict[str, TopicColumns] = {}
+    for t, lt in times.items():
+        if lt:
+            cols = {p: col for p, c in zip(requests[t].arrays, collectors[t], strict=True)
+                    if (col := c.column()) is not None}
+            out[t] = join_parts(t, schemas.get(t) or found.get(t, ""), engine,
+                                [np.asarray(lt, dtype=np.int64)], [cols], firsts.get(t, {}))
+    return out
+
+
+def _guarded(gen: Iterable[tuple[str, str, int, Any]], notes: list[str],
+             where: str) -> Iterable[tuple[str, str, int, Any]]:
+    try:
+        yield from gen
+    except Exception as err:  # a damaged chunk or page: keep what came before it
+        notes.append(f"{where}: rosbags stopped at {type(err).__name__}: {err}; kept the "
+                     "messages decoded before it")
+
+
+def decode_rosbags(
+    path: Path, fmt: str, requests: Mapping[str, FieldRequest], schemas: Mapping[str, str],
+) -> tuple[dict[str, TopicColumns], list[str]]:
+    """Decode the requested fields of the requested topics of a ROS 1 or sqlite3 bag.
+
+    Returns
+    -------
+    (dict topic -> TopicColumns, notes)
+        Topics with at least one message, in log-time order; notes say where decoding
+        stopped early (the messages before are kept).
+    """
+    notes: list[str] = []
+    try:
+        with _reader(path) as r:
+            conns = [c for c in r.connections if c.topic in requests]
+
+            def gen() -> Iterable[tuple[str, str, int, Any]]:
+                deser: Callable[[bytes, str], Any] = r.deserialize
+                for con, t, raw in r.messages(connections=conns):
+                    yield con.topic, con.msgtype, int(t), deser(raw, con.msgtype)
+
+            out = collect(_guarded(gen(), notes, str(path)), requests, schemas, ENGINE)
+    except (AnyReaderError, OSError, ValueError, KeyError) as err:
+        if fmt == ROS1:
+            from sttlog.io.ros1_salvage import decode_unindexed
+
+            got = decode_unindexed(path, requests, schemas)
+            if got is not None:
+                return got
+        raise _open_error(path, fmt, err) from err
+    return out, notes
