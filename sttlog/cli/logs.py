@@ -1,4 +1,5 @@
-"""`sttlog info LOG`, `sttlog simulate --out FILE.mcap`, `sttlog bench ingest LOG`.
+"""`sttlog info LOG`, `sttlog simulate --out FILE [--format mcap|bag|db3|ulg]`,
+`sttlog bench ingest LOG`.
 
 Thin wrappers: each validates its options, calls one library function, prints the result.
 """
@@ -23,7 +24,9 @@ def _topic_opt(role: str) -> Any:
 @app.command()
 @reports_errors
 def info(
-    log: Annotated[Path, typer.Argument(help=".mcap file or rosbag2 folder.")],
+    log: Annotated[Path, typer.Argument(
+        help="Flight log: .mcap, rosbag2 folder (mcap or sqlite3), .db3, ROS 1 .bag or PX4 "
+             ".ulg (detected from the content).")],
     config: Annotated[Path | None, typer.Option("--config", help="TOML reader config.")] = None,
     pose_topic: Annotated[str | None, _topic_opt("pose")] = None,
     velocity_topic: Annotated[str | None, _topic_opt("velocity")] = None,
@@ -34,7 +37,10 @@ def info(
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Topics, types, message counts and rates, detected roles and time span of a log."""
+    from sttlog.io import px4_adapters  # noqa: F401  (registers the PX4 ULog types)
     from sttlog.io.config import ReadConfig, load_config
+    from sttlog.io.detect import NAMES
+    from sttlog.io.format_roles import format_defaults, relabel, rudder_channel
     from sttlog.io.roles import choose_roles, missing_role_message
     from sttlog.io.summary import summarize
 
@@ -43,15 +49,23 @@ def info(
         airspeed=airspeed_topic, waypoints=waypoints_topic)
     s = summarize(log)
     problems: list[str] = []
+    fd = format_defaults(s, cfg)
+    px4: dict[str, Any] = {}
     try:
-        roles = choose_roles(s, ReadConfig(**{**cfg.__dict__, "required": ()}))
+        roles = relabel(choose_roles(s, ReadConfig(**{**fd.cfg.__dict__, "required": ()})),
+                        fd.defaulted)
+        _, px4 = rudder_channel(s, roles, fd.cfg)
     except LogError as err:
         roles, problems = {}, [str(err)]
     for role in cfg.required:
         if role not in roles and not problems:
             problems.append(missing_role_message(role, s))
+    boot = s.fmt == "ulog"
     doc = {
         "log": str(log),
+        "format": s.fmt,
+        "format_name": NAMES.get(s.fmt, s.fmt),
+        "detected": s.detected,
         "files": [str(f) for f in s.files],
         "compression": list(s.compression),
         "start_unix_s": s.start_ns / 1e9,
@@ -64,13 +78,18 @@ def info(
         "problems": problems,
         "notes": list(s.notes),
     }
+    if boot:
+        doc["start_boot_s"] = doc.pop("start_unix_s")
+    if px4:
+        doc["px4_rudder_channel"] = px4
     if as_json:
         print(json.dumps(doc, indent=2))
         return
-    print(f"log       {log}  ({len(s.files)} file{'s' if len(s.files) > 1 else ''}, "
-          f"{', '.join(s.compression)} chunks)")
-    print(f"span      {s.duration:.2f} s from unix {s.start_ns / 1e9:.3f}, "
-          f"{s.message_count} messages")
+    chunks = f", {', '.join(s.compression)} chunks" if s.fmt in ("mcap", "ros1") else ""
+    print(f"log       {log}  ({len(s.files)} file{'s' if len(s.files) > 1 else ''}{chunks})")
+    print(f"format    {NAMES.get(s.fmt, s.fmt)} ({s.detected})")
+    print(f"span      {s.duration:.2f} s from {'boot' if boot else 'unix'} "
+          f"{s.start_ns / 1e9:.3f}, {s.message_count} messages")
     width = max([len(c.topic) for c in s.channels] + [5])
     tw = max([len(c.schema) for c in s.channels] + [4])
     print(f"\n{'topic':<{width}}  {'type':<{tw}}  {'count':>8}  {'rate Hz':>8}")
@@ -83,6 +102,10 @@ def info(
     for r in ROLES:
         c = roles.get(r)
         print(f"  {r:<9} " + (f"{c.topic} ({c.schema}, {c.how})" if c else "-"))
+    if px4:
+        src = {"parameters": "proposed from the log's parameters", "config": "from --config",
+               None: "not found: set [rudder] servo_index"}[px4.get("source")]
+        print(f"\nrudder channel  {px4['rudder_topic']} {px4['why']} ({src})")
     for p in problems:
         print(f"\nproblem: {p}")
     for n in s.notes:
@@ -100,7 +123,8 @@ def _pair(text: str, name: str) -> tuple[float, float]:
 @app.command()
 @reports_errors
 def simulate(
-    out: Annotated[Path, typer.Option("--out", help="Output .mcap (truth JSON beside it).")],
+    out: Annotated[Path, typer.Option(
+        "--out", help="Output: .mcap, .bag, .ulg, or a folder for db3 (truth JSON beside it).")],
     seed: Annotated[int, typer.Option(help="Random seed (gusts, excitation, noise).")] = 0,
     duration: Annotated[float | None, typer.Option(
         help="Flight length, s (the mission is flown cyclically); default: one pass of "
@@ -117,14 +141,17 @@ def simulate(
     compression: Annotated[str, typer.Option(help="zstd, lz4 or none.")] = "zstd",
     airspeed_topic: Annotated[bool, typer.Option(
         "--airspeed-topic/--no-airspeed-topic", help="Write /airspeed (Float64).")] = True,
+    fmt: Annotated[str | None, typer.Option(
+        "--format", help="mcap, bag (ROS 1), db3 (rosbag2 sqlite3 folder) or ulg (PX4 ULog); "
+        "default: from the --out suffix.")] = None,
 ) -> None:
-    """Simulate a skid-to-turn flight and write it as a ROS 2 MCAP bag plus truth JSON."""
+    """Simulate a skid-to-turn flight and write it as a log (MCAP, ROS 1 bag, rosbag2
+    sqlite3 or PX4 ULog) plus truth JSON."""
     from sttlog.model import VehicleModel
-    from sttlog.sim import DEFAULT_MODEL, NoiseConfig, SimConfig, truth_path, write_mcap
+    from sttlog.sim import DEFAULT_MODEL, WRITERS, NoiseConfig, SimConfig, truth_path
     from sttlog.sim import simulate as run
 
-    if out.suffix != ".mcap":
-        raise InputError(f"--out must end in .mcap, got {out}")
+    fmt = _out_format(out, fmt)
     if noise < 0:
         raise InputError(f"--noise must be >= 0, got {noise}")
     if not rate > 0:
@@ -144,11 +171,36 @@ def simulate(
                     sim_hz=rate * math.ceil(200.0 / rate),
                     wind_rate_hz=rate / math.ceil(rate / 10.0))
     res = run(cfg)
-    write_mcap(res, out, compression=compression, airspeed=airspeed_topic)
+    kw: dict[str, Any] = {"compression": compression} if fmt == "mcap" else {}
+    WRITERS[fmt](res, out, airspeed=airspeed_topic, **kw)
     passes = len(res.passes)
-    print(f"wrote {out} ({out.stat().st_size / 1e6:.2f} MB, {res.truth.t[-1]:.1f} s, "
+    size = (sum(f.stat().st_size for f in out.iterdir()) if out.is_dir()
+            else out.stat().st_size)
+    print(f"wrote {out} ({fmt}, {size / 1e6:.2f} MB, {res.truth.t[-1]:.1f} s, "
           f"{passes} waypoint passes, max miss {max(p.distance for p in res.passes):.1f} m)")
+    if fmt == "ulg":
+        print(f"  read it with [rudder] scale = {vm.delta_max} (rad at servo control = 1)")
     print(f"wrote {truth_path(out)}")
+
+
+_SUFFIX = {".mcap": "mcap", ".bag": "bag", ".ulg": "ulg"}
+
+
+def _out_format(out: Path, fmt: str | None) -> str:
+    """The output format: ``--format``, else from the suffix; they must agree."""
+    if fmt is not None and fmt not in ("mcap", "bag", "db3", "ulg"):
+        raise InputError(f"--format must be mcap, bag, db3 or ulg, got {fmt!r}")
+    by_suffix = _SUFFIX.get(out.suffix.lower())
+    if fmt is None:
+        if by_suffix is None:
+            raise InputError(f"--out must end in .mcap, .bag or .ulg (or give --format db3 "
+                             f"for a rosbag2 sqlite3 folder), got {out}")
+        return by_suffix
+    if by_suffix is not None and by_suffix != fmt:
+        raise InputError(f"--out {out} does not fit --format {fmt}")
+    if fmt != "db3" and by_suffix is None:
+        raise InputError(f"--format {fmt} writes a file: --out must end in .{fmt}, got {out}")
+    return fmt
 
 
 @bench_app.command("ingest")

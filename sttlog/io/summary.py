@@ -179,6 +179,9 @@ def summarize(path: str | os.PathLike[str]) -> LogSummary:
         s = summarize_rosbags(det.path, det.fmt)
     else:
         s = summarize_mcap(path)
+    if s.message_count == 0 and s.truncated:
+        raise LogError(f"{path}: a {det.name} with no complete message (damaged or cut short "
+                       f"near its start); notes: {'; '.join(s.notes) or 'none'}")
     return replace(s, fmt=det.fmt, detected=det.how)
 
 

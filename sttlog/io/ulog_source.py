@@ -223,9 +223,13 @@ def summarize_ulog(path: Path) -> LogSummary:
     if "vehicle_local_position" in u.data and "vehicle_attitude" in u.data:
         base = next(c for c in chans if c.topic == "vehicle_local_position")
         chans.append(ChannelInfo(POSE_TOPIC, ODOM, base.count, base.rate_hz))
+        joined = [f"{POSE_TOPIC}: not a logged topic: the pose joined from "
+                  "vehicle_local_position and vehicle_attitude (and vehicle_angular_velocity)"]
+    else:
+        joined = []
     if hi == 0:
         lo = 0
-    notes = _damage_notes(u)
+    notes = _damage_notes(u) + joined
     prop = propose_rudder(u.params)
     extra = {"rudder_proposal": prop, "params": len(u.params),
              "time": "us since boot (ULog timestamps)",
