@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import statistics
 import tempfile
@@ -72,11 +73,14 @@ def main() -> None:
         for rep in range(args.repeats):
             for w in counts:  # interleaved, so drift of the machine hits both alike
                 out = tmp / f"out_{w}_{rep}"
+                load = os.getloadavg()[0]  # other work on the machine skews the figures
                 r = one_run(logs, w, out, recording=not args.no_recording)
+                r["loadavg_1min_before"] = load
                 runs[w].append(r)
                 print(f"repeat {rep + 1}: {w} worker(s): total {r['total_s']:.2f} s "
                       f"(start-up {r['startup_s']:.2f} s, tasks {r['tasks_s']:.2f} s, "
-                      f"sum of task times {r['task_sum_s']:.2f} s)", flush=True)
+                      f"sum of task times {r['task_sum_s']:.2f} s; load average before "
+                      f"{load:.2f})", flush=True)
                 shutil.rmtree(out)
         med = {w: {k: statistics.median(r[k] for r in rs) for k in rs[0]}
                for w, rs in runs.items()}

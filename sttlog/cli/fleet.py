@@ -18,6 +18,7 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
@@ -46,13 +47,14 @@ from sttlog.errors import InputError
 
 
 def _row_line(r: FleetRow) -> str:
-    """One line per finished log."""
+    """One line per finished log (rich markup; the log's name and reason escaped)."""
+    name = escape(r.name)
     if not r.ok:
-        return f"[red]failed[/red] {r.name}: {r.reason}"
+        return f"[red]failed[/red] {name}: {escape(r.reason or '')}"
     tag = "up to date" if r.skipped else f"{r.wall_time_s:.1f} s"
     a_psi = "—" if r.a_psi is None else f"{r.a_psi:.4g}"
     a_beta = "—" if r.a_beta is None else f"{r.a_beta:.4g}"
-    return (f"[green]ok[/green] {r.name}: a_psi {a_psi} 1/s, a_beta {a_beta}, "
+    return (f"[green]ok[/green] {name}: a_psi {a_psi} 1/s, a_beta {a_beta}, "
             f"{r.n_legs} legs ({tag})")
 
 
