@@ -28,14 +28,21 @@ def _inode(out, name):
     return (out / name / "coefficients.json").stat().st_ino
 
 
+BAG_META = ("rosbag2_bagfile_information:\n  version: 5\n  storage_identifier: mcap\n"
+            "  relative_file_paths:\n    - sortie_c_0.mcap\n")
+
+
 @pytest.fixture
 def logs(fleet_logs, tmp_path):
-    """Copies of two good logs and the corrupt one (the test rewrites one of them)."""
+    """Copies of a good log, of another as a rosbag2 folder, and of the corrupt one."""
     folder = tmp_path / "logs"
-    folder.mkdir()
-    for name in ("sortie_a", "sortie_c", CORRUPT):
-        shutil.copy(fleet_logs.path(name), folder / f"{name}.mcap")
-    return [folder / "sortie_a.mcap", folder / "sortie_c.mcap", folder / f"{CORRUPT}.mcap"]
+    bag = folder / "sortie_c"
+    bag.mkdir(parents=True)
+    shutil.copy(fleet_logs.path("sortie_a"), folder / "sortie_a.mcap")
+    shutil.copy(fleet_logs.path("sortie_c"), bag / "sortie_c_0.mcap")
+    (bag / "metadata.yaml").write_text(BAG_META)
+    shutil.copy(fleet_logs.path(CORRUPT), folder / f"{CORRUPT}.mcap")
+    return [folder / "sortie_a.mcap", bag, folder / f"{CORRUPT}.mcap"]
 
 
 def test_second_run_skips_finished_logs_and_force_redoes_them(cluster_client, logs, tmp_path):
@@ -68,7 +75,8 @@ def test_changed_log_bytes_or_settings_are_not_up_to_date(cluster_client, logs, 
     first, rows1 = _fleet(cluster_client, good, out)
     assert first.exit_code == 0, first.output
 
-    truth = simulate_log(good[1], seed=7, a_psi=0.9, a_beta=-0.7)  # sortie_c re-flown
+    assert rows1["sortie_c"]["path"] == str(good[1]) and rows1["sortie_c"]["status"] == "ok"
+    truth = simulate_log(good[1] / "sortie_c_0.mcap", seed=7, a_psi=0.9, a_beta=-0.7)  # re-flown
     second, rows2 = _fleet(cluster_client, good, out)
     assert second.exit_code == 0
     assert rows2["sortie_a"]["skipped"] is True
