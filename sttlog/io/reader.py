@@ -28,6 +28,7 @@ from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
 from sttlog.io.config import ReadConfig
 from sttlog.io.detect import MCAP, NAMES, ULOG
 from sttlog.io.format_roles import format_defaults, relabel, rudder_channel
+from sttlog.io.integrity import check_mcap
 from sttlog.io.roles import RoleChoice, choose_roles
 from sttlog.io.salvage import salvage_partial_chunk
 from sttlog.io.summary import LogSummary, summarize
@@ -70,6 +71,9 @@ def decode_topics(
     per_topic: dict[str, list[TopicColumns]] = {t: [] for t in requests}
     notes: list[str] = []
     for i, f in enumerate(summary.files):
+        # refuse damaged chunks before any decoder sees them: the Rust reader can spin
+        # forever on a garbled chunk, and either engine can return garbage from one
+        check_mcap(f)
         expected = summary.file_counts[i] if summary.file_counts else {}
         got: dict[str, TopicColumns] = {}
         if engine == "rerun":
