@@ -139,7 +139,7 @@ def _analyse(task: LogTask, sha256: str, t0: float) -> tuple[FleetRow, list[str]
 
     from pipelines.fleet_row import row_from_analysis
     from sttlog.analysis import analyze, write_outputs
-    from sttlog.cli.identify import load_log
+    from sttlog.cli.options import load_log
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from pathlib import Path
 from typing import Annotated
 
@@ -18,12 +19,10 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from sttlog.analysis import Analysis, AnalyzeOptions, Coefficients, analyze, write_outputs
+from sttlog.analysis import Analysis, analyze, write_outputs
+from sttlog.cli import options as opt
 from sttlog.cli._app import app, reports_errors
-from sttlog.cli.identify import _topic, default_out_dir, load_log, split_config
 from sttlog.errors import InputError
-from sttlog.legs import DEFAULT_ACCEPTANCE_RADIUS
-from sttlog.waypoints_file import read_waypoints
 
 STAGES = {"load": "reading the log", "identify": "identifying a_psi, a_beta",
           "replan": "re-planning legs", "report": "writing report.html",
@@ -56,54 +55,38 @@ def analyze_command(
     log: Annotated[Path, typer.Argument(help="Flight log: a .mcap file or a rosbag2 folder.")],
     out: Annotated[Path | None, typer.Option(
         "--out", help="Output folder; default <log stem>_sttlog/ beside the log.")] = None,
-    a_psi: Annotated[float | None, typer.Option(
-        "--a-psi", help="a_psi, 1/s (default: identified).")] = None,
-    a_beta: Annotated[float | None, typer.Option(
-        "--a-beta", help="a_beta (default: identified).")] = None,
-    delta_max: Annotated[float | None, typer.Option(
-        "--delta-max", help="delta_r_max, rad (default: vehicle.delta_max of --config, "
-        "else the observed 99.5th percentile of |delta_r|).")] = None,
-    airspeed: Annotated[float | None, typer.Option(
-        "--airspeed", help="V, m/s (default: median airspeed of the log).")] = None,
-    acceptance_radius: Annotated[float, typer.Option(
-        "--acceptance-radius", help="A waypoint is passed at the closest approach within "
-        "this distance, m.")] = DEFAULT_ACCEPTANCE_RADIUS,
-    waypoints: Annotated[Path | None, typer.Option(
-        "--waypoints", help="Waypoints file (CSV with header north,east or east,north; or "
-        "TOML with frame and points) when the log has no waypoints topic.")] = None,
-    rigorous: Annotated[bool, typer.Option(
-        "--rigorous/--no-rigorous", help="Also solve the rigorous optimum per leg.")] = True,
-    dubins: Annotated[bool, typer.Option(
-        "--dubins/--no-dubins", help="Also plan with a_beta = 0 (Fig. 11).")] = True,
-    recording: Annotated[bool, typer.Option(
-        "--recording/--no-recording", help="Write recording.rrd.")] = True,
+    a_psi: opt.APsi = None,
+    a_beta: opt.ABeta = None,
+    delta_max: opt.DeltaMax = None,
+    airspeed: opt.Airspeed = None,
+    acceptance_radius: opt.AcceptanceRadius = opt.DEFAULT_ACCEPTANCE_RADIUS,
+    waypoints: opt.Waypoints = None,
+    rigorous: opt.Rigorous = True,
+    dubins: opt.Dubins = True,
+    recording: opt.Recording = True,
     spawn: Annotated[bool, typer.Option("--spawn", help="Open the Rerun viewer too.")] = False,
     connect: Annotated[str | None, typer.Option(
         "--connect", help="Also stream to a running Rerun viewer at this URL "
         "(e.g. rerun+http://127.0.0.1:9876/proxy).")] = None,
-    config: Annotated[Path | None, typer.Option(
-        "--config", help="TOML: the reader's options and an optional [vehicle] "
-        "delta_max.")] = None,
-    pose_topic: Annotated[str | None, _topic("pose")] = None,
-    velocity_topic: Annotated[str | None, _topic("velocity")] = None,
-    wind_topic: Annotated[str | None, _topic("wind")] = None,
-    rudder_topic: Annotated[str | None, _topic("rudder")] = None,
-    airspeed_topic: Annotated[str | None, _topic("airspeed")] = None,
-    waypoints_topic: Annotated[str | None, _topic("waypoints")] = None,
+    config: opt.Config = None,
+    pose_topic: opt.PoseTopic = None,
+    velocity_topic: opt.VelocityTopic = None,
+    wind_topic: opt.WindTopic = None,
+    rudder_topic: opt.RudderTopic = None,
+    airspeed_topic: opt.AirspeedTopic = None,
+    waypoints_topic: opt.WaypointsTopic = None,
 ) -> None:
     """Re-plan every flown leg with the fast and the rigorous planner; review in Rerun."""
     if not log.exists():
         raise InputError(f"log {log} not found")
-    reader_doc, config_dmax = split_config(config)
-    topics = {"pose": pose_topic, "velocity": velocity_topic, "wind": wind_topic,
-              "rudder": rudder_topic, "airspeed": airspeed_topic,
-              "waypoints": waypoints_topic}
-    wp = read_waypoints(waypoints) if waypoints is not None else None
-    coefs = Coefficients(a_psi, a_beta, delta_max if delta_max is not None else config_dmax,
-                         airspeed)
-    opts = AnalyzeOptions(acceptance_radius=acceptance_radius, waypoints=wp,
-                          rigorous=rigorous, dubins=dubins, coefficients=coefs)
-    out_dir = out if out is not None else default_out_dir(log)
+    reader_doc, config_dmax = opt.split_config(config)
+    topics = opt.role_topics(pose_topic, velocity_topic, wind_topic, rudder_topic,
+                             airspeed_topic, waypoints_topic)
+    opts = opt.analyze_options(
+        a_psi=a_psi, a_beta=a_beta, delta_max=delta_max, airspeed=airspeed,
+        config_delta_max=config_dmax, acceptance_radius=acceptance_radius,
+        waypoints=waypoints, rigorous=rigorous, dubins=dubins)
+    out_dir = out if out is not None else opt.default_out_dir(log)
     if out_dir.resolve() == log.resolve():
         raise InputError(f"--out {out_dir} is the log itself; choose another folder")
     console = Console(stderr=True)
@@ -118,10 +101,8 @@ def analyze_command(
             bar.update(tasks[stage], completed=done, total=max(total, 1))
 
         progress("load", 0, 1)
-        import time
-
         t0 = time.perf_counter()
-        flight = load_log(log, reader_doc, topics)
+        flight = opt.load_log(log, reader_doc, topics)
         t_load = time.perf_counter() - t0
         progress("load", 1, 1)
         result = analyze(flight, opts, progress)

@@ -42,7 +42,6 @@ from pipelines.fleet import (
 from pipelines.fleet_row import FleetRow, summary_counts
 from sttlog.cli import options as opt
 from sttlog.cli._app import app, reports_errors
-from sttlog.cli.identify import split_config
 from sttlog.errors import InputError
 
 
@@ -110,7 +109,7 @@ def fleet_command(
         raise InputError("--hang-timeout applies to the local cluster; with --scheduler, "
                          "set distributed.scheduler.worker-ttl on the scheduler")
     paths = expand_logs(logs)
-    reader_doc, config_dmax = split_config(config)
+    reader_doc, config_dmax = opt.split_config(config)
     options = opt.analyze_options(
         a_psi=a_psi, a_beta=a_beta, delta_max=delta_max, airspeed=airspeed,
         config_delta_max=config_dmax, acceptance_radius=acceptance_radius,

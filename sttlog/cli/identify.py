@@ -7,13 +7,14 @@ Writes into ``--out`` (default: ``<log stem>_sttlog/`` beside the log), each fil
 from __future__ import annotations
 
 import json
-import tomllib
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 
 from sttlog.cli._app import app, reports_errors
+from sttlog.cli.options import default_out_dir, load_log, split_config
+from sttlog.cli.options import topic_option as _topic
 from sttlog.errors import IdentificationError, InputError
 from sttlog.flightlog import FlightLog
 from sttlog.identify import Identification, identify
@@ -21,57 +22,6 @@ from sttlog.identify.report import write_failure_report, write_report
 from sttlog.io.atomic import write_text
 
 COEFFICIENTS_NAME = "coefficients.json"
-
-
-def _topic(role: str) -> Any:
-    return typer.Option(
-        f"--{role}-topic", help=f"Topic that plays the {role} role (overrides detection)."
-    )
-
-
-def default_out_dir(log_path: Path) -> Path:
-    """``<stem>_sttlog`` beside a .mcap file or a rosbag2 folder."""
-    p = log_path.resolve()
-    stem = p.name if p.is_dir() else p.stem
-    return p.parent / f"{stem}_sttlog"
-
-
-def split_config(path: Path | None) -> tuple[dict[str, Any], float | None]:
-    """Parse a --config TOML: (the reader's part, [vehicle] delta_max or None).
-
-    The reader's sections are documented in :mod:`sttlog.io.config`; identification adds
-    one optional section::
-
-        [vehicle]
-        delta_max = 0.35     # rad, the side-force surface limit delta_r_max (eq. 26)
-    """
-    if path is None:
-        return {}, None
-    try:
-        doc = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"config file {path} not found") from None
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(f"{path}: not valid TOML: {err}") from err
-    vehicle = doc.pop("vehicle", {}) or {}
-    if not isinstance(vehicle, dict):
-        raise InputError(f"{path}: [vehicle] must be a table")
-    unknown = sorted(set(vehicle) - {"delta_max"})
-    if unknown:
-        raise InputError(f"{path}: unknown key(s) {unknown} in [vehicle]; known: ['delta_max']")
-    dmax = vehicle.get("delta_max")
-    if dmax is not None and not isinstance(dmax, int | float):
-        raise InputError(f"{path}: [vehicle] delta_max must be a number (rad), got {dmax!r}")
-    return doc, (float(dmax) if dmax is not None else None)
-
-
-def load_log(path: Path, reader_doc: dict[str, Any], topics: dict[str, str | None]) -> FlightLog:
-    """Read the log with sttlog.io's reader, role topics overridden by ``topics``."""
-    from sttlog.io import read_flightlog
-    from sttlog.io.config import config_from_dict
-
-    cfg = config_from_dict(reader_doc, "config").with_topics(**topics)
-    return read_flightlog(path, config=cfg)
 
 
 def summary_lines(ident: Identification) -> list[str]:

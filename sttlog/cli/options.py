@@ -1,4 +1,4 @@
-"""Typer options shared by the commands that run the analyze pipeline.
+"""Typer options and log loading shared by the commands that read a flight log.
 
 The definitions are those of ``sttlog analyze`` (:mod:`sttlog.cli.analyze`), as reusable
 ``Annotated`` aliases, so that ``sttlog fleet`` and ``sttlog analyze`` spell, default and
@@ -8,13 +8,15 @@ the parsed values into the library's inputs.
 
 from __future__ import annotations
 
+import tomllib
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
 from sttlog.analysis import AnalyzeOptions, Coefficients
-from sttlog.cli.identify import _topic
+from sttlog.errors import InputError
+from sttlog.flightlog import FlightLog
 from sttlog.legs import DEFAULT_ACCEPTANCE_RADIUS
 from sttlog.waypoints_file import read_waypoints
 
@@ -37,8 +39,64 @@ __all__ = [
     "WaypointsTopic",
     "WindTopic",
     "analyze_options",
+    "default_out_dir",
+    "load_log",
     "role_topics",
+    "split_config",
+    "topic_option",
 ]
+
+def topic_option(role: str) -> Any:
+    """The --<role>-topic option."""
+    return typer.Option(
+        f"--{role}-topic", help=f"Topic that plays the {role} role (overrides detection)."
+    )
+
+
+def default_out_dir(log_path: Path) -> Path:
+    """``<stem>_sttlog`` beside a .mcap file or a rosbag2 folder."""
+    p = log_path.resolve()
+    stem = p.name if p.is_dir() else p.stem
+    return p.parent / f"{stem}_sttlog"
+
+
+def split_config(path: Path | None) -> tuple[dict[str, Any], float | None]:
+    """Parse a --config TOML: (the reader's part, [vehicle] delta_max or None).
+
+    The reader's sections are documented in :mod:`sttlog.io.config`; identification adds
+    one optional section::
+
+        [vehicle]
+        delta_max = 0.35     # rad, the side-force surface limit delta_r_max (eq. 26)
+    """
+    if path is None:
+        return {}, None
+    try:
+        doc = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"config file {path} not found") from None
+    except tomllib.TOMLDecodeError as err:
+        raise InputError(f"{path}: not valid TOML: {err}") from err
+    vehicle = doc.pop("vehicle", {}) or {}
+    if not isinstance(vehicle, dict):
+        raise InputError(f"{path}: [vehicle] must be a table")
+    unknown = sorted(set(vehicle) - {"delta_max"})
+    if unknown:
+        raise InputError(f"{path}: unknown key(s) {unknown} in [vehicle]; known: ['delta_max']")
+    dmax = vehicle.get("delta_max")
+    if dmax is not None and not isinstance(dmax, int | float):
+        raise InputError(f"{path}: [vehicle] delta_max must be a number (rad), got {dmax!r}")
+    return doc, (float(dmax) if dmax is not None else None)
+
+
+def load_log(path: Path, reader_doc: dict[str, Any], topics: dict[str, str | None]) -> FlightLog:
+    """Read the log with sttlog.io's reader, role topics overridden by ``topics``."""
+    from sttlog.io import read_flightlog
+    from sttlog.io.config import config_from_dict
+
+    cfg = config_from_dict(reader_doc, "config").with_topics(**topics)
+    return read_flightlog(path, config=cfg)
+
 
 APsi = Annotated[float | None, typer.Option(
     "--a-psi", help="a_psi, 1/s (default: identified).")]
@@ -64,12 +122,12 @@ Recording = Annotated[bool, typer.Option(
 Config = Annotated[Path | None, typer.Option(
     "--config", help="TOML: the reader's options and an optional vehicle table with "
     "delta_max (rad).")]
-PoseTopic = Annotated[str | None, _topic("pose")]
-VelocityTopic = Annotated[str | None, _topic("velocity")]
-WindTopic = Annotated[str | None, _topic("wind")]
-RudderTopic = Annotated[str | None, _topic("rudder")]
-AirspeedTopic = Annotated[str | None, _topic("airspeed")]
-WaypointsTopic = Annotated[str | None, _topic("waypoints")]
+PoseTopic = Annotated[str | None, topic_option("pose")]
+VelocityTopic = Annotated[str | None, topic_option("velocity")]
+WindTopic = Annotated[str | None, topic_option("wind")]
+RudderTopic = Annotated[str | None, topic_option("rudder")]
+AirspeedTopic = Annotated[str | None, topic_option("airspeed")]
+WaypointsTopic = Annotated[str | None, topic_option("waypoints")]
 
 
 def role_topics(

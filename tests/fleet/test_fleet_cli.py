@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 
 from pipelines.fleet import EXIT_PARTIAL, EXIT_USAGE
 from sttlog.cli import app
-from sttlog.cli.identify import load_log
+from sttlog.cli.options import load_log
 from sttlog.errors import LogError
 
 from .conftest import CORRUPT, FLIGHTS
