@@ -9,16 +9,11 @@ import statistics
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
+from sttlog.jsonsafe import json_num
+
 STATUS_OK = "ok"
 STATUS_FAILED = "failed"
 
-
-def _num(v: float | None) -> float | None:
-    """JSON-safe float: None for None, NaN and inf."""
-    if v is None:
-        return None
-    v = float(v)
-    return v if math.isfinite(v) else None
 
 
 @dataclass(frozen=True)
@@ -125,7 +120,7 @@ def row_from_analysis(name: str, path: str, sha256: str, analysis: Any,
         coef = getattr(ident, coef_name, None) if ident is not None else None
         if coef is None or analysis.model_source.get(coef_name) != "identified":
             return None, None
-        return _num(coef.ci95[0]), _num(coef.ci95[1])
+        return json_num(coef.ci95[0]), json_num(coef.ci95[1])
 
     lost = tuple(float(r.time_lost_s) for r in analysis.results if math.isfinite(r.time_lost_s))
     t0 = analysis.log.meta.get("time_base", {}).get("t0_unix_ns")
@@ -133,9 +128,9 @@ def row_from_analysis(name: str, path: str, sha256: str, analysis: Any,
     beta_lo, beta_hi = interval("a_beta")
     return FleetRow(
         name=name, path=path, sha256=sha256, status=STATUS_OK,
-        a_psi=_num(m.a_psi), a_psi_ci95_lo=psi_lo, a_psi_ci95_hi=psi_hi,
-        a_beta=_num(m.a_beta), a_beta_ci95_lo=beta_lo, a_beta_ci95_hi=beta_hi,
-        airspeed=_num(m.airspeed), delta_max=_num(m.delta_max),
+        a_psi=json_num(m.a_psi), a_psi_ci95_lo=psi_lo, a_psi_ci95_hi=psi_hi,
+        a_beta=json_num(m.a_beta), a_beta_ci95_lo=beta_lo, a_beta_ci95_hi=beta_hi,
+        airspeed=json_num(m.airspeed), delta_max=json_num(m.delta_max),
         n_legs=len(analysis.results),
         time_lost_median_s=statistics.median(lost) if lost else None,
         time_lost_total_s=math.fsum(lost) if lost else None,

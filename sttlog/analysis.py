@@ -24,6 +24,7 @@ from sttlog.errors import IdentificationError, InputError
 from sttlog.flightlog import FlightLog
 from sttlog.identify import Identification, identify
 from sttlog.io.atomic import write_text
+from sttlog.jsonsafe import json_num
 from sttlog.legs import DEFAULT_ACCEPTANCE_RADIUS, LegCut, cut_legs
 from sttlog.model import VehicleModel
 from sttlog.replan import LegResult, replan_leg
@@ -170,9 +171,6 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
     return Analysis(log, ident, model, source, cut, tuple(results), timings, tuple(warnings))
 
 
-def _num(v: float | None) -> float | None:
-    return None if v is None or not math.isfinite(v) else float(v)
-
 
 def leg_rows(analysis: Analysis) -> list[dict[str, Any]]:
     """legs.json rows (plain JSON types; null where a value does not exist)."""
@@ -191,19 +189,19 @@ def leg_rows(analysis: Analysis) -> list[dict[str, Any]]:
             "wind": list(lg.wind),
             "wind_std": list(lg.wind_std),
             "flown_time_s": lg.flown_time_s,
-            "fast_time_s": _num(r.fast.time_s) if r.fast.converged else None,
+            "fast_time_s": json_num(r.fast.time_s) if r.fast.converged else None,
             "fast_path_type": r.fast.path_type if r.fast.converged else None,
             "fast_variant": r.fast.detail.get("variant") if r.fast.converged else None,
-            "rigorous_time_s": _num(rig.time_s) if rig is not None and rig.converged else None,
+            "rigorous_time_s": json_num(rig.time_s) if rig is not None and rig.converged else None,
             "rigorous_converged": bool(rig.converged) if rig is not None else None,
             "rigorous_reason": (rig.reason or None) if rig is not None and not rig.converged
             else None,
-            "dubins_time_s": _num(r.dubins.time_s) if r.dubins is not None
+            "dubins_time_s": json_num(r.dubins.time_s) if r.dubins is not None
             and r.dubins.converged else None,
-            "time_lost_s": _num(r.time_lost_s),
+            "time_lost_s": json_num(r.time_lost_s),
             "optimal_source": r.optimal_source,
-            "deviation_mean_m": _num(r.deviation_mean_m),
-            "deviation_max_m": _num(r.deviation_max_m),
+            "deviation_mean_m": json_num(r.deviation_mean_m),
+            "deviation_max_m": json_num(r.deviation_max_m),
         })
     return rows
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -12,14 +11,7 @@ from numpy.typing import NDArray
 from sttlog.identify.fit import LinearFit
 from sttlog.identify.lag import LagEstimate
 from sttlog.identify.regressors import Regressors
-
-
-def _num(v: float | None) -> float | None:
-    """JSON-safe float: None for None/NaN/inf."""
-    if v is None:
-        return None
-    v = float(v)
-    return v if math.isfinite(v) else None
+from sttlog.jsonsafe import json_num
 
 
 @dataclass(frozen=True)
@@ -60,18 +52,18 @@ class Coefficient:
     def to_json(self) -> dict[str, Any]:
         """The ``{"value", "ci95", "r2", "n", ...}`` record of coefficients.json."""
         return {
-            "value": _num(self.value),
-            "ci95": [_num(self.ci95[0]), _num(self.ci95[1])],
-            "r2": _num(self.r2),
+            "value": json_num(self.value),
+            "ci95": [json_num(self.ci95[0]), json_num(self.ci95[1])],
+            "r2": json_num(self.r2),
             "n": int(self.n),
-            "rmse": _num(self.rmse),
-            "stderr": _num(self.stderr),
-            "trim": _num(self.trim),
-            "trim_ci95": [_num(self.trim_ci95[0]), _num(self.trim_ci95[1])],
+            "rmse": json_num(self.rmse),
+            "stderr": json_num(self.stderr),
+            "trim": json_num(self.trim),
+            "trim_ci95": [json_num(self.trim_ci95[0]), json_num(self.trim_ci95[1])],
             "hac_maxlags": int(self.maxlags),
-            "robust_value": _num(self.robust_value),
+            "robust_value": json_num(self.robust_value),
             "n_outliers": int(self.n_outliers),
-            "attenuation_correction": _num(self.attenuation),
+            "attenuation_correction": json_num(self.attenuation),
         }
 
 
@@ -166,23 +158,23 @@ class Identification:
         return {
             "a_psi": self.a_psi.to_json(),
             "a_beta": self.a_beta.to_json() if self.a_beta is not None else None,
-            "airspeed": _num(self.airspeed),
-            "delta_max": _num(self.delta_max),
+            "airspeed": json_num(self.airspeed),
+            "delta_max": json_num(self.delta_max),
             "delta_max_source": self.delta_max_source,
-            "rho": _num(self.rho),
-            "beta_hat": _num(self.beta_hat),
-            "lag_s": _num(self.lag_s),
+            "rho": json_num(self.rho),
+            "beta_hat": json_num(self.beta_hat),
+            "lag_s": json_num(self.lag_s),
             "lag_model": self.lag_model,
-            "trim": {k: _num(v) for k, v in self.trim.items()},
+            "trim": {k: json_num(v) for k, v in self.trim.items()},
             "selection": {
-                "quasi_steady_threshold_rad_s": _num(s.threshold),
+                "quasi_steady_threshold_rad_s": json_num(s.threshold),
                 "threshold_source": s.threshold_source,
                 "n_total": s.n_total,
                 "n_valid": s.n_valid,
                 "n_selected": s.n_selected,
             },
             "psi_dot_source": self.psi_dot_source,
-            "deflection_noise_rad": _num(self.deflection_noise),
+            "deflection_noise_rad": json_num(self.deflection_noise),
             "warnings": list(self.warnings),
             "units": {
                 "a_psi": "1/s",
