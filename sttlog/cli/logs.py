@@ -48,6 +48,11 @@ def info(
         pose=pose_topic, velocity=velocity_topic, wind=wind_topic, rudder=rudder_topic,
         airspeed=airspeed_topic, waypoints=waypoints_topic)
     s = summarize(log)
+    if s.fmt == "mcap":  # damaged chunks: the same clear error as reading the log gives
+        from sttlog.io.integrity import check_mcap
+
+        for f in s.files:
+            check_mcap(f)
     problems: list[str] = []
     fd = format_defaults(s, cfg)
     px4: dict[str, Any] = {}

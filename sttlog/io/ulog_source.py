@@ -195,12 +195,13 @@ def _times(fields: dict[str, np.ndarray]) -> np.ndarray:
 
 def _damage_notes(u: ULogFile) -> list[str]:
     notes = []
-    if u.cut_at is not None:
+    if u.cut_at is not None and not u.corrupt:
         notes.append(f"{u.path.name}: cut short (a message at byte {u.cut_at} of {u.size} "
                      "ends past the end of the file): loaded the complete messages before it")
     if u.corrupt:
         notes.append(f"{u.path.name}: damaged bytes found and skipped by pyulog (it resyncs "
-                     "on the next valid message): the messages around them may be missing")
+                     "on the next valid message): loaded the complete messages around them; "
+                     "those in the damaged bytes are missing")
     return notes
 
 

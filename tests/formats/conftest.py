@@ -6,14 +6,10 @@ import warnings
 from pathlib import Path
 
 import pytest
+from fmt_helpers import SCALE, ULOG_CFG
 
 from sttlog.io import read_flightlog
-from sttlog.io.config import ReadConfig
 from sttlog.sim import SimConfig, simulate, write_bag, write_db3, write_mcap, write_ulog
-
-#: The ULog stores the servo control; this scale (rad at control = 1) reads it back.
-SCALE = 0.35
-ULOG_CFG = ReadConfig(rudder_scale=SCALE)
 
 
 @pytest.fixture(scope="session")
