@@ -10,6 +10,7 @@ bag cut short (no index: the recorder died) is read record by record up to the c
 
 from __future__ import annotations
 
+import tempfile
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -41,6 +42,27 @@ def _open_error(path: Path, fmt: str, err: Exception) -> LogError:
     return LogError(f"{path}: cannot be read as a {what}: {text}{hint}")
 
 
+class _Named:
+    """``path`` under the name rosbags needs: it tells a ROS 1 bag by the ``.bag`` suffix and
+    a bare rosbag2 file by ``.db3``; a file named otherwise is linked under such a name."""
+
+    def __init__(self, path: Path, fmt: str) -> None:
+        self.path, self.fmt, self.tmp = path, fmt, None
+
+    def __enter__(self) -> Path:
+        want = ".bag" if self.fmt == ROS1 else ".db3"
+        if self.path.is_dir() or self.path.suffix == want:
+            return self.path
+        self.tmp = tempfile.TemporaryDirectory(prefix="sttlog-")
+        link = Path(self.tmp.name) / (self.path.stem + want)
+        link.symlink_to(self.path.resolve())
+        return link
+
+    def __exit__(self, *exc: object) -> None:
+        if self.tmp is not None:
+            self.tmp.cleanup()
+
+
 def _reader(path: Path) -> AnyReader:
     return AnyReader([path])
 
@@ -54,16 +76,13 @@ def summarize_rosbags(path: Path, fmt: str) -> LogSummary:
         The bag cannot be opened (damaged index or database; says what was expected).
     """
     try:
-        with _reader(path) as r:
+        with _Named(path, fmt) as named, _reader(named) as r:
             counts: dict[str, list[Any]] = {}
             for c in r.connections:
                 counts.setdefault(c.topic, [c.msgtype, 0])[1] += int(c.msgcount)
             n = r.message_count
             start, end = (int(r.start_time), int(r.end_time) - 1) if n else (0, 0)
-            files = tuple(getattr(x, "path", path) for x in r.readers)
-            files = tuple(Path(f) for f in files)
-            if fmt == DB3:
-                files = tuple(sorted(path.glob("*.db3"))) if path.is_dir() else (path,)
+            files = tuple(sorted(path.glob("*.db3"))) if path.is_dir() else (path,)
             comp = _compression(r, fmt)
     except (AnyReaderError, OSError, ValueError, KeyError) as err:
         if fmt == ROS1:
@@ -144,7 +163,7 @@ def decode_rosbags(
     """
     notes: list[str] = []
     try:
-        with _reader(path) as r:
+        with _Named(path, fmt) as named, _reader(named) as r:
             conns = [c for c in r.connections if c.topic in requests]
 
             def gen() -> Iterable[tuple[str, str, int, Any]]:

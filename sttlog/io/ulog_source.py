@@ -178,7 +178,7 @@ def propose_rudder(params: dict[str, float]) -> RudderProposal:
     if len(rud) > 1:
         why += f"; servos {rud} are all rudders: the first taken, [rudder] servo_index picks"
     funcs = sorted((m.group(1), int(m.group(2))) for k, v in params.items()
-                   if (m := re.fullmatch(r"([A-Z0-9]+)_FUNC(\d+)", k))
+                   if (m := re.fullmatch(r"([A-Z0-9_]+?)_FUNC(\d+)", k))
                    and int(v) == SERVO_FUNCTION_BASE + i)
     output = None
     if funcs:

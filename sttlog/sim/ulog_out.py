@@ -69,6 +69,7 @@ FORMATS: dict[str, list[Field]] = {
                                  "loiter_radius", "yaw", "altitude")),
         Field("uint8_t", "frame"), Field("uint8_t", "origin"), Field(_B, "autocontinue")],
 }
+FORMATS["estimator_wind"] = FORMATS["wind"]
 #: airspeed_validated up to PX4 1.16.
 AIRSPEED_OLD: list[Field] = [
     Field(_U64, "timestamp"),
