@@ -11,7 +11,7 @@ bag cut short (no index: the recorder died) is read record by record up to the c
 from __future__ import annotations
 
 import tempfile
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -150,6 +150,50 @@ def _guarded(gen: Iterable[tuple[str, str, int, Any]], notes: list[str],
                      "messages decoded before it")
 
 
+def _decode_open(r: AnyReader, fmt: str, requests: Mapping[str, FieldRequest],
+                 schemas: Mapping[str, str], notes: list[str], where: str
+                 ) -> dict[str, TopicColumns]:
+    """Raw messages per topic; each topic vectorised where its layout allows, else
+    deserialised message by message."""
+    from sttlog.io.rosbags_vector import decode_vectorised
+
+    conns = [c for c in r.connections if c.topic in requests]
+    raws: dict[str, list[bytes]] = {t: [] for t in requests}
+    times: dict[str, list[int]] = {t: [] for t in requests}
+    types: dict[str, set[str]] = {t: set() for t in requests}
+
+    def gen() -> Iterable[tuple[str, str, int, Any]]:
+        for con, t, raw in r.messages(connections=conns):
+            yield con.topic, con.msgtype, int(t), raw
+
+    for topic, typ, t, raw in _guarded(gen(), notes, where):
+        raws[topic].append(bytes(raw))
+        times[topic].append(t)
+        types[topic].add(typ)
+    out: dict[str, TopicColumns] = {}
+    slow: list[tuple[str, str, int, Any]] = []
+    for topic, rr in raws.items():
+        if not rr:
+            continue
+        typ = next(iter(types[topic]))
+        req = requests[topic]
+        cols = (decode_vectorised(r.typestore.fielddefs, typ, rr, req.arrays, fmt == ROS1)
+                if len(types[topic]) == 1 else None)
+        if cols is None:
+            slow.extend((topic, typ, t, r.deserialize(raw, typ))
+                        for t, raw in zip(times[topic], rr, strict=True))
+            continue
+        msg0 = r.deserialize(rr[0], typ)
+        first = {}
+        for f in req.first:
+            v = _get(msg0, f.split("."))
+            first[f] = None if v is _MISSING else v
+        out[topic] = join_parts(topic, schemas.get(topic) or typ, ENGINE + " (vectorised)",
+                                [np.asarray(times[topic], dtype=np.int64)], [cols], first)
+    out.update(collect(slow, requests, schemas, ENGINE))
+    return out
+
+
 def decode_rosbags(
     path: Path, fmt: str, requests: Mapping[str, FieldRequest], schemas: Mapping[str, str],
 ) -> tuple[dict[str, TopicColumns], list[str]]:
@@ -164,14 +208,7 @@ def decode_rosbags(
     notes: list[str] = []
     try:
         with _Named(path, fmt) as named, _reader(named) as r:
-            conns = [c for c in r.connections if c.topic in requests]
-
-            def gen() -> Iterable[tuple[str, str, int, Any]]:
-                deser: Callable[[bytes, str], Any] = r.deserialize
-                for con, t, raw in r.messages(connections=conns):
-                    yield con.topic, con.msgtype, int(t), deser(raw, con.msgtype)
-
-            out = collect(_guarded(gen(), notes, str(path)), requests, schemas, ENGINE)
+            out = _decode_open(r, fmt, requests, schemas, notes, str(path))
     except (AnyReaderError, OSError, ValueError, KeyError) as err:
         if fmt == ROS1:
             from sttlog.io.ros1_salvage import decode_unindexed
