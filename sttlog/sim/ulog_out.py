@@ -190,5 +190,5 @@ def write_ulog(result: SimResult, path: str | os.PathLike[str], *,
     with atomic_output(out) as fh:
         fh.write(data)
     if truth_json:
-        write_truth(result, truth_path(out), topics={t: "px4 uORB" for t in cols})
+        write_truth(result, truth_path(out))  # (its "topics"/"frames" keys describe ROS logs)
     return out
