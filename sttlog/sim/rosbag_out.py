@@ -148,7 +148,7 @@ def _atomic_target(path: Path) -> Any:
 
 
 def _write(result: SimResult, path: Path, ros1: bool, airspeed: bool,
-           truth_json: bool) -> Path:
+           truth_json: bool, compression: str = "none") -> Path:
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
@@ -158,6 +158,8 @@ def _write(result: SimResult, path: Path, ros1: bool, airspeed: bool,
             from rosbags.rosbag1 import Writer as W1
 
             writer: Any = W1(tmp)
+            if compression != "none":
+                writer.set_compression(W1.CompressionFormat[compression.upper()])
             ser: Callable[[Any, str], bytes] = store.serialize_ros1
         else:
             from rosbags.rosbag2 import Writer as W2
@@ -176,12 +178,15 @@ def _write(result: SimResult, path: Path, ros1: bool, airspeed: bool,
 
 
 def write_bag(result: SimResult, path: str | os.PathLike[str], *, airspeed: bool = True,
-              truth_json: bool = True) -> Path:
-    """Write ``result`` as a ROS 1 bag (v2.0, uncompressed) at ``path`` (.bag).
+              truth_json: bool = True, compression: str = "none") -> Path:
+    """Write ``result`` as a ROS 1 bag (v2.0) at ``path`` (.bag).
 
-    Returns the path written; ``<stem>.truth.json`` beside it unless ``truth_json=False``.
+    ``compression``: chunk compression, "none", "bz2" or "lz4". Returns the path written;
+    ``<stem>.truth.json`` beside it unless ``truth_json=False``.
     """
-    return _write(result, Path(path), True, airspeed, truth_json)
+    if compression not in ("none", "bz2", "lz4"):
+        raise InputError(f"ROS 1 bag compression must be none, bz2 or lz4, got {compression!r}")
+    return _write(result, Path(path), True, airspeed, truth_json, compression)
 
 
 def write_db3(result: SimResult, path: str | os.PathLike[str], *, airspeed: bool = True,

@@ -6,6 +6,7 @@ from __future__ import annotations
 import random
 import warnings
 
+import numpy as np
 import pytest
 from fmt_helpers import ULOG_CFG, db3_file
 from typer.testing import CliRunner
@@ -118,3 +119,22 @@ def test_damaged_ros1_chunk_keeps_the_messages_before_it(written, tmp_path):
         log = read_flightlog(p)
     assert any("rosbags stopped at" in str(w.message) for w in got)
     assert 0 < len(log.table) < 2001
+
+
+@pytest.mark.parametrize("compression", ["lz4", "bz2"])
+def test_compressed_ros1_bags_and_their_cut_short_part(flight, logs, tmp_path, compression):
+    from sttlog.sim import write_bag
+
+    p = write_bag(flight, tmp_path / f"z_{compression}.bag", compression=compression,
+                  truth_json=False)
+    log = read_flightlog(p)
+    assert log.meta["roles"]["pose"]["engine"] == "rosbags (vectorised)"
+    assert float((log.table - logs["mcap"].table).abs().max().max()) == 0.0
+    cut = tmp_path / f"cut_{compression}.bag"
+    cut.write_bytes(_cut(p.read_bytes(), 0.6))
+    # the complete chunks (lz4: also the finished blocks of the cut one) load, with a warning
+    with pytest.warns(LogWarning, match="cut short or unindexed"):
+        part = read_flightlog(cut)
+    assert 0.2 * len(log.table) < len(part.table) < 0.8 * len(log.table)
+    n = len(part.table) - 3
+    np.testing.assert_array_equal(part.table["x"][:n], log.table["x"][:n])
