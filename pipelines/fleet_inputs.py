@@ -14,17 +14,33 @@ _MAGIC = re.compile(r"[*?\[]")
 _CHUNK = 1 << 20
 
 
+LOG_SUFFIXES = (".mcap", ".bag", ".db3", ".ulg")
+
+
 def _is_log_candidate(p: Path) -> bool:
-    """A glob match that can be a log: a .mcap file or a folder (rosbag2)."""
-    return p.is_dir() or (p.is_file() and p.suffix.lower() == ".mcap")
+    """A glob match that can be a log: a folder (rosbag2), a file with a log suffix
+    (kept even if damaged, so that it becomes a failed row rather than vanish), or a file
+    whose first bytes are those of a supported format whatever its name."""
+    if p.is_dir():
+        return True
+    if not p.is_file():
+        return False
+    if p.suffix.lower() in LOG_SUFFIXES:
+        return True
+    from sttlog.io.detect import sniff
+
+    try:
+        return sniff(p) is not None
+    except OSError:
+        return False
 
 
 def expand_logs(patterns: list[str] | tuple[str, ...]) -> tuple[Path, ...]:
     """Files, rosbag2 folders and globs -> the logs, sorted and de-duplicated.
 
     A literal path is taken as it is (it must exist); a glob (``*``, ``?``, ``[``; ``**``
-    recurses) keeps its matches that are .mcap files or folders, so ``flights/*`` does not
-    pick up the .json files beside the logs.
+    recurses) keeps its matches that are log files (by content) or folders, so
+    ``flights/*`` does not pick up the .json files beside the logs.
 
     Parameters
     ----------
@@ -43,7 +59,7 @@ def expand_logs(patterns: list[str] | tuple[str, ...]) -> tuple[Path, ...]:
         (the message names it).
     """
     if not patterns:
-        raise InputError("no logs given: name .mcap files, rosbag2 folders or globs")
+        raise InputError("no logs given: name log files, rosbag2 folders or globs")
     found: dict[Path, None] = {}
     for pat in patterns:
         expanded = os.path.expanduser(pat)
@@ -51,7 +67,8 @@ def expand_logs(patterns: list[str] | tuple[str, ...]) -> tuple[Path, ...]:
             hits = [Path(h) for h in glob.glob(expanded, recursive=True)]
             hits = [h for h in hits if _is_log_candidate(h)]
             if not hits:
-                raise InputError(f"{pat!r} matches no log (.mcap file or rosbag2 folder)")
+                raise InputError(f"{pat!r} matches no log (MCAP, ROS 1 .bag, .db3, PX4 .ulg "
+                                 "file or rosbag2 folder)")
         else:
             p = Path(expanded)
             if not p.exists():
@@ -63,7 +80,8 @@ def expand_logs(patterns: list[str] | tuple[str, ...]) -> tuple[Path, ...]:
 
 
 def log_name(path: Path) -> str:
-    """A log's name: the folder name of a rosbag2 folder, else the file name without .mcap."""
+    """A log's name: the folder name of a rosbag2 folder, else the file name without its
+    suffix."""
     return path.name if path.is_dir() else path.stem
 
 

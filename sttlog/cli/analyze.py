@@ -52,7 +52,7 @@ def _summary_table(a: Analysis) -> Table:
 @app.command("analyze")
 @reports_errors
 def analyze_command(
-    log: Annotated[Path, typer.Argument(help="Flight log: a .mcap file or a rosbag2 folder.")],
+    log: opt.LogArg,
     out: Annotated[Path | None, typer.Option(
         "--out", help="Output folder; default <log stem>_sttlog/ beside the log.")] = None,
     a_psi: opt.APsi = None,

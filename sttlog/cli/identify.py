@@ -12,6 +12,7 @@ from typing import Annotated
 
 import typer
 
+from sttlog.cli import options as opt
 from sttlog.cli._app import app, reports_errors
 from sttlog.cli.options import default_out_dir, load_log, split_config
 from sttlog.cli.options import topic_option as _topic
@@ -72,7 +73,7 @@ def run_identify(
 @app.command("identify")
 @reports_errors
 def identify_command(
-    log: Annotated[Path, typer.Argument(help="Flight log: a .mcap file or a rosbag2 folder.")],
+    log: opt.LogArg,
     out: Annotated[
         Path | None, typer.Option("--out", help="Output folder; default <log stem>_sttlog/.")
     ] = None,

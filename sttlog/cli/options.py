@@ -30,6 +30,7 @@ __all__ = [
     "Config",
     "DeltaMax",
     "Dubins",
+    "LogArg",
     "PoseTopic",
     "Recording",
     "Rigorous",
@@ -54,7 +55,7 @@ def topic_option(role: str) -> Any:
 
 
 def default_out_dir(log_path: Path) -> Path:
-    """``<stem>_sttlog`` beside a .mcap file or a rosbag2 folder."""
+    """``<stem>_sttlog`` beside a log file or a rosbag2 folder."""
     p = log_path.resolve()
     stem = p.name if p.is_dir() else p.stem
     return p.parent / f"{stem}_sttlog"
@@ -98,6 +99,8 @@ def load_log(path: Path, reader_doc: dict[str, Any], topics: dict[str, str | Non
     return read_flightlog(path, config=cfg)
 
 
+LogArg = Annotated[Path, typer.Argument(
+    help="Flight log: MCAP, ROS 1 .bag, rosbag2 folder (mcap or db3) or PX4 .ulg.")]
 APsi = Annotated[float | None, typer.Option(
     "--a-psi", help="a_psi, 1/s (default: identified).")]
 ABeta = Annotated[float | None, typer.Option(

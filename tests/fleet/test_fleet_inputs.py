@@ -20,6 +20,8 @@ def tree(tmp_path):
     (tmp_path / "b.mcap").write_bytes(b"B")
     (tmp_path / "a.mcap").write_bytes(b"A")
     (tmp_path / "a.truth.json").write_text("{}")
+    (tmp_path / "c.bag").write_bytes(b"#ROSBAG V2.0\n")
+    (tmp_path / "d.bin").write_bytes(b"ULog\x01\x12\x35\x01")  # a ULog by its bytes
     bag = tmp_path / "bag"
     bag.mkdir()
     (bag / "metadata.yaml").write_text(META)
@@ -30,7 +32,8 @@ def tree(tmp_path):
 
 def test_globs_are_expanded_sorted_deduplicated_and_keep_only_logs(tree):
     got = expand_logs([str(tree / "*"), str(tree / "a.mcap"), str(tree / "b*")])
-    assert got == (tree / "a.mcap", tree / "b.mcap", tree / "bag")
+    assert got == (tree / "a.mcap", tree / "b.mcap", tree / "bag", tree / "c.bag",
+                   tree / "d.bin")
 
 
 def test_a_glob_without_logs_or_a_missing_path_is_an_error_naming_it(tree):
