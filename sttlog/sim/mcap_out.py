@@ -14,15 +14,14 @@ import os
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from mcap.writer import CompressionType
 from mcap_ros2.writer import Writer
 
 from sttlog.errors import InputError
-from sttlog.frames import enu_attitude_from_psi, paper_to_enu, world_to_body
 from sttlog.io.atomic import atomic_output
 from sttlog.io.msgdefs import schema_text
 from sttlog.sim.result import SimResult
+from sttlog.sim.ros_fields import ros_samples
 
 TOPICS: dict[str, tuple[str, str]] = {
     "pose": ("/odom", "nav_msgs/msg/Odometry"),
@@ -74,34 +73,16 @@ def write_mcap(
     if compression not in _COMPRESSION:
         raise InputError(f"compression must be one of {sorted(_COMPRESSION)}, got {compression!r}")
     out = Path(path)
-    cfg = result.config
-    me = result.measured
-    n = len(me.t)
-    t_ns = np.round((cfg.t0 + me.t) * 1e9).astype(np.int64)
-    q = enu_attitude_from_psi(me.psi, cfg.pitch)
-    x_e, y_e = paper_to_enu(me.x, me.y)
-    ve_x, ve_y = paper_to_enu(me.vx, me.vy)
-    v_body = world_to_body(q, np.stack([ve_x, ve_y, np.zeros(n)], axis=-1))
-    w_body = world_to_body(q, np.stack([np.zeros(n), np.zeros(n), -me.r], axis=-1))
-    wind_e, wind_n = paper_to_enu(me.wx, me.wy)
-    nz = cfg.noise
-    pose_cov = np.zeros(36)
-    pose_cov[[0, 7]] = nz.position**2
-    pose_cov[14] = 1.0
-    pose_cov[[21, 28]] = 1e-4
-    pose_cov[35] = nz.heading**2
-    twist_cov = np.zeros(36)
-    twist_cov[[0, 7, 14]] = nz.velocity**2
-    twist_cov[[21, 28, 35]] = nz.yaw_rate**2
-    pose_cov_l, twist_cov_l = pose_cov.tolist(), twist_cov.tolist()
-    wp_x, wp_y = paper_to_enu(result.waypoints[:, 0], result.waypoints[:, 1])
+    s = ros_samples(result)
+    n = len(s.t_ns)
+    pose_cov_l, twist_cov_l = s.pose_cov.tolist(), s.twist_cov.tolist()
 
     # Plain Python lists: fast element access inside the message loop.
-    cols = [a.tolist() for a in (t_ns, x_e, y_e, *q.T, *v_body.T, *w_body.T,
-                                 me.delta_r, me.airspeed, wind_e, wind_n)]
+    cols = [a.tolist() for a in (s.t_ns, s.x, s.y, *s.q.T, *s.v_body.T, *s.w_body.T,
+                                 s.delta_r, s.airspeed, s.wind_e, s.wind_n)]
     (ts, xs, ys, qx, qy, qz, qw, vbx, vby, vbz, wbx, wby, wbz, dr, air, we, wn) = cols
-    alt = float(cfg.altitude)
-    every = cfg.wind_every
+    alt = s.altitude
+    every = s.wind_every
 
     with atomic_output(out) as fh:
         w = Writer(fh, chunk_size=chunk_size, compression=_COMPRESSION[compression])
@@ -111,7 +92,7 @@ def write_mcap(
         poses = [
             {"header": hdr0, "pose": {"position": {"x": a, "y": b, "z": alt},
                                       "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}}
-            for a, b in zip(wp_x.tolist(), wp_y.tolist(), strict=True)
+            for a, b in zip(s.wp_e.tolist(), s.wp_n.tolist(), strict=True)
         ]
         w.write_message(tp["waypoints"], sch["waypoints"], {"header": hdr0, "poses": poses},
                         log_time=ts[0])
