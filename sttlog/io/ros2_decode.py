@@ -8,7 +8,7 @@ the same FlightLog.
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -79,6 +79,38 @@ class _FieldCollector:
         return vals
 
 
+def collect(
+    messages: Iterable[tuple[str, str, int, Any]], requests: Mapping[str, FieldRequest],
+    schemas: Mapping[str, str], engine: str,
+) -> dict[str, TopicColumns]:
+    """Deserialised messages ``(topic, type, log time ns, message)`` -> TopicColumns.
+
+    Iteration errors are the caller's: whatever was yielded before one is kept.
+    """
+    collectors = {t: [_FieldCollector(p) for p in r.arrays] for t, r in requests.items()}
+    times: dict[str, list[int]] = {t: [] for t in requests}
+    firsts: dict[str, dict[str, Any]] = {}
+    found: dict[str, str] = {}
+    for topic, typ, log_time, msg in messages:
+        found.setdefault(topic, typ)
+        times[topic].append(log_time)
+        for c in collectors[topic]:
+            c.add(msg)
+        if topic not in firsts:
+            firsts[topic] = {}
+            for f in requests[topic].first:
+                v = _get(msg, f.split("."))
+                firsts[topic][f] = None if v is _MISSING else v
+    out: dict[str, TopicColumns] = {}
+    for t, lt in times.items():
+        if lt:
+            cols = {p: col for p, c in zip(requests[t].arrays, collectors[t], strict=True)
+                    if (col := c.column()) is not None}
+            out[t] = join_parts(t, schemas.get(t) or found.get(t, ""), engine,
+                                [np.asarray(lt, dtype=np.int64)], [cols], firsts.get(t, {}))
+    return out
+
+
 def decode(
     path: str | os.PathLike[str], requests: Mapping[str, FieldRequest],
     schemas: Mapping[str, str] | None = None,
@@ -88,41 +120,25 @@ def decode(
     Returns the topics (those with at least one message) and warnings; a file cut short
     yields every message decoded before the cut, with a warning.
     """
-    collectors = {t: [_FieldCollector(p) for p in r.arrays] for t, r in requests.items()}
-    times: dict[str, list[int]] = {t: [] for t in requests}
-    firsts: dict[str, dict[str, Any]] = {}
-    found_schema: dict[str, str] = {}
     warnings: list[str] = []
+
+    def messages(reader: Any) -> Iterator[tuple[str, str, int, Any]]:
+        try:
+            for schema, channel, message, ros in reader.iter_decoded_messages(
+                topics=list(requests), log_time_order=False  # sorted by join_parts
+            ):
+                yield (channel.topic, schema.name if schema is not None else "",
+                       message.log_time, ros)
+        except Exception as err:  # truncated or corrupt: keep what was decoded
+            warnings.append(f"{os.fspath(path)}: mcap_ros2 stopped at {type(err).__name__}: "
+                            f"{err}; kept the messages decoded before it")
+
     with open(path, "rb") as fh:
         factories = [DecoderFactory()]
         # a file cut short has no summary to seek with: read it front to back
         reader = (make_reader(fh, decoder_factories=factories) if ends_with_magic(Path(path))
                   else NonSeekingReader(fh, decoder_factories=factories))
-        try:
-            for schema, channel, message, ros in reader.iter_decoded_messages(
-                topics=list(requests), log_time_order=False  # sorted by join_parts
-            ):
-                t = channel.topic
-                found_schema[t] = schema.name if schema is not None else ""
-                times[t].append(message.log_time)
-                for c in collectors[t]:
-                    c.add(ros)
-                if t not in firsts:
-                    firsts[t] = {}
-                    for f in requests[t].first:
-                        v = _get(ros, f.split("."))
-                        firsts[t][f] = None if v is _MISSING else v
-        except Exception as err:  # truncated or corrupt: keep what was decoded
-            warnings.append(f"{os.fspath(path)}: mcap_ros2 stopped at {type(err).__name__}: "
-                            f"{err}; kept the messages decoded before it")
-    out: dict[str, TopicColumns] = {}
-    for t, lt in times.items():
-        if not lt:
-            continue
-        cols = {c_path: col for c_path, c in zip(requests[t].arrays, collectors[t], strict=True)
-                if (col := c.column()) is not None}
-        out[t] = join_parts(t, (schemas or {}).get(t, found_schema.get(t, "")), ENGINE,
-                            [np.asarray(lt, dtype=np.int64)], [cols], firsts.get(t, {}))
+        out = collect(messages(reader), requests, schemas or {}, ENGINE)
     return out, warnings
 
 
@@ -150,32 +166,16 @@ def decode_salvaged(
     for sid, (name, enc, data) in salvage.schemas.items():
         defs[sid] = Schema(id=sid, name=name, encoding=enc, data=data)
     factory = DecoderFactory()
-    collectors = {t: [_FieldCollector(p) for p in r.arrays] for t, r in requests.items()}
-    times: dict[str, list[int]] = {t: [] for t in requests}
-    firsts: dict[str, dict[str, Any]] = {}
     decoders: dict[int, Any] = {}
-    for cid, log_time, data in salvage.messages:
-        topic, sid, enc = chans.get(cid, ("", 0, ""))
-        if topic not in requests or sid not in defs:
-            continue
-        if cid not in decoders:
-            decoders[cid] = factory.decoder_for(enc, defs[sid])
-        if decoders[cid] is None:
-            continue
-        ros = decoders[cid](data)
-        times[topic].append(log_time)
-        for c in collectors[topic]:
-            c.add(ros)
-        if topic not in firsts:
-            firsts[topic] = {}
-            for f in requests[topic].first:
-                v = _get(ros, f.split("."))
-                firsts[topic][f] = None if v is _MISSING else v
-    out: dict[str, TopicColumns] = {}
-    for t, lt in times.items():
-        if lt:
-            cols = {p: col for p, c in zip(requests[t].arrays, collectors[t], strict=True)
-                    if (col := c.column()) is not None}
-            out[t] = join_parts(t, (schemas or {}).get(t, ""), ENGINE + " (salvaged)",
-                                [np.asarray(lt, dtype=np.int64)], [cols], firsts.get(t, {}))
-    return out
+
+    def messages() -> Iterator[tuple[str, str, int, Any]]:
+        for cid, log_time, data in salvage.messages:
+            topic, sid, enc = chans.get(cid, ("", 0, ""))
+            if topic not in requests or sid not in defs:
+                continue
+            if cid not in decoders:
+                decoders[cid] = factory.decoder_for(enc, defs[sid])
+            if decoders[cid] is not None:
+                yield topic, defs[sid].name, log_time, decoders[cid](data)
+
+    return collect(messages(), requests, schemas or {}, ENGINE + " (salvaged)")

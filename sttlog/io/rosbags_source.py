@@ -21,7 +21,7 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 from sttlog.errors import LogError
 from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
 from sttlog.io.detect import DB3, NAMES, ROS1
-from sttlog.io.ros2_decode import _MISSING, _FieldCollector, _get
+from sttlog.io.ros2_decode import _MISSING, _get, collect
 from sttlog.io.summary import ChannelInfo, LogSummary
 
 ENGINE = "rosbags"
@@ -107,38 +107,6 @@ def _compression(r: AnyReader, fmt: str) -> tuple[str, ...]:
         return tuple(sorted(kinds)) or ("none",)
     modes = {str(getattr(x, "compression_mode", "") or "none") for x in r.readers}
     return tuple(sorted(m.lower() for m in modes)) or ("none",)
-
-
-def collect(
-    messages: Iterable[tuple[str, str, int, Any]], requests: Mapping[str, FieldRequest],
-    schemas: Mapping[str, str], engine: str,
-) -> dict[str, TopicColumns]:
-    """Deserialised messages ``(topic, type, log time ns, message)`` -> TopicColumns.
-
-    Iteration errors are the caller's: whatever was yielded before one is kept.
-    """
-    collectors = {t: [_FieldCollector(p) for p in r.arrays] for t, r in requests.items()}
-    times: dict[str, list[int]] = {t: [] for t in requests}
-    firsts: dict[str, dict[str, Any]] = {}
-    found: dict[str, str] = {}
-    for topic, typ, log_time, msg in messages:
-        found.setdefault(topic, typ)
-        times[topic].append(log_time)
-        for c in collectors[topic]:
-            c.add(msg)
-        if topic not in firsts:
-            firsts[topic] = {}
-            for f in requests[topic].first:
-                v = _get(msg, f.split("."))
-                firsts[topic][f] = None if v is _MISSING else v
-    out: dict[str, TopicColumns] = {}
-    for t, lt in times.items():
-        if lt:
-            cols = {p: col for p, c in zip(requests[t].arrays, collectors[t], strict=True)
-                    if (col := c.column()) is not None}
-            out[t] = join_parts(t, schemas.get(t) or found.get(t, ""), engine,
-                                [np.asarray(lt, dtype=np.int64)], [cols], firsts.get(t, {}))
-    return out
 
 
 def _guarded(gen: Iterable[tuple[str, str, int, Any]], notes: list[str],
