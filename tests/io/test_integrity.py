@@ -10,7 +10,7 @@ import struct
 import pytest
 
 from sttlog.errors import LogError
-from sttlog.io import read_flightlog
+from sttlog.io import LogWarning, read_flightlog
 from sttlog.io.integrity import MAGIC, OP_CHUNK, check_mcap, scan_mcap
 from sttlog.sim import SimConfig, simulate, write_mcap
 
@@ -69,7 +69,8 @@ def test_a_truncated_file_passes_and_its_complete_part_loads(log, tmp_path):
     cut.write_bytes(data[: int(len(data) * 0.6)])
     res = scan_mcap(cut)
     assert res.truncated and res.clean
-    flight = read_flightlog(cut)
+    with pytest.warns(LogWarning, match="cut short"):
+        flight = read_flightlog(cut)
     assert 0 < len(flight.table) < len(read_flightlog(log).table)
 
 
