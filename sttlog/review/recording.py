@@ -215,23 +215,6 @@ def _log_signals(rec: rr.RecordingStream, log: FlightLog, ident) -> None:
                 "a_beta * delta_r", COLORS["optimal"])
 
 
-def build_recording(
-    log: FlightLog,
-    results: Sequence[LegResult],
-    ident=None,
-    *,
-    recording_id: str | None = None,
-    plan_rate_hz: float = 10.0,
-    waypoints: np.ndarray | None = None,
-) -> rr.RecordingStream:
-    """A RecordingStream holding the whole analysis (nothing is sent until a sink is set).
-
-    Use :func:`save_recording`, or ``rec.spawn()`` / ``rec.connect_grpc(url)`` afterwards.
-    """
-    rec = rr.RecordingStream("sttlog", recording_id=recording_id)
-    return _fill(rec, log, results, ident, plan_rate_hz, waypoints)
-
-
 def _fill(rec: rr.RecordingStream, log: FlightLog, results: Sequence[LegResult], ident,
           plan_rate_hz: float, waypoints: np.ndarray | None = None) -> rr.RecordingStream:
     _log_static(rec, log.waypoints if waypoints is None else waypoints,
