@@ -32,14 +32,10 @@ def bench(
         result = run_fast_bench(runs, seed, ompl_runs=ompl_runs)
         print(json.dumps(result) if as_json else format_fast_bench(result))
     elif method == "rigorous":
-        from sttlog.planning.bench_rigorous import run_rigorous_bench
+        from sttlog.planning.bench_rigorous import format_rigorous_bench, run_rigorous_bench
 
         result = run_rigorous_bench(runs, seed)
-        if as_json:
-            print(json.dumps(result))
-        else:
-            for k, v in result.items():
-                print(f"{k}: {v}")
+        print(json.dumps(result) if as_json else format_rigorous_bench(result))
     else:
         raise InputError(f"--method must be fast or rigorous, got {method!r}")
 

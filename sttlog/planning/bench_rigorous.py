@@ -73,3 +73,21 @@ def run_rigorous_bench(runs: int, seed: int) -> dict[str, Any]:
         "excess_max_s": float(max(excess_s)) if excess_s else math.nan,
         "failures": failures,
     }
+
+
+def format_rigorous_bench(r: dict[str, Any]) -> str:
+    """Readable summary of :func:`run_rigorous_bench`."""
+    lines = [
+        f"rigorous planner, {r['runs']} random runs (eq. 83, seed {r['seed']}), "
+        "initialised from the fast path",
+        f"  converged        {r['converged']} / {r['runs']} "
+        f"({100 * r['converged_fraction']:.2f} %)",
+        f"  solve time       median {r['median_ms']:.2f} ms, p99 {r['p99_ms']:.2f} ms, "
+        f"max {r['max_ms']:.1f} ms",
+        f"  slower than fast {r['rigorous_worse']} case(s)",
+        f"  fast excess      mean {r['excess_mean_pct']:.3f} %, p99 {r['excess_p99_pct']:.3f} %, "
+        f"max {r['excess_max_pct']:.3f} % ({r['excess_max_s']:.3f} s)",
+    ]
+    for f in r["failures"]:
+        lines.append(f"  not converged: case {f['index']} {f['case']}: {f['reason']}")
+    return "\n".join(lines)
