@@ -8,7 +8,6 @@ the parsed values into the library's inputs.
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -72,12 +71,9 @@ def split_config(path: Path | None) -> tuple[dict[str, Any], float | None]:
     """
     if path is None:
         return {}, None
-    try:
-        doc = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"config file {path} not found") from None
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(f"{path}: not valid TOML: {err}") from err
+    from sttlog.io.config import read_toml
+
+    doc = read_toml(path)
     vehicle = doc.pop("vehicle", {}) or {}
     if not isinstance(vehicle, dict):
         raise InputError(f"{path}: [vehicle] must be a table")

@@ -117,13 +117,17 @@ def config_from_dict(doc: dict[str, Any], origin: str = "config") -> ReadConfig:
         raise InputError(f"{origin}: {err}") from err
 
 
-def load_config(path: str | os.PathLike[str]) -> ReadConfig:
-    """Read a TOML config file (format in this module's docstring)."""
+def read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The TOML document at ``path``; InputError if it is missing or not valid TOML."""
     p = Path(path)
     try:
-        doc = tomllib.loads(p.read_text())
+        return tomllib.loads(p.read_text())
     except FileNotFoundError:
         raise InputError(f"config file {p} not found") from None
     except tomllib.TOMLDecodeError as err:
         raise InputError(f"{p}: not valid TOML: {err}") from err
-    return config_from_dict(doc, str(p))
+
+
+def load_config(path: str | os.PathLike[str]) -> ReadConfig:
+    """Read a TOML config file (format in this module's docstring)."""
+    return config_from_dict(read_toml(path), str(path))
