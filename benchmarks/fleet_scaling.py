@@ -38,7 +38,7 @@ def one_run(logs: tuple[Path, ...], workers: int, out: Path, recording: bool
             ) -> dict[str, float]:
     """One fleet run on a new LocalCluster; wall-clock seconds."""
     from pipelines.fleet import FleetSpec, fleet_client, plan_tasks, run_fleet, run_meta
-    from sttlog.analysis import AnalyzeOptions
+    from sttlog.analysis.pipeline import AnalyzeOptions
 
     spec = FleetSpec(out_dir=out, options=AnalyzeOptions(), recording=recording)
     t0 = time.perf_counter()

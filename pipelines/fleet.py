@@ -78,7 +78,7 @@ class FleetSpec:
     out_dir : Path, DIR.
     reader_doc : dict, the reader's part of --config.
     topics : dict, role -> topic overrides.
-    options : sttlog.analysis.AnalyzeOptions
+    options : sttlog.analysis.pipeline.AnalyzeOptions
     recording : bool, write each log's recording.rrd.
     force : bool, re-analyse logs whose outputs are up to date.
     """
@@ -92,7 +92,7 @@ class FleetSpec:
 
     def fingerprint(self) -> str:
         """The settings' fingerprint (see :func:`pipelines.fleet_task.settings_fingerprint`)."""
-        from sttlog.analysis import AnalyzeOptions
+        from sttlog.analysis.pipeline import AnalyzeOptions
 
         return settings_fingerprint(self.reader_doc, self.topics,
                                     self.options or AnalyzeOptions(), self.recording)
@@ -109,7 +109,7 @@ def plan_tasks(logs: tuple[Path, ...], spec: FleetSpec, run_id: str | None = Non
     InputError
         DIR is one of the logs.
     """
-    from sttlog.analysis import AnalyzeOptions
+    from sttlog.analysis.pipeline import AnalyzeOptions
     from sttlog.errors import InputError
 
     out = spec.out_dir.resolve()
@@ -215,7 +215,7 @@ def _crashed_row(task: LogTask, err: BaseException) -> FleetRow:
         reason = f"task failed: {type(err).__name__}: {err}"
     row = failed_row(task.name, task.path, sha, reason)
     with contextlib.suppress(Exception):  # best effort: the table has the row anyway
-        from sttlog.analysis import FILES as ANALYSIS_FILES
+        from sttlog.analysis.pipeline import FILES as ANALYSIS_FILES
 
         out = Path(task.out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -276,8 +276,8 @@ def write_fleet_tables(rows: tuple[FleetRow, ...] | list[FleetRow], out_dir: Pat
 def write_fleet_report(rows: tuple[FleetRow, ...] | list[FleetRow], out_dir: Path,
                        meta: dict[str, Any]) -> Path:
     """Write DIR/fleet_report.html atomically."""
-    from pipelines.fleet_report import render_fleet_report
     from sttlog.io.atomic import atomic_output
+    from sttlog.report.fleet import render_fleet_report
 
     path = out_dir / FILES["report"]
     with atomic_output(path, "w") as fh:

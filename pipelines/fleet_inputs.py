@@ -131,7 +131,7 @@ def content_hash(path: Path) -> str:
     """
     if path.is_file():
         return _hash_files([path], None)
-    from sttlog.io.source import resolve_files
+    from sttlog.io.mcap.files import resolve_files
 
     try:
         files = list(resolve_files(path))

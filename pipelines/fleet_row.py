@@ -108,8 +108,8 @@ def row_from_analysis(name: str, path: str, sha256: str, analysis: Any,
     ----------
     name, path, sha256 : str
         The log's output name, path and content hash.
-    analysis : sttlog.analysis.Analysis
-        The result of :func:`sttlog.analysis.analyze`.
+    analysis : sttlog.analysis.pipeline.Analysis
+        The result of :func:`sttlog.analysis.pipeline.analyze`.
     wall_time_s : float
         Wall-clock time of reading, analysing and writing, s.
     """

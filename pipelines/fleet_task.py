@@ -1,7 +1,7 @@
 """One log = one Dask task: analyse it and write its outputs into DIR/<name>/.
 
 :func:`run_log_task` is what the workers run. It reads the log, runs the analyze pipeline
-(:func:`sttlog.analysis.analyze`), writes the analysis files and then ``fleet_task.json``
+(:func:`sttlog.analysis.pipeline.analyze`), writes the analysis files and then ``fleet_task.json``
 (the log's content hash, the settings' fingerprint and its :class:`FleetRow`), each
 atomically, before it returns; so a run that dies halfway keeps every log finished so far.
 A log whose fleet_task.json says it was analysed with the same bytes and settings is not
@@ -36,7 +36,7 @@ class LogTask:
     out_dir : str, DIR/<name>/ (absolute).
     reader_doc : dict, the reader's part of --config.
     topics : dict, role -> topic overrides.
-    options : sttlog.analysis.AnalyzeOptions
+    options : sttlog.analysis.pipeline.AnalyzeOptions
     recording : bool, also write recording.rrd.
     force : bool, analyse even when the outputs are up to date.
     fingerprint : str, :func:`settings_fingerprint` of the settings above.
@@ -65,7 +65,7 @@ def settings_fingerprint(reader_doc: dict[str, Any], topics: dict[str, str | Non
     ----------
     reader_doc, topics : dict
         The reader's configuration and role overrides.
-    options : sttlog.analysis.AnalyzeOptions
+    options : sttlog.analysis.pipeline.AnalyzeOptions
     recording : bool
 
     Returns
@@ -138,7 +138,7 @@ def _analyse(task: LogTask, sha256: str, t0: float) -> tuple[FleetRow, list[str]
     import warnings
 
     from pipelines.fleet_row import row_from_analysis
-    from sttlog.analysis import analyze, write_outputs
+    from sttlog.analysis.pipeline import analyze, write_outputs
     from sttlog.cli.options import load_log
 
     with warnings.catch_warnings(record=True) as caught:
@@ -157,7 +157,7 @@ def _analyse(task: LogTask, sha256: str, t0: float) -> tuple[FleetRow, list[str]
 
 
 def _remove_outputs(out_dir: Path) -> None:
-    from sttlog.analysis import FILES
+    from sttlog.analysis.pipeline import FILES
 
     for name in FILES.values():
         (out_dir / name).unlink(missing_ok=True)

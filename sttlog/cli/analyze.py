@@ -19,7 +19,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from sttlog.analysis import Analysis, analyze, write_outputs
+from sttlog.analysis.pipeline import Analysis, analyze, write_outputs
 from sttlog.cli import options as opt
 from sttlog.cli._app import app, reports_errors
 from sttlog.errors import InputError

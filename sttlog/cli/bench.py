@@ -27,12 +27,12 @@ def bench(
     if runs < 1:
         raise InputError(f"--runs must be >= 1, got {runs}")
     if method == "fast":
-        from sttlog.planning.bench_fast import format_fast_bench, run_fast_bench
+        from sttlog.bench.fast import format_fast_bench, run_fast_bench
 
         result = run_fast_bench(runs, seed, ompl_runs=ompl_runs)
         print(json.dumps(result) if as_json else format_fast_bench(result))
     elif method == "rigorous":
-        from sttlog.planning.bench_rigorous import format_rigorous_bench, run_rigorous_bench
+        from sttlog.bench.rigorous import format_rigorous_bench, run_rigorous_bench
 
         result = run_rigorous_bench(runs, seed)
         print(json.dumps(result) if as_json else format_rigorous_bench(result))
@@ -49,7 +49,7 @@ def bench_analyze(
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Time `sttlog analyze` end to end on LOG, split by stage (outputs to a temp folder)."""
-    from sttlog.analysis_bench import format_analyze_bench, run_analyze_bench
+    from sttlog.bench.analyze import format_analyze_bench, run_analyze_bench
 
     if repeats < 1:
         raise InputError(f"--repeats must be >= 1, got {repeats}")

@@ -19,8 +19,8 @@ from sttlog.cli.options import topic_option as _topic
 from sttlog.errors import IdentificationError, InputError
 from sttlog.flightlog import FlightLog
 from sttlog.identify import Identification, identify
-from sttlog.identify.report import write_failure_report, write_report
 from sttlog.io.atomic import write_text
+from sttlog.report.identification import write_failure_report, write_report
 
 COEFFICIENTS_NAME = "coefficients.json"
 

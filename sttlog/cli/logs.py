@@ -37,19 +37,18 @@ def info(
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Topics, types, message counts and rates, detected roles and time span of a log."""
-    from sttlog.io import px4_adapters  # noqa: F401  (registers the PX4 ULog types)
     from sttlog.io.config import ReadConfig, load_config
     from sttlog.io.detect import NAMES
-    from sttlog.io.format_roles import format_defaults, relabel, rudder_channel
+    from sttlog.io.reader import summarize
     from sttlog.io.roles import choose_roles, missing_role_message
-    from sttlog.io.summary import summarize
+    from sttlog.io.ulog.roles import format_defaults, relabel, rudder_channel
 
     cfg = (load_config(config) if config else ReadConfig()).with_topics(
         pose=pose_topic, velocity=velocity_topic, wind=wind_topic, rudder=rudder_topic,
         airspeed=airspeed_topic, waypoints=waypoints_topic)
     s = summarize(log)
     if s.fmt == "mcap":  # damaged chunks: the same clear error as reading the log gives
-        from sttlog.io.integrity import check_mcap
+        from sttlog.io.mcap.integrity import check_mcap
 
         for f in s.files:
             check_mcap(f)
@@ -217,7 +216,7 @@ def bench_ingest(
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Messages/s of the whole FlightLog build vs plain mcap_ros2 decoding, and peak memory."""
-    from sttlog.io.bench import format_ingest_bench, run_ingest_bench
+    from sttlog.bench.ingest import format_ingest_bench, run_ingest_bench
 
     result = run_ingest_bench(log, runs=runs, baseline_runs=baseline_runs)
     print(json.dumps(result, indent=2) if as_json else format_ingest_bench(result))

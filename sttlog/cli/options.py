@@ -13,11 +13,11 @@ from typing import Annotated, Any
 
 import typer
 
-from sttlog.analysis import AnalyzeOptions, Coefficients
+from sttlog.analysis.legs import DEFAULT_ACCEPTANCE_RADIUS
+from sttlog.analysis.pipeline import AnalyzeOptions, Coefficients
+from sttlog.analysis.waypoints import read_waypoints
 from sttlog.errors import InputError
 from sttlog.flightlog import FlightLog
-from sttlog.legs import DEFAULT_ACCEPTANCE_RADIUS
-from sttlog.waypoints_file import read_waypoints
 
 __all__ = [
     "DEFAULT_ACCEPTANCE_RADIUS",
@@ -154,7 +154,7 @@ def analyze_options(
     rigorous: bool = True,
     dubins: bool = True,
 ) -> AnalyzeOptions:
-    """The :class:`~sttlog.analysis.AnalyzeOptions` the analyze options ask for.
+    """The :class:`~sttlog.analysis.pipeline.AnalyzeOptions` the analyze options ask for.
 
     Parameters
     ----------

@@ -17,7 +17,7 @@ import pandas as pd
 from sttlog.angles import unwrap
 from sttlog.errors import LogError
 from sttlog.flightlog import COLUMNS
-from sttlog.io.adapters import RoleSignal
+from sttlog.io.adapters.base import RoleSignal
 from sttlog.io.config import ReadConfig
 
 

@@ -1,8 +1,8 @@
 """The facade: a flight log of any supported format -> FlightLog.
 
 Formats (detected from the content, :mod:`sttlog.io.detect`): ROS 2 MCAP (file or rosbag2
-folder), ROS 1 bag and rosbag2 sqlite3 (:mod:`sttlog.io.rosbags_source`), PX4 ULog
-(:mod:`sttlog.io.ulog_source`); each decodes into the same TopicColumns.
+folder), ROS 1 bag and rosbag2 sqlite3 (:mod:`sttlog.io.rosbag.source`), PX4 ULog
+(:mod:`sttlog.io.ulog.source`); each decodes into the same TopicColumns.
 
 Summary -> roles (schema names, hints, overrides) -> decode the role topics (the Rust
 reader; mcap_ros2 where it cannot) -> role signals in the paper's frame -> one clock ->
@@ -21,99 +21,58 @@ import numpy as np
 
 from sttlog.errors import LogError
 from sttlog.flightlog import FlightLog
-from sttlog.io import px4_adapters, rerun_mcap, ros2_decode
-from sttlog.io.adapters import ADAPTERS, RoleSignal, merged_request
+from sttlog.io.adapters.base import RoleSignal
+from sttlog.io.adapters.registry import ADAPTERS, merged_request
 from sttlog.io.build import build_table, median_period
-from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
+from sttlog.io.columns import FieldRequest, TopicColumns
 from sttlog.io.config import ReadConfig
-from sttlog.io.detect import MCAP, NAMES, ULOG
-from sttlog.io.format_roles import format_defaults, relabel, rudder_channel
-from sttlog.io.integrity import check_mcap
+from sttlog.io.detect import MCAP, NAMES, ULOG, detect
+from sttlog.io.families import decoder_name, family
 from sttlog.io.roles import RoleChoice, choose_roles
-from sttlog.io.salvage import salvage_partial_chunk
-from sttlog.io.summary import LogSummary, summarize
+from sttlog.io.summary import LogSummary
+from sttlog.io.ulog.roles import format_defaults, relabel, rudder_channel
 
 ENGINES = ("rerun", "mcap_ros2")
-_REGISTERED = px4_adapters.OUTPUTS  # the px4 ULog adapters are registered on import
 
 
 class LogWarning(UserWarning):
     """A log was read with a caveat (cut short, decoded by the fallback, ...)."""
 
 
-def _concat_files(parts: list[TopicColumns]) -> TopicColumns:
-    first = parts[0]
-    return join_parts(first.topic, first.schema, " + ".join(dict.fromkeys(p.engine for p in parts)),
-                      [p.log_time for p in parts], [dict(p.arrays) for p in parts],
-                      dict(first.first))
+def summarize(path: str | os.PathLike[str]) -> LogSummary:
+    """Summarize a log of any supported format, detected from its content.
+
+    MCAP file or rosbag2 MCAP folder (:func:`sttlog.io.mcap.files.resolve_files`), ROS 1
+    bag, rosbag2 sqlite3 (.db3 file or folder), PX4 ULog.
+
+    Raises
+    ------
+    LogError
+        Unsupported or unreadable format (names what was expected), damaged file.
+    """
+    det = detect(path)
+    s = family(det.fmt).summarize(det)
+    if s.message_count == 0 and s.truncated:
+        raise LogError(f"{path}: a {det.name} with no complete message (damaged or cut short "
+                       f"near its start); notes: {'; '.join(s.notes) or 'none'}")
+    return replace(s, fmt=det.fmt, detected=det.how)
+
 
 
 def decode_topics(
     summary: LogSummary, requests: dict[str, FieldRequest], engine: str = "rerun"
 ) -> tuple[dict[str, TopicColumns], list[str]]:
-    """Decode ``requests`` (topic -> fields) from every file of the log.
+    """Decode ``requests`` (topic -> fields) from every file of the log, with its family's
+    decoder (:mod:`sttlog.io.families`).
 
-    With ``engine="rerun"`` the Rust reader is used and any file or topic it cannot decode
+    For MCAP, ``engine="rerun"`` uses the Rust reader, and any file or topic it cannot decode
     is decoded with mcap_ros2 instead (said in the returned notes); ``"mcap_ros2"`` uses
-    the reference decoder only.
+    the reference decoder only. Other formats have one decoder each (rosbags, pyulog).
     """
     if engine not in ENGINES:
         raise LogError(f"engine must be one of {ENGINES}, got {engine!r}")
     schemas = {t: summary.schema_of(t) for t in requests}
-    if summary.fmt == ULOG:
-        from sttlog.io.ulog_source import decode_ulog
-
-        return decode_ulog(summary.files[0], requests, schemas)
-    if summary.fmt != MCAP:
-        from sttlog.io.rosbags_source import decode_rosbags
-
-        return decode_rosbags(_bag_path(summary), summary.fmt, requests, schemas)
-    per_topic: dict[str, list[TopicColumns]] = {t: [] for t in requests}
-    notes: list[str] = []
-    for i, f in enumerate(summary.files):
-        # refuse damaged chunks before any decoder sees them: the Rust reader can spin
-        # forever on a garbled chunk, and either engine can return garbage from one
-        check_mcap(f)
-        expected = summary.file_counts[i] if summary.file_counts else {}
-        got: dict[str, TopicColumns] = {}
-        if engine == "rerun":
-            try:
-                got = rerun_mcap.decode(f, requests, schemas)
-            except rerun_mcap.EngineError as err:
-                notes.append(f"{f.name}: the Rust reader failed ({err}); decoded with mcap_ros2")
-        # topics the Rust reader returned fewer messages of than the file holds (a type it
-        # cannot reflect, chunks without message indexes, ...): decode those with mcap_ros2
-        if engine == "rerun":
-            todo = {t: r for t, r in requests.items()
-                    if (len(got[t]) if t in got else 0) < expected.get(t, 0)}
-        else:
-            todo = dict(requests)
-        if todo:
-            more, warns = ros2_decode.decode(f, todo, schemas)
-            notes.extend(warns)
-            if engine == "rerun":
-                notes.extend(f"{f.name} {t}: the Rust reader returned "
-                             f"{len(got[t]) if t in got else 0} of {expected.get(t, 0)} "
-                             "messages; decoded with mcap_ros2" for t in more)
-            got.update(more)
-        if f in summary.truncated:
-            cut = salvage_partial_chunk(f)
-            if cut is not None and cut.messages:
-                more = ros2_decode.decode_salvaged(f, cut, requests, schemas)
-                for t, cols in more.items():
-                    got[t] = _concat_files([got[t], cols]) if t in got else cols
-                notes.append(f"{f.name}: salvaged {len(cut.messages)} complete messages "
-                             f"from the chunk cut at byte {cut.offset}")
-        for t, cols in got.items():
-            per_topic[t].append(cols)
-    out = {t: _concat_files(p) for t, p in per_topic.items() if p}
-    return out, notes
-
-
-def _bag_path(summary: LogSummary) -> Path:
-    """What rosbags opens: the .bag file, the .db3 file or the rosbag2 folder."""
-    src = summary.extra.get("source")
-    return Path(src) if src else summary.files[0]
+    return family(summary.fmt).decode(summary, requests, schemas, engine)
 
 
 def _clock_offsets(sigs: dict[str, RoleSignal]) -> tuple[dict[str, np.ndarray], list[str]]:
@@ -247,8 +206,7 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
         "files": [str(f) for f in summary.files],
         "format": summary.fmt,
         "format_name": NAMES.get(summary.fmt, summary.fmt),
-        "engine": engine if summary.fmt == MCAP else
-        ("pyulog" if summary.fmt == ULOG else "rosbags"),
+        "engine": decoder_name(summary.fmt, engine),
         "roles": roles_meta,
         "time_base": {
             "t0_unix_ns": t0,

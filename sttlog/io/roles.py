@@ -7,7 +7,9 @@ import re
 from dataclasses import dataclass
 
 from sttlog.errors import LogError
-from sttlog.io.adapters import F32, F64, ODOM, PX4ODOM, TWIST, TWISTCOV, supported_types
+from sttlog.io.adapters.px4 import PX4ODOM
+from sttlog.io.adapters.registry import supported_types
+from sttlog.io.adapters.ros import F32, F64, ODOM, TWIST, TWISTCOV
 from sttlog.io.config import ROLES, ReadConfig
 from sttlog.io.summary import ChannelInfo, LogSummary
 

@@ -19,7 +19,7 @@ from mcap_ros2.writer import Writer
 
 from sttlog.errors import InputError
 from sttlog.io.atomic import atomic_output
-from sttlog.io.msgdefs import schema_text
+from sttlog.io.ros.msgdefs import schema_text
 from sttlog.sim.result import SimResult
 from sttlog.sim.ros_fields import ros_samples
 

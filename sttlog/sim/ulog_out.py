@@ -20,8 +20,8 @@ import numpy as np
 
 from sttlog.errors import InputError
 from sttlog.frames import quaternion_from_euler, world_to_body
+from sttlog.geodetic import reproject
 from sttlog.io.atomic import atomic_output
-from sttlog.io.px4_geo import reproject
 from sttlog.sim import ulog_writer as uw
 from sttlog.sim.mcap_out import truth_path, write_truth
 from sttlog.sim.result import SimResult

@@ -4,9 +4,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from sttlog.analysis.legs import cut_legs, find_passages
 from sttlog.errors import LogError
 from sttlog.flightlog import COLUMNS, FlightLog
-from sttlog.legs import cut_legs, find_passages
 from sttlog.sim import SimConfig, simulate
 
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from sttlog.analysis.waypoints import read_waypoints
 from sttlog.errors import InputError
-from sttlog.review.recording import to_view
-from sttlog.waypoints_file import read_waypoints
+from sttlog.report.recording import to_view
 
 
 def test_csv_in_ned_order_is_taken_as_is(tmp_path):

@@ -17,7 +17,7 @@ from pipelines.fleet import (
     run_meta,
 )
 from pipelines.fleet_inputs import expand_logs
-from sttlog.analysis import AnalyzeOptions
+from sttlog.analysis.pipeline import AnalyzeOptions
 
 from . import crashing
 

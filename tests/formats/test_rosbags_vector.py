@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
-from sttlog.io.rosbags_vector import decode_vectorised
+from sttlog.io.rosbag.vector import decode_vectorised
 
 ODOM = "nav_msgs/msg/Odometry"
 PATHS = ("header.stamp.sec", "header.stamp.nanosec", "pose.pose.position.x",

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from sttlog.identify import identify
-from sttlog.identify.report import (
+from sttlog.report.identification import (
     report_sections,
     write_failure_report,
     write_report,

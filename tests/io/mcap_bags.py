@@ -12,7 +12,7 @@ from mcap.writer import CompressionType, IndexType, Writer
 from mcap_ros2._dynamic import serialize_dynamic
 
 from sttlog import frames
-from sttlog.io.msgdefs import schema_text, type_name
+from sttlog.io.ros.msgdefs import schema_text, type_name
 
 T0 = 1_700_000_000_000_000_000  # ns
 

@@ -11,7 +11,7 @@ import pytest
 
 from sttlog.errors import LogError
 from sttlog.io import LogWarning, read_flightlog
-from sttlog.io.integrity import MAGIC, OP_CHUNK, check_mcap, scan_mcap
+from sttlog.io.mcap.integrity import MAGIC, OP_CHUNK, check_mcap, scan_mcap
 from sttlog.sim import SimConfig, simulate, write_mcap
 
 

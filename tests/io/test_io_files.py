@@ -145,7 +145,7 @@ def test_topic_names_without_slash_or_with_spaces_use_the_fast_reader(tmp_path):
 
 
 def test_parallel_time_slices_give_the_same_table(whole, monkeypatch):
-    from sttlog.io import rerun_mcap
+    from sttlog.io.mcap import rerun_engine as rerun_mcap
 
     monkeypatch.setattr(rerun_mcap, "PARALLEL_MIN_BYTES", 0)
     monkeypatch.setattr(rerun_mcap.os, "cpu_count", lambda: 3)

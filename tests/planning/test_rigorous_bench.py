@@ -2,7 +2,7 @@
 
 import math
 
-from sttlog.planning.bench_rigorous import run_rigorous_bench
+from sttlog.bench.rigorous import run_rigorous_bench
 
 
 def test_bench_summary_is_consistent():

@@ -20,14 +20,14 @@ from typing import Any
 
 import numpy as np
 
+from sttlog.analysis.legs import DEFAULT_ACCEPTANCE_RADIUS, LegCut, cut_legs
+from sttlog.analysis.replan import LegResult, replan_leg
 from sttlog.errors import IdentificationError, InputError
 from sttlog.flightlog import FlightLog
 from sttlog.identify import Identification, identify
 from sttlog.io.atomic import write_text
 from sttlog.jsonsafe import json_num
-from sttlog.legs import DEFAULT_ACCEPTANCE_RADIUS, LegCut, cut_legs
 from sttlog.model import VehicleModel
-from sttlog.replan import LegResult, replan_leg
 
 #: Output file names in the analysis folder.
 FILES = {
@@ -251,7 +251,7 @@ def write_outputs(
 
     Returns the paths written. ``analysis.timings`` gains "report" and "rerun".
     """
-    from sttlog.analysis_report import render_analysis_report
+    from sttlog.report.analysis import render_analysis_report
 
     out = Path(out_dir)
     src = analysis.log.meta.get("path")
@@ -272,7 +272,7 @@ def write_outputs(
     paths["report"] = write_text(out / FILES["report"], render_analysis_report(analysis))
     analysis.timings["report"] = time.perf_counter() - t0
     if recording:
-        from sttlog.review.recording import save_recording
+        from sttlog.report.recording import save_recording
 
         t0 = time.perf_counter()
         say("rerun", 0, 1)

@@ -158,7 +158,7 @@ def decode_unindexed(
     """Decode the requested topics of an unindexed bag (None: no complete message)."""
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-    from sttlog.io.ros2_decode import collect
+    from sttlog.io.ros.collect import collect
 
     s = scan_bag(path)
     if not s.messages:

@@ -13,11 +13,10 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Any
 
+from sttlog.io.adapters.px4 import OUTPUTS, SERVOS
 from sttlog.io.config import ReadConfig
 from sttlog.io.roles import RoleChoice
 from sttlog.io.summary import LogSummary
-
-SERVOS, OUTPUTS = "px4_msgs/msg/ActuatorServos", "px4_msgs/msg/ActuatorOutputs"
 
 
 @dataclass(frozen=True)
@@ -33,7 +32,7 @@ def format_defaults(summary: LogSummary, cfg: ReadConfig) -> FormatDefaults:
     """PX4 ULog: preferred topic per role; other formats: ``cfg`` unchanged."""
     if summary.fmt != "ulog":
         return FormatDefaults(cfg, (), {})
-    from sttlog.io.ulog_source import DEFAULT_TOPICS
+    from sttlog.io.ulog.source import DEFAULT_TOPICS
 
     have = {c.topic for c in summary.channels if c.count > 0}
     topics, done = dict(cfg.topics), []

@@ -65,7 +65,7 @@ def _mcap_ros2(path: str, runs: int) -> dict[str, Any]:
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    from sttlog.io.source import resolve_files
+    from sttlog.io.mcap.files import resolve_files
 
     files = resolve_files(path)
     before = _now_mb()
@@ -83,7 +83,7 @@ def _mcap_ros2(path: str, runs: int) -> dict[str, Any]:
 
 
 def _worker(mode: str, path: str, runs: int) -> dict[str, Any]:
-    cmd = [sys.executable, "-m", "sttlog.io.bench", mode, path, str(runs)]
+    cmd = [sys.executable, "-m", "sttlog.bench.ingest", mode, path, str(runs)]
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         raise LogError(f"bench worker {mode} failed: {proc.stderr.strip().splitlines()[-1:]}")
@@ -141,7 +141,7 @@ def format_ingest_bench(r: dict[str, Any]) -> str:
     ])
 
 
-if __name__ == "__main__":  # worker: python -m sttlog.io.bench MODE LOG RUNS
+if __name__ == "__main__":  # worker: python -m sttlog.bench.ingest MODE LOG RUNS
     mode, log_path, n_runs = sys.argv[1], sys.argv[2], int(sys.argv[3])
     fn = {"ours": _ours, "mcap_ros2": _mcap_ros2}[mode]
     print(json.dumps(fn(log_path, n_runs)))

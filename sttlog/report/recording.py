@@ -28,10 +28,10 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from sttlog.analysis.legs import Leg
+from sttlog.analysis.replan import LegResult
 from sttlog.flightlog import FlightLog
 from sttlog.identify.regressors import build_regressors
-from sttlog.legs import Leg
-from sttlog.replan import LegResult
 
 TIMELINE = "flight_time"
 COLORS = {

@@ -21,11 +21,11 @@ import numpy as np
 import sttlog
 from sttlog.errors import SttlogError
 from sttlog.flightlog import FlightLog
-from sttlog.identify import figures
 from sttlog.identify.core import identify, measured_yaw_rate
 from sttlog.identify.regressors import build_regressors
 from sttlog.identify.result import Identification
 from sttlog.io.atomic import write_text
+from sttlog.report import figures
 
 REPORT_NAME = "report.html"
 
@@ -61,7 +61,7 @@ class ReportSections:
 @lru_cache(maxsize=1)
 def _env() -> jinja2.Environment:
     return jinja2.Environment(
-        loader=jinja2.PackageLoader("sttlog.identify", "templates"),
+        loader=jinja2.PackageLoader("sttlog.report", "templates"),
         autoescape=jinja2.select_autoescape(["html", "j2"]),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
@@ -71,7 +71,7 @@ def _env() -> jinja2.Environment:
 
 def report_css() -> str:
     """The report stylesheet (CSS text)."""
-    return resources.files("sttlog.identify").joinpath("templates/report.css").read_text()
+    return resources.files("sttlog.report").joinpath("templates/report.css").read_text()
 
 
 def _macros() -> Any:

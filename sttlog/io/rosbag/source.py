@@ -5,7 +5,7 @@ Message definitions come from the bag itself (ROS 1 connection records, the rosb
 deserialised one by one by rosbags (pure Python, see ``benchmarks``) and gathered into the
 same :class:`~sttlog.io.columns.TopicColumns` the MCAP engines hand to the adapters. A ROS 1
 bag cut short (no index: the recorder died) is read record by record up to the cut
-(:mod:`sttlog.io.ros1_salvage`).
+(:mod:`sttlog.io.rosbag.ros1_salvage`).
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 
 from sttlog.errors import LogError
 from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
-from sttlog.io.detect import DB3, NAMES, ROS1
-from sttlog.io.ros2_decode import _MISSING, _get, collect
+from sttlog.io.detect import DB3, NAMES, ROS1, Detected
+from sttlog.io.ros.collect import MISSING, collect, get_path
 from sttlog.io.summary import ChannelInfo, LogSummary
 
 ENGINE = "rosbags"
@@ -86,7 +86,7 @@ def summarize_rosbags(path: Path, fmt: str) -> LogSummary:
             comp = _compression(r, fmt)
     except (AnyReaderError, OSError, ValueError, KeyError) as err:
         if fmt == ROS1:
-            from sttlog.io.ros1_salvage import summarize_unindexed
+            from sttlog.io.rosbag.ros1_salvage import summarize_unindexed
 
             got = summarize_unindexed(path)
             if got is not None:
@@ -123,7 +123,7 @@ def _decode_open(r: AnyReader, fmt: str, requests: Mapping[str, FieldRequest],
                  ) -> dict[str, TopicColumns]:
     """Raw messages per topic; each topic vectorised where its layout allows, else
     deserialised message by message."""
-    from sttlog.io.rosbags_vector import decode_vectorised
+    from sttlog.io.rosbag.vector import decode_vectorised
 
     conns = [c for c in r.connections if c.topic in requests]
     raws: dict[str, list[bytes]] = {t: [] for t in requests}
@@ -154,8 +154,8 @@ def _decode_open(r: AnyReader, fmt: str, requests: Mapping[str, FieldRequest],
         msg0 = r.deserialize(rr[0], typ)
         first = {}
         for f in req.first:
-            v = _get(msg0, f.split("."))
-            first[f] = None if v is _MISSING else v
+            v = get_path(msg0, f.split("."))
+            first[f] = None if v is MISSING else v
         out[topic] = join_parts(topic, schemas.get(topic) or typ, ENGINE + " (vectorised)",
                                 [np.asarray(times[topic], dtype=np.int64)], [cols], first)
     out.update(collect(slow, requests, schemas, ENGINE))
@@ -179,10 +179,23 @@ def decode_rosbags(
             out = _decode_open(r, fmt, requests, schemas, notes, str(path))
     except (AnyReaderError, OSError, ValueError, KeyError) as err:
         if fmt == ROS1:
-            from sttlog.io.ros1_salvage import decode_unindexed
+            from sttlog.io.rosbag.ros1_salvage import decode_unindexed
 
             got = decode_unindexed(path, requests, schemas)
             if got is not None:
                 return got
         raise _open_error(path, fmt, err) from err
     return out, notes
+
+
+def summarize(det: Detected) -> LogSummary:
+    """Summarize a detected ROS 1 bag or rosbag2 sqlite3 bag (file or folder)."""
+    return summarize_rosbags(det.path, det.fmt)
+
+
+def decode(summary: LogSummary, requests: Mapping[str, FieldRequest],
+           schemas: Mapping[str, str], engine: str = "rosbags",
+           ) -> tuple[dict[str, TopicColumns], list[str]]:
+    """Decode a summarized bag (``engine`` is ignored: rosbags reads every bag)."""
+    src = summary.extra.get("source")
+    return decode_rosbags(Path(src) if src else summary.files[0], summary.fmt, requests, schemas)

@@ -20,6 +20,7 @@ import functools
 import io
 import re
 import struct
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,6 +29,7 @@ import numpy as np
 
 from sttlog.errors import LogError
 from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
+from sttlog.io.detect import Detected
 from sttlog.io.summary import ChannelInfo, LogSummary
 
 ENGINE = "pyulog"
@@ -286,7 +288,7 @@ def _joined_pose(u: ULogFile) -> tuple[dict[str, Any], np.ndarray, list[str]]:
 
 def _mission_local(u: ULogFile) -> tuple[dict[str, Any], np.ndarray, list[str]]:
     """navigator_mission_item with ``north``/``east`` (m) about the local frame's origin."""
-    from sttlog.io.px4_geo import project
+    from sttlog.geodetic import project
 
     f = u.data["navigator_mission_item"]
     lp = u.data.get("vehicle_local_position")
@@ -330,3 +332,15 @@ def decode_ulog(path: Path, requests: dict[str, FieldRequest], schemas: dict[str
         first = {k: (cols[k][0] if k in cols and len(lt) else None) for k in req.first}
         out[topic] = join_parts(topic, schemas.get(topic, ""), ENGINE, [lt], [arrays], first)
     return out, notes
+
+
+def summarize(det: Detected) -> LogSummary:
+    """Summarize a detected PX4 ULog."""
+    return summarize_ulog(det.path)
+
+
+def decode(summary: LogSummary, requests: Mapping[str, FieldRequest],
+           schemas: Mapping[str, str], engine: str = "pyulog",
+           ) -> tuple[dict[str, TopicColumns], list[str]]:
+    """Decode a summarized ULog (``engine`` is ignored: pyulog reads every ULog)."""
+    return decode_ulog(summary.files[0], dict(requests), dict(schemas))

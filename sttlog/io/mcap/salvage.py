@@ -17,7 +17,7 @@ from pathlib import Path
 import lz4.frame
 import zstandard
 
-from sttlog.io.source import MCAP_MAGIC
+from sttlog.io.mcap.files import MCAP_MAGIC
 
 _CHUNK, _SCHEMA, _CHANNEL, _MESSAGE = 0x06, 0x03, 0x04, 0x05
 

@@ -16,9 +16,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from sttlog.analysis import Analysis, leg_rows
-from sttlog.identify.figures import png_base64, thin
-from sttlog.identify.report import (
+from sttlog.analysis.pipeline import Analysis, leg_rows
+from sttlog.report.figures import png_base64, thin
+from sttlog.report.identification import (
     ReportSections,
     Section,
     failure_sections,

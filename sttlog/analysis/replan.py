@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from sttlog.analysis.legs import Leg
 from sttlog.errors import SttlogError
-from sttlog.legs import Leg
 from sttlog.model import VehicleModel
 from sttlog.planning.fast import plan_fast
 from sttlog.planning.plan import Plan

@@ -1,0 +1,129 @@
+"""What every adapter shares: the role signal record, the adapter record, clocks and frame
+helpers.
+
+Frame rules: ROS messages are ENU world (REP-103) unless their frame_id ends in ``_ned`` or
+the config says ``[frames] world``; px4_msgs are NED world / FRD body. The rotations
+themselves are :mod:`sttlog.frames`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from sttlog import frames
+from sttlog.errors import LogError
+from sttlog.io.columns import FieldRequest, Ragged, TopicColumns
+from sttlog.io.config import ReadConfig
+
+
+@dataclass(frozen=True)
+class RoleSignal:
+    """One role's samples in the paper's frame (x north, y east, psi clockwise, SI, rad).
+
+    ``t_ns``: sample times, ns, on ``clock``: "header" (header stamps, Unix time), "log"
+    (MCAP log time) or "px4" (px4 ``timestamp_sample``, since boot: mapped onto log time
+    later). ``log_ns``: the log times of the same samples. ``values``: name -> float array.
+    """
+
+    role: str
+    topic: str
+    schema: str
+    t_ns: np.ndarray
+    log_ns: np.ndarray
+    clock: str
+    values: dict[str, np.ndarray]
+    notes: tuple[str, ...] = ()
+    engine: str = ""
+
+
+Convert = Callable[[TopicColumns, ReadConfig, str], RoleSignal]
+
+
+@dataclass(frozen=True)
+class Adapter:
+    """Fields to decode and how to turn them into a RoleSignal."""
+
+    request: FieldRequest
+    convert: Convert
+
+
+HDR = ("header.stamp.sec", "header.stamp.nanosec")
+FRAME = ("header.frame_id",)
+
+
+def f64(c: TopicColumns, path: str) -> np.ndarray:
+    return np.asarray(c.get(path), dtype=float)
+
+
+def header_time(c: TopicColumns, cfg: ReadConfig) -> tuple[np.ndarray, str, list[str]]:
+    if cfg.clock == "log":
+        return c.log_time, "log", ["log time (config clock = log)"]
+    sec = np.asarray(c.get("header.stamp.sec"), dtype=np.int64)
+    nsec = np.asarray(c.get("header.stamp.nanosec"), dtype=np.int64)
+    t = sec * 1_000_000_000 + nsec
+    if len(t) and not np.any(t):
+        return c.log_time, "log", ["header stamps are all zero: log time used"]
+    return t, "header", ["header stamps"]
+
+
+def log_time(c: TopicColumns, cfg: ReadConfig) -> tuple[np.ndarray, str, list[str]]:
+    return c.log_time, "log", ["log time (the type has no header)"]
+
+
+def px4_time(c: TopicColumns, cfg: ReadConfig) -> tuple[np.ndarray, str, list[str]]:
+    if cfg.clock == "log":
+        return c.log_time, "log", ["log time (config clock = log)"]
+    name = "timestamp_sample" if c.has("timestamp_sample") else "timestamp"
+    us = np.asarray(c.get(name), dtype=np.int64)
+    if len(us) and not np.any(us):
+        return c.log_time, "log", [f"px4 {name} all zero: log time used"]
+    return us * 1000, "px4", [f"px4 {name} (us since boot), mapped onto log time"]
+
+
+def world_of(c: TopicColumns, cfg: ReadConfig) -> str:
+    if cfg.world_frame != "auto":
+        return cfg.world_frame
+    fid = str(c.first.get("header.frame_id") or "")
+    return "ned" if fid.lower().endswith("_ned") else "enu"
+
+
+def to_paper(world: str, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return frames.enu_to_paper(a, b) if world == "enu" else frames.ned_to_paper(a, b)
+
+
+def psi_of(world: str, q_xyzw: np.ndarray) -> np.ndarray:
+    yaw = frames.quaternion_yaw(q_xyzw)
+    return frames.yaw_enu_to_psi(yaw) if world == "enu" else frames.yaw_ned_to_psi(yaw)
+
+
+def signal(role: str, c: TopicColumns, t: np.ndarray, clock: str,
+            values: dict[str, np.ndarray], notes: list[str]) -> RoleSignal:
+    return RoleSignal(role, c.topic, c.schema, np.asarray(t, dtype=np.int64), c.log_time,
+                      clock, values, tuple(notes), c.engine)
+
+
+def quat(c: TopicColumns, prefix: str) -> np.ndarray:
+    return np.stack([f64(c, f"{prefix}.{k}") for k in "xyzw"], axis=-1)
+
+
+def vec3(c: TopicColumns, new: str, old: tuple[str, str, str]) -> np.ndarray | None:
+    if c.has(new):
+        col = c.get(new)
+        return np.asarray(col.uniform(new) if isinstance(col, Ragged) else col, dtype=float)
+    if all(c.has(k) for k in old):
+        return np.stack([f64(c, k) for k in old], axis=-1)
+    return None
+
+
+def scaled(c: TopicColumns, cfg: ReadConfig, raw: np.ndarray, unit: str,
+            default_scale: float | None) -> tuple[np.ndarray, str]:
+    scale = cfg.rudder_scale if cfg.rudder_scale is not None else default_scale
+    if scale is None:
+        raise LogError(
+            f"{c.topic} ({c.schema}) gives the surface in {unit}: set [rudder] scale "
+            "(rad per unit) in the --config file"
+        )
+    return raw * scale + cfg.rudder_offset, f"delta_r = {scale} * value + {cfg.rudder_offset} rad"

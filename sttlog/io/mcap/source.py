@@ -1,0 +1,212 @@
+"""The MCAP source family: ROS 2 .mcap files and rosbag2 folders of split .mcap files.
+
+Summary: the ``mcap`` package's summary section where there is one; a file without (cut
+short, or written without a summary) is scanned record by record, and the summary says so.
+Decoding: the Rust reader (rerun), with mcap_ros2 for what it cannot decode; damaged
+chunks are refused first (:mod:`sttlog.io.mcap.integrity`).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from mcap.exceptions import McapError
+from mcap.reader import breakup_chunk, make_reader
+from mcap.records import Channel, Chunk, Message, Schema
+from mcap.stream_reader import StreamReader
+
+from sttlog.errors import LogError
+from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
+from sttlog.io.detect import Detected
+from sttlog.io.mcap import rerun_engine, ros2_decode
+from sttlog.io.mcap.files import ends_with_magic, resolve_files
+from sttlog.io.mcap.integrity import check_mcap
+from sttlog.io.mcap.salvage import salvage_partial_chunk
+from sttlog.io.summary import ChannelInfo, LogSummary
+
+ENGINES = ("rerun", "mcap_ros2")
+
+
+def summarize(det: Detected) -> LogSummary:
+    """Summarize a detected MCAP file or rosbag2 MCAP folder."""
+    return summarize_mcap(det.path)
+
+
+@dataclass(frozen=True)
+class _FileSummary:
+    channels: dict[str, tuple[str, int]]
+    start_ns: int
+    end_ns: int
+    compression: set[str]
+    note: str | None
+    truncated: bool
+
+
+def _one(path: Path) -> _FileSummary:
+    summary = None
+    try:
+        with open(path, "rb") as fh:
+            summary = make_reader(fh).get_summary()
+    except (McapError, ValueError, OSError, EOFError):
+        summary = None
+    truncated = not ends_with_magic(path)
+    if summary is not None and summary.statistics is not None:
+        st = summary.statistics
+        chans = {}
+        for cid, ch in summary.channels.items():
+            sch = summary.schemas.get(ch.schema_id)
+            prev = chans.get(ch.topic, ("", 0))
+            chans[ch.topic] = (sch.name if sch else "",
+                               prev[1] + st.channel_message_counts.get(cid, 0))
+        comp = {ci.compression or "none" for ci in summary.chunk_indexes}
+        return _FileSummary(chans, st.message_start_time, st.message_end_time, comp, None,
+                            truncated)
+    chans, start, end, comp, complete = _scan(path)
+    why = "cut short (no summary, no end magic)" if truncated or not complete \
+        else "written without a summary"
+    note = (f"{path.name}: {why}; scanned front to back, counting the messages of the "
+            f"complete chunks ({sum(n for _, n in chans.values())})")
+    cut = salvage_partial_chunk(path) if truncated or not complete else None
+    if cut is not None and cut.messages:
+        note += (f"; the chunk cut at byte {cut.offset} holds {len(cut.messages)} more "
+                 "complete messages (read too)")
+    return _FileSummary(chans, start, end, comp or {"none"}, note, truncated or not complete)
+
+
+def _scan(path: Path) -> tuple[dict[str, tuple[str, int]], int, int, set[str], bool]:
+    """Count messages per topic by reading every record (no summary needed, no decoding).
+
+    Returns (topic -> (type, count), first and last log time ns, chunk compressions, whether
+    the scan reached the end of the file cleanly).
+    """
+    schemas: dict[int, str] = {}
+    topic_of: dict[int, str] = {}
+    counts: dict[int, int] = {}
+    comp: set[str] = set()
+    start, end = 2**63 - 1, 0
+    complete = True
+
+    def take(rec: object) -> None:
+        nonlocal start, end
+        if isinstance(rec, Message):
+            counts[rec.channel_id] = counts.get(rec.channel_id, 0) + 1
+            start, end = min(start, rec.log_time), max(end, rec.log_time)
+        elif isinstance(rec, Schema):
+            schemas[rec.id] = rec.name
+        elif isinstance(rec, Channel):
+            topic_of[rec.id] = rec.topic
+            schemas.setdefault(-rec.id - 1, "")
+            counts.setdefault(rec.id, 0)
+            chan_schema[rec.id] = rec.schema_id
+
+    chan_schema: dict[int, int] = {}
+    with open(path, "rb") as fh:
+        try:
+            for rec in StreamReader(fh, emit_chunks=True).records:
+                if isinstance(rec, Chunk):
+                    comp.add(rec.compression or "none")
+                    for inner in breakup_chunk(rec):
+                        take(inner)
+                else:
+                    take(rec)
+        except Exception:  # cut short or corrupt tail: keep what was complete
+            complete = False
+    out: dict[str, tuple[str, int]] = {}
+    for cid, topic in topic_of.items():
+        prev = out.get(topic, ("", 0))
+        out[topic] = (schemas.get(chan_schema.get(cid, -1), ""), prev[1] + counts.get(cid, 0))
+    if end == 0:
+        start = 0
+    return out, start, end, comp, complete
+
+
+def summarize_mcap(path: str | os.PathLike[str]) -> LogSummary:
+    """Summarize a .mcap file or rosbag2 folder (see :func:`resolve_files`)."""
+    files = resolve_files(path)
+    parts = [_one(f) for f in files]
+    counts: dict[str, list] = {}
+    for p in parts:
+        for topic, (schema, n) in p.channels.items():
+            if topic in counts and counts[topic][0] != schema:
+                raise LogError(f"topic {topic} changes type between split files: "
+                               f"{counts[topic][0]} then {schema}")
+            counts.setdefault(topic, [schema, 0])[1] += n
+    starts = [p.start_ns for p in parts if p.end_ns > 0]
+    ends = [p.end_ns for p in parts if p.end_ns > 0]
+    start, end = (min(starts), max(ends)) if starts else (0, 0)
+    span = (end - start) / 1e9
+    channels = tuple(
+        ChannelInfo(t, s, n, (n - 1) / span if span > 0 and n > 1 else None)
+        for t, (s, n) in sorted(counts.items())
+    )
+    return LogSummary(
+        files=files, channels=channels, start_ns=start, end_ns=end,
+        compression=tuple(sorted(set().union(*(p.compression for p in parts)))),
+        truncated=tuple(f for f, p in zip(files, parts, strict=True) if p.truncated),
+        notes=tuple(p.note for p in parts if p.note),
+        file_counts=tuple({t: n for t, (_, n) in p.channels.items()} for p in parts),
+    )
+
+
+def _concat_files(parts: list[TopicColumns]) -> TopicColumns:
+    first = parts[0]
+    return join_parts(first.topic, first.schema, " + ".join(dict.fromkeys(p.engine for p in parts)),
+                      [p.log_time for p in parts], [dict(p.arrays) for p in parts],
+                      dict(first.first))
+
+
+def decode(
+    summary: LogSummary, requests: Mapping[str, FieldRequest], schemas: Mapping[str, str],
+    engine: str = "rerun",
+) -> tuple[dict[str, TopicColumns], list[str]]:
+    """Decode ``requests`` (topic -> fields) from every file of the log.
+
+    With ``engine="rerun"`` the Rust reader is used and any file or topic it cannot decode
+    is decoded with mcap_ros2 instead (said in the returned notes); ``"mcap_ros2"`` uses
+    the reference decoder only.
+    """
+    if engine not in ENGINES:
+        raise LogError(f"engine must be one of {ENGINES}, got {engine!r}")
+    per_topic: dict[str, list[TopicColumns]] = {t: [] for t in requests}
+    notes: list[str] = []
+    for i, f in enumerate(summary.files):
+        # refuse damaged chunks before any decoder sees them: the Rust reader can spin
+        # forever on a garbled chunk, and either engine can return garbage from one
+        check_mcap(f)
+        expected = summary.file_counts[i] if summary.file_counts else {}
+        got: dict[str, TopicColumns] = {}
+        if engine == "rerun":
+            try:
+                got = rerun_engine.decode(f, requests, schemas)
+            except rerun_engine.EngineError as err:
+                notes.append(f"{f.name}: the Rust reader failed ({err}); decoded with mcap_ros2")
+        # topics the Rust reader returned fewer messages of than the file holds (a type it
+        # cannot reflect, chunks without message indexes, ...): decode those with mcap_ros2
+        if engine == "rerun":
+            todo = {t: r for t, r in requests.items()
+                    if (len(got[t]) if t in got else 0) < expected.get(t, 0)}
+        else:
+            todo = dict(requests)
+        if todo:
+            more, warns = ros2_decode.decode(f, todo, schemas)
+            notes.extend(warns)
+            if engine == "rerun":
+                notes.extend(f"{f.name} {t}: the Rust reader returned "
+                             f"{len(got[t]) if t in got else 0} of {expected.get(t, 0)} "
+                             "messages; decoded with mcap_ros2" for t in more)
+            got.update(more)
+        if f in summary.truncated:
+            cut = salvage_partial_chunk(f)
+            if cut is not None and cut.messages:
+                more = ros2_decode.decode_salvaged(f, cut, requests, schemas)
+                for t, cols in more.items():
+                    got[t] = _concat_files([got[t], cols]) if t in got else cols
+                notes.append(f"{f.name}: salvaged {len(cut.messages)} complete messages "
+                             f"from the chunk cut at byte {cut.offset}")
+        for t, cols in got.items():
+            per_topic[t].append(cols)
+    out = {t: _concat_files(p) for t, p in per_topic.items() if p}
+    return out, notes

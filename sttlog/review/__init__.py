@@ -1,1 +1,0 @@
-"""Review: the Rerun recording of an analysis (flown, fast and optimal paths, signals)."""
