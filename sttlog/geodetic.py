@@ -1,9 +1,13 @@
-"""PX4's local projection (``lib/geo`` map_projection): latitude/longitude <-> local NED.
+"""Geodesy in one module: latitude/longitude(/altitude) <-> local north/east(/down).
 
-Azimuthal equidistant projection about the reference point (``ref_lat``, ``ref_lon`` of
-vehicle_local_position), Earth radius 6371000 m, as PX4 computes its local x (north) and
-y (east). Kept beside the ULog source: it is geodesy, not a frame rotation of
-:mod:`sttlog.frames`.
+- :func:`project` / :func:`reproject`: PX4's own local projection (``lib/geo``
+  map_projection), azimuthal equidistant about the reference point (``ref_lat``,
+  ``ref_lon`` of vehicle_local_position), Earth radius 6371000 m, as PX4 computes its
+  local x (north) and y (east): used where a PX4 log's local frame must be matched.
+- :func:`geodetic_to_ned`: WGS-84 to local NED about an origin (pymap3d), for every other
+  source (ArduPilot's EKF origin, MAVROS home).
+
+Frame rotations are :mod:`sttlog.frames`; this module is geodesy only.
 """
 
 from __future__ import annotations
@@ -42,3 +46,19 @@ def reproject(north: np.ndarray, east: np.ndarray, ref_lat_deg: float,
         lon = np.where(c > 0, rlon + np.arctan2(y * sin_c, c * np.cos(rlat) * cos_c
                                                 - x * np.sin(rlat) * sin_c), rlon)
     return np.degrees(lat), np.degrees(lon)
+
+
+def geodetic_to_ned(lat_deg: np.ndarray, lon_deg: np.ndarray, alt_m: np.ndarray,
+                    lat0_deg: float, lon0_deg: float, alt0_m: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """WGS-84 latitude, longitude (deg) and ellipsoidal altitude (m) -> local NED about an
+    origin (north, east, down, m), on pymap3d's ``geodetic2ned``.
+
+    For the logs of autopilots that do not define their own projection (ArduPilot's EKF
+    origin, MAVROS home): the paper's x, y are the returned north, east.
+    """
+    import pymap3d
+
+    n, e, d = pymap3d.geodetic2ned(np.asarray(lat_deg, float), np.asarray(lon_deg, float),
+                                   np.asarray(alt_m, float), lat0_deg, lon0_deg, alt0_m)
+    return np.asarray(n, float), np.asarray(e, float), np.asarray(d, float)

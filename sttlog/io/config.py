@@ -13,7 +13,9 @@ Example ``sttlog.toml`` (every key optional)::
     [rudder]
     joint = "rudder_joint"   # sensor_msgs/JointState: which joint is the surface
     servo_index = 3          # px4_msgs/ActuatorServos: control[] index of the surface
-    scale = 0.35             # rad per unit of the topic's value (servo: rad at control = 1)
+    full_throw = 0.35        # rad at normalized +1 (PWM and normalized commands: one
+                             # mapping, sttlog.io.surface)
+    scale = 0.35             # rad per unit of the topic's value (other types)
     offset = 0.0             # rad added after scaling
 
     [frames]
@@ -49,6 +51,7 @@ class ReadConfig:
     servo_index: int | None = None
     rudder_scale: float | None = None
     rudder_offset: float = 0.0
+    full_throw: float | None = None
     world_frame: str = "auto"
     rate_hz: float | None = None
     max_gap_s: float = 0.5
@@ -72,6 +75,10 @@ class ReadConfig:
             raise InputError(f"timebase.max_gap_s must be > 0 s, got {self.max_gap_s!r}")
         if self.rudder_scale is not None and not math.isfinite(self.rudder_scale):
             raise InputError("rudder.scale must be a finite number (rad per unit)")
+        if self.full_throw is not None and not (math.isfinite(self.full_throw)
+                                                and 0 < abs(self.full_throw) <= math.pi):
+            raise InputError("rudder.full_throw must be a surface angle in rad, 0 < |value| "
+                             f"<= pi, got {self.full_throw!r}")
         if self.servo_index is not None and self.servo_index < 0:
             raise InputError(f"rudder.servo_index must be >= 0, got {self.servo_index}")
         bad = sorted(set(self.required) - set(ROLES))
@@ -88,7 +95,7 @@ class ReadConfig:
 _SECTIONS: dict[str, dict[str, str]] = {
     "topics": {r: r for r in ROLES},
     "rudder": {"joint": "rudder_joint", "servo_index": "servo_index", "scale": "rudder_scale",
-               "offset": "rudder_offset"},
+               "offset": "rudder_offset", "full_throw": "full_throw"},
     "frames": {"world": "world_frame"},
     "timebase": {"rate_hz": "rate_hz", "max_gap_s": "max_gap_s", "clock": "clock"},
 }
