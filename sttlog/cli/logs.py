@@ -57,7 +57,7 @@ def info(
     px4: dict[str, Any] = {}
     try:
         roles = relabel(choose_roles(s, ReadConfig(**{**fd.cfg.__dict__, "required": ()})),
-                        fd.defaulted)
+                        fd.defaulted, fd.why)
         _, px4 = rudder_channel(s, roles, fd.cfg)
     except LogError as err:
         roles, problems = {}, [str(err)]
@@ -82,8 +82,11 @@ def info(
         "problems": problems,
         "notes": list(s.notes),
     }
+    utc = s.extra.get("utc") if boot else None
     if boot:
         doc["start_boot_s"] = doc.pop("start_unix_s")
+        doc["start_utc"] = utc.iso(s.start_ns // 1000) if utc is not None else None
+        doc["utc_source"] = utc.describe(s.start_ns // 1000) if utc is not None else None
     if px4:
         doc["px4_rudder_channel"] = px4
     if as_json:
@@ -94,6 +97,9 @@ def info(
     print(f"format    {NAMES.get(s.fmt, s.fmt)} ({s.detected})")
     print(f"span      {s.duration:.2f} s from {'boot' if boot else 'unix'} "
           f"{s.start_ns / 1e9:.3f}, {s.message_count} messages")
+    if boot:
+        print("utc       " + (utc.describe(s.start_ns // 1000) if utc is not None else
+                             "- (no GPS time_utc_usec in the log)"))
     width = max([len(c.topic) for c in s.channels] + [5])
     tw = max([len(c.schema) for c in s.channels] + [4])
     print(f"\n{'topic':<{width}}  {'type':<{tw}}  {'count':>8}  {'rate Hz':>8}")
@@ -108,8 +114,11 @@ def info(
         print(f"  {r:<9} " + (f"{c.topic} ({c.schema}, {c.how})" if c else "-"))
     if px4:
         src = {"parameters": "proposed from the log's parameters", "config": "from --config",
-               None: "not found: set [rudder] servo_index"}[px4.get("source")]
+               None: "not found: set [rudder] servo_index"}.get(px4.get("source"), "")
+        src = {"data": "proposed from the log's data", "message": "by the message definition"
+               }.get(px4.get("source"), src)
         print(f"\nrudder channel  {px4['rudder_topic']} {px4['why']} ({src})")
+        print(f"surface         {px4.get('surface', '-')}")
     for p in problems:
         print(f"\nproblem: {p}")
     for n in s.notes:
@@ -148,6 +157,9 @@ def simulate(
     fmt: Annotated[str | None, typer.Option(
         "--format", help="mcap, bag (ROS 1), db3 (rosbag2 sqlite3 folder) or ulg (PX4 ULog); "
         "default: from the --out suffix.")] = None,
+    px4_generation: Annotated[str, typer.Option(
+        "--px4-generation", help="ULog only: the PX4 release whose topics and field names "
+        "are written: current, 1.12 or 1.11.")] = "current",
 ) -> None:
     """Simulate a skid-to-turn flight and write it as a log (MCAP, ROS 1 bag, rosbag2
     sqlite3 or PX4 ULog) plus truth JSON."""
@@ -156,6 +168,8 @@ def simulate(
     from sttlog.sim import simulate as run
 
     fmt = _out_format(out, fmt)
+    if px4_generation != "current" and fmt != "ulg":
+        raise InputError(f"--px4-generation applies to --format ulg only, got {fmt}")
     if noise < 0:
         raise InputError(f"--noise must be >= 0, got {noise}")
     if not rate > 0:
@@ -176,6 +190,8 @@ def simulate(
                     wind_rate_hz=rate / math.ceil(rate / 10.0))
     res = run(cfg)
     kw: dict[str, Any] = {"compression": compression} if fmt == "mcap" else {}
+    if fmt == "ulg":
+        kw["px4_generation"] = px4_generation
     WRITERS[fmt](res, out, airspeed=airspeed_topic, **kw)
     passes = len(res.passes)
     size = (sum(f.stat().st_size for f in out.iterdir()) if out.is_dir()
@@ -183,7 +199,11 @@ def simulate(
     print(f"wrote {out} ({fmt}, {size / 1e6:.2f} MB, {res.truth.t[-1]:.1f} s, "
           f"{passes} waypoint passes, max miss {max(p.distance for p in res.passes):.1f} m)")
     if fmt == "ulg":
-        print(f"  read it with [rudder] scale = {vm.delta_max} (rad at servo control = 1)")
+        from sttlog.sim.ulog_out import default_full_throw
+
+        throw = default_full_throw(res, px4_generation)
+        print(f"  PX4 {px4_generation} topics; read it with [rudder] full_throw = {throw:g} "
+              "(rad at normalized +1)")
     print(f"wrote {truth_path(out)}")
 
 

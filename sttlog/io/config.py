@@ -35,9 +35,12 @@ import os
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sttlog.errors import InputError
+
+if TYPE_CHECKING:
+    from sttlog.io.surface import SurfaceMapping
 
 ROLES: tuple[str, ...] = ("pose", "velocity", "wind", "rudder", "airspeed", "waypoints")
 
@@ -57,6 +60,9 @@ class ReadConfig:
     max_gap_s: float = 0.5
     clock: str = "auto"
     required: tuple[str, ...] = ("pose", "rudder")
+    #: The rudder's mapping to rad as the log's own parameters give it (a PX4 ULog's PWM
+    #: range): set by the source family's defaults, never from TOML (sttlog.io.surface).
+    surface: SurfaceMapping | None = None
 
     def __post_init__(self) -> None:
         bad = sorted(set(self.topics) - set(ROLES))

@@ -134,12 +134,16 @@ def read_flightlog(
     )
     summary = summarize(path)
     fd = format_defaults(summary, cfg)
-    choices = relabel(choose_roles(summary, fd.cfg), fd.defaulted)
+    choices = relabel(choose_roles(summary, fd.cfg), fd.defaulted, fd.why)
     cfg, px4 = rudder_channel(summary, choices, fd.cfg)
     log = _read(summary, choices, cfg, engine, Path(path))
     if summary.fmt == ULOG:
+        utc = summary.extra.get("utc")
         log.meta["px4"] = {**px4, "time": "ULog timestamps, us since boot",
-                           "info": summary.extra.get("info", {})}
+                           "info": summary.extra.get("info", {}),
+                           "utc": None if utc is None else {
+                               "topic": utc.topic, "offset_us": utc.offset_us,
+                               "fixes": utc.fixes, "start": utc.iso(summary.start_ns // 1000)}}
     return log
 
 

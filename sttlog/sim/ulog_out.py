@@ -7,8 +7,11 @@ Topics (NED world, FRD body, px4 field names and float32 where PX4 has them):
 generation), ``actuator_servos`` (control[8]; the rudder ``control[i] = delta_r / scale``),
 ``actuator_outputs`` (output[16] PWM: 1500 + 500 control on the rudder's output),
 ``navigator_mission_item`` (one per waypoint, float32 latitude/longitude about
-``REF``). Parameters ``CA_SV_CS<i>_TYPE`` (servo ``RUDDER_SERVO`` is type 4, Rudder) and
-``PWM_MAIN_FUNC<n>``. Timestamps: microseconds since boot, boot ``BOOT_S`` before the flight.
+``REF``). Parameters ``CA_SV_CS<i>_TYPE`` (servo ``RUDDER_SERVO`` is type 4, Rudder),
+``PWM_MAIN_FUNC<n>`` and the outputs' ``PWM_MAIN_MIN<n>``/``PWM_MAIN_MAX<n>`` (1000/2000 us).
+Timestamps: microseconds since boot, boot ``BOOT_S`` before the flight.
+
+Older PX4 generations (``px4_generation="1.11"`` or ``"1.12"``): :mod:`sttlog.sim.ulog_generations`.
 """
 
 from __future__ import annotations
@@ -158,34 +161,64 @@ def ulog_bytes(columns: dict[str, dict[str, np.ndarray]], params: dict[str, floa
 
 def default_params() -> dict[str, float | int]:
     """CA_SV_CS<i>_TYPE of the simulated airframe and its PWM_MAIN_FUNC<n> (201 + i)."""
-    p: dict[str, float | int] = {"CA_SV_CS_COUNT": len(SERVO_TYPES)}
+    p: dict[str, float | int] = {"CA_SV_CS_COUNT": len(SERVO_TYPES), "PWM_MAIN_REV": 0}
     for i, t in enumerate(SERVO_TYPES):
         p[f"CA_SV_CS{i}_TYPE"] = t
         p[f"PWM_MAIN_FUNC{i + 1}"] = 201 + i
+        p[f"PWM_MAIN_MIN{i + 1}"] = 1000
+        p[f"PWM_MAIN_MAX{i + 1}"] = 2000
     return p
+
+
+def default_full_throw(result: SimResult, px4_generation: str = "current") -> float:
+    """The rudder's rad at normalized +1 a simulated ULog is written with by default: the
+    model's delta_max (current); 1.25 delta_max for the mixer-era generations, whose PWM
+    has the rudder trim's headroom (``|control| + |trim| < 1``)."""
+    dmax = result.config.model.delta_max
+    return dmax if px4_generation == "current" else 1.25 * dmax
 
 
 def write_ulog(result: SimResult, path: str | os.PathLike[str], *,
                rudder_scale: float | None = None, airspeed: bool = True,
-               airspeed_generation: str = "new", truth_json: bool = True) -> Path:
+               airspeed_generation: str = "new", truth_json: bool = True,
+               px4_generation: str = "current") -> Path:
     """Write ``result`` as a PX4 ULog at ``path`` (.ulg), atomically, truth JSON beside it.
 
     Parameters
     ----------
     rudder_scale : float, optional
-        Radians at servo control = 1 (default: the model's delta_max); read it back with
-        ``[rudder] scale`` in the config.
+        Radians at normalized command 1 (servo control = 1, the PWM max): read it back
+        with ``[rudder] full_throw`` (or ``scale``) in the config; default
+        :func:`default_full_throw`.
     airspeed : bool
-        Write airspeed_validated.
+        Write airspeed_validated (``airspeed`` for 1.11).
     airspeed_generation : {"new", "old"}
-        Field names of PX4 >= 1.17 or <= 1.16.
+        Field names of PX4 >= 1.17 or <= 1.16 (current generation only).
+    px4_generation : {"current", "1.12", "1.11"}
+        The PX4 release whose topics and field names are written
+        (:mod:`sttlog.sim.ulog_generations`).
     """
+    from sttlog.sim import ulog_generations as gens
+
     if airspeed_generation not in ("new", "old"):
         raise InputError(f"airspeed_generation must be new or old, got {airspeed_generation!r}")
-    cols = ulog_columns(result, rudder_scale)
-    if not airspeed:
-        cols.pop("airspeed_validated")
-    data = ulog_bytes(cols, default_params(), airspeed_generation=airspeed_generation)
+    if px4_generation not in gens.GENERATIONS:
+        raise InputError(f"px4_generation must be one of {', '.join(gens.GENERATIONS)}, got "
+                         f"{px4_generation!r}")
+    throw = rudder_scale if rudder_scale is not None else default_full_throw(
+        result, px4_generation)
+    if px4_generation == "current":
+        cols = ulog_columns(result, throw)
+        if not airspeed:
+            cols.pop("airspeed_validated")
+        data = ulog_bytes(cols, default_params(), airspeed_generation=airspeed_generation)
+    else:
+        cols = gens.generation_columns(result, px4_generation, throw)
+        if not airspeed:
+            cols.pop("airspeed", None)
+            cols.pop("airspeed_validated", None)
+        data = gens.generation_bytes(cols, px4_generation,
+                                     gens.generation_params(px4_generation))
     out = Path(path)
     with atomic_output(out) as fh:
         fh.write(data)

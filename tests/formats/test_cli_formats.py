@@ -33,8 +33,8 @@ def test_simulate_each_format_and_info_reads_it(tmp_path, fmt, out, name):
     assert doc["problems"] == []
     if fmt == "ulg":
         assert "rudder channel  actuator_servos control[3]: servo 3 (CA_SV_CS3_TYPE = 4, " \
-               "Rudder); on actuator_outputs output[3] (PWM_MAIN_FUNC4 = 204) (proposed from " \
-               "the log's parameters)" in info.output
+               "Rudder); on output[3] (PWM_MAIN_FUNC4 = 204) of actuator_outputs (proposed " \
+               "from the log's parameters)" in info.output
         assert doc["px4_rudder_channel"]["channel"] == 3
         assert doc["start_boot_s"] == pytest.approx(20.0)
     else:

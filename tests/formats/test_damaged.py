@@ -107,7 +107,9 @@ def test_damaged_ulog_is_resynced_with_a_warning(written, logs, tmp_path):
         log = read_flightlog(p, config=ULOG_CFG)
     assert len(log.table) == len(logs["ulg"].table)
     # the rows away from the damaged bytes are those of the intact file
-    off = log.table["x"].sub(logs["ulg"].table["x"]).abs() > 1e-9
+    # (a row in the gap is interpolated, or NaN where the gap is longer than max_gap_s)
+    diff = log.table["x"].sub(logs["ulg"].table["x"]).abs()
+    off = (diff > 1e-9) | diff.isna()
     assert 0 < int(off.sum()) < 0.02 * len(log.table)
 
 

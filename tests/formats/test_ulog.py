@@ -11,7 +11,7 @@ from fmt_helpers import SCALE, ULOG_CFG
 
 from sttlog.errors import LogError
 from sttlog.io import read_flightlog
-from sttlog.io.ulog.source import propose_rudder
+from sttlog.io.ulog.channels import propose_rudder
 from sttlog.sim.ulog_out import default_params, ulog_bytes, ulog_columns
 
 

@@ -17,6 +17,7 @@ from sttlog import frames
 from sttlog.errors import LogError
 from sttlog.io.columns import FieldRequest, Ragged, TopicColumns
 from sttlog.io.config import ReadConfig
+from sttlog.io.surface import ServoRange, SurfaceMapping
 
 
 @dataclass(frozen=True)
@@ -127,3 +128,39 @@ def scaled(c: TopicColumns, cfg: ReadConfig, raw: np.ndarray, unit: str,
             "(rad per unit) in the --config file"
         )
     return raw * scale + cfg.rudder_offset, f"delta_r = {scale} * value + {cfg.rudder_offset} rad"
+
+
+def surface_mapping(cfg: ReadConfig, kind: str, servo: ServoRange | None = None,
+                    servo_source: str = "") -> SurfaceMapping | None:
+    """The mapping of a rudder whose raw values are ``kind`` ("normalized" or "pwm").
+
+    ``[rudder] full_throw`` set: normalized * full_throw, PWM through ``servo`` first (None
+    for PWM: no mapping); else ``[rudder] scale``/``offset`` (None when no scale is set).
+    """
+    if cfg.full_throw is not None and (kind == "normalized" or servo is not None):
+        src = (("full_throw", "[rudder] full_throw"),)
+        if kind == "pwm":
+            assert servo is not None
+            return SurfaceMapping("pwm", cfg.full_throw, servo,
+                                  sources=(("min/max/trim", servo_source or servo.source),
+                                           *src))
+        return SurfaceMapping("normalized", cfg.full_throw, sources=src)
+    if cfg.rudder_scale is not None:
+        return SurfaceMapping("scaled", scale=cfg.rudder_scale, offset=cfg.rudder_offset,
+                              sources=(("scale", "[rudder] scale"),
+                                       ("offset", "[rudder] offset")))
+    return None
+
+
+def surface_rad(c: TopicColumns, cfg: ReadConfig, raw: np.ndarray, kind: str, unit: str
+                ) -> tuple[np.ndarray, str]:
+    """``raw`` rudder values -> delta_r, rad, by ``cfg.surface`` (the log's own mapping) or
+    :func:`surface_mapping`; the note says which numbers came from where."""
+    m = cfg.surface or surface_mapping(cfg, kind)
+    if m is None:
+        need = ("[rudder] full_throw (rad at normalized +1)" if kind == "normalized" else
+                "[rudder] full_throw (rad at the servo's max) with the log's PWM range, or "
+                "scale and offset (rad = scale * PWM + offset)")
+        raise LogError(f"{c.topic} ({c.schema}) gives the surface in {unit}: set {need} in "
+                       "the --config file")
+    return m.to_rad(raw), m.describe()

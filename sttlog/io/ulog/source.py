@@ -3,14 +3,12 @@
 Each logged uORB topic is a "topic" named after it (``name`` for instance 0, ``name.N`` for
 instance N) with the px4_msgs type of its message, so the roles, flags, config and the
 px4_msgs adapters of the ROS 2 path apply unchanged. Timestamps are microseconds since boot
-(the log time of a message is its ``timestamp``).
+(the log time of a message is its ``timestamp``); messages stamped 0 are no samples and are
+left out of the span and of every decoded topic (:mod:`sttlog.io.ulog.clock`).
 
-The pose comes from two or three topics, joined here into one VehicleOdometry-shaped topic
-named :data:`POSE_TOPIC`: ``vehicle_local_position`` (NED x, y, z and vx, vy, vz at its
-``timestamp_sample``), ``vehicle_attitude`` (``q[0..3]`` = w, x, y, z, body FRD -> NED) and
-``vehicle_angular_velocity`` (body FRD rates, for the yaw rate) if logged, both
-interpolated onto the local-position samples (the quaternion component-wise with sign
-continuity, then normalised; exact where the samples coincide).
+Every PX4 generation since 1.10 is read: the default topic of each role is the first of
+:data:`DEFAULT_TOPICS` the log has (docs/formats.md has the table per generation). The pose
+and the mission are built from several topics (:mod:`sttlog.io.ulog.derived`).
 """
 
 from __future__ import annotations
@@ -31,32 +29,37 @@ from sttlog.errors import LogError
 from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
 from sttlog.io.detect import Detected
 from sttlog.io.summary import ChannelInfo, LogSummary
+from sttlog.io.ulog import channels, clock, derived
+from sttlog.io.ulog.derived import MISSION_TOPICS, POSE_TOPIC
 
 ENGINE = "pyulog"
-POSE_TOPIC = "vehicle_local_position+vehicle_attitude"
 ODOM = "px4_msgs/msg/VehicleOdometry"
+CONTROLS = "px4_msgs/msg/ActuatorControls"
 
 #: uORB topic -> px4_msgs type where the topic name is not the type's snake_case name.
 TYPES: dict[str, str] = {
     "estimator_wind": "px4_msgs/msg/Wind",
     "vehicle_odometry": ODOM,
     "estimator_odometry": ODOM,
+    **{f"actuator_controls_{g}": CONTROLS for g in range(6)},
 }
 
 #: Topics a role takes by default in a ULog, in order of preference (a flag or the config
-#: file's [topics] wins).
+#: file's [topics] wins). Wind: the EKF's selected estimate (``wind``, PX4 >= 1.12), the
+#: EKF's of PX4 <= 1.11 (``wind_estimate``), one EKF instance's (``estimator_wind``), the
+#: airspeed selector's (``airspeed_wind``). Rudder: the allocated servo command, the yaw
+#: control (``actuator_controls_1`` is the fixed-wing group of a VTOL; ``_0`` a plane's),
+#: the PWM output.
 DEFAULT_TOPICS: dict[str, tuple[str, ...]] = {
     "pose": (POSE_TOPIC, "vehicle_odometry"),
-    "wind": ("wind", "estimator_wind"),
-    "airspeed": ("airspeed_validated",),
-    "rudder": ("actuator_servos", "actuator_outputs"),
-    "waypoints": ("navigator_mission_item",),
+    "wind": ("wind", "wind_estimate", "estimator_wind", "airspeed_wind"),
+    "airspeed": ("airspeed_validated", "airspeed"),
+    "rudder": ("actuator_servos", "actuator_controls_1", "actuator_controls_0",
+               "actuator_outputs"),
+    "waypoints": MISSION_TOPICS,
 }
-
-#: ActuatorServos rudder type in CA_SV_CS<i>_TYPE (PX4 control allocation).
-RUDDER_TYPE = 4
-#: Output function value of servo i (0-based) in <DRIVER>_FUNC<n> parameters: 201 + i.
-SERVO_FUNCTION_BASE = 201
+#: actuator_controls topics whose control[2] a mixer-era output is matched against.
+CONTROL_TOPICS: tuple[str, ...] = ("actuator_controls_1", "actuator_controls_0")
 
 
 def px4_type(topic: str) -> str:
@@ -71,7 +74,8 @@ class ULogFile:
     """A parsed ULog: per-topic numpy fields, parameters, info and damage.
 
     ``data``: topic name (see module doc) -> field name -> array (array fields such as
-    ``q[0..3]`` joined into 2-D arrays ``q``); ``params``: initial parameters;
+    ``q[0..3]`` joined into 2-D arrays ``q``; nested fields as ``current.lat``); ``params``:
+    initial parameters;
     ``cut_at``: byte offset of a message cut by the end of the file (None: ends cleanly);
     ``corrupt``: pyulog found damaged bytes and skipped them.
     """
@@ -147,54 +151,7 @@ def load_ulog(path: Path) -> ULogFile:
     return _load_cached(str(path), st.st_mtime_ns, st.st_size)
 
 
-# ------------------------------------------------------------------ rudder channel
-@dataclass(frozen=True)
-class RudderProposal:
-    """The rudder channel proposed from the log's parameters.
-
-    ``servo``: 0-based index i of the servo whose ``CA_SV_CS<i>_TYPE`` is 4 (Rudder), the
-    ``control[i]`` of actuator_servos; ``output``: 0-based index into
-    ``actuator_outputs.output[]`` from ``<DRIVER>_FUNC<n> = 201 + i`` (None: not found);
-    ``why``: one sentence for meta and ``sttlog info``.
-    """
-
-    servo: int | None
-    output: int | None
-    why: str
-
-
-def propose_rudder(params: dict[str, float]) -> RudderProposal:
-    """Which servo is the rudder, from ``CA_SV_CS*_TYPE`` (4 = Rudder) and ``*_FUNC*``."""
-    types = {int(m.group(1)): int(v) for k, v in params.items()
-             if (m := re.fullmatch(r"CA_SV_CS(\d+)_TYPE", k))}
-    if not types:
-        return RudderProposal(None, None, "no CA_SV_CS*_TYPE parameters in the log: set "
-                              "[rudder] servo_index in the --config file")
-    rud = sorted(i for i, t in types.items() if t == RUDDER_TYPE)
-    if not rud:
-        listing = ", ".join(f"CA_SV_CS{i}_TYPE={t}" for i, t in sorted(types.items()))
-        return RudderProposal(None, None, f"no servo has type 4 (Rudder) ({listing}): set "
-                              "[rudder] servo_index in the --config file")
-    i = rud[0]
-    why = f"servo {i} (CA_SV_CS{i}_TYPE = 4, Rudder)"
-    if len(rud) > 1:
-        why += f"; servos {rud} are all rudders: the first taken, [rudder] servo_index picks"
-    funcs = sorted((m.group(1), int(m.group(2))) for k, v in params.items()
-                   if (m := re.fullmatch(r"([A-Z0-9_]+?)_FUNC(\d+)", k))
-                   and int(v) == SERVO_FUNCTION_BASE + i)
-    output = None
-    if funcs:
-        drv, n = funcs[0]
-        output = n - 1
-        why += f"; on actuator_outputs output[{output}] ({drv}_FUNC{n} = {201 + i})"
-    return RudderProposal(i, output, why)
-
-
 # ------------------------------------------------------------------------ summary
-def _times(fields: dict[str, np.ndarray]) -> np.ndarray:
-    return np.asarray(fields.get("timestamp", np.zeros(0)), dtype=np.int64)
-
-
 def _damage_notes(u: ULogFile) -> list[str]:
     notes = []
     if u.cut_at is not None and not u.corrupt:
@@ -207,37 +164,80 @@ def _damage_notes(u: ULogFile) -> list[str]:
     return notes
 
 
+def _channel(name: str, f: dict[str, np.ndarray]) -> tuple[ChannelInfo, int]:
+    """The topic's ChannelInfo (rate over its real samples) and its count stamped 0."""
+    t = np.asarray(f.get("timestamp", np.zeros(0)), dtype=np.int64)
+    r = t[clock.real(t)]
+    span = (r.max() - r.min()) / 1e6 if len(r) > 1 else 0.0
+    info = ChannelInfo(name, px4_type(name.split(".")[0]), len(t),
+                       (len(r) - 1) / span if span > 0 else None)
+    return info, len(t) - len(r)
+
+
+def _output_proposal(u: ULogFile, prop: channels.RudderProposal) -> channels.RudderProposal:
+    """Mixer era: the actuator_outputs channel that follows the yaw control, from the data."""
+    if prop.output is not None:
+        return prop
+    outs = sorted(t for t in u.data if t.split(".")[0] == "actuator_outputs")
+    best: tuple[str, str, int, float] | None = None
+    for ctl_topic in (t for t in CONTROL_TOPICS if t in u.data):
+        ctl = derived.real_rows(u.data[ctl_topic])
+        if "control" not in ctl or len(ctl["timestamp"]) < 10:
+            continue
+        for topic in outs:
+            f = derived.real_rows(u.data[topic])
+            if "output" not in f or len(f["timestamp"]) < 10:
+                continue
+            hit = channels.output_following(f["output"], f["timestamp"],
+                                            ctl["control"][:, channels.INDEX_YAW],
+                                            derived.sample_time(ctl))
+            if hit is not None and (best is None or abs(hit[1]) > abs(best[3])):
+                best = (ctl_topic, topic, *hit)
+    if best is None:
+        return prop
+    ctl_topic, topic, k, r = best
+    driver = next((d for d, t in channels.DRIVER_TOPICS.items() if t == topic), None)
+    why = (f"output[{k}] of {topic} follows {ctl_topic}.control[{channels.INDEX_YAW}] "
+           f"(yaw) with r = {r:.5f}: the mixer's rudder output (no parameter names it)")
+    return channels.RudderProposal(prop.servo, k, why, driver, topic, source="data")
+
+
 def summarize_ulog(path: Path) -> LogSummary:
-    """Topics (px4_msgs types), counts and span of a ULog; the proposed rudder channel."""
+    """Topics (px4_msgs types), counts and span of a ULog; the proposed rudder channel and
+    the UTC reference (``extra``)."""
     u = load_ulog(path)
     if not u.data:
         cut = f" (cut short at byte {u.cut_at} of {u.size})" if u.cut_at is not None else ""
         raise LogError(f"{path}: a PX4 ULog with no logged data{cut}: expected format and "
                        "add-logged definitions followed by data messages")
     chans: list[ChannelInfo] = []
-    lo, hi = 2**63 - 1, 0
+    unstamped: dict[str, int] = {}
     for name, f in u.data.items():
-        t = _times(f)
-        if len(t):
-            lo, hi = min(lo, int(t.min())), max(hi, int(t.max()))
-        span = (t.max() - t.min()) / 1e6 if len(t) > 1 else 0.0
-        chans.append(ChannelInfo(name, px4_type(name.split(".")[0]), len(t),
-                                 (len(t) - 1) / span if span > 0 else None))
+        info, zeros = _channel(name, f)
+        chans.append(info)
+        if zeros:
+            unstamped[name] = zeros
     if "vehicle_local_position" in u.data and "vehicle_attitude" in u.data:
         base = next(c for c in chans if c.topic == "vehicle_local_position")
         chans.append(ChannelInfo(POSE_TOPIC, ODOM, base.count, base.rate_hz))
         joined = [f"{POSE_TOPIC}: not a logged topic: the pose joined from "
-                  "vehicle_local_position and vehicle_attitude (and vehicle_angular_velocity)"]
+                  "vehicle_local_position and vehicle_attitude (and the angular rate)"]
     else:
         joined = []
-    if hi == 0:
-        lo = 0
+    span = clock.span_us(u.data)
+    lo, hi = span if span is not None else (0, 0)
     notes = _damage_notes(u) + joined
-    prop = propose_rudder(u.params)
-    extra = {"rudder_proposal": prop, "params": len(u.params),
-             "time": "us since boot (ULog timestamps)",
+    if unstamped:
+        listing = ", ".join(f"{t} {n}" for t, n in sorted(unstamped.items()))
+        notes.append(f"{sum(unstamped.values())} message(s) stamped 0 are no samples: left out "
+                     f"of the span and of the signals ({listing})")
+    utc = clock.utc_reference(u.data)
+    prop = _output_proposal(u, channels.propose_rudder(u.params))
+    extra = {"rudder_proposal": prop, "params": len(u.params), "parameters": dict(u.params),
+             "time": "us since boot (ULog timestamps)", "utc": utc,
              "info": {k: v for k, v in u.info.items() if k in ("sys_name", "ver_hw", "ver_sw",
-                                                               "sys_uuid", "time_ref_utc")}}
+                                                               "ver_sw_release", "sys_uuid",
+                                                               "time_ref_utc")}}
     return LogSummary(files=(path,), channels=tuple(sorted(chans, key=lambda c: c.topic)),
                       start_ns=lo * 1000, end_ns=hi * 1000, compression=("none",),
                       truncated=(path,) if u.cut_at is not None else (), notes=tuple(notes),
@@ -245,64 +245,6 @@ def summarize_ulog(path: Path) -> LogSummary:
 
 
 # ------------------------------------------------------------------------- decode
-def _sample_time(f: dict[str, np.ndarray]) -> np.ndarray:
-    return np.asarray(f.get("timestamp_sample", f["timestamp"]), dtype=np.float64)
-
-
-def _interp_rows(t: np.ndarray, ts: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Columns of ``v`` (sampled at sorted ``ts``) at ``t``; NaN outside [ts0, ts-1]."""
-    o = np.argsort(ts, kind="stable")
-    ts, v = ts[o], np.asarray(v, dtype=np.float64)[o]
-    out = np.stack([np.interp(t, ts, v[:, k]) for k in range(v.shape[1])], axis=-1)
-    out[(t < ts[0]) | (t > ts[-1])] = np.nan
-    return out
-
-
-def _joined_pose(u: ULogFile) -> tuple[dict[str, Any], np.ndarray, list[str]]:
-    lp, att = u.data["vehicle_local_position"], u.data["vehicle_attitude"]
-    t = _sample_time(lp)
-    n = len(t)
-    q = np.asarray(att["q"], dtype=np.float64)
-    flip = np.concatenate([[False], np.sum(q[1:] * q[:-1], axis=1) < 0])
-    q = q * np.where(np.logical_xor.accumulate(flip), -1.0, 1.0)[:, None]  # sign continuity
-    qi = _interp_rows(t, _sample_time(att), q)
-    qi /= np.linalg.norm(qi, axis=1, keepdims=True)
-    zeros = np.zeros(n)
-    cols: dict[str, Any] = {
-        "timestamp": np.asarray(lp["timestamp"], dtype=np.int64),
-        "timestamp_sample": t.astype(np.int64),
-        "pose_frame": np.ones(n, dtype=np.uint8),  # POSE_FRAME_NED
-        "position": np.stack([lp["x"], lp["y"], lp.get("z", zeros)], axis=-1),
-        "q": qi,
-        "velocity_frame": np.ones(n, dtype=np.uint8),  # VELOCITY_FRAME_NED
-        "velocity": np.stack([lp["vx"], lp["vy"], lp.get("vz", zeros)], axis=-1),
-    }
-    notes = ["pose joined from vehicle_local_position (NED x, y, vx, vy) and "
-             "vehicle_attitude (q w, x, y, z) interpolated onto its timestamp_sample"]
-    av = u.data.get("vehicle_angular_velocity")
-    if av is not None and "xyz" in av:
-        cols["angular_velocity"] = _interp_rows(t, _sample_time(av), av["xyz"])
-        notes.append("yaw rate from vehicle_angular_velocity (body FRD) rotated by q")
-    return cols, np.asarray(lp["timestamp"], dtype=np.int64) * 1000, notes
-
-
-def _mission_local(u: ULogFile) -> tuple[dict[str, Any], np.ndarray, list[str]]:
-    """navigator_mission_item with ``north``/``east`` (m) about the local frame's origin."""
-    from sttlog.geodetic import project
-
-    f = u.data["navigator_mission_item"]
-    lp = u.data.get("vehicle_local_position")
-    if lp is None or "ref_lat" not in lp or len(lp["ref_lat"]) == 0:
-        raise LogError(f"{u.path}: navigator_mission_item without vehicle_local_position "
-                       "ref_lat/ref_lon: the waypoints cannot be placed; pass --waypoints")
-    ref_lat, ref_lon = float(lp["ref_lat"][-1]), float(lp["ref_lon"][-1])
-    north, east = project(f["latitude"], f["longitude"], ref_lat, ref_lon)
-    cols = {"timestamp": f["timestamp"], "sequence_current": f["sequence_current"],
-            "north": north, "east": east}
-    lt = np.asarray(f["timestamp"], dtype=np.int64) * 1000
-    return cols, lt, [f"mission items projected about ref ({ref_lat:.7f}, {ref_lon:.7f}) deg"]
-
-
 def decode_ulog(path: Path, requests: dict[str, FieldRequest], schemas: dict[str, str]
                 ) -> tuple[dict[str, TopicColumns], list[str]]:
     """Decode the requested topics (fields by name; absent fields are left out).
@@ -310,20 +252,23 @@ def decode_ulog(path: Path, requests: dict[str, FieldRequest], schemas: dict[str
     Returns
     -------
     (dict topic -> TopicColumns, notes)
-        ``log_time`` is the ``timestamp`` in ns since boot.
+        ``log_time`` is the ``timestamp`` in ns since boot; messages stamped 0 are left out.
     """
     u = load_ulog(path)
     out: dict[str, TopicColumns] = {}
     notes: list[str] = []
     for topic, req in requests.items():
         if topic == POSE_TOPIC:
-            cols, lt, n = _joined_pose(u)
+            cols, lt, n = derived.joined_pose(u.data)
             notes.extend(n)
-        elif topic == "navigator_mission_item" and topic in u.data:
-            cols, lt, n = _mission_local(u)
+        elif topic in MISSION_TOPICS and topic in u.data:
+            cols, lt, n = derived.mission(str(u.path), u.data, topic)
             notes.extend(n)
         elif topic in u.data:
-            f = u.data[topic]
+            f = derived.real_rows(u.data[topic])
+            if len(f["timestamp"]) < len(u.data[topic]["timestamp"]):
+                notes.append(f"{topic}: {len(u.data[topic]['timestamp']) - len(f['timestamp'])}"
+                             " messages stamped 0 left out")
             cols = {k: f[k] for k in req.arrays if k in f}
             lt = np.asarray(f["timestamp"], dtype=np.int64) * 1000
         else:
