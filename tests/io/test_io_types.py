@@ -193,7 +193,7 @@ def test_px4_servos_need_index_and_scale(tmp_path):
     })
     with pytest.raises(LogError, match=r"servo_index .*CA_SV_CS<i>_TYPE"):
         read_flightlog(p)
-    with pytest.raises(LogError, match=r"set \[rudder\] scale"):
+    with pytest.raises(LogError, match=r"set \[rudder\] full_throw .*, or scale"):
         read_flightlog(p, config=ReadConfig(servo_index=2))
     with pytest.raises(LogError, match="out of range"):
         read_flightlog(p, config=ReadConfig(servo_index=15, rudder_scale=0.3))

@@ -158,7 +158,8 @@ def surface_rad(c: TopicColumns, cfg: ReadConfig, raw: np.ndarray, kind: str, un
     :func:`surface_mapping`; the note says which numbers came from where."""
     m = cfg.surface or surface_mapping(cfg, kind)
     if m is None:
-        need = ("[rudder] full_throw (rad at normalized +1)" if kind == "normalized" else
+        need = ("[rudder] full_throw (rad at normalized +1), or scale (rad per unit) and "
+                "offset" if kind == "normalized" else
                 "[rudder] full_throw (rad at the servo's max) with the log's PWM range, or "
                 "scale and offset (rad = scale * PWM + offset)")
         raise LogError(f"{c.topic} ({c.schema}) gives the surface in {unit}: set {need} in "
