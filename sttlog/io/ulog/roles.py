@@ -126,6 +126,7 @@ def rudder_channel(summary: LogSummary, choices: dict[str, RoleChoice], cfg: Rea
                 why += f"; that is not {ch.topic}: set [rudder] servo_index"
             rec.update(channel=None, source=None, why=why)
             return cfg, rec
+        assert prop is not None
         src = prop.source if ch.schema == OUTPUTS else "parameters"
         rec.update(channel=idx, source=src, why=f"{field}[{idx}]: {prop.why}")
         cfg = replace(cfg, servo_index=idx)
