@@ -121,6 +121,21 @@ def quaternion_from_euler(yaw: ArrayLike, pitch: ArrayLike = 0.0, roll: ArrayLik
     )
 
 
+def ned_attitude_from_euler_deg(roll_deg: ArrayLike, pitch_deg: ArrayLike,
+                                yaw_deg: ArrayLike) -> F:
+    """Body FRD -> NED quaternion(s) (x, y, z, w) of Z-Y-X Euler angles in degrees, as
+    ArduPilot logs them (ATT, XKF1): yaw about down, clockwise from north; pitch nose up;
+    roll right wing down."""
+    return quaternion_from_euler(np.radians(np.asarray(yaw_deg, dtype=float)),
+                                 np.radians(np.asarray(pitch_deg, dtype=float)),
+                                 np.radians(np.asarray(roll_deg, dtype=float)))
+
+
+def psi_from_ned_yaw_deg(yaw_deg: ArrayLike) -> F:
+    """NED yaw in degrees (clockwise from north; ArduPilot's 0..360 heading) -> psi, rad."""
+    return yaw_ned_to_psi(np.radians(np.asarray(yaw_deg, dtype=float)))
+
+
 def _rotate(q_xyzw: ArrayLike, v: ArrayLike, inverse: bool) -> F:
     """v' = v + w t + q_v x t with t = 2 q_v x v (unit q); the inverse uses the conjugate."""
     q = _unit(q_xyzw)

@@ -12,7 +12,9 @@ Example ``sttlog.toml`` (every key optional)::
 
     [rudder]
     joint = "rudder_joint"   # sensor_msgs/JointState: which joint is the surface
-    servo_index = 3          # px4_msgs/ActuatorServos: control[] index of the surface
+    servo_index = 3          # px4_msgs/ActuatorServos: control[] index of the surface;
+                             # ArduPilot: 0-based output (3 = SERVO4, RCOU C4)
+    servo_function = 21      # ArduPilot: the SERVOn_FUNCTION of the surface (21 rudder)
     full_throw = 0.35        # rad at normalized +1 (PWM and normalized commands: one
                              # mapping, sttlog.io.surface)
     scale = 0.35             # rad per unit of the topic's value (other types)
@@ -49,6 +51,7 @@ class ReadConfig:
     topics: dict[str, str] = field(default_factory=dict)
     rudder_joint: str | None = None
     servo_index: int | None = None
+    servo_function: int | None = None
     rudder_scale: float | None = None
     rudder_offset: float = 0.0
     full_throw: float | None = None
@@ -81,6 +84,10 @@ class ReadConfig:
                              f"<= pi, got {self.full_throw!r}")
         if self.servo_index is not None and self.servo_index < 0:
             raise InputError(f"rudder.servo_index must be >= 0, got {self.servo_index}")
+        if self.servo_function is not None and not (
+                isinstance(self.servo_function, int) and 0 < self.servo_function < 256):
+            raise InputError("rudder.servo_function must be an ArduPilot SERVOn_FUNCTION "
+                             f"number (1-255, 21 = rudder), got {self.servo_function!r}")
         bad = sorted(set(self.required) - set(ROLES))
         if bad:
             raise InputError(f"unknown required role(s) {bad}; roles are {list(ROLES)}")
@@ -94,7 +101,8 @@ class ReadConfig:
 
 _SECTIONS: dict[str, dict[str, str]] = {
     "topics": {r: r for r in ROLES},
-    "rudder": {"joint": "rudder_joint", "servo_index": "servo_index", "scale": "rudder_scale",
+    "rudder": {"joint": "rudder_joint", "servo_index": "servo_index",
+               "servo_function": "servo_function", "scale": "rudder_scale",
                "offset": "rudder_offset", "full_throw": "full_throw"},
     "frames": {"world": "world_frame"},
     "timebase": {"rate_hz": "rate_hz", "max_gap_s": "max_gap_s", "clock": "clock"},

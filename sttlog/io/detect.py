@@ -1,7 +1,8 @@
 """Which log format a path holds, from its content (magic bytes), not its name.
 
 Files: MCAP (``\\x89MCAP0\\r\\n``), ROS 1 bag (``#ROSBAG V2.0``), SQLite (``SQLite format 3\\0``:
-a rosbag2 .db3) and PX4 ULog (``ULog\\x01\\x12\\x35``). Folders: rosbag2, by the
+a rosbag2 .db3), PX4 ULog (``ULog\\x01\\x12\\x35``) and ArduPilot DataFlash (``\\xa3\\x95\\x80``:
+the message header 0xA3 0x95 of the first message, an FMT, type 0x80). Folders: rosbag2, by the
 ``storage_identifier`` of ``metadata.yaml`` (else the files inside).
 """
 
@@ -16,6 +17,7 @@ import yaml
 from sttlog.errors import LogError
 
 MCAP, ROS1, DB3, ULOG = "mcap", "ros1", "db3", "ulog"
+DATAFLASH = "dataflash"
 
 #: Magic bytes at the start of a file of each format.
 MAGIC: dict[str, bytes] = {
@@ -23,24 +25,25 @@ MAGIC: dict[str, bytes] = {
     ROS1: b"#ROSBAG V2.0",
     DB3: b"SQLite format 3\x00",
     ULOG: b"ULog\x01\x12\x35",
+    DATAFLASH: b"\xa3\x95\x80",  # message header, then FMT's type: every .bin starts so
 }
 
 #: Human names, for messages.
 NAMES: dict[str, str] = {
     MCAP: "ROS 2 MCAP", ROS1: "ROS 1 bag (v2.0)", DB3: "ROS 2 sqlite3 bag (.db3)",
-    ULOG: "PX4 ULog",
+    ULOG: "PX4 ULog", DATAFLASH: "ArduPilot DataFlash (.bin)",
 }
 
 EXPECTED = ("an MCAP file (starts with \\x89MCAP0), a ROS 1 bag (#ROSBAG V2.0), a rosbag2 "
-            "sqlite3 .db3 (SQLite format 3) or folder (metadata.yaml), or a PX4 ULog "
-            "(ULog\\x01\\x12\\x35)")
+            "sqlite3 .db3 (SQLite format 3) or folder (metadata.yaml), a PX4 ULog "
+            "(ULog\\x01\\x12\\x35) or an ArduPilot DataFlash .bin (\\xa3\\x95\\x80)")
 
 
 @dataclass(frozen=True)
 class Detected:
     """A log's format and where its bytes are.
 
-    ``fmt``: one of ``mcap``, ``ros1``, ``db3``, ``ulog``; ``path``: what was given;
+    ``fmt``: one of ``mcap``, ``ros1``, ``db3``, ``ulog``, ``dataflash``; ``path``: what was given;
     ``how``: how the format was recognised (for ``sttlog info``).
     """
 

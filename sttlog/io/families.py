@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from typing import Protocol, cast
 
 from sttlog.io.columns import FieldRequest, TopicColumns
-from sttlog.io.detect import DB3, MCAP, ROS1, ULOG, Detected
+from sttlog.io.detect import DATAFLASH, DB3, MCAP, ROS1, ULOG, Detected
 from sttlog.io.summary import LogSummary
 
 
@@ -39,6 +39,7 @@ FAMILIES: dict[str, tuple[str, str | None]] = {
     ROS1: ("sttlog.io.rosbag.source", "rosbags"),
     DB3: ("sttlog.io.rosbag.source", "rosbags"),
     ULOG: ("sttlog.io.ulog.source", "pyulog"),
+    DATAFLASH: ("sttlog.io.dataflash.source", "pymavlink"),
 }
 
 

@@ -2,7 +2,8 @@
 
 Formats (detected from the content, :mod:`sttlog.io.detect`): ROS 2 MCAP (file or rosbag2
 folder), ROS 1 bag and rosbag2 sqlite3 (:mod:`sttlog.io.rosbag.source`), PX4 ULog
-(:mod:`sttlog.io.ulog.source`); each decodes into the same TopicColumns.
+(:mod:`sttlog.io.ulog.source`), ArduPilot DataFlash (:mod:`sttlog.io.dataflash.source`); each
+decodes into the same TopicColumns.
 
 Summary -> roles (schema names, hints, overrides) -> decode the role topics (the Rust
 reader; mcap_ros2 where it cannot) -> role signals in the paper's frame -> one clock ->
@@ -26,7 +27,7 @@ from sttlog.io.adapters.registry import ADAPTERS, merged_request
 from sttlog.io.build import build_table, median_period
 from sttlog.io.columns import FieldRequest, TopicColumns
 from sttlog.io.config import ReadConfig
-from sttlog.io.detect import MCAP, NAMES, ULOG, detect
+from sttlog.io.detect import DATAFLASH, MCAP, NAMES, ULOG, detect
 from sttlog.io.families import decoder_name, family
 from sttlog.io.roles import RoleChoice, choose_roles
 from sttlog.io.summary import LogSummary
@@ -133,6 +134,13 @@ def read_flightlog(
         airspeed=airspeed_topic, waypoints=waypoints_topic,
     )
     summary = summarize(path)
+    if summary.fmt == DATAFLASH:
+        from sttlog.io.dataflash.roles import dataflash_roles
+
+        choices, ardupilot = dataflash_roles(summary, cfg)
+        log = _read(summary, choices, cfg, engine, Path(path))
+        log.meta["ardupilot"] = ardupilot
+        return log
     fd = format_defaults(summary, cfg)
     choices = relabel(choose_roles(summary, fd.cfg), fd.defaulted)
     cfg, px4 = rudder_channel(summary, choices, fd.cfg)

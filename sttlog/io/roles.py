@@ -44,9 +44,15 @@ def flag(role: str) -> str:
     return f"--{role}-topic"
 
 
+#: Type-name prefixes that are not ROS packages (left as they are by normalize_type).
+NOT_ROS: tuple[str, ...] = ("ardupilot/",)
+
+
 def normalize_type(name: str) -> str:
     """``pkg/Type`` -> ``pkg/msg/Type`` (ROS 1 style names in some schema records)."""
     parts = name.split("/")
+    if name.startswith(NOT_ROS):
+        return name
     return f"{parts[0]}/msg/{parts[1]}" if len(parts) == 2 else name
 
 
