@@ -1,4 +1,6 @@
-"""Ingest benchmark: the whole FlightLog build vs plain mcap_ros2 decoding of the same log.
+"""Ingest benchmark: the whole FlightLog build vs plain decoding of the same log by its
+reference library: mcap_ros2 (MCAP), pymavlink's DFReader message by message (ArduPilot
+DataFlash).
 
 Each side runs in its own Python process so that its peak memory (the process's maximum
 resident set size) is its own. Wall-clock times are medians over the runs. Never run by
@@ -45,15 +47,27 @@ def _now_mb() -> float:
     return now if now is not None else _rss_mb()
 
 
-def _ours(path: str, runs: int) -> dict[str, Any]:
-    from sttlog.io import read_flightlog, summarize
+def _clear_parse_caches() -> None:
+    """Drop the parsed-file caches (ULog, DataFlash) so every run reads and indexes the file,
+    as a fresh process does."""
+    for name in ("sttlog.io.ulog.source", "sttlog.io.dataflash.records"):
+        mod = sys.modules.get(name)
+        if mod is not None:
+            mod._load_cached.cache_clear()
 
+
+def _ours(path: str, runs: int, config: str | None = None) -> dict[str, Any]:
+    from sttlog.io import read_flightlog, summarize
+    from sttlog.io.config import ReadConfig, load_config
+
+    cfg = load_config(config) if config else ReadConfig()
     summary = summarize(path)
     before = _now_mb()
     times, n = [], 0
     for _ in range(runs):
+        _clear_parse_caches()
         t = time.perf_counter()
-        log = read_flightlog(path)
+        log = read_flightlog(path, config=cfg)
         times.append(time.perf_counter() - t)
         n = log.meta["messages_decoded"]
         del log
@@ -82,8 +96,36 @@ def _mcap_ros2(path: str, runs: int) -> dict[str, Any]:
     return {"seconds": times, "messages": n, "rss_before_mb": before, "peak_rss_mb": _rss_mb()}
 
 
-def _worker(mode: str, path: str, runs: int) -> dict[str, Any]:
-    cmd = [sys.executable, "-m", "sttlog.bench.ingest", mode, path, str(runs)]
+def _dfreader(path: str, runs: int) -> dict[str, Any]:
+    """pymavlink's DFReader: index the log, then every message by recv_msg (DFMessage)."""
+    import contextlib
+    import io
+
+    from pymavlink.DFReader import DFReader_binary
+
+    before = _now_mb()
+    times, n = [], 0
+    for _ in range(runs):
+        t = time.perf_counter()
+        n = 0
+        with contextlib.redirect_stderr(io.StringIO()):
+            dfr = DFReader_binary(path)
+            while dfr.recv_msg() is not None:
+                n += 1
+            dfr.close()
+        times.append(time.perf_counter() - t)
+    return {"seconds": times, "messages": n, "rss_before_mb": before, "peak_rss_mb": _rss_mb()}
+
+
+#: Baseline of each format (others: mcap_ros2) -> (worker mode, what it measures).
+BASELINES: dict[str, tuple[str, str]] = {
+    "dataflash": ("dfreader", "pymavlink DFReader_binary + recv_msg over every message"),
+}
+
+
+def _worker(mode: str, path: str, runs: int, config: str | None = None) -> dict[str, Any]:
+    cmd = [sys.executable, "-m", "sttlog.bench.ingest", mode, path, str(runs),
+           *([config] if config else [])]
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         raise LogError(f"bench worker {mode} failed: {proc.stderr.strip().splitlines()[-1:]}")
@@ -91,8 +133,10 @@ def _worker(mode: str, path: str, runs: int) -> dict[str, Any]:
 
 
 def run_ingest_bench(path: str | os.PathLike[str], runs: int = 5,
-                     baseline_runs: int = 3) -> dict[str, Any]:
-    """Benchmark reading ``path``: ours (median of ``runs``) vs mcap_ros2 (``baseline_runs``).
+                     baseline_runs: int = 3,
+                     config: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+    """Benchmark reading ``path``: ours (median of ``runs``, read with the reader config
+    file ``config``) vs the format's plain decoding (``baseline_runs``).
 
     Returns a JSON-ready dict: messages, median seconds, messages/s, ratio, peak memory.
     """
@@ -101,8 +145,12 @@ def run_ingest_bench(path: str | os.PathLike[str], runs: int = 5,
     p = Path(path)
     if not p.exists():
         raise InputError(f"{p}: no such file or folder")
-    ours = _worker("ours", str(p), runs)
-    base = _worker("mcap_ros2", str(p), baseline_runs)
+    from sttlog.io.detect import detect
+
+    mode, what = BASELINES.get(detect(p).fmt, (
+        "mcap_ros2", "mcap + mcap_ros2 iter_decoded_messages over every message"))
+    ours = _worker("ours", str(p), runs, str(config) if config else None)
+    base = _worker(mode, str(p), baseline_runs)
     t_ours = statistics.median(ours["seconds"])
     t_base = statistics.median(base["seconds"])
     rate_ours = ours["messages"] / t_ours
@@ -114,7 +162,8 @@ def run_ingest_bench(path: str | os.PathLike[str], runs: int = 5,
                  "messages": ours["messages"], "runs": runs, "median_s": t_ours,
                  "all_s": ours["seconds"], "messages_per_s": rate_ours,
                  "peak_rss_mb": ours["peak_rss_mb"], "rss_after_import_mb": ours["rss_before_mb"]},
-        "mcap_ros2": {"what": "mcap + mcap_ros2 iter_decoded_messages over every message",
+        "baseline": mode,
+        mode: {"what": what,
                       "messages": base["messages"], "runs": baseline_runs, "median_s": t_base,
                       "all_s": base["seconds"], "messages_per_s": rate_base,
                       "peak_rss_mb": base["peak_rss_mb"],
@@ -127,13 +176,16 @@ def run_ingest_bench(path: str | os.PathLike[str], runs: int = 5,
 
 def format_ingest_bench(r: dict[str, Any]) -> str:
     """Human-readable lines of :func:`run_ingest_bench`'s result."""
-    o, b = r["ours"], r["mcap_ros2"]
+    name = r.get("baseline", "mcap_ros2")
+    o, b = r["ours"], r[name]
+    label = {"mcap_ros2": "mcap_ros2 decoding", "dfreader": "DFReader per message"}.get(
+        name, name)
     return "\n".join([
         f"log: {r['log']} ({r['messages_in_log']} messages)",
         f"sttlog FlightLog build : {o['messages_per_s'] / 1e6:6.2f} M msg/s  "
         f"(median {o['median_s']:.3f} s of {o['runs']}, {o['messages']} messages, "
         f"peak RSS {o['peak_rss_mb']:.0f} MB, {o['rss_after_import_mb']:.0f} MB after import)",
-        f"mcap_ros2 decoding     : {b['messages_per_s'] / 1e6:6.3f} M msg/s  "
+        f"{label:<23}: {b['messages_per_s'] / 1e6:6.3f} M msg/s  "
         f"(median {b['median_s']:.3f} s of {b['runs']}, {b['messages']} messages, "
         f"peak RSS {b['peak_rss_mb']:.0f} MB, {b['rss_after_import_mb']:.0f} MB after import)",
         f"ratio                  : {r['speedup']:.1f}x   ({r['cpus']} CPUs, load "
@@ -141,7 +193,10 @@ def format_ingest_bench(r: dict[str, Any]) -> str:
     ])
 
 
-if __name__ == "__main__":  # worker: python -m sttlog.bench.ingest MODE LOG RUNS
+if __name__ == "__main__":  # worker: python -m sttlog.bench.ingest MODE LOG RUNS [CONFIG]
     mode, log_path, n_runs = sys.argv[1], sys.argv[2], int(sys.argv[3])
-    fn = {"ours": _ours, "mcap_ros2": _mcap_ros2}[mode]
-    print(json.dumps(fn(log_path, n_runs)))
+    if mode == "ours":
+        print(json.dumps(_ours(log_path, n_runs, sys.argv[4] if len(sys.argv) > 4 else None)))
+    else:
+        fn = {"mcap_ros2": _mcap_ros2, "dfreader": _dfreader}[mode]
+        print(json.dumps(fn(log_path, n_runs)))

@@ -1,4 +1,4 @@
-"""`sttlog info LOG`, `sttlog simulate --out FILE [--format mcap|bag|db3|ulg]`,
+"""`sttlog info LOG`, `sttlog simulate --out FILE [--format mcap|bag|db3|ulg|bin]`,
 `sttlog bench ingest LOG`.
 
 Thin wrappers: each validates its options, calls one library function, prints the result.
@@ -25,8 +25,8 @@ def _topic_opt(role: str) -> Any:
 @reports_errors
 def info(
     log: Annotated[Path, typer.Argument(
-        help="Flight log: .mcap, rosbag2 folder (mcap or sqlite3), .db3, ROS 1 .bag or PX4 "
-             ".ulg (detected from the content).")],
+        help="Flight log: .mcap, rosbag2 folder (mcap or sqlite3), .db3, ROS 1 .bag, PX4 "
+             ".ulg or ArduPilot .bin (detected from the content).")],
     config: Annotated[Path | None, typer.Option("--config", help="TOML reader config.")] = None,
     pose_topic: Annotated[str | None, _topic_opt("pose")] = None,
     velocity_topic: Annotated[str | None, _topic_opt("velocity")] = None,
@@ -55,16 +55,24 @@ def info(
     problems: list[str] = []
     fd = format_defaults(s, cfg)
     px4: dict[str, Any] = {}
+    ardupilot: dict[str, Any] = {}
     try:
-        roles = relabel(choose_roles(s, ReadConfig(**{**fd.cfg.__dict__, "required": ()})),
-                        fd.defaulted)
-        _, px4 = rudder_channel(s, roles, fd.cfg)
+        if s.fmt == "dataflash":
+            from sttlog.io.dataflash.roles import dataflash_roles
+
+            roles, ardupilot = dataflash_roles(s, ReadConfig(**{**cfg.__dict__, "required": ()}))
+        else:
+            roles = relabel(choose_roles(s, ReadConfig(**{**fd.cfg.__dict__, "required": ()})),
+                            fd.defaulted)
+            _, px4 = rudder_channel(s, roles, fd.cfg)
     except LogError as err:
         roles, problems = {}, [str(err)]
+    if ardupilot.get("rudder", {}).get("problem"):
+        problems.append(ardupilot["rudder"]["problem"])
     for role in cfg.required:
         if role not in roles and not problems:
             problems.append(missing_role_message(role, s))
-    boot = s.fmt == "ulog"
+    boot = s.fmt in ("ulog", "dataflash")
     doc = {
         "log": str(log),
         "format": s.fmt,
@@ -86,6 +94,8 @@ def info(
         doc["start_boot_s"] = doc.pop("start_unix_s")
     if px4:
         doc["px4_rudder_channel"] = px4
+    if ardupilot:
+        doc["ardupilot"] = ardupilot
     if as_json:
         print(json.dumps(doc, indent=2))
         return
@@ -110,10 +120,35 @@ def info(
         src = {"parameters": "proposed from the log's parameters", "config": "from --config",
                None: "not found: set [rudder] servo_index"}[px4.get("source")]
         print(f"\nrudder channel  {px4['rudder_topic']} {px4['why']} ({src})")
+    if ardupilot:
+        _print_ardupilot(ardupilot)
     for p in problems:
         print(f"\nproblem: {p}")
     for n in s.notes:
         print(f"note: {n}")
+
+
+def _print_ardupilot(rec: dict[str, Any]) -> None:
+    """The DataFlash facts of ``sttlog info``: time, origin, units, the surface mapping."""
+    print(f"\ntime      {rec['time']}")
+    org = rec.get("origin")
+    print("origin    " + (f"{org['how']}: {org['lat']:.7f}, {org['lon']:.7f} deg, "
+                          f"{org['alt']:.2f} m" if org else "none (no ORGN, no CMD 0)"))
+    print(f"units     {rec['units']}")
+    rud = rec.get("rudder") or {}
+    if not rud:
+        return
+    if rud.get("column") is None:
+        print(f"rudder    {rud['topic']}: {rud['why']}")
+        return
+    where = "from --config" if rud["source"] == "config" else "from the log's parameters"
+    print(f"rudder    {rud['topic']} {rud['column']}: {rud['why']} ({where})")
+    r = rud.get("range")
+    if r:
+        print(f"  range   min {r['min_us']:g} us, max {r['max_us']:g} us, trim "
+              f"{r['trim_us']:g} us, reversed {int(r['reversed'])} (from {r['source']})")
+    if rud.get("mapping"):
+        print(f"  mapping {rud['mapping']}")
 
 
 def _pair(text: str, name: str) -> tuple[float, float]:
@@ -128,7 +163,8 @@ def _pair(text: str, name: str) -> tuple[float, float]:
 @reports_errors
 def simulate(
     out: Annotated[Path, typer.Option(
-        "--out", help="Output: .mcap, .bag, .ulg, or a folder for db3 (truth JSON beside it).")],
+        "--out", help="Output: .mcap, .bag, .ulg, .bin, or a folder for db3 (truth JSON "
+        "beside it).")],
     seed: Annotated[int, typer.Option(help="Random seed (gusts, excitation, noise).")] = 0,
     duration: Annotated[float | None, typer.Option(
         help="Flight length, s (the mission is flown cyclically); default: one pass of "
@@ -146,11 +182,11 @@ def simulate(
     airspeed_topic: Annotated[bool, typer.Option(
         "--airspeed-topic/--no-airspeed-topic", help="Write /airspeed (Float64).")] = True,
     fmt: Annotated[str | None, typer.Option(
-        "--format", help="mcap, bag (ROS 1), db3 (rosbag2 sqlite3 folder) or ulg (PX4 ULog); "
-        "default: from the --out suffix.")] = None,
+        "--format", help="mcap, bag (ROS 1), db3 (rosbag2 sqlite3 folder), ulg (PX4 ULog) or "
+        "bin (ArduPilot DataFlash); default: from the --out suffix.")] = None,
 ) -> None:
     """Simulate a skid-to-turn flight and write it as a log (MCAP, ROS 1 bag, rosbag2
-    sqlite3 or PX4 ULog) plus truth JSON."""
+    sqlite3, PX4 ULog or ArduPilot DataFlash) plus truth JSON."""
     from sttlog.model import VehicleModel
     from sttlog.sim import DEFAULT_MODEL, WRITERS, NoiseConfig, SimConfig, truth_path
     from sttlog.sim import simulate as run
@@ -184,21 +220,24 @@ def simulate(
           f"{passes} waypoint passes, max miss {max(p.distance for p in res.passes):.1f} m)")
     if fmt == "ulg":
         print(f"  read it with [rudder] scale = {vm.delta_max} (rad at servo control = 1)")
+    if fmt == "bin":
+        print(f"  read it with [rudder] full_throw = {vm.delta_max} (rad at SERVO4_MAX; the "
+              "channel and range are in the log's SERVO4_* parameters)")
     print(f"wrote {truth_path(out)}")
 
 
-_SUFFIX = {".mcap": "mcap", ".bag": "bag", ".ulg": "ulg"}
+_SUFFIX = {".mcap": "mcap", ".bag": "bag", ".ulg": "ulg", ".bin": "bin"}
 
 
 def _out_format(out: Path, fmt: str | None) -> str:
     """The output format: ``--format``, else from the suffix; they must agree."""
-    if fmt is not None and fmt not in ("mcap", "bag", "db3", "ulg"):
-        raise InputError(f"--format must be mcap, bag, db3 or ulg, got {fmt!r}")
+    if fmt is not None and fmt not in ("mcap", "bag", "db3", "ulg", "bin"):
+        raise InputError(f"--format must be mcap, bag, db3, ulg or bin, got {fmt!r}")
     by_suffix = _SUFFIX.get(out.suffix.lower())
     if fmt is None:
         if by_suffix is None:
-            raise InputError(f"--out must end in .mcap, .bag or .ulg (or give --format db3 "
-                             f"for a rosbag2 sqlite3 folder), got {out}")
+            raise InputError(f"--out must end in .mcap, .bag, .ulg or .bin (or give --format "
+                             f"db3 for a rosbag2 sqlite3 folder), got {out}")
         return by_suffix
     if by_suffix is not None and by_suffix != fmt:
         raise InputError(f"--out {out} does not fit --format {fmt}")
@@ -210,13 +249,19 @@ def _out_format(out: Path, fmt: str | None) -> str:
 @bench_app.command("ingest")
 @reports_errors
 def bench_ingest(
-    log: Annotated[Path, typer.Argument(help=".mcap file or rosbag2 folder.")],
+    log: Annotated[Path, typer.Argument(
+        help=".mcap file or rosbag2 folder; an ArduPilot .bin (baseline: pymavlink's "
+             "DFReader message by message).")],
     runs: Annotated[int, typer.Option(help="Runs of the FlightLog build (median).")] = 5,
-    baseline_runs: Annotated[int, typer.Option(help="Runs of plain mcap_ros2 decoding.")] = 3,
+    baseline_runs: Annotated[int, typer.Option(
+        help="Runs of the plain decoding (mcap_ros2; DFReader for .bin).")] = 3,
+    config: Annotated[Path | None, typer.Option(
+        "--config", help="TOML reader config (e.g. [rudder] full_throw for a .bin).")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
-    """Messages/s of the whole FlightLog build vs plain mcap_ros2 decoding, and peak memory."""
+    """Messages/s of the whole FlightLog build vs plain decoding (mcap_ros2, or pymavlink's
+    DFReader for an ArduPilot .bin), and peak memory."""
     from sttlog.bench.ingest import format_ingest_bench, run_ingest_bench
 
-    result = run_ingest_bench(log, runs=runs, baseline_runs=baseline_runs)
+    result = run_ingest_bench(log, runs=runs, baseline_runs=baseline_runs, config=config)
     print(json.dumps(result, indent=2) if as_json else format_ingest_bench(result))

@@ -42,10 +42,10 @@ def test_simulate_each_format_and_info_reads_it(tmp_path, fmt, out, name):
 
 
 @pytest.mark.parametrize(("args", "says"), [
-    (["--out", "x.txt"], "--out must end in .mcap, .bag or .ulg"),
+    (["--out", "x.txt"], "--out must end in .mcap, .bag, .ulg or .bin"),
     (["--out", "x.mcap", "--format", "bag"], "does not fit --format bag"),
     (["--out", "x", "--format", "ulg"], "--out must end in .ulg"),
-    (["--out", "x.bag", "--format", "rosbag"], "--format must be mcap, bag, db3 or ulg"),
+    (["--out", "x.bag", "--format", "rosbag"], "--format must be mcap, bag, db3, ulg or bin"),
 ])
 def test_simulate_format_errors(tmp_path, args, says):
     args = [a if not a.startswith("x") else str(tmp_path / a) for a in args]
