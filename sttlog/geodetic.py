@@ -4,9 +4,13 @@
   map_projection), azimuthal equidistant about the reference point (``ref_lat``,
   ``ref_lon`` of vehicle_local_position), Earth radius 6371000 m, as PX4 computes its
   local x (north) and y (east): used where a PX4 log's local frame must be matched.
-- :func:`geodetic_to_ned`: WGS-84 to local NED about an origin (pymap3d), for every other
-  source (ArduPilot's EKF origin, MAVROS home); :func:`ned_to_geodetic` its inverse (the
-  simulator's ArduPilot log).
+- :func:`ardupilot_ne` / :func:`ardupilot_offset`: ArduPilot's own local projection
+  (``Location::get_distance_NE`` / ``Location::offset``: equirectangular on a sphere of
+  radius 6378100 m, longitude scaled by the cosine of the mean latitude), the frame its
+  EKF's PN/PE (XKF1) are in: used for an ArduPilot log's POS and CMD positions, which must
+  land in that frame (WGS-84 differs from it by 0.34 % in north at 35 deg, 3.4 m per km).
+- :func:`geodetic_to_ned`: WGS-84 to local NED about an origin (pymap3d), for sources that
+  do not define their own projection (MAVROS home); :func:`ned_to_geodetic` its inverse.
 
 Frame rotations are :mod:`sttlog.frames`; this module is geodesy only.
 """
@@ -16,6 +20,9 @@ from __future__ import annotations
 import numpy as np
 
 EARTH_RADIUS = 6_371_000.0  # m, CONSTANTS_RADIUS_OF_EARTH
+#: ArduPilot's LOCATION_SCALING_FACTOR: metres per 1e-7 degree of latitude (AP_Math), the
+#: arc of 1e-7 deg on its RADIUS_OF_EARTH = 6378100 m.
+ARDUPILOT_M_PER_E7 = 0.011131884502145034
 
 
 def project(lat_deg: np.ndarray, lon_deg: np.ndarray, ref_lat_deg: float,
@@ -75,3 +82,27 @@ def ned_to_geodetic(north: np.ndarray, east: np.ndarray, down: np.ndarray, lat0_
     lat, lon, alt = pymap3d.ned2geodetic(np.asarray(north, float), np.asarray(east, float),
                                          np.asarray(down, float), lat0_deg, lon0_deg, alt0_m)
     return np.asarray(lat, float), np.asarray(lon, float), np.asarray(alt, float)
+
+
+def ardupilot_ne(lat_deg: np.ndarray, lon_deg: np.ndarray, lat0_deg: float, lon0_deg: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Latitude/longitude (deg) -> (north, east), m, from the origin as ArduPilot computes it
+    (``Location::get_distance_NE``): north = dlat * k, east = dlon * k * cos(mean latitude),
+    k = :data:`ARDUPILOT_M_PER_E7` per 1e-7 deg; longitude differences wrapped to +-180."""
+    lat = np.asarray(lat_deg, float)
+    dlat = (lat - lat0_deg) * 1e7
+    dlon = ((np.asarray(lon_deg, float) - lon0_deg + 180.0) % 360.0 - 180.0) * 1e7
+    scale = np.clip(np.cos(np.radians(0.5 * (lat + lat0_deg))), 0.01, 1.0)
+    return dlat * ARDUPILOT_M_PER_E7, dlon * ARDUPILOT_M_PER_E7 * scale
+
+
+def ardupilot_offset(north: np.ndarray, east: np.ndarray, lat0_deg: float, lon0_deg: float
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """(north, east), m, from the origin -> latitude/longitude (deg), as ArduPilot's
+    ``Location::offset`` (longitude scale at the mid latitude): the inverse of
+    :func:`ardupilot_ne` (up to the 1e-7 deg integers ArduPilot stores)."""
+    dlat = np.asarray(north, float) / ARDUPILOT_M_PER_E7 / 1e7
+    lat = lat0_deg + dlat
+    scale = np.clip(np.cos(np.radians(lat0_deg + 0.5 * dlat)), 0.01, 1.0)
+    lon = lon0_deg + np.asarray(east, float) / ARDUPILOT_M_PER_E7 / 1e7 / scale
+    return lat, (lon + 180.0) % 360.0 - 180.0

@@ -8,7 +8,9 @@ order: ATT, POS, XKF1, XKF2 (EKF core 0) and RCOU at 25 Hz, IMU at the simulatio
 output rate, ARSP at 10 Hz, GPS at 5 Hz. NED world, FRD body, degrees and centi-units as
 the formats say; the rudder's PWM is the inverse of :func:`sttlog.io.surface.pwm_to_normalized`
 of ``delta_r / full_throw``. TimeUS: us since boot, boot :data:`BOOT_S` before the flight;
-GPS week/ms from the flight's Unix start time.
+GPS week/ms from the flight's Unix start time. Latitude/longitude (POS, CMD, GPS) are
+the local positions offset from the origin as ArduPilot does (:func:`sttlog.geodetic.
+ardupilot_offset`).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from sttlog.frames import ned_attitude_from_euler_deg, world_to_body
-from sttlog.geodetic import ned_to_geodetic
+from sttlog.geodetic import ardupilot_offset
 from sttlog.io.atomic import atomic_output
 from sttlog.io.surface import ServoRange
 from sttlog.sim.dataflash_writer import MsgDef, encode, header_records, interleave
@@ -115,7 +117,8 @@ def dataflash_bytes(result: SimResult, *, full_throw: float | None = None,
     us = np.round((BOOT_S + me.t) * 1e6).astype(np.int64)
     t_start = int(us[0])  # the log starts with the flight: PARM, ORGN, CMD first
     lat0, lon0, alt0 = ORIGIN
-    lat, lon, alt = ned_to_geodetic(me.x, me.y, np.full(n, -cfg.altitude), lat0, lon0, alt0)
+    lat, lon = ardupilot_offset(me.x, me.y, lat0, lon0)  # as the AHRS logs POS
+    alt = np.full(n, alt0 + cfg.altitude)
     yaw = np.degrees(np.mod(me.psi, 2 * math.pi))
     pitch = np.full(n, math.degrees(cfg.pitch))
     q = ned_attitude_from_euler_deg(np.zeros(n), pitch, yaw)
@@ -144,7 +147,7 @@ def dataflash_bytes(result: SimResult, *, full_throw: float | None = None,
             "TimeUS": t_start, "Type": [0, 1], "Lat": lat0, "Lng": lon0, "Alt": alt0})))
     wp = result.waypoints
     m = len(wp)
-    wlat, wlon, _ = ned_to_geodetic(wp[:, 0], wp[:, 1], np.zeros(m), lat0, lon0, alt0)
+    wlat, wlon = ardupilot_offset(wp[:, 0], wp[:, 1], lat0, lon0)
     if "CMD" in keep:
         blocks.append((np.full(m, t_start + 1000), encode(DEFS["CMD"], m, {
             "TimeUS": t_start + 1000, "CTot": m, "CNum": np.arange(m), "CId": 16,
@@ -173,7 +176,7 @@ def dataflash_bytes(result: SimResult, *, full_throw: float | None = None,
     s5 = slice(None, None, _every(rate, 5.0))
     gps_s = cfg.t0 + me.t[s5] + LEAP_S - GPS_EPOCH_UNIX
     week = np.floor(gps_s / 604_800.0)
-    add("GPS", s5, {"I": 0, "Status": 3, "GMS": (gps_s - week * 604_800.0) * 1000.0,
+    add("GPS", s5, {"I": 0, "Status": 3, "GMS": gps_s - week * 604_800.0,  # s (ms stored)
                     "GWk": week, "NSats": 14, "HDop": 0.7, "Lat": lat[s5], "Lng": lon[s5],
                     "Alt": alt[s5], "Spd": np.hypot(me.vx[s5], me.vy[s5]),
                     "GCrs": np.degrees(np.mod(np.arctan2(me.vy[s5], me.vx[s5]), 2 * math.pi)),

@@ -21,6 +21,9 @@ from __future__ import annotations
 import contextlib
 import functools
 import io
+import os
+import sys
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -98,8 +101,8 @@ class DataFlashLog:
     """A parsed DataFlash log: formats by name, offsets of the complete messages by name.
 
     ``data``: the file's bytes (uint8); ``cut_at``: byte offset of a message cut by the end
-    of the file (None: ends cleanly); ``reader_notes``: what DFReader reported (skipped
-    bytes, unknown types).
+    of the file (None: ends cleanly); ``reader_notes``: the stretches of bytes in no
+    message (damage DFReader's indexer skipped over, resyncing on the next header).
     """
 
     path: Path
@@ -214,6 +217,46 @@ def _formats(dfr: object, data: np.ndarray, offsets: dict[str, np.ndarray]
     return fmts
 
 
+@contextlib.contextmanager
+def _quiet_fds() -> Iterator[None]:
+    """Silence the process's stdout and stderr at the file-descriptor level: DFReader's
+    Cython indexer prints a line per damaged byte from C. (Process-wide for the indexing's
+    milliseconds; what sttlog reports is found by :func:`_gaps` instead.)"""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in saved:
+            os.close(fd)
+
+
+def _gaps(offsets: dict[str, np.ndarray], lengths: dict[str, int], size: int
+          ) -> list[tuple[int, int]]:
+    """(start, bytes) of the stretches no complete message covers, before the last one."""
+    starts = np.concatenate([o for o in offsets.values()] or [np.zeros(0, np.int64)])
+    ends = np.concatenate([o + lengths[n] for n, o in offsets.items()]
+                          or [np.zeros(0, np.int64)])
+    if len(starts) == 0:
+        return [(0, size)] if size else []
+    o = np.argsort(starts, kind="stable")
+    starts, ends = starts[o], ends[o]
+    cover = np.maximum.accumulate(ends)
+    gap = np.flatnonzero(starts[1:] > cover[:-1])
+    out = [(int(cover[i]), int(starts[i + 1] - cover[i])) for i in gap]
+    if starts[0] > 0:
+        out.insert(0, (0, int(starts[0])))
+    return out
+
+
 @functools.lru_cache(maxsize=4)
 def _load_cached(path: str, mtime_ns: int, size: int) -> DataFlashLog:
     from pymavlink import DFReader
@@ -227,7 +270,8 @@ def _load_cached(path: str, mtime_ns: int, size: int) -> DataFlashLog:
 
     err_out = io.StringIO()
     try:
-        with contextlib.redirect_stderr(err_out), contextlib.redirect_stdout(err_out):
+        with _quiet_fds(), contextlib.redirect_stderr(err_out), \
+                contextlib.redirect_stdout(err_out):
             dfr = _Index(path)
     except Exception as err:  # DFReader raises bare Exceptions on bad formats
         raise LogError(f"{path}: a DataFlash log whose messages cannot be indexed "
@@ -252,8 +296,12 @@ def _load_cached(path: str, mtime_ns: int, size: int) -> DataFlashLog:
             raise LogError(f"{path}: DataFlash FMT of {f.name} says {f.length} bytes, but its "
                            f"format {f.format!r} is {f.body_bytes + 3}: the FMT record is "
                            "damaged")
-    said = [ln.strip() for ln in err_out.getvalue().splitlines() if ln.strip()]
-    notes = tuple(said[:3]) + ((f"... and {len(said) - 3} more",) if len(said) > 3 else ())
+    gaps = _gaps(offsets, {n: f.length for n, f in fmts.items()}, len(data))
+    notes = tuple(f"{n} bytes at byte {at} are in no message (damaged, or of a type no FMT "
+                  "defines)" for at, n in gaps[:3])
+    if len(gaps) > 3:
+        notes += (f"... and {len(gaps) - 3} more such stretches "
+                  f"({sum(n for _, n in gaps[3:])} bytes)",)
     return DataFlashLog(Path(path), data, fmts, offsets, cut_at, notes)
 
 

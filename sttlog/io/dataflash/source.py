@@ -14,7 +14,8 @@ the format character's scale), plus what the adapters ask for beyond one message
   the angle columns Roll, Pitch, Yaw unwrapped (degrees) first.
 - ``north``, ``east`` (m) of a message with ``Lat``/``Lng`` (POS, CMD): projected onto
   the local NED frame about the log's origin (:func:`log_origin`: ORGN Type 0, the EKF
-  origin that XKF1's PN/PE are relative to) with :func:`sttlog.geodetic.geodetic_to_ned`.
+  origin that XKF1's PN/PE are relative to) with ArduPilot's own projection
+  (:func:`sttlog.geodetic.ardupilot_ne`), so that they land in XKF1's frame.
 - first-message field ``PARM``: the log's parameters (name -> first value).
 """
 
@@ -90,16 +91,17 @@ def log_origin(log: DataFlashLog) -> Origin | None:
 
 def _project(log: DataFlashLog, name: str, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray,
                                                                         str]:
-    from sttlog.geodetic import geodetic_to_ned
+    from sttlog.geodetic import ardupilot_ne
 
     org = log_origin(log)
     if org is None:
         raise LogError(f"{log.path}: {name} gives latitude/longitude, but the log has no "
                        "ORGN (EKF origin or home) and no CMD 0 (home) to place them about")
     lat, lon = log.values(name, "Lat")[rows], log.values(name, "Lng")[rows]
-    n, e, _ = geodetic_to_ned(lat, lon, np.full(len(lat), org.alt), org.lat, org.lon, org.alt)
-    return n, e, (f"{name} Lat/Lng projected onto local NED about {org.how} "
-                  f"({org.lat:.7f}, {org.lon:.7f}) deg (WGS-84, pymap3d)")
+    n, e = ardupilot_ne(lat, lon, org.lat, org.lon)
+    return n, e, (f"{name} Lat/Lng projected about {org.how} ({org.lat:.7f}, {org.lon:.7f}) "
+                  "deg with ArduPilot's own projection (Location::get_distance_NE), the frame "
+                  "of XKF1 PN/PE")
 
 
 # --------------------------------------------------------------------------- summary
@@ -120,8 +122,7 @@ def _damage_notes(log: DataFlashLog) -> list[str]:
         notes.append(f"{log.path.name}: cut short (a message at byte {log.cut_at} of "
                      f"{log.size} ends past the end of the file): loaded the complete "
                      "messages before it")
-    skipped = [n for n in log.reader_notes if "bad" in n.lower() or "skipped" in n.lower()
-               or "unknown" in n.lower()]
+    skipped = list(log.reader_notes)
     if skipped:
         notes.append(f"{log.path.name}: damaged bytes found and skipped by DFReader (it "
                      f"resyncs on the next message header): {'; '.join(skipped)}")
