@@ -119,3 +119,20 @@ def test_vectorised_attitude_round_trip():
 def test_yaw_rate_sign():
     # Counter-clockwise (ENU +z) rotation at 0.1 rad/s is psi decreasing.
     assert float(frames.enu_yaw_rate_to_psi_rate(0.1)) == pytest.approx(-0.1)
+
+
+def test_ardupilot_euler_degrees_give_the_frd_to_ned_attitude():
+    # yaw 90 deg (east): body x (forward) points east; pitch 10 deg nose up: forward rises
+    # (NED z negative); roll 30 deg right wing down: body y (right) dips by cos(pitch) sin(roll)
+    q = frames.ned_attitude_from_euler_deg(30.0, 10.0, 90.0)
+    fwd = frames.body_to_world(q, [1.0, 0.0, 0.0])
+    right = frames.body_to_world(q, [0.0, 1.0, 0.0])
+    c10, s10 = math.cos(math.radians(10)), math.sin(math.radians(10))
+    np.testing.assert_allclose(fwd, [0.0, c10, -s10], atol=1e-12)
+    assert right[2] == pytest.approx(c10 * math.sin(math.radians(30)), abs=1e-12)
+    # the same as the product of the three elementary rotations, written out
+    ref = qmul(qmul(axis_angle([0, 0, 1], math.radians(90)), axis_angle([0, 1, 0],
+                                                                       math.radians(10))),
+               axis_angle([1, 0, 0], math.radians(30)))
+    assert abs(float(np.dot(q, ref))) == pytest.approx(1.0, abs=1e-12)
+    assert frames.psi_from_ned_yaw_deg(270.0) == pytest.approx(1.5 * math.pi)
