@@ -158,7 +158,7 @@ def run_ingest_bench(path: str | os.PathLike[str], runs: int = 5,
     return {
         "log": str(p),
         "messages_in_log": ours["messages_in_log"],
-        "ours": {"what": "read_flightlog: summary, roles, Rust decode, frames, uniform table",
+        "ours": {"what": "read_flightlog: summary, roles, decode, frames, uniform table",
                  "messages": ours["messages"], "runs": runs, "median_s": t_ours,
                  "all_s": ours["seconds"], "messages_per_s": rate_ours,
                  "peak_rss_mb": ours["peak_rss_mb"], "rss_after_import_mb": ours["rss_before_mb"]},

@@ -84,6 +84,7 @@ def test_the_writer_output_reads_back_with_pymavlink(flight, bin_path):
         cmd.append((m.CNum, m.CId))
     assert cmd == [(i, 16) for i in range(len(flight.waypoints))]
     assert dfr.params["SERVO4_FUNCTION"] == 21
+    dfr.close()
 
 
 def test_the_flight_reads_back_in_the_paper_frame(flight, log):

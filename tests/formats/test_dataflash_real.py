@@ -37,6 +37,7 @@ def _dfreader(kind: str) -> list:
     out = []
     while (m := dfr.recv_match(type=kind)) is not None:
         out.append(m)
+    dfr.close()
     return out
 
 
@@ -111,6 +112,7 @@ def test_utc_of_boot_agrees_with_pymavlinks_gps_clock(log):
         warnings.simplefilter("ignore")
         dfr = DFReader.DFReader_binary(str(LOG))
         m = dfr.recv_match(type="NKF1")
+        dfr.close()
     boot = log.meta["ardupilot"]["boot_unix_s"]
     assert boot + m.TimeUS / 1e6 == pytest.approx(m._timestamp, abs=0.02)
     assert log.meta["ardupilot"]["boot_utc"].startswith("2017-10-29T01:45:48")

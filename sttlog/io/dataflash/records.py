@@ -34,7 +34,7 @@ from sttlog.errors import LogError
 HEAD = b"\xa3\x95"
 FMT_TYPE = 0x80
 
-#: Format character -> (numpy dtype, bytes); LogStructure.h's list.
+#: Format character -> (numpy dtype, bytes); LogStructure.h's list (``a``: int16[32]).
 DTYPES: dict[str, tuple[str, int]] = {
     "a": ("<i2", 64), "b": ("i1", 1), "B": ("u1", 1), "h": ("<i2", 2), "H": ("<u2", 2),
     "i": ("<i4", 4), "I": ("<u4", 4), "f": ("<f4", 4), "d": ("<f8", 8), "n": ("S4", 4),
@@ -65,16 +65,16 @@ class MessageFormat:
     multipliers: tuple[float | None, ...] = ()
     instance: str | None = None
 
-    def offset_of(self, col: str) -> tuple[int, str, int]:
-        """(byte offset in the body, numpy dtype, bytes) of column ``col``."""
-        pos = 0
-        for c, ch in zip(self.columns, self.format, strict=False):
-            dt, size = DTYPES[ch]
-            if c == col:
-                return pos, dt, size
-            pos += size
-        raise LogError(f"DataFlash message {self.name} has no column {col!r}; columns: "
-                       f"{', '.join(self.columns)}")
+    @property
+    def dtype(self) -> np.dtype:
+        """The packed body: one field per column, little-endian C types (``a``: int16[32])."""
+        fields, seen = [], set()
+        for i, (c, ch) in enumerate(zip(self.columns, self.format, strict=False)):
+            name = c if c and c not in seen else f"{c}#{i}"  # a repeated or empty label
+            seen.add(name)
+            dt, _ = DTYPES[ch]
+            fields.append((name, dt, (32,)) if ch == "a" else (name, dt))
+        return np.dtype(fields)
 
     @property
     def body_bytes(self) -> int:
@@ -129,6 +129,18 @@ class DataFlashLog:
         f = self.formats.get(name)
         return f is not None and self.count(name) > 0 and (col is None or col in f.columns)
 
+    def records(self, name: str) -> np.ndarray:
+        """Every complete message ``name`` as one packed numpy structured array (one field per
+        column, the format's C types): a single gather of the message bodies."""
+        key = (name, "")
+        if key not in self._cache:
+            fmt = self.formats[name]
+            body = fmt.length - 3
+            win = np.lib.stride_tricks.sliding_window_view(self.data, body)
+            rows = np.ascontiguousarray(win[self.offsets[name] + 3])
+            self._cache[key] = rows.view(fmt.dtype).reshape(len(rows))
+        return self._cache[key]
+
     def raw(self, name: str, col: str) -> np.ndarray:
         """Column ``col`` of every message ``name``, as stored (numpy's type for its C type).
 
@@ -138,14 +150,14 @@ class DataFlashLog:
         if key in self._cache:
             return self._cache[key]
         fmt = self.formats[name]
-        pos, dt, size = fmt.offset_of(col)
-        offs = self.offsets[name] + (3 + pos)
-        win = np.lib.stride_tricks.sliding_window_view(self.data, size)
-        out = np.ascontiguousarray(win[offs]).view(dt)
-        out = out.reshape(len(offs), -1) if fmt.format[fmt.columns.index(col)] == "a" \
-            else out.reshape(len(offs))
-        if dt.startswith("S"):
+        if col not in fmt.columns:
+            raise LogError(f"DataFlash message {name} has no column {col!r}; columns: "
+                           f"{', '.join(fmt.columns)}")
+        out = self.records(name)[col]
+        if out.dtype.kind == "S":
             out = np.array([v.split(b"\0", 1)[0] for v in out.tolist()], dtype=object)
+        else:
+            out = np.ascontiguousarray(out)
         self._cache[key] = out
         return out
 
