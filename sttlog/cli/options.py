@@ -96,7 +96,8 @@ def load_log(path: Path, reader_doc: dict[str, Any], topics: dict[str, str | Non
 
 
 LogArg = Annotated[Path, typer.Argument(
-    help="Flight log: MCAP, ROS 1 .bag, rosbag2 folder (mcap or db3) or PX4 .ulg.")]
+    help="Flight log: MCAP, ROS 1 .bag, rosbag2 folder (mcap or db3), PX4 .ulg or "
+         "ArduPilot .bin.")]
 APsi = Annotated[float | None, typer.Option(
     "--a-psi", help="a_psi, 1/s (default: identified).")]
 ABeta = Annotated[float | None, typer.Option(

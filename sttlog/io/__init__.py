@@ -1,6 +1,6 @@
 """Flight logs in: ROS 2 MCAP bags (file or rosbag2 folder), ROS 1 bags, rosbag2 sqlite3
-bags and PX4 ULogs (format detected from the content by :func:`sttlog.io.detect.detect`;
-docs/formats.md) to one aligned FlightLog.
+bags, PX4 ULogs and ArduPilot DataFlash .bin logs (format detected from the content by
+:func:`sttlog.io.detect.detect`; docs/formats.md) to one aligned FlightLog.
 
 >>> from sttlog.io import read_flightlog
 >>> log = read_flightlog("sample_logs/demo.mcap")
