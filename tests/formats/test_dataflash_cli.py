@@ -79,3 +79,18 @@ def test_analyze_gives_every_leg_of_the_mission_from_the_cmd_items(flown, tmp_pa
     assert len(legs) == 3
     for lg in legs:
         assert lg["fast_time_s"] <= 1.05 * lg["flown_time_s"]
+
+
+@pytest.mark.slow
+def test_bench_ingest_compares_with_dfreader_message_by_message(tmp_path):
+    p = tmp_path / "b.bin"
+    assert runner.invoke(app, ["simulate", "--out", str(p), "--duration", "4"]).exit_code == 0
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[rudder]\nfull_throw = 0.35\n")
+    res = runner.invoke(app, ["bench", "ingest", str(p), "--runs", "1", "--baseline-runs", "1",
+                              "--config", str(cfg), "--json"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.output)
+    assert doc["baseline"] == "dfreader"
+    # pymavlink counts every message it parses: the same messages sttlog's summary lists
+    assert doc["dfreader"]["messages"] == doc["messages_in_log"]
