@@ -123,7 +123,8 @@ def row_from_analysis(name: str, path: str, sha256: str, analysis: Any,
         return json_num(coef.ci95[0]), json_num(coef.ci95[1])
 
     lost = tuple(float(r.time_lost_s) for r in analysis.results if math.isfinite(r.time_lost_s))
-    t0 = analysis.log.meta.get("time_base", {}).get("t0_unix_ns")
+    tb = analysis.log.read.time_base
+    t0 = tb.t0_unix_ns if tb is not None else None
     psi_lo, psi_hi = interval("a_psi")
     beta_lo, beta_hi = interval("a_beta")
     return FleetRow(

@@ -7,10 +7,11 @@ time t in seconds from the first sample of the log.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 import pandas as pd
+
+from sttlog.io.readinfo import ReadInfo
 
 #: Columns every FlightLog.table carries (NaN where a signal is missing or in a gap).
 COLUMNS: tuple[str, ...] = (
@@ -38,18 +39,17 @@ class FlightLog:
         One row per sample with at least the columns in :data:`COLUMNS`.
     waypoints : numpy.ndarray
         (N, 2) array of waypoint positions (x north, y east), m; may be empty (0, 2).
-    meta : dict
-        Source topics and types, rates, time base used, frame decisions, warnings. From
-        :func:`sttlog.io.read_flightlog`: ``source``, ``files``, ``engine``, ``roles`` (per
-        role: ``topic``, ``type``, ``how``, ``messages``, ``rate_hz``, ``clock``, ``engine``,
-        ``notes``), ``time_base`` (``t0_unix_ns``, ``rate_hz``, ``clock``), ``derived``,
-        ``nan_rows``, ``decoding``, ``summary_notes``, ``warnings``, ``messages_decoded``.
-        From :meth:`sttlog.sim.SimResult.flightlog`: ``source``, ``rate_hz``, ``truth``.
+    read : sttlog.io.readinfo.ReadInfo
+        How the log was read: source, files, format, decoder, the topic of each role, time
+        base, frames, the columns derived where no topic gave them, NaN counts, decoding
+        notes and typed warnings (:func:`sttlog.io.read_flightlog`); for a simulated flight
+        also its truth (:meth:`sttlog.sim.SimResult.flightlog`). Default: a table built in
+        memory (:meth:`~sttlog.io.readinfo.ReadInfo.in_memory`).
     """
 
     table: pd.DataFrame
     waypoints: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
-    meta: dict[str, Any] = field(default_factory=dict)
+    read: ReadInfo = field(default_factory=ReadInfo.in_memory)
 
     def __post_init__(self) -> None:
         missing = [c for c in COLUMNS if c not in self.table.columns]

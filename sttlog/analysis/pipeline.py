@@ -254,8 +254,8 @@ def write_outputs(
     from sttlog.report.analysis import render_analysis_report
 
     out = Path(out_dir)
-    src = analysis.log.meta.get("path")
-    if src and Path(src).resolve() == out.resolve():
+    src = analysis.log.read.path
+    if src is not None and src.resolve() == out.resolve():
         raise InputError(f"--out {out} is the log itself; choose another folder")
     out.mkdir(parents=True, exist_ok=True)
     say = progress or (lambda stage, done, total: None)

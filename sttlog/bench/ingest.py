@@ -55,7 +55,7 @@ def _ours(path: str, runs: int) -> dict[str, Any]:
         t = time.perf_counter()
         log = read_flightlog(path)
         times.append(time.perf_counter() - t)
-        n = log.meta["messages_decoded"]
+        n = log.read.messages_decoded
         del log
     return {"seconds": times, "messages": n, "messages_in_log": summary.message_count,
             "rss_before_mb": before, "peak_rss_mb": _rss_mb()}

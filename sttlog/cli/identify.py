@@ -49,6 +49,7 @@ def run_identify(
     out_dir: Path,
     *,
     delta_max: float | None = None,
+    delta_max_source: str = "argument",
     lag_s: float | None = None,
 ) -> tuple[Identification, Path, Path]:
     """Identify and write coefficients.json and report.html into ``out_dir``.
@@ -60,7 +61,8 @@ def run_identify(
         raise InputError(f"--out {out_dir} is the log itself; choose another folder")
     out_dir.mkdir(parents=True, exist_ok=True)
     try:
-        ident = identify(log, delta_max=delta_max, lag_s=lag_s)
+        ident = identify(log, delta_max=delta_max, delta_max_source=delta_max_source,
+                         lag_s=lag_s)
     except IdentificationError as err:
         report = write_failure_report(log, str(err), out_dir)
         raise IdentificationError(f"{err} (report: {report})") from err
@@ -110,11 +112,10 @@ def identify_command(
     flight = load_log(log, reader_doc, topics)
     out_dir = out if out is not None else default_out_dir(log)
     dmax = delta_max if delta_max is not None else config_dmax
-    if delta_max is None and config_dmax is not None:
-        # named "config" in the result, not "argument"
-        flight = FlightLog(flight.table, flight.waypoints, {**flight.meta, "delta_max": dmax})
-        dmax = None
-    ident, coef, report = run_identify(flight, log, out_dir, delta_max=dmax, lag_s=lag)
+    # a value from --config is named "config" in the result, not "argument"
+    source = "config" if delta_max is None and config_dmax is not None else "argument"
+    ident, coef, report = run_identify(flight, log, out_dir, delta_max=dmax,
+                                       delta_max_source=source, lag_s=lag)
     for line in summary_lines(ident):
         typer.echo(line)
     typer.echo(f"wrote {coef}")

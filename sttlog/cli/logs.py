@@ -54,7 +54,7 @@ def info(
             check_mcap(f)
     problems: list[str] = []
     fd = format_defaults(s, cfg)
-    px4: dict[str, Any] = {}
+    px4 = None
     try:
         roles = relabel(choose_roles(s, ReadConfig(**{**fd.cfg.__dict__, "required": ()})),
                         fd.defaulted)
@@ -84,8 +84,8 @@ def info(
     }
     if boot:
         doc["start_boot_s"] = doc.pop("start_unix_s")
-    if px4:
-        doc["px4_rudder_channel"] = px4
+    if px4 is not None:
+        doc["px4_rudder_channel"] = px4.to_json()
     if as_json:
         print(json.dumps(doc, indent=2))
         return
@@ -106,10 +106,10 @@ def info(
     for r in ROLES:
         c = roles.get(r)
         print(f"  {r:<9} " + (f"{c.topic} ({c.schema}, {c.how})" if c else "-"))
-    if px4:
+    if px4 is not None:
         src = {"parameters": "proposed from the log's parameters", "config": "from --config",
-               None: "not found: set [rudder] servo_index"}[px4.get("source")]
-        print(f"\nrudder channel  {px4['rudder_topic']} {px4['why']} ({src})")
+               None: "not found: set [rudder] servo_index"}[px4.source]
+        print(f"\nrudder channel  {px4.rudder_topic} {px4.why} ({src})")
     for p in problems:
         print(f"\nproblem: {p}")
     for n in s.notes:

@@ -9,7 +9,6 @@ fitted on quasi-steady samples (assumption 4) after the actuator lag is applied.
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 
@@ -42,23 +41,24 @@ DELTA_MAX_OBSERVED = "observed 99.5th percentile of |delta_r|"
 
 
 def _delta_max(
-    delta_r: np.ndarray, delta_max: float | None, meta: dict[str, Any]
+    delta_r: np.ndarray, delta_max: float | None, source: str
 ) -> tuple[float, str]:
     if delta_max is not None:
         d = float(delta_max)
         if not (math.isfinite(d) and d > 0.0):
             raise InputError(f"delta_max must be a finite number > 0 rad, got {delta_max!r}")
-        return d, "argument"
-    for holder in (meta, meta.get("config") or {}):
-        if isinstance(holder, dict) and holder.get("delta_max") is not None:
-            return float(holder["delta_max"]), "config"
+        return d, source
     return float(np.nanpercentile(np.abs(delta_r), DELTA_MAX_PERCENTILE)), DELTA_MAX_OBSERVED
 
 
-def measured_yaw_rate(meta: dict[str, Any]) -> bool:
-    """False when the reader says the table's ``r`` is a derivative of psi, not a gyro."""
-    derived = meta.get("derived") or []
-    return not any(isinstance(d, str) and d.startswith("r:") for d in derived)
+def log_regressors(log: FlightLog) -> Regressors:
+    """The regressors of ``log`` (eqs. 17-18): its ``r`` used only where the reader measured
+    it (``log.read.yaw_rate_measured``), else the Savitzky-Golay derivative of psi.
+
+    The one place that decides; :func:`identify` keeps what it used in
+    ``Identification.data.regressors`` for the report and the recording.
+    """
+    return build_regressors(log.table, use_r=log.read.yaw_rate_measured)
 
 
 def _signal_std(x: np.ndarray, noise_std: float) -> float:
@@ -144,6 +144,7 @@ def identify(
     log: FlightLog,
     *,
     delta_max: float | None = None,
+    delta_max_source: str = "argument",
     lag_s: float | None = None,
     lag_model: str = "first-order",
     max_lag_s: float = 0.5,
@@ -157,7 +158,10 @@ def identify(
         Table in the paper's frame (x north, y east, psi clockwise from north), SI, rad.
     delta_max : float, optional
         delta_r_max, rad (from the vehicle config). Default: the observed 99.5th
-        percentile of |delta_r| (``log.meta["delta_max"]`` is used first if present).
+        percentile of |delta_r|.
+    delta_max_source : str
+        Where a given ``delta_max`` came from, as the result names it ("argument",
+        "config").
     lag_s : float, optional
         Actuator lag to apply, s; default: estimated (delay and first-order models scanned).
     lag_model : str
@@ -183,7 +187,7 @@ def identify(
             f"too few samples: the log holds {n_total} rows, identification needs at least "
             f"{MIN_SAMPLES}; log a longer test card"
         )
-    reg = build_regressors(table, use_r=measured_yaw_rate(log.meta))
+    reg = log_regressors(log)
     valid = np.isfinite(reg.delta_r) & np.isfinite(reg.psi_dot)
     n_valid = int(valid.sum())
     if n_valid < MIN_SAMPLES:
@@ -199,11 +203,9 @@ def identify(
             "coefficients cannot be identified without excitation; fly steps or doublets of "
             "the side-force surface in both directions"
         )
-    dmax, dmax_source = _delta_max(reg.delta_r, delta_max, log.meta)
+    dmax, dmax_source = _delta_max(reg.delta_r, delta_max, delta_max_source)
 
-    warnings: list[str] = [
-        f"log reader: {w}" for w in (log.meta.get("warnings") or []) if isinstance(w, str)
-    ]
+    warnings: list[str] = [f"log reader: {w.message}" for w in log.read.warnings]
     if lag_s is None:
         lag = estimate_lag(
             reg.delta_r, reg.psi_dot, reg.dt, max_lag_s=max_lag_s, noise_var=sigma**2

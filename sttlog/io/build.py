@@ -8,8 +8,8 @@ periods, whichever is longer), or outside the signal's span, stays NaN.
 
 from __future__ import annotations
 
-from dataclasses import replace
-from typing import Any
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -19,6 +19,17 @@ from sttlog.errors import LogError
 from sttlog.flightlog import COLUMNS
 from sttlog.io.adapters.base import RoleSignal
 from sttlog.io.config import ReadConfig
+from sttlog.io.readinfo import Derived
+
+
+@dataclass(frozen=True)
+class TableNotes:
+    """What building the table decided: its rate (Hz), the columns formed without a topic
+    (in table order) and the NaN rows of each column that has any."""
+
+    rate_hz: float
+    derived: tuple[Derived, ...]
+    nan_rows: Mapping[str, int]
 
 
 def median_period(t: np.ndarray) -> float:
@@ -86,7 +97,7 @@ def _time_sorted(signals: dict[str, RoleSignal], t_rel: dict[str, np.ndarray]
 
 
 def build_table(signals: dict[str, RoleSignal], t_rel: dict[str, np.ndarray],
-                cfg: ReadConfig) -> tuple[pd.DataFrame, dict[str, Any]]:
+                cfg: ReadConfig) -> tuple[pd.DataFrame, TableNotes]:
     """The FlightLog table from the role signals.
 
     Parameters
@@ -98,8 +109,8 @@ def build_table(signals: dict[str, RoleSignal], t_rel: dict[str, np.ndarray],
 
     Returns
     -------
-    (DataFrame, dict)
-        The table (COLUMNS) and build notes: rate, derived signals, gap counts.
+    (DataFrame, TableNotes)
+        The table (COLUMNS) and what was decided: rate, derived signals, NaN counts.
     """
     t_rel, signals = _time_sorted(signals, t_rel)
     pose = signals["pose"]
@@ -112,7 +123,7 @@ def build_table(signals: dict[str, RoleSignal], t_rel: dict[str, np.ndarray],
     t_end = float(np.max(tp))
     n = int(np.floor(t_end / period + 1e-6)) + 1
     grid = np.arange(n) * period
-    notes: dict[str, Any] = {"rate_hz": 1.0 / period, "derived": [], "nan_rows": {}}
+    derived: list[Derived] = []
     table: dict[str, np.ndarray] = {"t": grid}
 
     pv = dict(pose.values)
@@ -132,7 +143,7 @@ def build_table(signals: dict[str, RoleSignal], t_rel: dict[str, np.ndarray],
         vx = np.gradient(pv["x"][keep], ts)
         vy = np.gradient(pv["y"][keep], ts)
         table.update(resample(ts, {"vx": vx, "vy": vy}, grid, _threshold(ts, cfg)))
-        notes["derived"].append("vx, vy: differentiated pose (no velocity topic)")
+        derived.append(Derived.VELOCITY_DIFFERENTIATED)
 
     rate_src = next((s for s in (signals.get("velocity"), pose)
                      if s is not None and "r" in s.values), None)
@@ -141,7 +152,7 @@ def build_table(signals: dict[str, RoleSignal], t_rel: dict[str, np.ndarray],
         table.update(resample(tr, {"r": rate_src.values["r"]}, grid, _threshold(tr, cfg)))
     else:
         table["r"] = np.gradient(table["psi"], grid) if n > 1 else np.full(n, np.nan)
-        notes["derived"].append("r: derivative of the interpolated psi (no measured yaw rate)")
+        derived.append(Derived.YAW_RATE_DERIVED)
 
     wind = signals.get("wind")
     if wind is not None:
@@ -150,7 +161,7 @@ def build_table(signals: dict[str, RoleSignal], t_rel: dict[str, np.ndarray],
                               _threshold(tw, cfg)))
     else:
         table["wx"] = table["wy"] = np.full(n, np.nan)
-        notes["derived"].append("wx, wy: NaN (no wind topic)")
+        derived.append(Derived.NO_WIND)
 
     rud = signals.get("rudder")
     if rud is not None:
@@ -158,7 +169,7 @@ def build_table(signals: dict[str, RoleSignal], t_rel: dict[str, np.ndarray],
         table.update(resample(tr, {"delta_r": rud.values["delta_r"]}, grid, _threshold(tr, cfg)))
     else:
         table["delta_r"] = np.full(n, np.nan)
-        notes["derived"].append("delta_r: NaN (no deflection topic)")
+        derived.append(Derived.NO_RUDDER)
 
     air = signals.get("airspeed")
     if air is not None:
@@ -167,8 +178,8 @@ def build_table(signals: dict[str, RoleSignal], t_rel: dict[str, np.ndarray],
                               _threshold(ta, cfg)))
     else:
         table["airspeed"] = np.hypot(table["vx"] - table["wx"], table["vy"] - table["wy"])
-        notes["derived"].append("airspeed: |ground velocity - wind| (no airspeed topic)")
+        derived.append(Derived.AIRSPEED_DERIVED)
 
     df = pd.DataFrame({c: table[c] for c in COLUMNS})
-    notes["nan_rows"] = {c: int(v) for c, v in df.isna().sum().items() if v}
-    return df, notes
+    nan_rows = {str(c): int(v) for c, v in df.isna().sum().items() if v}
+    return df, TableNotes(1.0 / period, tuple(derived), nan_rows)

@@ -2,8 +2,9 @@
 summarizes and decodes it.
 
 A family module (``sttlog/io/<family>/source.py``) provides two functions,
-``summarize(det) -> LogSummary`` and ``decode(summary, requests, schemas, engine) ->
-(topic -> TopicColumns, notes)``. Modules are imported on first use, so that reading a ULog
+``summarize(det) -> LogSummary`` (with typed ``warnings``: cut short, damaged) and
+``decode(summary, requests, schemas, engine) -> (topic -> TopicColumns, notes)`` (text, or
+typed warnings). Modules are imported on first use, so that reading a ULog
 never loads the MCAP decoders. A new format: its magic in :mod:`sttlog.io.detect`, a family
 module, a row here (docs/architecture.md).
 """
@@ -11,11 +12,12 @@ module, a row here (docs/architecture.md).
 from __future__ import annotations
 
 import importlib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Protocol, cast
 
 from sttlog.io.columns import FieldRequest, TopicColumns
 from sttlog.io.detect import DB3, MCAP, ROS1, ULOG, Detected
+from sttlog.io.readinfo import DecodeNote
 from sttlog.io.summary import LogSummary
 
 
@@ -28,8 +30,10 @@ class SourceFamily(Protocol):
 
     def decode(self, summary: LogSummary, requests: Mapping[str, FieldRequest],
                schemas: Mapping[str, str], engine: str
-               ) -> tuple[dict[str, TopicColumns], list[str]]:
-        """The requested fields of the requested topics, and notes on how they were read."""
+               ) -> tuple[dict[str, TopicColumns], Sequence[DecodeNote]]:
+        """The requested fields of the requested topics, and notes on how they were read
+        (a :class:`~sttlog.io.readinfo.ReadWarning` among them is also raised as a warning:
+        a decoder that stopped early)."""
         ...
 
 

@@ -15,7 +15,6 @@ import os
 import warnings
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -26,8 +25,17 @@ from sttlog.io.adapters.registry import ADAPTERS, merged_request
 from sttlog.io.build import build_table, median_period
 from sttlog.io.columns import FieldRequest, TopicColumns
 from sttlog.io.config import ReadConfig
-from sttlog.io.detect import MCAP, NAMES, ULOG, detect
+from sttlog.io.detect import NAMES, ULOG, detect
 from sttlog.io.families import decoder_name, family
+from sttlog.io.readinfo import (
+    DecodeNote,
+    Px4Info,
+    ReadInfo,
+    ReadWarning,
+    RoleInfo,
+    TimeBase,
+    WarningKind,
+)
 from sttlog.io.roles import RoleChoice, choose_roles
 from sttlog.io.summary import LogSummary
 from sttlog.io.ulog.roles import format_defaults, relabel, rudder_channel
@@ -61,9 +69,12 @@ def summarize(path: str | os.PathLike[str]) -> LogSummary:
 
 def decode_topics(
     summary: LogSummary, requests: dict[str, FieldRequest], engine: str = "rerun"
-) -> tuple[dict[str, TopicColumns], list[str]]:
+) -> tuple[dict[str, TopicColumns], list[DecodeNote]]:
     """Decode ``requests`` (topic -> fields) from every file of the log, with its family's
     decoder (:mod:`sttlog.io.families`).
+
+    The notes are text, or a :class:`~sttlog.io.readinfo.ReadWarning` where the decoder
+    stopped early (the messages before are kept).
 
     For MCAP, ``engine="rerun"`` uses the Rust reader, and any file or topic it cannot decode
     is decoded with mcap_ros2 instead (said in the returned notes); ``"mcap_ros2"`` uses
@@ -72,7 +83,8 @@ def decode_topics(
     if engine not in ENGINES:
         raise LogError(f"engine must be one of {ENGINES}, got {engine!r}")
     schemas = {t: summary.schema_of(t) for t in requests}
-    return family(summary.fmt).decode(summary, requests, schemas, engine)
+    out, notes = family(summary.fmt).decode(summary, requests, schemas, engine)
+    return out, list(notes)
 
 
 def _clock_offsets(sigs: dict[str, RoleSignal]) -> tuple[dict[str, np.ndarray], list[str]]:
@@ -119,9 +131,10 @@ def read_flightlog(
     Returns
     -------
     FlightLog
-        ``meta`` holds the files, engine, role topics/types/rates/clocks, frame decisions,
-        time base and warnings. A log cut short loads the complete messages before the cut
-        and warns (``LogWarning`` and ``meta["warnings"]``).
+        ``read`` (:class:`~sttlog.io.readinfo.ReadInfo`) holds the files, decoder, role
+        topics/types/rates/clocks, frame decisions, time base, derived signals and
+        warnings. A log cut short loads the complete messages before the cut and warns
+        (``LogWarning``, and ``read.warnings`` with kind ``CUT_SHORT``).
 
     Raises
     ------
@@ -135,30 +148,21 @@ def read_flightlog(
     summary = summarize(path)
     fd = format_defaults(summary, cfg)
     choices = relabel(choose_roles(summary, fd.cfg), fd.defaulted)
-    cfg, px4 = rudder_channel(summary, choices, fd.cfg)
-    log = _read(summary, choices, cfg, engine, Path(path))
-    if summary.fmt == ULOG:
-        log.meta["px4"] = {**px4, "time": "ULog timestamps, us since boot",
-                           "info": summary.extra.get("info", {})}
-    return log
+    cfg, rudder = rudder_channel(summary, choices, fd.cfg)
+    px4 = (Px4Info(rudder=rudder, info=dict(summary.extra.get("info", {})))
+           if summary.fmt == ULOG else None)
+    return _read(summary, choices, cfg, engine, Path(path), px4)
 
 
 def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, engine: str,
-          path: Path) -> FlightLog:
-    warn: list[str] = []
-    if summary.fmt == MCAP:
-        for f in summary.truncated:
-            warn.append(f"{f.name} was cut short (no summary, no end magic): loaded the "
-                        "complete messages before the cut")
-    else:
-        warn.extend(n for n in summary.notes if "cut short" in n or "damaged" in n)
+          path: Path, px4: Px4Info | None) -> FlightLog:
+    warn: list[ReadWarning] = list(summary.warnings)
     by_topic: dict[str, list[FieldRequest]] = {}
     for role, ch in choices.items():
         by_topic.setdefault(ch.topic, []).append(ADAPTERS[(role, ch.schema)].request)
     requests = {t: merged_request(r) for t, r in by_topic.items()}
     decoded, dec_notes = decode_topics(summary, requests, engine)
-    if summary.fmt != MCAP:
-        warn.extend(n for n in dec_notes if "stopped" in n)
+    warn.extend(n for n in dec_notes if isinstance(n, ReadWarning))
 
     sigs: dict[str, RoleSignal] = {}
     converted: dict[tuple[str, int], RoleSignal] = {}  # Odometry as pose and velocity: once
@@ -169,7 +173,8 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
                 raise LogError(f"{role} topic {ch.topic} ({ch.schema}) has no decodable "
                                "messages" + ("; the file was cut short" if summary.truncated
                                              else ""))
-            warn.append(f"{role} topic {ch.topic} has no messages: ignored")
+            warn.append(ReadWarning(WarningKind.EMPTY_ROLE,
+                                    f"{role} topic {ch.topic} has no messages: ignored"))
             continue
         adapter = ADAPTERS[(role, ch.schema)]
         key = (ch.topic, id(adapter))
@@ -182,49 +187,43 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
     t_abs, clock_notes = _clock_offsets(sigs)
     t0 = int(np.min(t_abs["pose"])) if len(t_abs["pose"]) else 0
     t_rel = {r: (t - t0) / 1e9 for r, t in t_abs.items()}
-    table, bnotes = build_table(sigs, t_rel, cfg)
+    table, built = build_table(sigs, t_rel, cfg)
 
     waypoints = (np.stack([wp_sig.values["x"], wp_sig.values["y"]], axis=-1)
                  if wp_sig is not None else np.zeros((0, 2)))
-    roles_meta: dict[str, Any] = {}
+    roles: list[RoleInfo] = []
     for role, ch in choices.items():
         s = sigs.get(role) if role != "waypoints" else wp_sig
         cols = decoded.get(ch.topic)
         tr = t_rel.get(role)
-        roles_meta[role] = {
-            "topic": ch.topic, "type": ch.schema, "how": ch.how,
-            "messages": len(cols) if cols is not None else 0,
-            "rate_hz": (1.0 / p if tr is not None and np.isfinite(p := median_period(np.sort(tr)))
-                        and p > 0 else None),
-            "clock": s.clock if s is not None else None,
-            "engine": cols.engine if cols is not None else None,
-            "notes": list(s.notes) if s is not None else [],
-        }
+        roles.append(RoleInfo(
+            role=role, topic=ch.topic, type=ch.schema, how=ch.how,
+            messages=len(cols) if cols is not None else 0,
+            rate_hz=(1.0 / p if tr is not None and np.isfinite(p := median_period(np.sort(tr)))
+                     and p > 0 else None),
+            clock=s.clock if s is not None else None,
+            decoder=cols.engine if cols is not None else None,
+            notes=tuple(s.notes) if s is not None else (),
+        ))
     pose = choices["pose"]
-    meta: dict[str, Any] = {
-        "source": str(path),
-        "files": [str(f) for f in summary.files],
-        "format": summary.fmt,
-        "format_name": NAMES.get(summary.fmt, summary.fmt),
-        "engine": decoder_name(summary.fmt, engine),
-        "roles": roles_meta,
-        "time_base": {
-            "t0_unix_ns": t0,
-            "rate_hz": bnotes["rate_hz"],
-            "clock": f"pose topic {pose.topic}: {roles_meta['pose']['clock']}",
-            "rule": "header stamps where the type has a header, else the log time of the "
-                    "message (MCAP/bag record time; ULog timestamp, us since boot); px4 "
-                    "timestamp_sample mapped onto log time",
-        },
-        "frames": "paper: x north, y east, psi clockwise from north; ROS ENU/FLU and px4 "
-                  "NED/FRD converted (see roles[...].notes)",
-        "derived": bnotes["derived"],
-        "nan_rows": bnotes["nan_rows"],
-        "decoding": dec_notes + clock_notes,
-        "summary_notes": list(summary.notes),
-        "warnings": warn,
-        "messages_decoded": int(sum(len(c) for c in decoded.values())),
-    }
+    pose_clock = sigs["pose"].clock if "pose" in sigs else None
+    info = ReadInfo(
+        source=str(path),
+        files=tuple(str(f) for f in summary.files),
+        format=summary.fmt,
+        format_name=NAMES.get(summary.fmt, summary.fmt),
+        decoder=decoder_name(summary.fmt, engine),
+        roles=tuple(roles),
+        time_base=TimeBase(t0_unix_ns=t0, rate_hz=built.rate_hz,
+                           clock=f"pose topic {pose.topic}: {pose_clock}"),
+        derived=built.derived,
+        nan_rows=dict(built.nan_rows),
+        decoding=tuple(str(n) for n in dec_notes) + tuple(clock_notes),
+        summary_notes=tuple(summary.notes),
+        warnings=tuple(warn),
+        messages_decoded=int(sum(len(c) for c in decoded.values())),
+        px4=px4,
+    )
     for w in warn:
-        warnings.warn(w, LogWarning, stacklevel=3)
-    return FlightLog(table=table, waypoints=waypoints, meta=meta)
+        warnings.warn(w.message, LogWarning, stacklevel=3)
+    return FlightLog(table=table, waypoints=waypoints, read=info)

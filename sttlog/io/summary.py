@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from sttlog.io.readinfo import ReadWarning
+
 
 @dataclass(frozen=True)
 class ChannelInfo:
@@ -22,7 +24,8 @@ class ChannelInfo:
 class LogSummary:
     """Topics and extent of a log (summed over split files).
 
-    ``notes`` say how it was obtained: a file without a summary, or cut short. ``fmt``: the
+    ``notes`` say how it was obtained: a file without a summary, or cut short; ``warnings``:
+    the caveats among them the reader must raise, typed (cut short, damaged). ``fmt``: the
     format (:mod:`sttlog.io.detect`), ``detected``: how it was recognised; ``extra``:
     format-specific facts (PX4 ULog: parameters read, the proposed rudder channel).
     """
@@ -38,6 +41,7 @@ class LogSummary:
     fmt: str = "mcap"
     detected: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
+    warnings: tuple[ReadWarning, ...] = ()
 
     @property
     def duration(self) -> float:

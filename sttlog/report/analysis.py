@@ -144,5 +144,4 @@ def render_analysis_report(a: Analysis) -> str:
         figures=parts.figures,
         css=parts.css or report_css(),
     )
-    src = a.log.meta.get("path") or a.log.meta.get("source") or "in-memory FlightLog"
-    return render_page(parts, f"Log: {src}")
+    return render_page(parts, f"Log: {a.log.read.source}")

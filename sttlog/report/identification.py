@@ -21,8 +21,7 @@ import numpy as np
 import sttlog
 from sttlog.errors import SttlogError
 from sttlog.flightlog import FlightLog
-from sttlog.identify.core import identify, measured_yaw_rate
-from sttlog.identify.regressors import build_regressors
+from sttlog.identify.core import identify, log_regressors
 from sttlog.identify.result import Identification
 from sttlog.io.atomic import write_text
 from sttlog.report import figures
@@ -95,7 +94,7 @@ def _summary_rows(log: FlightLog) -> list[tuple[str, str]]:
     t = tab["t"].to_numpy(dtype=float)
     n = len(tab)
     rows: list[tuple[str, str]] = [
-        ("source", str(log.meta.get("source", log.meta.get("path", "in-memory FlightLog")))),
+        ("source", log.read.source),
         ("samples", f"{n}"),
         ("duration", _f(log.duration, ".1f", "s")),
     ]
@@ -116,18 +115,12 @@ def _summary_rows(log: FlightLog) -> list[tuple[str, str]]:
         rows.append(
             ("delta_r range", f"{_deg(float(np.nanmin(d)))} .. {_deg(float(np.nanmax(d)))}")
         )
-    roles = log.meta.get("roles")
-    if isinstance(roles, dict):
-        for role, info in roles.items():
-            if isinstance(info, dict):
-                rate = info.get("rate_hz")
-                text = f"{info.get('topic')} ({info.get('type')}"
-                text += f", {rate:.1f} Hz)" if isinstance(rate, float) else ")"
-            else:
-                text = str(info)
-            rows.append((f"role {role}", text))
-    for note in log.meta.get("derived") or []:
-        rows.append(("derived by the reader", str(note)))
+    for info in log.read.roles:
+        text = f"{info.topic} ({info.type}"
+        text += f", {info.rate_hz:.1f} Hz)" if info.rate_hz is not None else ")"
+        rows.append((f"role {info.role}", text))
+    for d in log.read.derived:
+        rows.append(("derived by the reader", d.value))
     return rows
 
 
@@ -260,7 +253,7 @@ def failure_sections(log: FlightLog, reason: str) -> ReportSections:
     m = _macros()
     figs: dict[str, str] = {}
     try:
-        reg = build_regressors(log.table, use_r=measured_yaw_rate(log.meta))
+        reg = log_regressors(log)
         figs["signals"] = figures.signals_overview(reg.t, reg.delta_r, reg.psi_dot)
         figs["wind_airspeed"] = figures.wind_and_airspeed(reg.t, reg.wx, reg.wy, reg.airspeed)
     except (SttlogError, ValueError):
@@ -290,8 +283,8 @@ def render_page(parts: ReportSections, subtitle: str = "") -> str:
 
 
 def _subtitle(log: FlightLog) -> str:
-    src = log.meta.get("path") or log.meta.get("source") or "in-memory FlightLog"
-    return f"Log: {src} — model psi_dot = a_psi delta_r, beta = a_beta delta_r (eqs. 17-18)"
+    return (f"Log: {log.read.source} — model psi_dot = a_psi delta_r, beta = a_beta delta_r "
+            "(eqs. 17-18)")
 
 
 def render_report(ident: Identification, log: FlightLog) -> str:

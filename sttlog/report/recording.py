@@ -9,7 +9,9 @@ Entities (timeline ``flight_time``, seconds of the FlightLog):
 * ``world/legs/<i>/fast`` and ``world/legs/<i>/optimal`` (i as in legs.json) the re-planned
   paths, with ``.../vehicle`` their planned position over the leg's time span;
   ``world/legs/<i>/dubins`` the a_beta = 0 plan when computed;
-* ``signals/delta_r``, ``signals/psi_dot/{measured,predicted}``,
+* ``signals/delta_r``, ``signals/psi_dot/{measured,derived,mixed}`` (the yaw rate the
+  identification used: ``measured`` where the log's r is a gyro, ``derived`` where it is the
+  derivative of psi, ``mixed`` where gaps of r are filled so), ``signals/psi_dot/predicted``,
   ``signals/beta/{measured,predicted}`` time series (sent as columns);
 * ``description`` a text explaining the frame and the colours.
 
@@ -31,7 +33,8 @@ import rerun.blueprint as rrb
 from sttlog.analysis.legs import Leg
 from sttlog.analysis.replan import LegResult
 from sttlog.flightlog import FlightLog
-from sttlog.identify.regressors import build_regressors
+from sttlog.identify.core import log_regressors
+from sttlog.identify.regressors import Regressors
 
 TIMELINE = "flight_time"
 COLORS = {
@@ -77,7 +80,8 @@ Each leg's planned paths start at the flown state at the waypoint passage; their
 move over the leg's time so that flown and planned positions can be compared at the same
 instant. Time lost = flown time - optimal time (legs.json).
 
-**Plots.** `delta_r`: side-force surface deflection (rad). `psi_dot`: measured yaw rate vs
+**Plots.** `delta_r`: side-force surface deflection (rad). `psi_dot`: the yaw rate the fit
+used (measured by a gyro, or derived from the heading where the log has no yaw rate) vs
 a_psi * delta_r (rad/s, eq. 17). `beta`: sideslip from the air-relative velocity vs
 a_beta * delta_r (rad, eq. 18).
 """
@@ -191,16 +195,38 @@ def _series(rec: rr.RecordingStream, path: str, t: np.ndarray, v: np.ndarray, na
     rec.send_columns(path, indexes=_times(t[ok]), columns=rr.Scalars.columns(scalars=v[ok]))
 
 
+#: psi_dot_source of the regressors -> (entity under signals/psi_dot, series name)
+PSI_DOT_SERIES = {
+    "measured r": ("measured", "measured r"),
+    "SG derivative of psi": ("derived", "derived: d psi/dt (no measured yaw rate)"),
+}
+_PSI_DOT_MIXED = ("mixed", "measured r, d psi/dt in its gaps")
+
+
+def psi_dot_series(reg: Regressors) -> tuple[str, str]:
+    """Entity (under ``signals/psi_dot``) and series name of the yaw rate ``reg`` holds."""
+    return PSI_DOT_SERIES.get(reg.psi_dot_source, _PSI_DOT_MIXED)
+
+
+def signal_regressors(log: FlightLog, ident) -> Regressors:
+    """The regressors the identification used (``ident.data``); without one, those
+    :func:`~sttlog.identify.core.log_regressors` forms by the same rule."""
+    if ident is not None and ident.data is not None:
+        return ident.data.regressors
+    return log_regressors(log)
+
+
 def _log_signals(rec: rr.RecordingStream, log: FlightLog, ident) -> None:
     tab = log.table
     t = tab["t"].to_numpy(float)
     _series(rec, "signals/delta_r", t, tab["delta_r"].to_numpy(float), "delta_r",
             COLORS["fast"])
-    reg = build_regressors(tab)
+    reg = signal_regressors(log, ident)
     delta_eff = reg.delta_r
     if ident is not None and ident.data is not None:
         delta_eff = ident.data.delta_eff
-    _series(rec, "signals/psi_dot/measured", reg.t, reg.psi_dot, "measured", COLORS["flown"])
+    entity, name = psi_dot_series(reg)
+    _series(rec, f"signals/psi_dot/{entity}", reg.t, reg.psi_dot, name, COLORS["flown"])
     if reg.beta is not None:
         _series(rec, "signals/beta/measured", reg.t, reg.beta, "measured", COLORS["flown"])
     if ident is None:

@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 
 from sttlog.flightlog import COLUMNS, FlightLog
+from sttlog.io.readinfo import SIMULATED, ReadInfo, SimInfo, TimeBase
 from sttlog.sim.config import SimConfig
 
 
@@ -82,18 +83,23 @@ class SimResult:
         """The measured (or, with ``truth=True``, the noise-free) signals as a FlightLog.
 
         In memory, without MCAP: what reading the written log gives, up to the wind topic
-        being written at ``config.wind_rate_hz`` and float rounding.
+        being written at ``config.wind_rate_hz`` and float rounding. Its ``read`` record
+        says source "simulated", the simulation's rate and t0, no derived column (every
+        signal, the yaw rate included, is simulated) and holds the truth.
         """
-        sig = self.truth if truth else self.measured
-        meta = {
-            "source": "simulator (in memory)",
-            "time_base": "simulation clock",
-            "rate_hz": self.config.rate_hz,
-            "signals": "truth" if truth else "measured",
-            "truth": self.truth_dict(),
-            "warnings": [],
-        }
-        return FlightLog(table=sig.table(), waypoints=self.waypoints, meta=meta)
+        table = (self.truth if truth else self.measured).table()
+        c = self.config
+        info = ReadInfo(
+            source="simulated", format=SIMULATED, format_name="simulator (in memory)",
+            decoder="none",
+            time_base=TimeBase(t0_unix_ns=round(c.t0 * 1e9), rate_hz=c.rate_hz,
+                               clock="simulation clock",
+                               rule=f"simulation clock, samples at {c.rate_hz:g} Hz"),
+            frames="paper: x north, y east, psi clockwise from north",
+            nan_rows={str(k): int(v) for k, v in table.isna().sum().items() if v},
+            sim=SimInfo(signals="truth" if truth else "measured", truth=self.truth_dict()),
+        )
+        return FlightLog(table=table, waypoints=self.waypoints, read=info)
 
     def truth_dict(self) -> dict[str, Any]:
         """JSON-ready description of what was simulated (coefficients, wind, noise, ...)."""

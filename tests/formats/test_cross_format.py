@@ -17,10 +17,9 @@ def test_ros_bags_give_the_mcap_flightlog_exactly(logs, fmt):
     # the same float64 message values: bit-identical tables and waypoints
     pd.testing.assert_frame_equal(logs[fmt].table, logs["mcap"].table, check_exact=True)
     np.testing.assert_array_equal(logs[fmt].waypoints, logs["mcap"].waypoints)
-    assert logs[fmt].meta["time_base"]["t0_unix_ns"] == logs["mcap"].meta["time_base"][
-        "t0_unix_ns"]
-    assert logs[fmt].meta["format"] == {"bag": "ros1", "db3": "db3"}[fmt]
-    assert logs[fmt].meta["engine"] == "rosbags"
+    assert logs[fmt].read.time_base.t0_unix_ns == logs["mcap"].read.time_base.t0_unix_ns
+    assert logs[fmt].read.format == {"bag": "ros1", "db3": "db3"}[fmt]
+    assert logs[fmt].read.decoder == "rosbags"
 
 
 def test_ulog_gives_the_mcap_flightlog_within_float32_rounding(logs):
@@ -53,16 +52,16 @@ def test_same_identified_coefficients_in_every_format(logs, flight):
     assert ids["ulg"].a_beta.value == pytest.approx(ref.a_beta.value, rel=1e-5, abs=1e-7)
 
 
-def test_roles_and_frames_said_in_meta(logs):
-    u = logs["ulg"].meta
-    assert u["format"] == "ulog" and u["engine"] == "pyulog"
-    assert u["roles"]["pose"]["topic"] == "vehicle_local_position+vehicle_attitude"
-    assert u["roles"]["velocity"]["how"] == "pose"
-    assert u["roles"]["wind"]["topic"] == "wind"
-    assert u["roles"]["rudder"]["topic"] == "actuator_servos"
-    assert u["roles"]["pose"]["clock"] == "px4"
-    assert u["px4"]["channel"] == 3 and u["px4"]["source"] == "parameters"
-    assert "CA_SV_CS3_TYPE = 4" in u["px4"]["why"]
+def test_roles_and_frames_said_in_the_read_record(logs):
+    u = logs["ulg"].read
+    assert u.format == "ulog" and u.decoder == "pyulog"
+    assert u.role("pose").topic == "vehicle_local_position+vehicle_attitude"
+    assert u.role("velocity").how == "pose"
+    assert u.role("wind").topic == "wind"
+    assert u.role("rudder").topic == "actuator_servos"
+    assert u.role("pose").clock == "px4"
+    assert u.px4.rudder.channel == 3 and u.px4.rudder.source == "parameters"
+    assert "CA_SV_CS3_TYPE = 4" in u.px4.rudder.why
     for fmt in ("bag", "db3"):
-        assert logs[fmt].meta["roles"]["pose"]["clock"] == "header"
-        assert logs[fmt].meta["roles"]["rudder"]["clock"] == "log"
+        assert logs[fmt].read.role("pose").clock == "header"
+        assert logs[fmt].read.role("rudder").clock == "log"

@@ -128,7 +128,7 @@ def test_compressed_ros1_bags_and_their_cut_short_part(flight, logs, tmp_path, c
     p = write_bag(flight, tmp_path / f"z_{compression}.bag", compression=compression,
                   truth_json=False)
     log = read_flightlog(p)
-    assert log.meta["roles"]["pose"]["engine"] == "rosbags (vectorised)"
+    assert log.read.role("pose").decoder == "rosbags (vectorised)"
     assert float((log.table - logs["mcap"].table).abs().max().max()) == 0.0
     cut = tmp_path / f"cut_{compression}.bag"
     cut.write_bytes(_cut(p.read_bytes(), 0.6))

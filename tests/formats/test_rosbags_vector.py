@@ -94,7 +94,7 @@ def test_layouts_that_may_differ_are_refused(ros1):
 
 def test_the_bags_of_the_flight_were_vectorised(logs):
     for fmt in ("bag", "db3"):
-        roles = logs[fmt].meta["roles"]
-        assert roles["pose"]["engine"] == "rosbags (vectorised)"
-        assert roles["rudder"]["engine"] == "rosbags (vectorised)"
-        assert roles["waypoints"]["engine"] == "rosbags"  # nav_msgs/Path: a sequence
+        read = logs[fmt].read
+        assert read.role("pose").decoder == "rosbags (vectorised)"
+        assert read.role("rudder").decoder == "rosbags (vectorised)"
+        assert read.role("waypoints").decoder == "rosbags"  # nav_msgs/Path: a sequence

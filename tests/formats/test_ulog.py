@@ -11,6 +11,7 @@ from fmt_helpers import SCALE, ULOG_CFG
 
 from sttlog.errors import LogError
 from sttlog.io import read_flightlog
+from sttlog.io.readinfo import Derived
 from sttlog.io.ulog.source import propose_rudder
 from sttlog.sim.ulog_out import default_params, ulog_bytes, ulog_columns
 
@@ -41,7 +42,7 @@ def test_rudder_servo_proposed_from_servo_types():
 def test_servo_index_from_config_wins_over_the_parameters(written, logs):
     cfg = replace(ULOG_CFG, servo_index=0)  # the left aileron: zero in the simulation
     log = read_flightlog(written["ulg"], config=cfg)
-    assert log.meta["px4"]["source"] == "config" and log.meta["px4"]["channel"] == 0
+    assert log.read.px4.rudder.source == "config" and log.read.px4.rudder.channel == 0
     assert float(np.abs(log.table["delta_r"]).max()) == 0.0
     assert float(np.abs(logs["ulg"].table["delta_r"]).max()) > 0.05
 
@@ -51,8 +52,8 @@ def test_actuator_outputs_pwm_with_scale_and_offset(written, logs):
     cfg = replace(ULOG_CFG, rudder_scale=SCALE / 500.0, rudder_offset=-3.0 * SCALE,
                   topics={"rudder": "actuator_outputs"})
     log = read_flightlog(written["ulg"], config=cfg)
-    assert log.meta["px4"]["channel"] == 3  # PWM_MAIN_FUNC4 = 204 (servo 3)
-    assert "PWM_MAIN_FUNC4 = 204" in log.meta["px4"]["why"]
+    assert log.read.px4.rudder.channel == 3  # PWM_MAIN_FUNC4 = 204 (servo 3)
+    assert "PWM_MAIN_FUNC4 = 204" in log.read.px4.rudder.why
     err = np.abs(log.table["delta_r"] - logs["ulg"].table["delta_r"])
     assert float(err.max()) < 1e-6
 
@@ -62,14 +63,14 @@ def test_without_servo_parameters_the_channel_is_asked_for(tmp_path, flight):
     with pytest.raises(LogError, match=r"set \[rudder\] servo_index"):
         read_flightlog(p, config=ULOG_CFG)
     log = read_flightlog(p, config=replace(ULOG_CFG, servo_index=3))
-    assert log.meta["px4"]["source"] == "config"
+    assert log.read.px4.rudder.source == "config"
 
 
 def test_old_airspeed_fields_and_estimator_wind(tmp_path, flight, logs):
     p = _ulog(tmp_path, flight, airspeed_generation="old", rename={"wind": "estimator_wind"})
     log = read_flightlog(p, config=ULOG_CFG)
-    assert log.meta["roles"]["wind"]["topic"] == "estimator_wind"
-    assert any("<= 1.16" in n for n in log.meta["roles"]["airspeed"]["notes"])
+    assert log.read.role("wind").topic == "estimator_wind"
+    assert any("<= 1.16" in n for n in log.read.role("airspeed").notes)
     for c in ("airspeed", "wx", "wy"):
         np.testing.assert_array_equal(log.table[c], logs["ulg"].table[c])
 
@@ -81,7 +82,8 @@ def test_no_mission_items_gives_no_waypoints_and_no_attitude_no_pose(tmp_path, f
     np.testing.assert_array_equal(log.table["x"], logs["ulg"].table["x"])
     no_rate = read_flightlog(_ulog(tmp_path, flight, "r.ulg", drop=("vehicle_angular_velocity",)),
                              config=ULOG_CFG)
-    assert any(d.startswith("r: derivative") for d in no_rate.meta["derived"])
+    assert Derived.YAW_RATE_DERIVED in no_rate.read.derived
+    assert not no_rate.read.yaw_rate_measured
     with pytest.raises(LogError, match="required pose role"):
         read_flightlog(_ulog(tmp_path, flight, "a.ulg", drop=("vehicle_attitude",)),
                        config=ULOG_CFG)
@@ -96,7 +98,7 @@ def test_format_comes_from_the_content_not_the_name(written, logs, tmp_path):
     a = read_flightlog(ulg, config=ULOG_CFG)
     b = read_flightlog(bag)
     c = read_flightlog(db3)
-    assert (a.meta["format"], b.meta["format"], c.meta["format"]) == ("ulog", "ros1", "db3")
+    assert (a.read.format, b.read.format, c.read.format) == ("ulog", "ros1", "db3")
     np.testing.assert_array_equal(a.table["x"], logs["ulg"].table["x"])
     np.testing.assert_array_equal(b.table["x"], logs["mcap"].table["x"])
     np.testing.assert_array_equal(c.table["x"], logs["mcap"].table["x"])

@@ -38,7 +38,7 @@ def commanded_log(res: SimResult, seed: int) -> FlightLog:
     rng = np.random.default_rng(10_000 + seed)
     noise = res.config.noise.deflection
     table["delta_r"] = res.delta_cmd + noise * rng.standard_normal(len(table))
-    return FlightLog(table=table, waypoints=log.waypoints, meta=log.meta)
+    return FlightLog(table=table, waypoints=log.waypoints, read=log.read)
 
 
 def with_columns(log: FlightLog, **columns) -> FlightLog:
@@ -46,7 +46,7 @@ def with_columns(log: FlightLog, **columns) -> FlightLog:
     table = log.table.copy()
     for name, value in columns.items():
         table[name] = value
-    return FlightLog(table=table, waypoints=log.waypoints, meta=dict(log.meta))
+    return FlightLog(table=table, waypoints=log.waypoints, read=log.read)
 
 
 def straight_log(n: int, *, delta: float = 0.0, dt: float = 0.02, seed: int = 0) -> FlightLog:

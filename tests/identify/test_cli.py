@@ -85,7 +85,7 @@ def test_no_wind_fits_a_psi_alone_and_says_so(fake_log):
     log = logs["log"]
     table = log.table.copy()
     table[["wx", "wy"]] = np.nan
-    logs["log"] = type(log)(table, log.waypoints, log.meta)
+    logs["log"] = type(log)(table, log.waypoints, log.read)
     result = runner.invoke(app, ["identify", str(path)])
     assert result.exit_code == 0, result.output
     js = json.loads((path.parent / "flight_sttlog" / "coefficients.json").read_text())

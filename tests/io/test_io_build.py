@@ -43,7 +43,7 @@ def test_rudder_gap_stays_nan_and_a_dropped_sample_is_bridged(tmp_path):
     d = log.table["delta_r"].to_numpy()
     assert np.isnan(d[30:60]).all() and np.isfinite(d[:30]).all() and np.isfinite(d[60:]).all()
     assert d[80] == pytest.approx(0.5 * (0.1 * math.sin(7.9) + 0.1 * math.sin(8.1)))
-    assert log.meta["nan_rows"]["delta_r"] == 30
+    assert log.read.nan_rows["delta_r"] == 30
 
 
 def test_heading_through_south_is_unwrapped_before_interpolation(tmp_path):
@@ -68,10 +68,10 @@ def test_clock_log_ignores_header_stamps(tmp_path):
                                         "/rudder": ("std_msgs/msg/Float64", rudder(TS))})
     by_header = read_flightlog(p)
     by_log = read_flightlog(p, config=ReadConfig(clock="log"))
-    assert by_header.meta["time_base"]["t0_unix_ns"] == T0
-    assert by_log.meta["time_base"]["t0_unix_ns"] == T0 + 50_000_000
-    assert by_header.meta["roles"]["pose"]["clock"] == "header"
-    assert by_log.meta["roles"]["pose"]["clock"] == "log"
+    assert by_header.read.time_base.t0_unix_ns == T0
+    assert by_log.read.time_base.t0_unix_ns == T0 + 50_000_000
+    assert by_header.read.role("pose").clock == "header"
+    assert by_log.read.role("pose").clock == "log"
     # on header stamps the rudder (log time = its sample time) lines up with the pose
     t = by_header.table["t"].to_numpy()
     np.testing.assert_allclose(by_header.table["delta_r"], 0.1 * np.sin(t), atol=1e-12)
@@ -85,8 +85,8 @@ def test_zero_header_stamps_fall_back_to_log_time(tmp_path):
     p = write_bag(tmp_path / "z.mcap", {"/odom": ("nav_msgs/msg/Odometry", msgs),
                                         "/rudder": ("std_msgs/msg/Float64", rudder(TS))})
     log = read_flightlog(p)
-    assert "header stamps are all zero: log time used" in log.meta["roles"]["pose"]["notes"]
-    assert log.meta["time_base"]["t0_unix_ns"] == T0
+    assert "header stamps are all zero: log time used" in log.read.role("pose").notes
+    assert log.read.time_base.t0_unix_ns == T0
 
 
 @pytest.fixture
@@ -107,10 +107,10 @@ def test_topic_the_rust_reader_returns_short_is_decoded_with_mcap_ros2(bag, monk
     monkeypatch.setattr(mcap_source.rerun_engine, "decode", drops_rudder)
     log = read_flightlog(bag)
     pd.testing.assert_frame_equal(log.table, ref.table)
-    assert log.meta["roles"]["rudder"]["engine"] == "mcap_ros2"
-    assert log.meta["roles"]["pose"]["engine"].startswith("rerun")
+    assert log.read.role("rudder").decoder == "mcap_ros2"
+    assert log.read.role("pose").decoder.startswith("rerun")
     assert any("/rudder: the Rust reader returned 0 of 100 messages; decoded with mcap_ros2"
-               in n for n in log.meta["decoding"])
+               in n for n in log.read.decoding)
 
 
 def test_file_the_rust_reader_cannot_open_is_decoded_with_mcap_ros2(bag, monkeypatch):
@@ -123,4 +123,4 @@ def test_file_the_rust_reader_cannot_open_is_decoded_with_mcap_ros2(bag, monkeyp
     log = read_flightlog(bag)
     pd.testing.assert_frame_equal(log.table, ref.table)
     assert any("the Rust reader failed (unsupported); decoded with mcap_ros2" in n
-               for n in log.meta["decoding"])
+               for n in log.read.decoding)

@@ -90,5 +90,5 @@ def test_simulate_at_a_rate_that_10_hz_does_not_divide(tmp_path):
     assert res.exit_code == 0, res.output
     log = read_flightlog(out)
     assert len(log.table) == 251
-    assert log.meta["roles"]["wind"]["rate_hz"] == pytest.approx(25 / 3)
-    assert log.meta["roles"]["pose"]["rate_hz"] == pytest.approx(25.0)
+    assert log.read.role("wind").rate_hz == pytest.approx(25 / 3)
+    assert log.read.role("pose").rate_hz == pytest.approx(25.0)

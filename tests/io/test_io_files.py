@@ -85,7 +85,7 @@ def test_truncated_file_loads_complete_messages_with_a_warning(tmp_path, whole, 
         log = read_flightlog(p, engine=engine)
     assert len(rec) == 1
     assert hashlib.sha256(p.read_bytes()).hexdigest() == before  # input untouched
-    assert log.meta["roles"]["pose"]["messages"] == expected > 100
+    assert log.read.role("pose").messages == expected > 100
     n = len(log.table)
     assert n == expected
     head = full.table.iloc[:n]
@@ -138,9 +138,9 @@ def test_topic_names_without_slash_or_with_spaces_use_the_fast_reader(tmp_path):
         "odom": ("nav_msgs/msg/Odometry", odometry(TS[:50])),
         "/a b/rudder-x.1": ("std_msgs/msg/Float64", rudder(TS[:50]))})
     log = read_flightlog(p, rudder_topic="/a b/rudder-x.1")
-    assert log.meta["decoding"] == []
-    assert log.meta["roles"]["rudder"]["engine"].startswith("rerun")
-    assert log.meta["roles"]["pose"]["engine"].startswith("rerun")
+    assert log.read.decoding == ()
+    assert log.read.role("rudder").decoder.startswith("rerun")
+    assert log.read.role("pose").decoder.startswith("rerun")
     np.testing.assert_allclose(log.table["delta_r"], 0.1 * np.sin(log.table["t"]), atol=1e-12)
 
 
@@ -152,7 +152,7 @@ def test_parallel_time_slices_give_the_same_table(whole, monkeypatch):
     assert len(rerun_mcap._time_slices(whole[0])) == 3
     log = read_flightlog(whole[0])
     pd.testing.assert_frame_equal(log.table, whole[1].table)
-    assert log.meta["roles"]["pose"]["messages"] == 600
+    assert log.read.role("pose").messages == 600
 
 
 @pytest.mark.parametrize("compression", ["none", "lz4", "zstd"])
@@ -178,10 +178,10 @@ def test_complete_messages_of_the_chunk_cut_in_the_middle_are_salvaged(tmp_path,
                      <= cut_chunk.message_end_time)
     with pytest.warns(LogWarning, match="cut short"):
         log = read_flightlog(p)
-    got = log.meta["roles"]["pose"]["messages"]
+    got = log.read.role("pose").messages
     if compression == "none":  # every record before the cut byte: about half the chunk
         assert 0.35 * in_cut < got - in_complete < 0.65 * in_cut
-        assert any("salvaged" in n for n in log.meta["decoding"])
+        assert any("salvaged" in n for n in log.read.decoding)
     else:  # the finished compression blocks: never fewer than the complete chunks hold
         assert in_complete <= got < in_complete + in_cut
     n = len(log.table)

@@ -20,8 +20,8 @@ def test_two_pose_candidates_is_an_error_listing_them_and_the_flag(tmp_path):
                                        r"\(nav_msgs/msg/Odometry\), /odom_fused .*--pose-topic"):
         read_flightlog(p)
     log = read_flightlog(p, pose_topic="/odom_fused")
-    assert log.meta["roles"]["pose"] == {**log.meta["roles"]["pose"], "topic": "/odom_fused",
-                                         "how": "flag/config"}
+    pose = log.read.role("pose")
+    assert (pose.topic, pose.how) == ("/odom_fused", "flag/config")
 
 
 def test_name_hint_breaks_a_tie(tmp_path):
@@ -30,7 +30,7 @@ def test_name_hint_breaks_a_tie(tmp_path):
         "/mag": ("geometry_msgs/msg/Vector3Stamped", wind_vec(TS)),
         "/wind": ("geometry_msgs/msg/Vector3Stamped", wind_vec(TS)),
         "/rudder": ("std_msgs/msg/Float64", rudder(TS))})
-    assert read_flightlog(p).meta["roles"]["wind"]["topic"] == "/wind"
+    assert read_flightlog(p).read.role("wind").topic == "/wind"
 
 
 def test_missing_pose_names_the_role_and_lists_topics(tmp_path):
@@ -47,7 +47,7 @@ def test_generic_float_needs_a_name_hint(tmp_path):
     with pytest.raises(LogError, match=r"required rudder role .*name hint"):
         read_flightlog(p)
     log = read_flightlog(p, rudder_topic="/battery_voltage")
-    assert log.meta["roles"]["rudder"]["topic"] == "/battery_voltage"
+    assert log.read.role("rudder").topic == "/battery_voltage"
 
 
 def test_px4_log_without_servo_outputs_says_so(tmp_path):
@@ -95,13 +95,13 @@ def test_config_file_picks_topics_and_scales_the_rudder(tmp_path):
                         '[rudder]\nscale = 2.0\noffset = 0.01\n[timebase]\nrate_hz = 5.0\n')
     cfg = load_config(cfg_path)
     log = read_flightlog(p, config=cfg)
-    assert log.meta["roles"]["pose"]["topic"] == "/odom2"
-    assert log.meta["time_base"]["rate_hz"] == pytest.approx(5.0)
+    assert log.read.role("pose").topic == "/odom2"
+    assert log.read.time_base.rate_hz == pytest.approx(5.0)
     assert len(log.table) == 10  # 1.9 s at 5 Hz
     row = log.table.iloc[3]  # t = 0.6 s
     assert row["delta_r"] == pytest.approx(2.0 * 0.1 * __import__("math").sin(0.6) + 0.01)
     # a flag beats the config file
-    assert read_flightlog(p, config=cfg, pose_topic="/odom").meta["roles"]["pose"]["topic"] \
+    assert read_flightlog(p, config=cfg, pose_topic="/odom").read.role("pose").topic \
         == "/odom"
 
 

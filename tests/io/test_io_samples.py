@@ -34,7 +34,7 @@ def test_sample_log_is_small_and_matches_its_recipe_and_truth(name):
     assert truth["model"]["a_psi"] == cfg.model.a_psi
     assert truth["model"]["a_beta"] == cfg.model.a_beta
     log = read_flightlog(path)
-    assert log.meta["warnings"] == []
+    assert log.read.warnings == ()
     np.testing.assert_allclose(log.waypoints, np.asarray(truth["waypoints"]), atol=1e-9)
     res = simulate(cfg)  # seeded: the same flight
     for col in ("x", "y", "psi", "delta_r"):

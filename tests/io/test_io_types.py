@@ -24,6 +24,7 @@ from mcap_bags import (
 from sttlog import frames
 from sttlog.errors import LogError
 from sttlog.io import ReadConfig, read_flightlog
+from sttlog.io.readinfo import Derived
 
 ENGINES = ["rerun", "mcap_ros2"]
 TS = times(40)  # 10 Hz, 3.9 s
@@ -50,7 +51,7 @@ def test_odometry_pose_twist_and_yaw_rate(tmp_path, engine):
     check(log, ["x", "y", "psi", "vx", "vy", "delta_r"])
     # yaw rate: ENU +z at -0.2 rad/s (clockwise) is psi_dot = +0.2, whatever the attitude
     np.testing.assert_allclose(log.table["r"], 0.2, atol=1e-9)
-    assert log.meta["roles"]["velocity"]["topic"] == "/odom"
+    assert log.read.role("velocity").topic == "/odom"
     assert np.isnan(log.table["wx"]).all()
 
 
@@ -63,8 +64,8 @@ def test_pose_stamped_types_with_differentiated_velocity(tmp_path, engine, typ):
     log = read_flightlog(p, engine=engine)
     check(log, ["x", "y", "psi", "vx", "vy"])
     np.testing.assert_allclose(log.table["r"], 0.0, atol=1e-9)
-    assert any("differentiated pose" in d for d in log.meta["derived"])
-    assert any("psi_dot" in d or "derivative" in d for d in log.meta["derived"])
+    assert Derived.VELOCITY_DIFFERENTIATED in log.read.derived
+    assert Derived.YAW_RATE_DERIVED in log.read.derived
 
 
 @pytest.mark.parametrize("engine", ENGINES)
@@ -83,8 +84,8 @@ def test_twist_stamped_velocity_and_wind_types(tmp_path, engine):
     }))
     log = read_flightlog(p, engine=engine)
     check(log, ["vx", "vy", "wx", "wy"])
-    assert log.meta["roles"]["velocity"]["topic"] == "/local_position/velocity"
-    assert log.meta["roles"]["wind"]["topic"] == "/wind_estimation"
+    assert log.read.role("velocity").topic == "/local_position/velocity"
+    assert log.read.role("wind").topic == "/wind_estimation"
     # airspeed from |ground velocity - wind| = |(3, 2) - (1.5, -0.5)|
     np.testing.assert_allclose(log.table["airspeed"], math.hypot(1.5, 2.5), atol=1e-9)
 
@@ -177,13 +178,13 @@ def test_px4_types_of_both_generations(tmp_path, engine, new_gen, width, odom_ge
     log = read_flightlog(p, config=cfg, engine=engine)
     # px4 sample times are mapped onto log time by the median latency over the px4 topics
     # (1, 2 and 3 ms here): the table starts at the first sample + 2 ms
-    assert log.meta["time_base"]["t0_unix_ns"] == T0 + 2_000_000
+    assert log.read.time_base.t0_unix_ns == T0 + 2_000_000
     check(log, ["x", "y", "psi", "vx", "vy", "wx", "wy", "delta_r", "airspeed"], atol=2e-6)
     np.testing.assert_allclose(log.table["r"], 0.3, atol=1e-6)
-    notes = " ".join(n for r in log.meta["roles"].values() for n in r["notes"])
+    notes = " ".join(n for r in log.read.roles for n in r.notes)
     assert ("<= 1.13" in notes) != new_gen and ("<= 1.16" in notes) != new_gen
     assert f"control[{width}]" in notes or "control[8]" in notes
-    assert any("px4 timestamps mapped onto log time: + " in d for d in log.meta["decoding"])
+    assert any("px4 timestamps mapped onto log time: + " in d for d in log.read.decoding)
 
 
 def test_px4_servos_need_index_and_scale(tmp_path):
@@ -255,7 +256,7 @@ def test_ned_world_frame_from_frame_id(tmp_path):
     p = write_bag(tmp_path / "n.mcap", base(**{"/pose": ("geometry_msgs/msg/PoseStamped", msgs)}))
     log = read_flightlog(p)
     check(log, ["x", "y", "psi"])
-    assert "world NED" in " ".join(log.meta["roles"]["pose"]["notes"])
+    assert "world NED" in " ".join(log.read.role("pose").notes)
 
 
 def test_odometry_with_an_unfilled_twist_differentiates_the_pose(tmp_path):
@@ -267,5 +268,5 @@ def test_odometry_with_an_unfilled_twist_differentiates_the_pose(tmp_path):
     p = write_bag(tmp_path / "z.mcap", base(**{"/odom": ("nav_msgs/msg/Odometry", msgs)}))
     log = read_flightlog(p)
     check(log, ["vx", "vy"])  # 3 and 2 m/s from the pose, not 0 from the empty twist
-    assert any("all zero" in n for n in log.meta["roles"]["pose"]["notes"])
-    assert any("differentiated pose" in d for d in log.meta["derived"])
+    assert any("all zero" in n for n in log.read.role("pose").notes)
+    assert Derived.VELOCITY_DIFFERENTIATED in log.read.derived

@@ -50,23 +50,23 @@ def test_read_back_equals_the_in_memory_flightlog(flight, log):
         np.testing.assert_allclose(log.table[col], mem[col], atol=1e-9, err_msg=col)
 
 
-def test_waypoints_and_meta(flight, log):
+def test_waypoints_and_read_record(flight, log):
     res, _ = flight
     np.testing.assert_allclose(log.waypoints, res.waypoints, atol=1e-9)
-    roles = log.meta["roles"]
-    assert roles["pose"]["topic"] == "/odom" and roles["velocity"]["how"] == "pose"
-    assert roles["rudder"]["clock"] == "log" and roles["pose"]["clock"] == "header"
-    assert roles["wind"]["rate_hz"] == pytest.approx(10.0)
-    assert log.meta["time_base"]["t0_unix_ns"] == round(res.config.t0 * 1e9)
-    assert log.meta["warnings"] == []
+    role = log.read.role
+    assert role("pose").topic == "/odom" and role("velocity").how == "pose"
+    assert role("rudder").clock == "log" and role("pose").clock == "header"
+    assert role("wind").rate_hz == pytest.approx(10.0)
+    assert log.read.time_base.t0_unix_ns == round(res.config.t0 * 1e9)
+    assert log.read.warnings == ()
 
 
 def test_both_engines_give_the_same_flightlog(flight, log):
     ref = read_flightlog(flight[1], engine="mcap_ros2")
     pd.testing.assert_frame_equal(log.table, ref.table, check_exact=False, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(log.waypoints, ref.waypoints)
-    assert ref.meta["roles"]["pose"]["engine"] == "mcap_ros2"
-    assert log.meta["roles"]["pose"]["engine"].startswith("rerun")
+    assert ref.read.role("pose").decoder == "mcap_ros2"
+    assert log.read.role("pose").decoder.startswith("rerun")
 
 
 @pytest.mark.parametrize("compression", ["lz4", "none"])

@@ -114,7 +114,7 @@ def test_flightlog_view_has_every_column_and_the_truth(demo):
     assert len(log.table) == len(demo.truth.t)
     np.testing.assert_allclose(log.table["x"], demo.measured.x)
     np.testing.assert_allclose(log.waypoints, np.asarray(demo.config.waypoints))
-    assert log.meta["truth"]["model"]["a_beta"] == -0.8
+    assert log.read.sim.truth["model"]["a_beta"] == -0.8
     exact = demo.flightlog(truth=True)
     np.testing.assert_allclose(exact.table["delta_r"], demo.truth.delta_r)
 

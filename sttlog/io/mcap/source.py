@@ -25,6 +25,7 @@ from sttlog.io.mcap import rerun_engine, ros2_decode
 from sttlog.io.mcap.files import ends_with_magic, resolve_files
 from sttlog.io.mcap.integrity import check_mcap
 from sttlog.io.mcap.salvage import salvage_partial_chunk
+from sttlog.io.readinfo import ReadWarning, WarningKind
 from sttlog.io.summary import ChannelInfo, LogSummary
 
 ENGINES = ("rerun", "mcap_ros2")
@@ -142,12 +143,16 @@ def summarize_mcap(path: str | os.PathLike[str]) -> LogSummary:
         ChannelInfo(t, s, n, (n - 1) / span if span > 0 and n > 1 else None)
         for t, (s, n) in sorted(counts.items())
     )
+    truncated = tuple(f for f, p in zip(files, parts, strict=True) if p.truncated)
     return LogSummary(
         files=files, channels=channels, start_ns=start, end_ns=end,
         compression=tuple(sorted(set().union(*(p.compression for p in parts)))),
-        truncated=tuple(f for f, p in zip(files, parts, strict=True) if p.truncated),
+        truncated=truncated,
         notes=tuple(p.note for p in parts if p.note),
         file_counts=tuple({t: n for t, (_, n) in p.channels.items()} for p in parts),
+        warnings=tuple(ReadWarning(WarningKind.CUT_SHORT, f"{f.name} was cut short (no "
+                                   "summary, no end magic): loaded the complete messages "
+                                   "before the cut") for f in truncated),
     )
 
 

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from sttlog.io.columns import FieldRequest, TopicColumns
+from sttlog.io.readinfo import DecodeNote, ReadWarning, WarningKind
 from sttlog.io.summary import ChannelInfo, LogSummary
 
 MAGIC = b"#ROSBAG V2.0\n"
@@ -149,12 +150,13 @@ def summarize_unindexed(path: Path) -> LogSummary | None:
             f"{len(s.messages)} complete messages before byte {s.stopped_at} ({s.reason})")
     return LogSummary(files=(path,), channels=chans, start_ns=start, end_ns=end,
                       compression=("unknown",), truncated=(path,), notes=(note,), fmt="ros1",
-                      extra={"source": str(path)})
+                      extra={"source": str(path)},
+                      warnings=(ReadWarning(WarningKind.CUT_SHORT, note),))
 
 
 def decode_unindexed(
     path: Path, requests: Mapping[str, FieldRequest], schemas: Mapping[str, str],
-) -> tuple[dict[str, TopicColumns], list[str]] | None:
+) -> tuple[dict[str, TopicColumns], list[DecodeNote]] | None:
     """Decode the requested topics of an unindexed bag (None: no complete message)."""
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
@@ -170,7 +172,7 @@ def decode_unindexed(
     store.register(typs)
     want = {cid: (topic, _type(typ)) for cid, (topic, typ, _) in s.connections.items()
             if topic in requests}
-    notes: list[str] = []
+    notes: list[DecodeNote] = []
 
     def gen() -> Iterable[tuple[str, str, int, Any]]:
         for cid, t, raw in s.messages:

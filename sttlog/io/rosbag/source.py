@@ -21,6 +21,7 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 from sttlog.errors import LogError
 from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
 from sttlog.io.detect import DB3, NAMES, ROS1, Detected
+from sttlog.io.readinfo import DecodeNote, ReadWarning, WarningKind
 from sttlog.io.ros.collect import MISSING, collect, get_path
 from sttlog.io.summary import ChannelInfo, LogSummary
 
@@ -109,17 +110,18 @@ def _compression(r: AnyReader, fmt: str) -> tuple[str, ...]:
     return tuple(sorted(m.lower() for m in modes)) or ("none",)
 
 
-def _guarded(gen: Iterable[tuple[str, str, int, Any]], notes: list[str],
+def _guarded(gen: Iterable[tuple[str, str, int, Any]], notes: list[DecodeNote],
              where: str) -> Iterable[tuple[str, str, int, Any]]:
     try:
         yield from gen
     except Exception as err:  # a damaged chunk or page: keep what came before it
-        notes.append(f"{where}: rosbags stopped at {type(err).__name__}: {err}; kept the "
-                     "messages decoded before it")
+        notes.append(ReadWarning(
+            WarningKind.DECODE_STOPPED, f"{where}: rosbags stopped at {type(err).__name__}: "
+            f"{err}; kept the messages decoded before it"))
 
 
 def _decode_open(r: AnyReader, fmt: str, requests: Mapping[str, FieldRequest],
-                 schemas: Mapping[str, str], notes: list[str], where: str
+                 schemas: Mapping[str, str], notes: list[DecodeNote], where: str
                  ) -> dict[str, TopicColumns]:
     """Raw messages per topic; each topic vectorised where its layout allows, else
     deserialised message by message."""
@@ -164,16 +166,16 @@ def _decode_open(r: AnyReader, fmt: str, requests: Mapping[str, FieldRequest],
 
 def decode_rosbags(
     path: Path, fmt: str, requests: Mapping[str, FieldRequest], schemas: Mapping[str, str],
-) -> tuple[dict[str, TopicColumns], list[str]]:
+) -> tuple[dict[str, TopicColumns], list[DecodeNote]]:
     """Decode the requested fields of the requested topics of a ROS 1 or sqlite3 bag.
 
     Returns
     -------
     (dict topic -> TopicColumns, notes)
         Topics with at least one message, in log-time order; notes say where decoding
-        stopped early (the messages before are kept).
+        stopped early (a ``DECODE_STOPPED`` ReadWarning: the messages before are kept).
     """
-    notes: list[str] = []
+    notes: list[DecodeNote] = []
     try:
         with _Named(path, fmt) as named, _reader(named) as r:
             out = _decode_open(r, fmt, requests, schemas, notes, str(path))
@@ -195,7 +197,7 @@ def summarize(det: Detected) -> LogSummary:
 
 def decode(summary: LogSummary, requests: Mapping[str, FieldRequest],
            schemas: Mapping[str, str], engine: str = "rosbags",
-           ) -> tuple[dict[str, TopicColumns], list[str]]:
+           ) -> tuple[dict[str, TopicColumns], list[DecodeNote]]:
     """Decode a summarized bag (``engine`` is ignored: rosbags reads every bag)."""
     src = summary.extra.get("source")
     return decode_rosbags(Path(src) if src else summary.files[0], summary.fmt, requests, schemas)

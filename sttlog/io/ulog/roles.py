@@ -11,27 +11,26 @@ not set. Other formats are left as they are.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Any
 
 from sttlog.io.adapters.px4 import OUTPUTS, SERVOS
 from sttlog.io.config import ReadConfig
+from sttlog.io.readinfo import RudderChannel
 from sttlog.io.roles import RoleChoice
 from sttlog.io.summary import LogSummary
 
 
 @dataclass(frozen=True)
 class FormatDefaults:
-    """The config to choose roles with, the roles defaulted here, and facts for meta."""
+    """The config to choose roles with and the roles defaulted here."""
 
     cfg: ReadConfig
     defaulted: tuple[str, ...]
-    meta: dict[str, Any]
 
 
 def format_defaults(summary: LogSummary, cfg: ReadConfig) -> FormatDefaults:
     """PX4 ULog: preferred topic per role; other formats: ``cfg`` unchanged."""
     if summary.fmt != "ulog":
-        return FormatDefaults(cfg, (), {})
+        return FormatDefaults(cfg, ())
     from sttlog.io.ulog.source import DEFAULT_TOPICS
 
     have = {c.topic for c in summary.channels if c.count > 0}
@@ -43,7 +42,7 @@ def format_defaults(summary: LogSummary, cfg: ReadConfig) -> FormatDefaults:
         if pick is not None:
             topics[role] = pick
             done.append(role)
-    return FormatDefaults(replace(cfg, topics=topics), tuple(done), {})
+    return FormatDefaults(replace(cfg, topics=topics), tuple(done))
 
 
 def relabel(choices: dict[str, RoleChoice], defaulted: tuple[str, ...]) -> dict[str, RoleChoice]:
@@ -53,27 +52,25 @@ def relabel(choices: dict[str, RoleChoice], defaulted: tuple[str, ...]) -> dict[
 
 
 def rudder_channel(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig
-                   ) -> tuple[ReadConfig, dict[str, Any]]:
+                   ) -> tuple[ReadConfig, RudderChannel | None]:
     """Fill ``servo_index`` from the ULog's parameters where the config leaves it unset.
 
-    Returns the config and a record for ``meta["px4"]``/``sttlog info``: ``rudder_topic``,
-    ``channel`` (index into control[] or output[]), ``source`` ("config", "parameters" or
-    None) and ``why``.
+    Returns the config and the channel read as the rudder (for ``ReadInfo.px4`` and
+    ``sttlog info``; None: no proposal, or the rudder is not actuator_servos/outputs).
     """
     prop = summary.extra.get("rudder_proposal")
     ch = choices.get("rudder")
     if prop is None or ch is None or ch.schema not in (SERVOS, OUTPUTS):
-        return cfg, {}
+        return cfg, None
     field = "control" if ch.schema == SERVOS else "output"
-    rec: dict[str, Any] = {"rudder_topic": ch.topic, "field": field, "proposal": prop.why}
     if cfg.servo_index is not None:
-        rec.update(channel=cfg.servo_index, source="config",
-                   why=f"{field}[{cfg.servo_index}] from [rudder] servo_index; the "
-                       f"parameters propose {prop.why}")
-        return cfg, rec
+        return cfg, RudderChannel(
+            ch.topic, field, prop.why, cfg.servo_index, "config",
+            f"{field}[{cfg.servo_index}] from [rudder] servo_index; the parameters propose "
+            f"{prop.why}")
     idx = prop.servo if ch.schema == SERVOS else prop.output
     if idx is None:
-        rec.update(channel=None, source=None, why=prop.why)
-        return cfg, rec
-    rec.update(channel=idx, source="parameters", why=f"{field}[{idx}]: {prop.why}")
-    return replace(cfg, servo_index=idx), rec
+        return cfg, RudderChannel(ch.topic, field, prop.why, None, None, prop.why)
+    return (replace(cfg, servo_index=idx),
+            RudderChannel(ch.topic, field, prop.why, idx, "parameters",
+                          f"{field}[{idx}]: {prop.why}"))

@@ -30,6 +30,7 @@ import numpy as np
 from sttlog.errors import LogError
 from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
 from sttlog.io.detect import Detected
+from sttlog.io.readinfo import ReadWarning, WarningKind
 from sttlog.io.summary import ChannelInfo, LogSummary
 
 ENGINE = "pyulog"
@@ -155,7 +156,7 @@ class RudderProposal:
     ``servo``: 0-based index i of the servo whose ``CA_SV_CS<i>_TYPE`` is 4 (Rudder), the
     ``control[i]`` of actuator_servos; ``output``: 0-based index into
     ``actuator_outputs.output[]`` from ``<DRIVER>_FUNC<n> = 201 + i`` (None: not found);
-    ``why``: one sentence for meta and ``sttlog info``.
+    ``why``: one sentence for the read record and ``sttlog info``.
     """
 
     servo: int | None
@@ -195,16 +196,19 @@ def _times(fields: dict[str, np.ndarray]) -> np.ndarray:
     return np.asarray(fields.get("timestamp", np.zeros(0)), dtype=np.int64)
 
 
-def _damage_notes(u: ULogFile) -> list[str]:
-    notes = []
+def _damage_warnings(u: ULogFile) -> list[ReadWarning]:
+    warns = []
     if u.cut_at is not None and not u.corrupt:
-        notes.append(f"{u.path.name}: cut short (a message at byte {u.cut_at} of {u.size} "
-                     "ends past the end of the file): loaded the complete messages before it")
+        warns.append(ReadWarning(
+            WarningKind.CUT_SHORT, f"{u.path.name}: cut short (a message at byte {u.cut_at} "
+            f"of {u.size} ends past the end of the file): loaded the complete messages "
+            "before it"))
     if u.corrupt:
-        notes.append(f"{u.path.name}: damaged bytes found and skipped by pyulog (it resyncs "
-                     "on the next valid message): loaded the complete messages around them; "
-                     "those in the damaged bytes are missing")
-    return notes
+        warns.append(ReadWarning(
+            WarningKind.DAMAGED, f"{u.path.name}: damaged bytes found and skipped by pyulog "
+            "(it resyncs on the next valid message): loaded the complete messages around "
+            "them; those in the damaged bytes are missing"))
+    return warns
 
 
 def summarize_ulog(path: Path) -> LogSummary:
@@ -232,7 +236,8 @@ def summarize_ulog(path: Path) -> LogSummary:
         joined = []
     if hi == 0:
         lo = 0
-    notes = _damage_notes(u) + joined
+    damage = _damage_warnings(u)
+    notes = [w.message for w in damage] + joined
     prop = propose_rudder(u.params)
     extra = {"rudder_proposal": prop, "params": len(u.params),
              "time": "us since boot (ULog timestamps)",
@@ -241,7 +246,7 @@ def summarize_ulog(path: Path) -> LogSummary:
     return LogSummary(files=(path,), channels=tuple(sorted(chans, key=lambda c: c.topic)),
                       start_ns=lo * 1000, end_ns=hi * 1000, compression=("none",),
                       truncated=(path,) if u.cut_at is not None else (), notes=tuple(notes),
-                      fmt="ulog", extra=extra)
+                      fmt="ulog", extra=extra, warnings=tuple(damage))
 
 
 # ------------------------------------------------------------------------- decode
