@@ -30,6 +30,12 @@ SG_WINDOW_S = 0.3
 #: Polynomial order of the Savitzky-Golay derivative filters.
 SG_ORDER = 2
 
+#: ``Regressors.psi_dot_source``: every sample the logged r, none, or r with psi's
+#: derivative in its gaps.
+PSI_DOT_MEASURED = "measured r"
+PSI_DOT_DERIVED = "SG derivative of psi"
+PSI_DOT_MIXED = "mixed: measured r, SG derivative of psi where r is missing"
+
 
 @dataclass(frozen=True)
 class Regressors:
@@ -45,7 +51,8 @@ class Regressors:
     airspeed : (n,) m/s, logged airspeed, else |ground velocity - wind|.
     wx, wy : (n,) m/s, wind north / east (NaN where not logged).
     dt : float, s, sample interval (median of the time steps).
-    psi_dot_source : str, "measured r", "SG derivative of psi" or "mixed".
+    psi_dot_source : str, :data:`PSI_DOT_MEASURED`, :data:`PSI_DOT_DERIVED` or
+        :data:`PSI_DOT_MIXED`.
     """
 
     t: FloatArray
@@ -136,11 +143,11 @@ def build_regressors(table: pd.DataFrame, *, use_r: bool = True) -> Regressors:
     measured = np.isfinite(r)
     psi_dot = np.where(measured, r, derived)
     if measured.all():
-        source = "measured r"
+        source = PSI_DOT_MEASURED
     elif not measured.any():
-        source = "SG derivative of psi"
+        source = PSI_DOT_DERIVED
     else:
-        source = "mixed: measured r, SG derivative of psi where r is missing"
+        source = PSI_DOT_MIXED
 
     vx = table["vx"].to_numpy(dtype=float)
     vy = table["vy"].to_numpy(dtype=float)

@@ -34,7 +34,12 @@ from sttlog.analysis.legs import Leg
 from sttlog.analysis.replan import LegResult
 from sttlog.flightlog import FlightLog
 from sttlog.identify.core import log_regressors
-from sttlog.identify.regressors import Regressors
+from sttlog.identify.regressors import (
+    PSI_DOT_DERIVED,
+    PSI_DOT_MEASURED,
+    PSI_DOT_MIXED,
+    Regressors,
+)
 
 TIMELINE = "flight_time"
 COLORS = {
@@ -197,15 +202,15 @@ def _series(rec: rr.RecordingStream, path: str, t: np.ndarray, v: np.ndarray, na
 
 #: psi_dot_source of the regressors -> (entity under signals/psi_dot, series name)
 PSI_DOT_SERIES = {
-    "measured r": ("measured", "measured r"),
-    "SG derivative of psi": ("derived", "derived: d psi/dt (no measured yaw rate)"),
+    PSI_DOT_MEASURED: ("measured", "measured r"),
+    PSI_DOT_DERIVED: ("derived", "derived: d psi/dt (no measured yaw rate)"),
+    PSI_DOT_MIXED: ("mixed", "measured r, d psi/dt in its gaps"),
 }
-_PSI_DOT_MIXED = ("mixed", "measured r, d psi/dt in its gaps")
 
 
 def psi_dot_series(reg: Regressors) -> tuple[str, str]:
     """Entity (under ``signals/psi_dot``) and series name of the yaw rate ``reg`` holds."""
-    return PSI_DOT_SERIES.get(reg.psi_dot_source, _PSI_DOT_MIXED)
+    return PSI_DOT_SERIES[reg.psi_dot_source]
 
 
 def signal_regressors(log: FlightLog, ident) -> Regressors:
