@@ -54,7 +54,7 @@ def info(
             check_mcap(f)
     problems: list[str] = []
     fd = format_defaults(s, cfg)
-    px4: dict[str, Any] = {}
+    px4 = None
     ardupilot: dict[str, Any] = {}
     try:
         if s.fmt == "dataflash":
@@ -95,8 +95,8 @@ def info(
         doc["start_boot_s"] = doc.pop("start_unix_s")
         doc["start_utc"] = utc.iso(s.start_ns // 1000) if utc is not None else None
         doc["utc_source"] = utc.describe(s.start_ns // 1000) if utc is not None else None
-    if px4:
-        doc["px4_rudder_channel"] = px4
+    if px4 is not None:
+        doc["px4_rudder_channel"] = px4.to_json()
     if ardupilot:
         doc["ardupilot"] = ardupilot
     if as_json:
@@ -122,13 +122,13 @@ def info(
     for r in ROLES:
         c = roles.get(r)
         print(f"  {r:<9} " + (f"{c.topic} ({c.schema}, {c.how})" if c else "-"))
-    if px4:
+    if px4 is not None:
         src = {"parameters": "proposed from the log's parameters", "config": "from --config",
-               None: "not found: set [rudder] servo_index"}.get(px4.get("source"), "")
+               None: "not found: set [rudder] servo_index"}.get(px4.source, "")
         src = {"data": "proposed from the log's data", "message": "by the message definition"
-               }.get(px4.get("source"), src)
-        print(f"\nrudder channel  {px4['rudder_topic']} {px4['why']} ({src})")
-        print(f"surface         {px4.get('surface', '-')}")
+               }.get(px4.source or "", src)
+        print(f"\nrudder channel  {px4.rudder_topic} {px4.why} ({src})")
+        print(f"surface         {px4.surface or '-'}")
     if ardupilot:
         _print_ardupilot(ardupilot)
     for p in problems:

@@ -90,8 +90,8 @@ def test_the_writer_output_reads_back_with_pymavlink(flight, bin_path):
 def test_the_flight_reads_back_in_the_paper_frame(flight, log):
     me = flight.measured
     t = log.table
-    assert log.meta["format"] == "dataflash"
-    assert log.meta["time_base"]["rate_hz"] == pytest.approx(25.0)
+    assert log.read.to_json()["format"] == "dataflash"
+    assert log.read.to_json()["time_base"]["rate_hz"] == pytest.approx(25.0)
     k = 2
     np.testing.assert_allclose(t["t"], me.t[::k] - me.t[0], atol=1e-9)
     for col, tol in (("x", 1e-3), ("y", 1e-3), ("vx", 1e-5), ("vy", 1e-5), ("r", 1e-5)):
@@ -107,7 +107,7 @@ def test_the_flight_reads_back_in_the_paper_frame(flight, log):
 
 
 def test_info_meta_says_where_each_number_came_from(log):
-    ap = log.meta["ardupilot"]
+    ap = log.read.to_json()["ardupilot"]
     assert ap["origin"]["how"] == "ORGN Type 0 (EKF origin)"
     assert ap["boot_utc"] == "2025-10-09T08:52:50.000Z"  # t0 1760000000 - 30 s boot
     rud = ap["rudder"]
@@ -116,11 +116,11 @@ def test_info_meta_says_where_each_number_came_from(log):
         "RCOU C4": "SERVO4_FUNCTION = 21 (rudder), the rudder function (log parameters)",
         "min/max/trim/reversed": "SERVO4_MIN/MAX/TRIM/REVERSED (log parameters)",
         "full_throw": "[rudder] full_throw (config)"}
-    roles = log.meta["roles"]
+    roles = log.read.to_json()["roles"]
     assert {r: roles[r]["topic"] for r in roles} == {
         "pose": "XKF1[0]", "velocity": "XKF1[0]", "wind": "XKF2[0]", "rudder": "RCOU",
         "airspeed": "ARSP[0]", "waypoints": "CMD"}
-    assert not any("derived" in d for d in log.meta["derived"] if d.startswith("r:"))
+    assert log.read.yaw_rate_measured
 
 
 def test_reversed_servo_with_an_offset_trim_gives_the_same_deflection(flight, tmp_path, log):
@@ -128,7 +128,7 @@ def test_reversed_servo_with_an_offset_trim_gives_the_same_deflection(flight, tm
     rng = ServoRange(1000.0, 2000.0, 1400.0, True)
     p.write_bytes(dataflash_bytes(flight, rudder=rng))
     other = read_flightlog(p, config=CFG)
-    assert other.meta["ardupilot"]["rudder"]["range"]["trim_us"] == 1400.0
+    assert other.read.to_json()["ardupilot"]["rudder"]["range"]["trim_us"] == 1400.0
     # 1 us is 0.35/600 rad below the trim and 0.35/400 rad above it
     assert np.max(np.abs(other.table["delta_r"] - log.table["delta_r"])) <= THROW / 800 \
         + THROW / 1200 + 1e-9
@@ -136,11 +136,11 @@ def test_reversed_servo_with_an_offset_trim_gives_the_same_deflection(flight, tm
 
 def test_servo_index_and_servo_function_pick_another_output(bin_path):
     aileron = read_flightlog(bin_path, config=replace(CFG, servo_index=0))
-    assert aileron.meta["ardupilot"]["rudder"]["source"] == "config"
-    assert "SERVO1_FUNCTION = 4 (aileron)" in aileron.meta["ardupilot"]["rudder"]["why"]
+    assert aileron.read.to_json()["ardupilot"]["rudder"]["source"] == "config"
+    assert "SERVO1_FUNCTION = 4 (aileron)" in aileron.read.to_json()["ardupilot"]["rudder"]["why"]
     assert float(np.abs(aileron.table["delta_r"]).max()) == 0.0  # C1 stays at its trim
     by_fn = read_flightlog(bin_path, config=replace(CFG, servo_function=4))
-    assert by_fn.meta["ardupilot"]["rudder"]["column"] == "C1"
+    assert by_fn.read.to_json()["ardupilot"]["rudder"]["column"] == "C1"
 
 
 def test_rudder_errors_name_what_to_set(flight, tmp_path, bin_path):
@@ -154,17 +154,17 @@ def test_rudder_errors_name_what_to_set(flight, tmp_path, bin_path):
                        r".*set \[rudder\] servo_index"):
         read_flightlog(p, config=CFG)
     log = read_flightlog(p, config=replace(CFG, servo_index=3))
-    assert log.meta["ardupilot"]["rudder"]["column"] == "C4"
+    assert log.read.to_json()["ardupilot"]["rudder"]["column"] == "C4"
 
 
 def test_pos_and_att_give_the_same_pose_as_xkf1(bin_path, log):
     other = read_flightlog(bin_path, config=replace(CFG, topics={"pose": "POS"}))
-    assert other.meta["roles"]["pose"]["type"] == "ardupilot/POS"
+    assert other.read.to_json()["roles"]["pose"]["type"] == "ardupilot/POS"
     # POS is int32 1e-7 deg: 1.1 cm north, 0.9 cm east at 35 deg S
     for c in ("x", "y"):
         np.testing.assert_allclose(other.table[c], log.table[c], atol=0.015)
     np.testing.assert_allclose(other.table["psi"], log.table["psi"], atol=math.radians(0.0051))
-    assert other.meta["roles"]["velocity"]["topic"] == "XKF1[0]"  # the EKF's, not derived
+    assert other.read.to_json()["roles"]["velocity"]["topic"] == "XKF1[0]"
 
 
 def test_a_log_cut_short_loads_the_messages_before_the_cut(bin_path, tmp_path, log):

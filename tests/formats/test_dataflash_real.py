@@ -48,11 +48,11 @@ def log():
 
 
 def test_roles_of_an_arduplane_3_8_log(log):
-    assert log.meta["format"] == "dataflash"
-    roles = {r: v["topic"] for r, v in log.meta["roles"].items()}
+    assert log.read.to_json()["format"] == "dataflash"
+    roles = {r: v["topic"] for r, v in log.read.to_json()["roles"].items()}
     assert roles == {"pose": "NKF1", "velocity": "NKF1", "wind": "NKF2", "rudder": "RCOU",
                      "waypoints": "CMD"}  # ARSPD_TYPE = 0: no airspeed sensor
-    assert log.meta["ardupilot"]["units"].startswith("no FMTU messages")
+    assert log.read.to_json()["ardupilot"]["units"].startswith("no FMTU messages")
     nkf1 = _dfreader("NKF1")
     t = (np.array([m.TimeUS for m in nkf1]) - nkf1[0].TimeUS) / 1e6  # jittery: 40 to 80 ms
     tab = log.table
@@ -65,7 +65,7 @@ def test_roles_of_an_arduplane_3_8_log(log):
 
 
 def test_rudder_is_servo4_reversed_about_its_1200_us_trim(log):
-    rud = log.meta["ardupilot"]["rudder"]
+    rud = log.read.to_json()["ardupilot"]["rudder"]
     assert (rud["column"], rud["range"]["trim_us"], rud["range"]["reversed"]) == ("C4", 1200.0,
                                                                                  True)
     rc, nk = _dfreader("RCOU"), _dfreader("NKF1")
@@ -83,7 +83,7 @@ def test_rudder_is_servo4_reversed_about_its_1200_us_trim(log):
 def test_pos_about_the_ekf_origin_lands_on_the_ekf_position(log):
     with pytest.warns(LogWarning, match="cut short"):
         pos = read_flightlog(LOG, config=replace(CFG, topics={"pose": "POS"}))
-    t0 = (pos.meta["time_base"]["t0_unix_ns"] - log.meta["time_base"]["t0_unix_ns"]) / 1e9
+    t0 = (pos.read.time_base.t0_unix_ns - log.read.time_base.t0_unix_ns) / 1e9
     for c in ("x", "y"):
         on_log = np.interp(pos.table["t"] + t0, log.table["t"], log.table[c])
         # the AHRS position is the EKF's (int32 1e-7 deg: 1.1 cm), on the ground at 0.2 m/s
@@ -113,6 +113,6 @@ def test_utc_of_boot_agrees_with_pymavlinks_gps_clock(log):
         dfr = DFReader.DFReader_binary(str(LOG))
         m = dfr.recv_match(type="NKF1")
         dfr.close()
-    boot = log.meta["ardupilot"]["boot_unix_s"]
+    boot = log.read.to_json()["ardupilot"]["boot_unix_s"]
     assert boot + m.TimeUS / 1e6 == pytest.approx(m._timestamp, abs=0.02)
-    assert log.meta["ardupilot"]["boot_utc"].startswith("2017-10-29T01:45:48")
+    assert log.read.to_json()["ardupilot"]["boot_utc"].startswith("2017-10-29T01:45:48")

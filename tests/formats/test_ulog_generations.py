@@ -88,7 +88,7 @@ def test_identify_recovers_the_coefficients_with_only_full_throw(gens, flight, g
     log = read_flightlog(gens[gen], config=cfg)
     want = {"1.11": "actuator_controls_0", "1.12": "actuator_controls_0",
             "current": "actuator_servos"}[gen] if rudder is None else rudder
-    assert log.meta["roles"]["rudder"]["topic"] == want
+    assert log.read.to_json()["roles"]["rudder"]["topic"] == want
     # the deflection read back is the simulator's, to float32 rounding of the PWM / control
     n = len(log.table)
     err = np.abs(log.table["delta_r"].to_numpy() - flight.measured.delta_r[:n])
@@ -102,7 +102,7 @@ def test_identify_recovers_the_coefficients_with_only_full_throw(gens, flight, g
 
 
 def test_each_generation_takes_its_own_topics(gens, flight):
-    m = {g: read_flightlog(p, config=CFG).meta for g, p in gens.items()}
+    m = {g: read_flightlog(p, config=CFG).read.to_json() for g, p in gens.items()}
     assert [m[g]["roles"]["wind"]["topic"] for g in GENS] == ["wind_estimate", "wind", "wind"]
     assert m["1.12"]["roles"]["wind"]["how"].endswith("preferred over airspeed_wind)")
     assert m["1.11"]["roles"]["wind"]["type"] == "px4_msgs/msg/WindEstimate"
@@ -125,14 +125,14 @@ def test_each_generation_takes_its_own_topics(gens, flight):
 
 def test_mixer_era_pwm_is_mapped_by_the_logs_own_parameters(gens):
     px4 = read_flightlog(gens["1.11"], config=CFG.with_topics(rudder="actuator_outputs")
-                         ).meta["px4"]
+                         ).read.to_json()["px4"]
     assert px4["channel"] == 2 and px4["source"] == "data"
     assert "follows actuator_controls_0.control[2] (yaw) with r = -1.00000" in px4["why"]
     for name in ("PWM_MAIN_MIN3 = 1100", "PWM_MAIN_MAX3 = 1900", "PWM_MAIN_TRIM3 = 0.05",
                  "PWM_MAIN_REV3 = 1", "full_throw from [rudder] full_throw"):
         assert name in px4["surface"]
     px4 = read_flightlog(gens["1.12"], config=CFG.with_topics(rudder="actuator_outputs")
-                         ).meta["px4"]
+                         ).read.to_json()["px4"]
     assert "PWM_MAIN_MIN = 1000" in px4["surface"] and "PWM_MAIN_TRIM3 = -0.04" in px4["surface"]
 
 
@@ -153,13 +153,13 @@ def test_span_ignores_messages_stamped_zero_and_utc_comes_from_the_gps(gens, fli
         assert s.duration == pytest.approx(flight.measured.t[-1])  # not boot + flight
         assert s.start_ns == 20_000_000_000
         assert any("parameter_update 1" in n for n in s.notes)
-    utc = read_flightlog(gens["1.12"], config=CFG).meta["px4"]["utc"]
+    utc = read_flightlog(gens["1.12"], config=CFG).read.to_json()["px4"]["utc"]
     assert utc["offset_us"] == UTC_AT_BOOT_US and utc["topic"] == "vehicle_gps_position"
     assert utc["start"] == "2021-06-15T10:00:20.000000Z"  # boot 20 s
     doc = json.loads(runner.invoke(app, ["info", str(gens["1.12"]), "--json"]).output)
     assert doc["start_utc"] == "2021-06-15T10:00:20.000000Z"
     assert doc["duration_s"] == pytest.approx(flight.measured.t[-1])
-    assert read_flightlog(gens["1.11"], config=CFG).meta["px4"]["utc"] is None
+    assert read_flightlog(gens["1.11"], config=CFG).read.to_json()["px4"]["utc"] is None
 
 
 def test_every_leg_from_the_log_mission_or_the_waypoints_file(gens, flight, tmp_path):
@@ -167,7 +167,7 @@ def test_every_leg_from_the_log_mission_or_the_waypoints_file(gens, flight, tmp_
                                                    strict=True)]
     # 1.12: the waypoints are the position_setpoint_triplet's (start, then each target)
     log = read_flightlog(gens["1.12"], config=CFG)
-    assert log.meta["roles"]["waypoints"]["topic"] == "position_setpoint_triplet"
+    assert log.read.to_json()["roles"]["waypoints"]["topic"] == "position_setpoint_triplet"
     wp = flight.waypoints
     n = len(log.waypoints)
     assert float(np.max(np.abs(log.waypoints - wp[:n]))) < 0.01

@@ -1,5 +1,5 @@
 """Which DataFlash message plays which role by default, and the record of the choices for
-``meta["ardupilot"]`` and ``sttlog info``.
+``ReadInfo.ardupilot`` and ``sttlog info``.
 
 A log has several candidates for some roles (XKF1 of each EKF core; XKF1 and POS for the
 pose): the first present of :data:`DEFAULTS` is taken, the lowest instance of an
@@ -69,7 +69,7 @@ def _rudder_record(summary: LogSummary, choices: dict[str, RoleChoice], cfg: Rea
 
 def dataflash_roles(summary: LogSummary, cfg: ReadConfig
                     ) -> tuple[dict[str, RoleChoice], dict[str, Any]]:
-    """The role choices of a DataFlash log and the record for ``meta["ardupilot"]``.
+    """The role choices of a DataFlash log and the record for ``ReadInfo.ardupilot``.
 
     Raises
     ------

@@ -19,25 +19,24 @@ from typing import Any
 from sttlog.io.adapters.base import surface_mapping
 from sttlog.io.adapters.px4 import CONTROLS, INDEX_YAW, OUTPUTS, SERVOS
 from sttlog.io.config import ReadConfig
+from sttlog.io.readinfo import RudderChannel
 from sttlog.io.roles import RoleChoice
 from sttlog.io.summary import LogSummary
 
 
 @dataclass(frozen=True)
 class FormatDefaults:
-    """The config to choose roles with, the roles defaulted here (role -> why), and facts
-    for meta."""
+    """The config to choose roles with, and the roles defaulted here (role -> why)."""
 
     cfg: ReadConfig
     defaulted: tuple[str, ...]
-    meta: dict[str, Any]
     why: tuple[tuple[str, str], ...] = ()
 
 
 def format_defaults(summary: LogSummary, cfg: ReadConfig) -> FormatDefaults:
     """PX4 ULog: preferred topic per role; other formats: ``cfg`` unchanged."""
     if summary.fmt != "ulog":
-        return FormatDefaults(cfg, (), {})
+        return FormatDefaults(cfg, ())
     from sttlog.io.ulog.source import DEFAULT_TOPICS
 
     have = {c.topic for c in summary.channels if c.count > 0}
@@ -58,7 +57,7 @@ def format_defaults(summary: LogSummary, cfg: ReadConfig) -> FormatDefaults:
         others = [t for t in present if t != pick]
         why.append((role, "PX4 topic" + (f"; preferred over {', '.join(others)}"
                                           if others else "")))
-    return FormatDefaults(replace(cfg, topics=topics), tuple(done), {}, tuple(why))
+    return FormatDefaults(replace(cfg, topics=topics), tuple(done), tuple(why))
 
 
 def relabel(choices: dict[str, RoleChoice], defaulted: tuple[str, ...],
@@ -90,19 +89,17 @@ def _servo_for(summary: LogSummary, topic: str, channel: int, prop: Any
 
 
 def rudder_channel(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig
-                   ) -> tuple[ReadConfig, dict[str, Any]]:
+                   ) -> tuple[ReadConfig, RudderChannel | None]:
     """Fill ``servo_index`` and the surface mapping from the ULog where the config leaves
     them unset.
 
-    Returns the config and a record for ``meta["px4"]``/``sttlog info``: ``rudder_topic``,
-    ``field``, ``channel`` (index into control[] or output[]), ``source`` ("config",
-    "parameters", "data", "message" or None), ``why`` and ``surface`` (the mapping's
-    description, or what is missing).
+    Returns the config and the channel read as the rudder, for ``ReadInfo.px4`` and
+    ``sttlog info`` (None: not a ULog, or the rudder is not a servo/control/output topic).
     """
     prop = summary.extra.get("rudder_proposal")
     ch = choices.get("rudder")
     if summary.fmt != "ulog" or ch is None or ch.schema not in (SERVOS, OUTPUTS, CONTROLS):
-        return cfg, {}
+        return cfg, None
     field = "output" if ch.schema == OUTPUTS else "control"
     rec: dict[str, Any] = {"rudder_topic": ch.topic, "field": field,
                            "proposal": prop.why if prop is not None else None}
@@ -125,7 +122,7 @@ def rudder_channel(summary: LogSummary, choices: dict[str, RoleChoice], cfg: Rea
             if (ch.schema == OUTPUTS and prop is not None and prop.output is not None):
                 why += f"; that is not {ch.topic}: set [rudder] servo_index"
             rec.update(channel=None, source=None, why=why)
-            return cfg, rec
+            return cfg, RudderChannel(**rec)
         assert prop is not None
         src = prop.source if ch.schema == OUTPUTS else "parameters"
         rec.update(channel=idx, source=src, why=f"{field}[{idx}]: {prop.why}")
@@ -137,11 +134,11 @@ def rudder_channel(summary: LogSummary, choices: dict[str, RoleChoice], cfg: Rea
         if m is None and cfg.full_throw is not None:
             rec["surface"] = (f"[rudder] full_throw is set but {where}: set [rudder] scale "
                               "and offset (rad = scale * PWM + offset)")
-            return cfg, rec
+            return cfg, RudderChannel(**rec)
         missing = (f"not set: give [rudder] full_throw (rad at the PWM max); {where}"
                    if rng is not None else f"not set: {where}; give [rudder] scale and offset")
     else:
         m = surface_mapping(cfg, "normalized")
         missing = "not set: give [rudder] full_throw (rad at normalized +1)"
     rec["surface"] = m.describe() if m is not None else missing
-    return (replace(cfg, surface=m) if m is not None else cfg), rec
+    return (replace(cfg, surface=m) if m is not None else cfg), RudderChannel(**rec)

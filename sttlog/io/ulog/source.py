@@ -28,6 +28,7 @@ import numpy as np
 from sttlog.errors import LogError
 from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
 from sttlog.io.detect import Detected
+from sttlog.io.readinfo import ReadWarning, WarningKind
 from sttlog.io.summary import ChannelInfo, LogSummary
 from sttlog.io.ulog import channels, clock, derived
 from sttlog.io.ulog.derived import MISSION_TOPICS, POSE_TOPIC
@@ -152,16 +153,19 @@ def load_ulog(path: Path) -> ULogFile:
 
 
 # ------------------------------------------------------------------------ summary
-def _damage_notes(u: ULogFile) -> list[str]:
-    notes = []
+def _damage_warnings(u: ULogFile) -> list[ReadWarning]:
+    warns = []
     if u.cut_at is not None and not u.corrupt:
-        notes.append(f"{u.path.name}: cut short (a message at byte {u.cut_at} of {u.size} "
-                     "ends past the end of the file): loaded the complete messages before it")
+        warns.append(ReadWarning(
+            WarningKind.CUT_SHORT, f"{u.path.name}: cut short (a message at byte {u.cut_at} "
+            f"of {u.size} ends past the end of the file): loaded the complete messages "
+            "before it"))
     if u.corrupt:
-        notes.append(f"{u.path.name}: damaged bytes found and skipped by pyulog (it resyncs "
-                     "on the next valid message): loaded the complete messages around them; "
-                     "those in the damaged bytes are missing")
-    return notes
+        warns.append(ReadWarning(
+            WarningKind.DAMAGED, f"{u.path.name}: damaged bytes found and skipped by pyulog "
+            "(it resyncs on the next valid message): loaded the complete messages around "
+            "them; those in the damaged bytes are missing"))
+    return warns
 
 
 def _channel(name: str, f: dict[str, np.ndarray]) -> tuple[ChannelInfo, int]:
@@ -226,7 +230,8 @@ def summarize_ulog(path: Path) -> LogSummary:
         joined = []
     span = clock.span_us(u.data)
     lo, hi = span if span is not None else (0, 0)
-    notes = _damage_notes(u) + joined
+    damage = _damage_warnings(u)
+    notes = [w.message for w in damage] + joined
     if unstamped:
         listing = ", ".join(f"{t} {n}" for t, n in sorted(unstamped.items()))
         notes.append(f"{sum(unstamped.values())} message(s) stamped 0 are no samples: left out "
@@ -241,7 +246,7 @@ def summarize_ulog(path: Path) -> LogSummary:
     return LogSummary(files=(path,), channels=tuple(sorted(chans, key=lambda c: c.topic)),
                       start_ns=lo * 1000, end_ns=hi * 1000, compression=("none",),
                       truncated=(path,) if u.cut_at is not None else (), notes=tuple(notes),
-                      fmt="ulog", extra=extra)
+                      fmt="ulog", extra=extra, warnings=tuple(damage))
 
 
 # ------------------------------------------------------------------------- decode
