@@ -34,6 +34,7 @@ from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
 from sttlog.io.dataflash.clock import boot_clock
 from sttlog.io.dataflash.records import DataFlashLog, load_dataflash
 from sttlog.io.detect import Detected
+from sttlog.io.readinfo import ReadWarning, WarningKind
 from sttlog.io.summary import ChannelInfo, LogSummary
 
 ENGINE = "pymavlink DFReader index + numpy"
@@ -116,17 +117,19 @@ def _rows(log: DataFlashLog, name: str, inst: int | None) -> np.ndarray:
     return rows
 
 
-def _damage_notes(log: DataFlashLog) -> list[str]:
-    notes = []
+def _damage_warnings(log: DataFlashLog) -> list[ReadWarning]:
+    warns = []
     if log.cut_at is not None:
-        notes.append(f"{log.path.name}: cut short (a message at byte {log.cut_at} of "
-                     f"{log.size} ends past the end of the file): loaded the complete "
-                     "messages before it")
+        warns.append(ReadWarning(
+            WarningKind.CUT_SHORT, f"{log.path.name}: cut short (a message at byte "
+            f"{log.cut_at} of {log.size} ends past the end of the file): loaded the complete "
+            "messages before it"))
     skipped = list(log.reader_notes)
     if skipped:
-        notes.append(f"{log.path.name}: damaged bytes found and skipped by DFReader (it "
-                     f"resyncs on the next message header): {'; '.join(skipped)}")
-    return notes
+        warns.append(ReadWarning(
+            WarningKind.DAMAGED, f"{log.path.name}: damaged bytes found and skipped by "
+            f"DFReader (it resyncs on the next message header): {'; '.join(skipped)}"))
+    return warns
 
 
 def summarize_dataflash(path: Path) -> LogSummary:
@@ -167,10 +170,12 @@ def summarize_dataflash(path: Path) -> LogSummary:
                   "characters and the ArduPilot log documentation"),
         "messages_defined": len(log.formats),
     }
+    damage = _damage_warnings(log)
     return LogSummary(files=(path,), channels=tuple(chans), start_ns=lo * 1000,
                       end_ns=hi * 1000, compression=("none",),
                       truncated=(path,) if log.cut_at is not None else (),
-                      notes=tuple(_damage_notes(log)), fmt="dataflash", extra=extra)
+                      notes=tuple(w.message for w in damage), fmt="dataflash",
+                      extra=extra, warnings=tuple(damage))
 
 
 # ---------------------------------------------------------------------------- decode
