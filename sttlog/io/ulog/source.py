@@ -39,6 +39,7 @@ ODOM = "px4_msgs/msg/VehicleOdometry"
 #: uORB topic -> px4_msgs type where the topic name is not the type's snake_case name.
 TYPES: dict[str, str] = {
     "estimator_wind": "px4_msgs/msg/Wind",
+    "wind_estimate": "px4_msgs/msg/Wind",  # the name of ``wind`` up to PX4 v1.13
     "vehicle_odometry": ODOM,
     "estimator_odometry": ODOM,
 }
@@ -47,7 +48,7 @@ TYPES: dict[str, str] = {
 #: file's [topics] wins).
 DEFAULT_TOPICS: dict[str, tuple[str, ...]] = {
     "pose": (POSE_TOPIC, "vehicle_odometry"),
-    "wind": ("wind", "estimator_wind"),
+    "wind": ("wind", "estimator_wind", "wind_estimate"),
     "airspeed": ("airspeed_validated",),
     "rudder": ("actuator_servos", "actuator_outputs"),
     "waypoints": ("navigator_mission_item",),
@@ -217,11 +218,12 @@ def summarize_ulog(path: Path) -> LogSummary:
     chans: list[ChannelInfo] = []
     lo, hi = 2**63 - 1, 0
     for name, f in u.data.items():
-        t = _times(f)
+        t_all = _times(f)
+        t = t_all[t_all > 0]  # a timestamp left at 0 was never set: no time, still a message
         if len(t):
             lo, hi = min(lo, int(t.min())), max(hi, int(t.max()))
         span = (t.max() - t.min()) / 1e6 if len(t) > 1 else 0.0
-        chans.append(ChannelInfo(name, px4_type(name.split(".")[0]), len(t),
+        chans.append(ChannelInfo(name, px4_type(name.split(".")[0]), len(t_all),
                                  (len(t) - 1) / span if span > 0 else None))
     if "vehicle_local_position" in u.data and "vehicle_attitude" in u.data:
         base = next(c for c in chans if c.topic == "vehicle_local_position")
