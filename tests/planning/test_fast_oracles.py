@@ -12,8 +12,6 @@ from sttlog.planning.random_cases import PAPER_MODEL, eq83_cases
 
 from .oracle import brute_force_time
 
-ob = pytest.importorskip("ompl.base", reason="OMPL (test extra) provides the Dubins oracle")
-
 M = PAPER_MODEL
 DUBINS = VehicleModel(M.airspeed, M.a_psi, 0.0, M.delta_max)
 S0 = (0.0, 0.0, 0.0)
@@ -49,7 +47,14 @@ def _ompl_pair(space, start, goal):
     return a, b
 
 
+def _ompl_base():
+    """OMPL's state spaces, for the tests that use them as oracles (skipped without it)."""
+    return pytest.importorskip("ompl.base", reason="OMPL (test extra) provides the Dubins "
+                               "and trochoid oracles")
+
+
 def test_no_wind_bank_to_turn_lengths_equal_classic_dubins():
+    ob = _ompl_base()
     space = ob.DubinsStateSpace(DUBINS.rho)
     rng = np.random.default_rng(5)
     for _ in range(400):
@@ -61,6 +66,7 @@ def test_no_wind_bank_to_turn_lengths_equal_classic_dubins():
 
 
 def test_bank_to_turn_in_wind_agrees_with_ompl_trochoids_where_they_are_right():
+    ob = _ompl_base()
     rng = np.random.default_rng(9)
     agree, n = 0, 600
     for _ in range(n):

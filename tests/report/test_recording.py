@@ -1,0 +1,111 @@
+"""The Rerun recording of an analysis, read back with Rerun's own .rrd reader
+(rerun.chunk.RrdReader): the documented entity paths, every finite flown sample as a point
+of the flown path, in the view mapping (east, -north), and the planned paths from each leg's
+start to its end."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sttlog.analysis.pipeline import AnalyzeOptions, analyze
+from sttlog.report.recording import save_recording
+from sttlog.sim import SimConfig, simulate
+
+RERUN = shutil.which("rerun", path=str(Path(sys.executable).parent)) or shutil.which("rerun")
+CONFIG = SimConfig(seed=3, waypoints=((0.0, 0.0), (250.0, 60.0), (300.0, 330.0), (60.0, 380.0)))
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    log = simulate(CONFIG).flightlog()
+    a = analyze(log, AnalyzeOptions(acceptance_radius=15.0, rigorous=False))
+    path = tmp_path_factory.mktemp("rec") / "recording.rrd"
+    got = save_recording(path, log, a.results, a.identification, waypoints=a.cut.waypoints)
+    assert got == path and path.is_file()
+    assert not list(path.parent.glob(".*.tmp"))  # written atomically, nothing left over
+    from rerun.chunk import RrdReader
+
+    static: dict[str, list] = {}
+    temporal: dict[str, list] = {}
+    for ch in RrdReader(path).stream():
+        (static if ch.is_static else temporal).setdefault(ch.entity_path, []).append(
+            ch.to_record_batch())
+    return a, path, static, temporal
+
+
+def _col(batches: list, name: str) -> list:
+    out: list = []
+    for b in batches:
+        if name in b.schema.names:
+            out.extend(b.column(name).to_pylist())
+    return out
+
+
+def _view(x, y) -> np.ndarray:
+    """The documented map mapping: right = east, down = south."""
+    return np.column_stack([np.asarray(y, float), -np.asarray(x, float)])
+
+
+def test_the_documented_entities_are_there(recorded):
+    a, _, static, temporal = recorded
+    paths = set(static) | set(temporal)
+    want = {"/world/flown", "/world/flown/vehicle", "/world/flown/heading", "/world/flown/wind",
+            "/world/waypoints", "/world/wind", "/signals/delta_r", "/signals/psi_dot/measured",
+            "/signals/psi_dot/predicted", "/signals/beta/measured", "/signals/beta/predicted",
+            "/description"}
+    for r in a.results:
+        for kind in ("fast", "optimal", "dubins"):
+            want |= {f"/world/legs/{r.leg.index}/{kind}",
+                     f"/world/legs/{r.leg.index}/{kind}/vehicle"}
+    assert want <= paths, sorted(want - paths)
+    assert not {p for p in paths if p.startswith("/world/legs/")
+                and int(p.split("/")[3]) >= len(a.results)}
+
+
+def test_the_flown_path_has_every_finite_sample_in_the_view_mapping(recorded):
+    a, _, static, temporal = recorded
+    tab = a.log.table
+    ok = tab[["t", "x", "y"]].notna().all(axis=1).to_numpy()
+    want = _view(tab["x"][ok], tab["y"][ok])
+    (strips,) = _col(static["/world/flown"], "LineStrips2D:strips")
+    assert len(strips) == 1 and len(strips[0]) == ok.sum() > 1000
+    np.testing.assert_allclose(np.array(strips[0]), want, atol=1e-3)  # float32 in the file
+    # the vehicle moves along it on the flight_time timeline, one point per sample
+    pos = _col(temporal["/world/flown/vehicle"], "Points2D:positions")
+    t = _col(temporal["/world/flown/vehicle"], "flight_time")
+    assert len(pos) == ok.sum()
+    np.testing.assert_allclose(np.array([p[0] for p in pos]), want, atol=1e-3)
+    secs = np.array([v.total_seconds() for v in t])
+    np.testing.assert_allclose(np.sort(secs), tab["t"][ok].to_numpy(), atol=1e-6)
+
+
+def test_waypoints_and_planned_paths_sit_where_the_legs_are(recorded):
+    a, _, static, temporal = recorded
+    (wp,) = _col(static["/world/waypoints"], "Points2D:positions")
+    np.testing.assert_allclose(np.array(wp), _view(a.cut.waypoints[:, 0], a.cut.waypoints[:, 1]),
+                               atol=1e-3)
+    assert _col(static["/world/waypoints"], "Points2D:labels") == [
+        [f"WP{i}" for i in range(len(a.cut.waypoints))]]
+    for r in a.results:
+        lg = r.leg
+        (strip,) = _col(static[f"/world/legs/{lg.index}/fast"], "LineStrips2D:strips")[0]
+        pts = np.array(strip)
+        # the fast path starts at the flown state at the passage and ends at the next one
+        np.testing.assert_allclose(pts[0], _view([lg.start[0]], [lg.start[1]])[0], atol=0.01)
+        np.testing.assert_allclose(pts[-1], _view([lg.end[0]], [lg.end[1]])[0], atol=0.01)
+        t = _col(temporal[f"/world/legs/{lg.index}/fast/vehicle"], "flight_time")
+        secs = np.array([v.total_seconds() for v in t])
+        assert secs.min() == pytest.approx(lg.t_start, abs=1e-6)
+        assert secs.max() == pytest.approx(lg.t_start + r.fast.time_s, abs=1e-6)
+
+
+@pytest.mark.skipif(RERUN is None, reason="the rerun CLI ships with rerun-sdk; not on PATH")
+def test_rerun_verifies_the_file(recorded):
+    _, path, _, _ = recorded
+    subprocess.run([RERUN, "rrd", "verify", str(path)], check=True, capture_output=True)
