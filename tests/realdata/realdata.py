@@ -7,7 +7,9 @@ the steering repository's shared/). A file that is absent skips its test with th
 a file whose sha256 differs from the manifest fails it (it is not the file the test was
 written for). ``scripts/realdata.md`` says how to obtain them.
 
-Run ``python -m tests.realdata.realdata`` to list which files are present and intact.
+``python -m tests.realdata.realdata`` lists which files are present and intact;
+``python -m tests.realdata.realdata extract OWNER/NAME=GITDIR ...`` writes the files of each
+named repository from a local git copy of it (``git show COMMIT:PATH``), checking each sha256.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
+import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
@@ -85,7 +89,28 @@ def listing(folder: Path) -> dict[str, tuple[int, int]]:
     return {p.name: (p.stat().st_size, p.stat().st_mtime_ns) for p in sorted(folder.iterdir())}
 
 
-if __name__ == "__main__":
+def _extract(sources: dict[str, Path]) -> int:
+    """Write the manifest files of the repositories in ``sources`` (owner/name -> git dir)."""
+    bad = 0
+    for name, e in manifest().items():
+        git = sources.get(str(e["repository"]))
+        if git is None:
+            continue
+        blob = subprocess.run(["git", "-C", str(git), "show", f"{e['commit']}:{e['path']}"],
+                              check=True, capture_output=True).stdout
+        ok = hashlib.sha256(blob).hexdigest() == e["sha256"]
+        bad += not ok
+        if ok:
+            out = root() / name
+            out.parent.mkdir(parents=True, exist_ok=True)
+            tmp = out.with_name(f".{out.name}.tmp")
+            tmp.write_bytes(blob)
+            os.replace(tmp, out)
+        print(f"  {'wrote' if ok else 'SHA256 DIFFERS, not written'} {name}")
+    return 1 if bad else 0
+
+
+def _status() -> int:
     print(f"real logs under {root()} ({ENV}={os.environ.get(ENV, '')!r})")
     for name, e in manifest().items():
         p = root() / name
@@ -95,3 +120,12 @@ if __name__ == "__main__":
             st = p.stat()
             state = "ok" if _sha256(p, st.st_mtime_ns, st.st_size) == e["sha256"] else "ALTERED"
         print(f"  {state:8} {name}")
+    return 0
+
+
+if __name__ == "__main__":
+    args = sys.argv[1:]
+    if args[:1] == ["extract"]:
+        pairs = [a.split("=", 1) for a in args[1:]]
+        sys.exit(_extract({repo: Path(git) for repo, git in pairs}))
+    sys.exit(_status())
