@@ -53,20 +53,36 @@ def _wrap(a: np.ndarray) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- ROS 1
+#: The pose topic of each ROS 1 bag whose values are checked.
+POSE_TOPIC = {"evo/test/data/ROS_example.bag": "groundtruth"}
+
+
 @functools.cache
-def _any_reader_summary(path: Path) -> tuple[dict[str, tuple[str, int]], int, int]:
-    """topic -> (type, count), first and last message time (ns), from rosbags."""
+def _ros1_scan(name: str) -> dict:
+    """rosbags on the bag: topic -> (type, count), the first and last message time (ns) of
+    the recorder's per-message index records, and the pose topic's header stamps (ns), ENU
+    positions and quaternions (x y z w) deserialised message by message."""
     from rosbags.highlevel import AnyReader
 
+    path = real_file(name)
+    topic = POSE_TOPIC.get(name)
     topics: dict[str, tuple[str, int]] = {}
-    lo, hi = 2**63, 0
+    t, p, q = [], [], []
     with AnyReader([path]) as r:
         for c in r.connections:
             typ, n = topics.get(c.topic, (c.msgtype, 0))
             topics[c.topic] = (typ, n + c.msgcount)
-        for _, t, _ in r.messages():
-            lo, hi = min(lo, t), max(hi, t)
-    return topics, lo, hi
+        (bag,) = r.readers
+        times = [e.time for index in bag.indexes.values() for e in index]
+        conns = [c for c in r.connections if c.topic == topic]
+        for c, _, raw in (r.messages(connections=conns) if conns else ()):
+            m = r.deserialize(raw, c.msgtype)
+            t.append(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)
+            p.append((m.pose.position.x, m.pose.position.y))
+            o = m.pose.orientation
+            q.append((o.x, o.y, o.z, o.w))
+    return {"topics": topics, "lo": min(times), "hi": max(times), "t": np.array(t, np.int64),
+            "enu": np.array(p, float), "q": np.array(q, float)}
 
 
 @pytest.mark.parametrize("name", ["evo/test/data/ROS_example.bag",
@@ -75,7 +91,8 @@ def test_ros1_info_matches_rosbags(name):
     path = real_file(name)
     before = listing(path.parent)
     doc = _info(path)
-    topics, lo, hi = _any_reader_summary(path)
+    scan = _ros1_scan(name)
+    topics, lo, hi = scan["topics"], scan["lo"], scan["hi"]
     assert doc["format"] == "ros1"
     assert {t["topic"]: (t["type"], t["count"]) for t in doc["topics"]} == topics
     assert doc["messages"] == sum(n for _, n in topics.values())
@@ -94,26 +111,11 @@ def test_ros1_info_names_the_pose_candidates_and_no_pose_in_a_tf_only_bag():
     assert doc["roles"] == {} and "no topic for the required pose role" in doc["problems"][0]
 
 
-@functools.cache
-def _pose_stamped(path: Path, topic: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Header stamps (ns), ENU positions (n, 2) and quaternions (n, 4, x y z w), by rosbags."""
-    from rosbags.highlevel import AnyReader
-
-    t, p, q = [], [], []
-    with AnyReader([path]) as r:
-        conns = [c for c in r.connections if c.topic == topic]
-        for c, _, raw in r.messages(connections=conns):
-            m = r.deserialize(raw, c.msgtype)
-            t.append(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)
-            p.append((m.pose.position.x, m.pose.position.y))
-            o = m.pose.orientation
-            q.append((o.x, o.y, o.z, o.w))
-    return np.array(t, np.int64), np.array(p, float), np.array(q, float)
-
-
 def test_ros1_pose_is_the_enu_pose_turned_into_the_paper_frame_by_hand():
-    path = real_file("evo/test/data/ROS_example.bag")
-    t_ns, enu, q = _pose_stamped(path, "groundtruth")
+    name = "evo/test/data/ROS_example.bag"
+    path = real_file(name)
+    scan = _ros1_scan(name)
+    t_ns, enu, q = scan["t"], scan["enu"], scan["q"]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         log = read_flightlog(path, config=POSE_ONLY, pose_topic="groundtruth")
