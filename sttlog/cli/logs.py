@@ -34,19 +34,26 @@ def info(
     rudder_topic: Annotated[str | None, _topic_opt("rudder")] = None,
     airspeed_topic: Annotated[str | None, _topic_opt("airspeed")] = None,
     waypoints_topic: Annotated[str | None, _topic_opt("waypoints")] = None,
+    msg_path: Annotated[list[Path] | None, typer.Option(
+        "--msg-path", help="Folder of .msg/.idl definitions for a bag that stores none "
+        "(adds to [types] paths; repeatable).")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Topics, types, message counts and rates, detected roles and time span of a log."""
+    from dataclasses import replace
+
     from sttlog.io.config import ReadConfig, load_config
     from sttlog.io.detect import NAMES
     from sttlog.io.reader import summarize
-    from sttlog.io.roles import choose_roles, missing_role_message
+    from sttlog.io.roles import choose_roles, missing_role_message, role_problems
+    from sttlog.io.stacks import stack_defaults
     from sttlog.io.ulog.roles import format_defaults, relabel, rudder_channel
 
     cfg = (load_config(config) if config else ReadConfig()).with_topics(
         pose=pose_topic, velocity=velocity_topic, wind=wind_topic, rudder=rudder_topic,
         airspeed=airspeed_topic, waypoints=waypoints_topic)
-    s = summarize(log)
+    cfg = replace(cfg, type_paths=cfg.type_paths + tuple(str(p) for p in msg_path or ()))
+    s = summarize(log, cfg.type_paths)
     if s.fmt == "mcap":  # damaged chunks: the same clear error as reading the log gives
         from sttlog.io.mcap.integrity import check_mcap
 
@@ -54,16 +61,22 @@ def info(
             check_mcap(f)
     problems: list[str] = []
     fd = format_defaults(s, cfg)
+    scfg, by_stack, stack = stack_defaults(s, fd.cfg)
     px4: dict[str, Any] = {}
     try:
-        roles = relabel(choose_roles(s, ReadConfig(**{**fd.cfg.__dict__, "required": ()})),
-                        fd.defaulted)
-        _, px4 = rudder_channel(s, roles, fd.cfg)
+        roles = relabel(choose_roles(s, replace(scfg, required=())), fd.defaulted)
+        if stack is not None:
+            roles = {r: (replace(c, how=f"detected ({stack.name} topic)") if r in by_stack
+                         else c) for r, c in roles.items()}
+        rcfg, px4 = rudder_channel(s, roles, fd.cfg)
     except LogError as err:
-        roles, problems = {}, [str(err)]
+        roles, problems, rcfg = {}, [str(err)], fd.cfg
     for role in cfg.required:
         if role not in roles and not problems:
             problems.append(missing_role_message(role, s))
+    if not problems:
+        problems.extend(role_problems(s, roles, rcfg))
+    types = s.extra.get("types")
     boot = s.fmt == "ulog"
     doc = {
         "log": str(log),
@@ -79,6 +92,9 @@ def info(
                    for c in s.channels],
         "roles": {r: {"topic": c.topic, "type": c.schema, "how": c.how}
                   for r, c in roles.items()},
+        "stack": ({"name": stack.name, "namespace": stack.namespace, "why": stack.why}
+                  if stack is not None else None),
+        "types": types,
         "problems": problems,
         "notes": list(s.notes),
     }
@@ -94,6 +110,10 @@ def info(
     print(f"format    {NAMES.get(s.fmt, s.fmt)} ({s.detected})")
     print(f"span      {s.duration:.2f} s from {'boot' if boot else 'unix'} "
           f"{s.start_ns / 1e9:.3f}, {s.message_count} messages")
+    if types is not None:
+        print(f"types     {types['how']}")
+    if stack is not None:
+        print(f"stack     {stack.name} ({stack.why})")
     width = max([len(c.topic) for c in s.channels] + [5])
     tw = max([len(c.schema) for c in s.channels] + [4])
     print(f"\n{'topic':<{width}}  {'type':<{tw}}  {'count':>8}  {'rate Hz':>8}")
@@ -101,9 +121,9 @@ def info(
         rate = f"{c.rate_hz:8.2f}" if c.rate_hz else f"{'-':>8}"
         print(f"{c.topic:<{width}}  {c.schema:<{tw}}  {c.count:>8}  {rate}")
     print("\nroles")
-    from sttlog.io.config import ROLES
+    from sttlog.io.config import AUX_ROLES, ROLES
 
-    for r in ROLES:
+    for r in ROLES + tuple(a for a in AUX_ROLES if a in roles):
         c = roles.get(r)
         print(f"  {r:<9} " + (f"{c.topic} ({c.schema}, {c.how})" if c else "-"))
     if px4:

@@ -92,7 +92,8 @@ def build_table(signals: dict[str, RoleSignal], t_rel: dict[str, np.ndarray],
     Parameters
     ----------
     signals : role -> RoleSignal
-        Must hold "pose"; may hold velocity, wind, rudder, airspeed.
+        Must hold "pose"; may hold velocity, wind, rudder, airspeed, yaw_rate (a yaw rate
+        for a pose without one, e.g. an IMU).
     t_rel : role -> times, s, relative to the first pose sample, on one clock.
     cfg : ReadConfig
 
@@ -134,7 +135,7 @@ def build_table(signals: dict[str, RoleSignal], t_rel: dict[str, np.ndarray],
         table.update(resample(ts, {"vx": vx, "vy": vy}, grid, _threshold(ts, cfg)))
         notes["derived"].append("vx, vy: differentiated pose (no velocity topic)")
 
-    rate_src = next((s for s in (signals.get("velocity"), pose)
+    rate_src = next((s for s in (signals.get("velocity"), pose, signals.get("yaw_rate"))
                      if s is not None and "r" in s.values), None)
     if rate_src is not None:
         tr = t_rel[rate_src.role]
@@ -167,7 +168,9 @@ def build_table(signals: dict[str, RoleSignal], t_rel: dict[str, np.ndarray],
                               _threshold(ta, cfg)))
     else:
         table["airspeed"] = np.hypot(table["vx"] - table["wx"], table["vy"] - table["wy"])
-        notes["derived"].append("airspeed: |ground velocity - wind| (no airspeed topic)")
+        notes["derived"].append("airspeed: |ground velocity - wind| (no airspeed topic)"
+                                if wind is not None else
+                                "airspeed: NaN (no airspeed topic, and no wind to derive it)")
 
     df = pd.DataFrame({c: table[c] for c in COLUMNS})
     notes["nan_rows"] = {c: int(v) for c, v in df.isna().sum().items() if v}

@@ -10,13 +10,27 @@ Example ``sttlog.toml`` (every key optional)::
     airspeed = "/airspeed"
     waypoints = "/mission"
 
+    home = "/mavros/home_position/home"       # geo reference of a lat/lon mission
+    global = "/mavros/global_position/global" # (MAVROS: home, else NavSatFix + pose)
+    yaw_rate = "/mavros/imu/data"             # sensor_msgs/Imu, where the pose has no rate
+
     [rudder]
     joint = "rudder_joint"   # sensor_msgs/JointState: which joint is the surface
-    servo_index = 3          # px4_msgs/ActuatorServos: control[] index of the surface
+    servo_index = 3          # array types (ActuatorServos control[], RCOut channels[],
+                             # ActuatorControl controls[], Float64MultiArray data[]): the
+                             # element that is the surface
     full_throw = 0.35        # rad at normalized +1 (PWM and normalized commands: one
                              # mapping, sttlog.io.surface)
+    pwm_min = 1100           # PWM topics (MAVROS rc/out): the servo's range, us
+    pwm_max = 1900
+    pwm_trim = 1500
+    reversed = false         # the servo's reversed flag (SERVOn_REVERSED)
     scale = 0.35             # rad per unit of the topic's value (other types)
     offset = 0.0             # rad added after scaling
+
+    [types]
+    paths = ["msgs/"]        # folders of .msg/.idl files for custom packages, used where a
+                             # bag stores no definitions (relative to this file)
 
     [frames]
     world = "auto"           # ROS world frame: "auto" (ENU unless frame_id ends in _ned),
@@ -40,6 +54,9 @@ from typing import Any
 from sttlog.errors import InputError
 
 ROLES: tuple[str, ...] = ("pose", "velocity", "wind", "rudder", "airspeed", "waypoints")
+#: Roles that only serve another: the geo reference of a latitude/longitude mission (home
+#: position; a NavSatFix paired with the pose) and a yaw rate where the pose has none.
+AUX_ROLES: tuple[str, ...] = ("home", "global", "yaw_rate")
 
 
 @dataclass(frozen=True)
@@ -52,6 +69,11 @@ class ReadConfig:
     rudder_scale: float | None = None
     rudder_offset: float = 0.0
     full_throw: float | None = None
+    pwm_min: float | None = None
+    pwm_max: float | None = None
+    pwm_trim: float | None = None
+    servo_reversed: bool = False
+    type_paths: tuple[str, ...] = ()
     world_frame: str = "auto"
     rate_hz: float | None = None
     max_gap_s: float = 0.5
@@ -59,9 +81,10 @@ class ReadConfig:
     required: tuple[str, ...] = ("pose", "rudder")
 
     def __post_init__(self) -> None:
-        bad = sorted(set(self.topics) - set(ROLES))
+        bad = sorted(set(self.topics) - set(ROLES) - set(AUX_ROLES))
         if bad:
-            raise InputError(f"unknown role(s) {bad} in topics; roles are {list(ROLES)}")
+            raise InputError(f"unknown role(s) {bad} in topics; roles are "
+                             f"{list(ROLES + AUX_ROLES)}")
         for r, t in self.topics.items():
             if not isinstance(t, str) or not t:
                 raise InputError(f"topic for role {r!r} must be a non-empty string, got {t!r}")
@@ -79,6 +102,17 @@ class ReadConfig:
                                                 and 0 < abs(self.full_throw) <= math.pi):
             raise InputError("rudder.full_throw must be a surface angle in rad, 0 < |value| "
                              f"<= pi, got {self.full_throw!r}")
+        pwm = (self.pwm_min, self.pwm_max, self.pwm_trim)
+        if any(v is not None for v in pwm) and (
+                None in pwm or not all(isinstance(v, int | float) and math.isfinite(v)
+                                       for v in pwm)):
+            raise InputError("rudder.pwm_min, pwm_max and pwm_trim go together: give all three "
+                             f"(us), got {pwm}")
+        if not isinstance(self.servo_reversed, bool):
+            raise InputError(f"rudder.reversed must be true or false, got {self.servo_reversed!r}")
+        if not all(isinstance(p, str) and p for p in self.type_paths):
+            raise InputError(f"types.paths must be a list of folder names, got "
+                             f"{list(self.type_paths)!r}")
         if self.servo_index is not None and self.servo_index < 0:
             raise InputError(f"rudder.servo_index must be >= 0, got {self.servo_index}")
         bad = sorted(set(self.required) - set(ROLES))
@@ -93,9 +127,11 @@ class ReadConfig:
 
 
 _SECTIONS: dict[str, dict[str, str]] = {
-    "topics": {r: r for r in ROLES},
+    "topics": {r: r for r in ROLES + AUX_ROLES},
     "rudder": {"joint": "rudder_joint", "servo_index": "servo_index", "scale": "rudder_scale",
-               "offset": "rudder_offset", "full_throw": "full_throw"},
+               "offset": "rudder_offset", "full_throw": "full_throw", "pwm_min": "pwm_min",
+               "pwm_max": "pwm_max", "pwm_trim": "pwm_trim", "reversed": "servo_reversed"},
+    "types": {"paths": "type_paths"},
     "frames": {"world": "world_frame"},
     "timebase": {"rate_hz": "rate_hz", "max_gap_s": "max_gap_s", "clock": "clock"},
 }
@@ -116,6 +152,11 @@ def config_from_dict(doc: dict[str, Any], origin: str = "config") -> ReadConfig:
                                  f"{sorted(_SECTIONS[sec])}")
             if sec == "topics":
                 topics[key] = value
+            elif sec == "types":
+                if not isinstance(value, str | list):
+                    raise InputError(f"{origin}: [types] paths must be a list of folders, got "
+                                     f"{value!r}")
+                kwargs["type_paths"] = tuple([value] if isinstance(value, str) else value)
             else:
                 kwargs[_SECTIONS[sec][key]] = value
     try:
@@ -135,6 +176,21 @@ def read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
         raise InputError(f"{p}: not valid TOML: {err}") from err
 
 
+def relative_to(doc: dict[str, Any], base: str | os.PathLike[str]) -> dict[str, Any]:
+    """``doc`` with its ``[types] paths`` taken relative to the folder ``base`` (the config
+    file's), as the config file means them."""
+    types = doc.get("types")
+    if not isinstance(types, dict) or "paths" not in types:
+        return doc
+    paths = types["paths"]
+    paths = [paths] if isinstance(paths, str) else paths
+    if not isinstance(paths, list):
+        return doc
+    fixed = [str(Path(base) / p) if isinstance(p, str) and p and not Path(p).is_absolute()
+             else p for p in paths]
+    return {**doc, "types": {**types, "paths": fixed}}
+
+
 def load_config(path: str | os.PathLike[str]) -> ReadConfig:
     """Read a TOML config file (format in this module's docstring)."""
-    return config_from_dict(read_toml(path), str(path))
+    return config_from_dict(relative_to(read_toml(path), Path(path).parent), str(path))

@@ -42,6 +42,11 @@ FAMILIES: dict[str, tuple[str, str | None]] = {
 }
 
 
+#: Formats whose ``summarize`` takes ``type_paths`` (folders of .msg/.idl definitions for a
+#: bag that stores none: :mod:`sttlog.io.rosbag.definitions`).
+TYPE_PATHS: frozenset[str] = frozenset({ROS1, DB3})
+
+
 def family(fmt: str) -> SourceFamily:
     """The family module that reads format ``fmt`` (imported now if it was not)."""
     return cast(SourceFamily, importlib.import_module(FAMILIES[fmt][0]))

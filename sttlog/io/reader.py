@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import warnings
+from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -27,8 +28,9 @@ from sttlog.io.build import build_table, median_period
 from sttlog.io.columns import FieldRequest, TopicColumns
 from sttlog.io.config import ReadConfig
 from sttlog.io.detect import MCAP, NAMES, ULOG, detect
-from sttlog.io.families import decoder_name, family
-from sttlog.io.roles import RoleChoice, choose_roles
+from sttlog.io.families import TYPE_PATHS, decoder_name, family
+from sttlog.io.roles import RoleChoice, airspeed_problem, choose_roles
+from sttlog.io.stacks import stack_defaults
 from sttlog.io.summary import LogSummary
 from sttlog.io.ulog.roles import format_defaults, relabel, rudder_channel
 
@@ -39,11 +41,13 @@ class LogWarning(UserWarning):
     """A log was read with a caveat (cut short, decoded by the fallback, ...)."""
 
 
-def summarize(path: str | os.PathLike[str]) -> LogSummary:
+def summarize(path: str | os.PathLike[str],
+              type_paths: Sequence[str | os.PathLike[str]] = ()) -> LogSummary:
     """Summarize a log of any supported format, detected from its content.
 
     MCAP file or rosbag2 MCAP folder (:func:`sttlog.io.mcap.files.resolve_files`), ROS 1
-    bag, rosbag2 sqlite3 (.db3 file or folder), PX4 ULog.
+    bag, rosbag2 sqlite3 (.db3 file or folder), PX4 ULog. ``type_paths``: folders of
+    .msg/.idl definitions for a bag that stores none (``[types] paths``).
 
     Raises
     ------
@@ -51,7 +55,8 @@ def summarize(path: str | os.PathLike[str]) -> LogSummary:
         Unsupported or unreadable format (names what was expected), damaged file.
     """
     det = detect(path)
-    s = family(det.fmt).summarize(det)
+    kw = {"type_paths": tuple(type_paths)} if det.fmt in TYPE_PATHS else {}
+    s = family(det.fmt).summarize(det, **kw)  # type: ignore[call-arg]
     if s.message_count == 0 and s.truncated:
         raise LogError(f"{path}: a {det.name} with no complete message (damaged or cut short "
                        f"near its start); notes: {'; '.join(s.notes) or 'none'}")
@@ -132,11 +137,17 @@ def read_flightlog(
         pose=pose_topic, velocity=velocity_topic, wind=wind_topic, rudder=rudder_topic,
         airspeed=airspeed_topic, waypoints=waypoints_topic,
     )
-    summary = summarize(path)
+    summary = summarize(path, cfg.type_paths)
     fd = format_defaults(summary, cfg)
-    choices = relabel(choose_roles(summary, fd.cfg), fd.defaulted)
+    scfg, by_stack, stack = stack_defaults(summary, fd.cfg)
+    choices = relabel(choose_roles(summary, scfg), fd.defaulted)
+    if stack is not None:
+        choices = {r: (replace(c, how=f"detected ({stack.name} topic)") if r in by_stack else c)
+                   for r, c in choices.items()}
     cfg, px4 = rudder_channel(summary, choices, fd.cfg)
     log = _read(summary, choices, cfg, engine, Path(path))
+    if stack is not None:
+        log.meta["stack"] = {"name": stack.name, "namespace": stack.namespace, "why": stack.why}
     if summary.fmt == ULOG:
         log.meta["px4"] = {**px4, "time": "ULog timestamps, us since boot",
                            "info": summary.extra.get("info", {})}
@@ -179,6 +190,13 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
             sigs[role] = converted[key] = adapter.convert(cols, cfg, role)
 
     wp_sig = sigs.pop("waypoints", None)
+    geo = {r: sigs.pop(r) for r in ("home", "global") if r in sigs}
+    if wp_sig is not None and "lat" in wp_sig.values:  # a latitude/longitude mission
+        from sttlog.io.adapters.mavros import georeference
+
+        wp_sig = georeference(wp_sig, geo.get("home"), geo.get("global"), sigs["pose"])
+    if "wind" not in sigs and "airspeed" not in sigs:
+        warn.append(airspeed_problem())
     t_abs, clock_notes = _clock_offsets(sigs)
     t0 = int(np.min(t_abs["pose"])) if len(t_abs["pose"]) else 0
     t_rel = {r: (t - t0) / 1e9 for r, t in t_abs.items()}
@@ -188,7 +206,7 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
                  if wp_sig is not None else np.zeros((0, 2)))
     roles_meta: dict[str, Any] = {}
     for role, ch in choices.items():
-        s = sigs.get(role) if role != "waypoints" else wp_sig
+        s = sigs.get(role, geo.get(role)) if role != "waypoints" else wp_sig
         cols = decoded.get(ch.topic)
         tr = t_rel.get(role)
         roles_meta[role] = {

@@ -7,14 +7,20 @@ import re
 from dataclasses import dataclass
 
 from sttlog.errors import LogError
+from sttlog.io.adapters.mavros import WPLIST
 from sttlog.io.adapters.px4 import PX4ODOM
 from sttlog.io.adapters.registry import supported_types
-from sttlog.io.adapters.ros import F32, F64, ODOM, TWIST, TWISTCOV
-from sttlog.io.config import ROLES, ReadConfig
+from sttlog.io.adapters.ros import F32, F32ARRAY, F64, F64ARRAY, ODOM, TWIST, TWISTCOV
+from sttlog.io.config import AUX_ROLES, ROLES, ReadConfig
 from sttlog.io.summary import ChannelInfo, LogSummary
 
 #: Types too generic to trust by name: a topic of these needs the role's hint in its name.
-GENERIC: frozenset[str] = frozenset({F64, F32, TWIST, TWISTCOV})
+GENERIC: frozenset[str] = frozenset({F64, F32, TWIST, TWISTCOV, F32ARRAY, F64ARRAY})
+#: Array types whose element ``[rudder] servo_index`` is the surface.
+ARRAYS = {"std_msgs/msg/Float32MultiArray": "data[]", "std_msgs/msg/Float64MultiArray": "data[]",
+          "mavros_msgs/msg/RCOut": "channels[] (PWM)",
+          "mavros_msgs/msg/ActuatorControl": "controls[] (normalized)",
+          "px4_msgs/msg/ActuatorServos": "control[]", "px4_msgs/msg/ActuatorOutputs": "output[]"}
 
 #: Topic-name hints (regex, case-insensitive) per role: they pick generic types and break ties.
 HINTS: dict[str, str] = {
@@ -24,6 +30,9 @@ HINTS: dict[str, str] = {
     "rudder": r"rudder|deflect|delta|side_?force|surface|servo|actuator|joint",
     "airspeed": r"airspeed|air_speed|\btas\b|true_air",
     "waypoints": r"waypoint|mission|route|path|plan",
+    "home": r"home",
+    "global": r"global|fix|gps|gnss",
+    "yaw_rate": r"imu",
 }
 #: Names that keep a topic out of a role even when its type fits.
 EXCLUDE: dict[str, str] = {"velocity": r"wind", "rudder": r"airspeed|wind"}
@@ -85,8 +94,7 @@ def choose_roles(summary: LogSummary, cfg: ReadConfig) -> dict[str, RoleChoice]:
                                f"{_listing(chans)}")
             typ = normalize_type(ch.schema)
             if typ not in supported_types(role):
-                raise LogError(f"{flag(role)} {want} is {ch.schema}, which cannot give the "
-                               f"{role} role; supported: {', '.join(supported_types(role))}")
+                raise LogError(unsupported_message(role, want, ch.schema))
             out[role] = RoleChoice(role, want, typ, "flag/config")
             continue
         if role == "velocity" and "pose" in out and out["pose"].schema in (ODOM, PX4ODOM):
@@ -109,10 +117,64 @@ def choose_roles(summary: LogSummary, cfg: ReadConfig) -> dict[str, RoleChoice]:
         if cands:
             c = cands[0]
             out[role] = RoleChoice(role, c.topic, normalize_type(c.schema), "detected")
+    out.update(_aux_roles(chans, cfg, out))
     for role in cfg.required:
         if role not in out:
             raise LogError(missing_role_message(role, summary))
     return out
+
+
+def _aux_wanted(role: str, out: dict[str, RoleChoice]) -> bool:
+    """Whether an auxiliary role serves a chosen role: the geo reference of a WaypointList
+    mission, an IMU yaw rate for a pose without one."""
+    if role in ("home", "global"):
+        return "waypoints" in out and out["waypoints"].schema == WPLIST
+    pose = out.get("pose")
+    return pose is not None and pose.schema not in (ODOM, PX4ODOM)
+
+
+def _aux_roles(chans: list[ChannelInfo], cfg: ReadConfig, out: dict[str, RoleChoice]
+               ) -> dict[str, RoleChoice]:
+    """The auxiliary roles (:data:`sttlog.io.config.AUX_ROLES`): those the config names, and
+    where wanted the one topic of the role's type (hinted by name if several; none if that
+    does not single one out: these roles are optional)."""
+    by_topic = {c.topic: c for c in chans}
+    got: dict[str, RoleChoice] = {}
+    for role in AUX_ROLES:
+        want = cfg.topics.get(role)
+        if want is not None:
+            ch = by_topic.get(want)
+            if ch is None:
+                raise LogError(f"[topics] {role} = {want!r}: no such topic in the log; topics: "
+                               f"{_listing(chans)}")
+            if normalize_type(ch.schema) not in supported_types(role):
+                raise LogError(unsupported_message(role, want, ch.schema, "[topics] " + role))
+            got[role] = RoleChoice(role, want, normalize_type(ch.schema), "flag/config")
+            continue
+        if not _aux_wanted(role, out):
+            continue
+        cands = [c for c in chans if c.count > 0
+                 and normalize_type(c.schema) in supported_types(role)]
+        if len(cands) > 1:
+            cands = [c for c in cands if re.search(HINTS[role], c.topic, re.IGNORECASE)
+                     and "raw" not in c.topic.lower()]
+        if len(cands) == 1:
+            got[role] = RoleChoice(role, cands[0].topic, normalize_type(cands[0].schema),
+                                   "detected")
+    return got
+
+
+def unsupported_message(role: str, topic: str, schema: str, setting: str | None = None) -> str:
+    """The error for a topic named for a role whose type that role cannot read: the
+    supported types, and which setting maps a generic array."""
+    msg = (f"{setting or flag(role)} {topic} is {schema}, which cannot give the {role} role; "
+           f"supported: {', '.join(supported_types(role))}")
+    if role == "rudder":
+        msg += ("; an array type (" + ", ".join(f"{t.split('/')[-1]} {f}" for t, f in
+                                                ARRAYS.items())
+                + ") gives the rudder as its element [rudder] servo_index, in rad by [rudder] "
+                "full_throw (normalized; PWM with pwm_min/pwm_max/pwm_trim) or scale/offset")
+    return msg
 
 
 def missing_role_message(role: str, summary: LogSummary) -> str:
@@ -129,3 +191,62 @@ def missing_role_message(role: str, summary: LogSummary) -> str:
                f"deflection topic, and pass it with --rudder-topic. Topics seen: "
                f"{_listing(chans)}")
     return msg
+
+
+def mapping_problem(ch: RoleChoice, cfg: ReadConfig) -> str | None:
+    """What the config still lacks to turn the rudder topic ``ch`` into radians (None: it
+    has what it needs, as far as can be told before decoding)."""
+    from sttlog.io.adapters.mavros import ACTUATOR, RCOUT, surface_mapping
+
+    if ch.schema in ARRAYS and cfg.servo_index is None:
+        return (f"rudder topic {ch.topic} ({ch.schema}) is an array, {ARRAYS[ch.schema]}: set "
+                "[rudder] servo_index (the element that drives the side-force surface) in the "
+                "config")
+    if ch.schema in (RCOUT, ACTUATOR, F32ARRAY, F64ARRAY):
+        try:
+            surface_mapping(cfg, "pwm" if ch.schema == RCOUT else "normalized",
+                            f"rudder topic {ch.topic} ({ch.schema})")
+        except LogError as err:
+            return str(err)
+    if ch.schema.startswith("px4_msgs/") and cfg.rudder_scale is None:
+        return (f"rudder topic {ch.topic} ({ch.schema}) gives the servo command: set [rudder] "
+                "scale (rad at control = 1; for PWM outputs with offset) in the config")
+    return None
+
+
+def role_problems(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig
+                  ) -> list[str]:
+    """What identify or analyze would stop on with these roles, before reading the data:
+    a rudder without its mapping, no wind, no airspeed, no waypoints, a role topic whose type
+    has no definition."""
+    out: list[str] = []
+    types = summary.extra.get("types") or {}
+    unresolved = set(types.get("unresolved") or ())
+    for role, ch in choices.items():
+        if ch.schema in unresolved:
+            out.append(f"{role} topic {ch.topic} ({ch.schema}): no message definition (the bag "
+                       "stores none); add a folder with its .msg/.idl files to [types] paths")
+    if "rudder" in choices and (p := mapping_problem(choices["rudder"], cfg)):
+        out.append(f"identify, analyze: {p}")
+    if "wind" not in choices:
+        out.append("analyze: no wind topic: a_beta cannot be identified and the legs cannot be "
+                   "re-planned (both need the wind); name one with [topics] wind")
+        if "airspeed" not in choices:
+            out.append(airspeed_problem())
+    if "waypoints" not in choices:
+        out.append("analyze: no waypoints topic: name one with [topics] waypoints, or give the "
+                   "waypoints as a file")
+    elif choices["waypoints"].schema == WPLIST and not ({"home", "global"} & set(choices)):
+        out.append(f"analyze: the mission {choices['waypoints'].topic} is in latitude/longitude "
+                   "and the log has no home position and no NavSatFix to put it in the local "
+                   "frame: name one with [topics] home or [topics] global, or give the "
+                   "waypoints as a file")
+    return out
+
+
+def airspeed_problem() -> str:
+    """The message for a log with neither an airspeed topic nor a wind topic."""
+    return ("no airspeed topic and no wind topic: the airspeed V cannot be derived "
+            "(|ground velocity - wind| needs the wind); name an airspeed topic with [topics] "
+            "airspeed, or give V (m/s) as the analysis' airspeed coefficient (sttlog "
+            "analyze --airspeed)")

@@ -3,12 +3,12 @@ adapter modules of each message family. The supported types of a role are its ke
 
 from __future__ import annotations
 
-from sttlog.io.adapters import px4, ros
+from sttlog.io.adapters import mavros, px4, ros
 from sttlog.io.adapters.base import Adapter
 from sttlog.io.columns import FieldRequest
 
 #: (role, message type) -> Adapter, in the order the families are listed here.
-ADAPTERS: dict[tuple[str, str], Adapter] = {**ros.TABLE, **px4.TABLE}
+ADAPTERS: dict[tuple[str, str], Adapter] = {**ros.TABLE, **px4.TABLE, **mavros.TABLE}
 
 
 def supported_types(role: str) -> tuple[str, ...]:

@@ -2,7 +2,9 @@
 sensor_msgs): ENU/FLU by REP-103 unless the frame_id ends in ``_ned``.
 
 An Odometry twist is in its child (body) frame and is rotated into the world by the
-attitude.
+attitude. A generic array (std_msgs Float32MultiArray / Float64MultiArray) gives the rudder
+as its element ``[rudder] servo_index``, mapped by ``full_throw`` (normalized) or
+``scale``/``offset``.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from sttlog.io.adapters.base import (
     to_paper,
     world_of,
 )
+from sttlog.io.adapters.mavros import WORLD_DESPITE_FRAME_ID, array_element, surface_mapping
 from sttlog.io.columns import FieldRequest, Ragged, TopicColumns
 from sttlog.io.config import ReadConfig
 
@@ -37,6 +40,7 @@ TWIST, TWISTCOV, VEC3 = ("geometry_msgs/msg/TwistStamped",
                          "geometry_msgs/msg/Vector3Stamped")
 F64, F32, JOINTS = "std_msgs/msg/Float64", "std_msgs/msg/Float32", "sensor_msgs/msg/JointState"
 PATH, POSEARRAY = "nav_msgs/msg/Path", "geometry_msgs/msg/PoseArray"
+F32ARRAY, F64ARRAY = "std_msgs/msg/Float32MultiArray", "std_msgs/msg/Float64MultiArray"
 
 
 # ----------------------------------------------------------------------------- pose
@@ -85,8 +89,12 @@ def _world_vector(prefix: str, names: tuple[str, str] = ("vx", "vy")) -> Convert
     def convert(c: TopicColumns, cfg: ReadConfig, role: str) -> RoleSignal:
         t, clock, notes = header_time(c, cfg)
         fid = str(c.first.get("header.frame_id") or "")
-        if any(b in fid.lower() for b in ("base_link", "base_footprint", "body", "_flu",
-                                          "_frd")):
+        if WORLD_DESPITE_FRAME_ID.search(c.topic):
+            notes.append(f"MAVROS {c.topic}: ENU world velocity (frame_id {fid!r} as MAVROS "
+                         "writes it)")
+            fid = ""
+        elif any(b in fid.lower() for b in ("base_link", "base_footprint", "body", "_flu",
+                                            "_frd")):
             raise LogError(
                 f"{c.topic} ({c.schema}) is in the body frame {fid!r}; sttlog reads a ground "
                 "velocity or wind in the world frame only: publish it in map/odom (ENU) or "
@@ -142,6 +150,14 @@ def _joint_state(c: TopicColumns, cfg: ReadConfig, role: str) -> RoleSignal:
     return signal(role, c, t, clock, {"delta_r": v}, [*notes, f"joint {joint!r}", note])
 
 
+def _multi_array(c: TopicColumns, cfg: ReadConfig, role: str) -> RoleSignal:
+    t, clock, notes = log_time(c, cfg)
+    raw = array_element(c, cfg, "data", "a generic array")
+    m = surface_mapping(cfg, "normalized", f"{c.topic} ({c.schema})")
+    return signal(role, c, t, clock, {"delta_r": m.to_rad(raw)},
+                  [*notes, f"data[{cfg.servo_index}]", m.describe()])
+
+
 # ---------------------------------------------------------------------- waypoints
 def _waypoints(prefix: str) -> Convert:
     def convert(c: TopicColumns, cfg: ReadConfig, role: str) -> RoleSignal:
@@ -178,6 +194,8 @@ TABLE: dict[tuple[str, str], Adapter] = {
     ("rudder", F64): Adapter(FieldRequest(("data",)), _float_value("rudder")),
     ("rudder", F32): Adapter(FieldRequest(("data",)), _float_value("rudder")),
     ("rudder", JOINTS): Adapter(FieldRequest((*HDR, "name", "position")), _joint_state),
+    ("rudder", F32ARRAY): Adapter(FieldRequest(("data",)), _multi_array),
+    ("rudder", F64ARRAY): Adapter(FieldRequest(("data",)), _multi_array),
     ("airspeed", F32): Adapter(FieldRequest(("data",)), _float_value("airspeed")),
     ("airspeed", F64): Adapter(FieldRequest(("data",)), _float_value("airspeed")),
     ("waypoints", PATH): Adapter(

@@ -1,7 +1,9 @@
 """ROS 1 bags and rosbag2 sqlite3 (.db3) bags through ``rosbags`` (AnyReader).
 
 Message definitions come from the bag itself (ROS 1 connection records, the rosbag2
-``message_definitions`` table or metadata), so no ROS installation is needed. Messages are
+``message_definitions`` table or metadata), so no ROS installation is needed; a sqlite3 bag
+recorded before Iron stores none and is read with its distro's standard types plus the
+user's and sttlog's own definitions (:mod:`sttlog.io.rosbag.definitions`). Messages are
 deserialised one by one by rosbags (pure Python, see ``benchmarks``) and gathered into the
 same :class:`~sttlog.io.columns.TopicColumns` the MCAP engines hand to the adapters. A ROS 1
 bag cut short (no index: the recorder died) is read record by record up to the cut
@@ -10,18 +12,21 @@ bag cut short (no index: the recorder died) is read record by record up to the c
 
 from __future__ import annotations
 
+import os
 import tempfile
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from rosbags.highlevel import AnyReader, AnyReaderError
 
-from sttlog.errors import LogError
+from sttlog.errors import LogError, SttlogError
 from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
 from sttlog.io.detect import DB3, NAMES, ROS1, Detected
 from sttlog.io.ros.collect import MISSING, collect, get_path
+from sttlog.io.ros.typestore import TypeResolution, typestore_of
+from sttlog.io.rosbag.definitions import bag_types
 from sttlog.io.summary import ChannelInfo, LogSummary
 
 ENGINE = "rosbags"
@@ -63,12 +68,44 @@ class _Named:
             self.tmp.cleanup()
 
 
-def _reader(path: Path) -> AnyReader:
-    return AnyReader([path])
+class _Reader:
+    """AnyReader opened with the definitions of :func:`bag_types`: the bag's own, and for
+    the types it lacks those of a typestore and folders (registered after opening, so that a
+    bag storing some definitions but not all is read too)."""
+
+    def __init__(self, path: Path, types: TypeResolution) -> None:
+        self.types = types
+        store = typestore_of(types.fielddefs) if types.store is not None else None
+        self.r = AnyReader([path], default_typestore=store)
+
+    def __enter__(self) -> AnyReader:
+        r = self.r.__enter__()
+        if self.types.store is not None:
+            new = {k: v for k, v in self.types.fielddefs.items() if k not in r.typestore.fielddefs}
+            if new:
+                r.typestore.register(new)
+        return r
+
+    def __exit__(self, *exc: object) -> None:
+        self.r.__exit__(*exc)  # type: ignore[arg-type]
 
 
-def summarize_rosbags(path: Path, fmt: str) -> LogSummary:
+def _unresolved_note(types: TypeResolution, counts: Mapping[str, list[Any]]) -> str | None:
+    if not types.unresolved:
+        return None
+    which = [f"{t} ({', '.join(tp for tp, (s, _) in counts.items() if s == t) or 'no topic'})"
+             for t in types.unresolved]
+    return (f"no message definition for {'; '.join(which)}: the bag stores none and "
+            f"{types.store} lacks them, so these topics cannot be decoded; add a folder with "
+            "their .msg/.idl files to [types] paths in the config")
+
+
+def summarize_rosbags(path: Path, fmt: str,
+                      type_paths: Sequence[str | os.PathLike[str]] = ()) -> LogSummary:
     """Topics, types, counts and span of a ROS 1 bag or rosbag2 sqlite3 bag.
+
+    ``type_paths``: folders of .msg/.idl definitions for the types a bag without stored
+    definitions uses beyond its distro's standard ones.
 
     Raises
     ------
@@ -76,14 +113,18 @@ def summarize_rosbags(path: Path, fmt: str) -> LogSummary:
         The bag cannot be opened (damaged index or database; says what was expected).
     """
     try:
-        with _Named(path, fmt) as named, _reader(named) as r:
-            counts: dict[str, list[Any]] = {}
-            for c in r.connections:
-                counts.setdefault(c.topic, [c.msgtype, 0])[1] += int(c.msgcount)
-            n = r.message_count
-            start, end = (int(r.start_time), int(r.end_time) - 1) if n else (0, 0)
-            files = tuple(sorted(path.glob("*.db3"))) if path.is_dir() else (path,)
-            comp = _compression(r, fmt)
+        with _Named(path, fmt) as named:
+            types = bag_types(named, fmt, type_paths)
+            with _Reader(named, types) as r:
+                counts: dict[str, list[Any]] = {}
+                for c in r.connections:
+                    counts.setdefault(c.topic, [c.msgtype, 0])[1] += int(c.msgcount)
+                n = r.message_count
+                start, end = (int(r.start_time), int(r.end_time) - 1) if n else (0, 0)
+                files = tuple(sorted(path.glob("*.db3"))) if path.is_dir() else (path,)
+                comp = _compression(r, fmt)
+    except SttlogError:  # a bad [types] folder, a type without definition: as raised
+        raise
     except (AnyReaderError, OSError, ValueError, KeyError) as err:
         if fmt == ROS1:
             from sttlog.io.rosbag.ros1_salvage import summarize_unindexed
@@ -95,9 +136,11 @@ def summarize_rosbags(path: Path, fmt: str) -> LogSummary:
     span = (end - start) / 1e9
     channels = tuple(ChannelInfo(t, s, k, (k - 1) / span if span > 0 and k > 1 else None)
                      for t, (s, k) in sorted(counts.items()))
+    note = _unresolved_note(types, counts)
     return LogSummary(files=files, channels=channels, start_ns=start, end_ns=end,
-                      compression=comp, truncated=(), notes=(), fmt=fmt,
-                      extra={"source": str(path)})
+                      compression=comp, truncated=(), notes=(note,) if note else (), fmt=fmt,
+                      extra={"source": str(path), "types": types.as_dict(),
+                             "type_paths": [str(p) for p in type_paths]})
 
 
 def _compression(r: AnyReader, fmt: str) -> tuple[str, ...]:
@@ -162,8 +205,20 @@ def _decode_open(r: AnyReader, fmt: str, requests: Mapping[str, FieldRequest],
     return out
 
 
+def _check_defined(types: TypeResolution, requests: Mapping[str, FieldRequest],
+                   schemas: Mapping[str, str]) -> None:
+    bad = [(t, schemas.get(t, "")) for t in requests if schemas.get(t, "") in types.unresolved]
+    if bad:
+        raise LogError(
+            f"{', '.join(f'{t} ({s})' for t, s in bad)}: the bag stores no message definitions "
+            f"and {types.store} does not define {', '.join(dict.fromkeys(s for _, s in bad))}; "
+            "add a folder with the package's .msg/.idl files to [types] paths in the config"
+        )
+
+
 def decode_rosbags(
     path: Path, fmt: str, requests: Mapping[str, FieldRequest], schemas: Mapping[str, str],
+    type_paths: Sequence[str | os.PathLike[str]] = (),
 ) -> tuple[dict[str, TopicColumns], list[str]]:
     """Decode the requested fields of the requested topics of a ROS 1 or sqlite3 bag.
 
@@ -172,11 +227,21 @@ def decode_rosbags(
     (dict topic -> TopicColumns, notes)
         Topics with at least one message, in log-time order; notes say where decoding
         stopped early (the messages before are kept).
+
+    Raises
+    ------
+    LogError
+        A requested topic whose type has no definition (stored, standard or given).
     """
     notes: list[str] = []
     try:
-        with _Named(path, fmt) as named, _reader(named) as r:
-            out = _decode_open(r, fmt, requests, schemas, notes, str(path))
+        with _Named(path, fmt) as named:
+            types = bag_types(named, fmt, type_paths)
+            _check_defined(types, requests, schemas)
+            with _Reader(named, types) as r:
+                out = _decode_open(r, fmt, requests, schemas, notes, str(path))
+    except SttlogError:  # a bad [types] folder, a type without definition: as raised
+        raise
     except (AnyReaderError, OSError, ValueError, KeyError) as err:
         if fmt == ROS1:
             from sttlog.io.rosbag.ros1_salvage import decode_unindexed
@@ -188,9 +253,9 @@ def decode_rosbags(
     return out, notes
 
 
-def summarize(det: Detected) -> LogSummary:
+def summarize(det: Detected, type_paths: Sequence[str | os.PathLike[str]] = ()) -> LogSummary:
     """Summarize a detected ROS 1 bag or rosbag2 sqlite3 bag (file or folder)."""
-    return summarize_rosbags(det.path, det.fmt)
+    return summarize_rosbags(det.path, det.fmt, type_paths)
 
 
 def decode(summary: LogSummary, requests: Mapping[str, FieldRequest],
@@ -198,4 +263,5 @@ def decode(summary: LogSummary, requests: Mapping[str, FieldRequest],
            ) -> tuple[dict[str, TopicColumns], list[str]]:
     """Decode a summarized bag (``engine`` is ignored: rosbags reads every bag)."""
     src = summary.extra.get("source")
-    return decode_rosbags(Path(src) if src else summary.files[0], summary.fmt, requests, schemas)
+    return decode_rosbags(Path(src) if src else summary.files[0], summary.fmt, requests, schemas,
+                          summary.extra.get("type_paths", ()))

@@ -1,0 +1,4 @@
+# RAW Servo out state
+
+std_msgs/Header header
+uint16[] channels

@@ -1,0 +1,74 @@
+"""Which message definitions a rosbag2 sqlite3 bag is read with.
+
+A bag recorded by Iron or later stores every definition (the ``message_definitions`` table);
+one recorded by Foxy, Galactic or Humble stores none. For the types without a stored
+definition, the recorded distro is looked up (metadata.yaml ``ros_distro``, version 8 on;
+else the ``schema`` table of the .db3, which Humble writes) and the definitions are resolved
+by :func:`sttlog.io.ros.typestore.resolve` (that distro's typestore, the user's folders,
+the definitions shipped with sttlog). ROS 1 bags always carry their definitions.
+"""
+
+from __future__ import annotations
+
+import os
+import sqlite3
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from sttlog.io.detect import ROS1
+from sttlog.io.ros.typestore import TypeResolution, resolve, stored
+
+
+def recorded_distro(path: Path) -> tuple[str | None, str]:
+    """(ROS distro that recorded the bag, where that was read), or (None, "")."""
+    folder = path if path.is_dir() else None
+    meta = folder / "metadata.yaml" if folder is not None else None
+    if meta is not None and meta.is_file():
+        try:
+            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+            distro = str(info.get("ros_distro") or "")
+        except (yaml.YAMLError, KeyError, TypeError, AttributeError):
+            distro = ""
+        if distro:
+            return distro, "metadata.yaml"
+    dbs = sorted(folder.glob("*.db3")) if folder is not None else [path]
+    for db in dbs:
+        try:
+            con = sqlite3.connect(f"file:{db.resolve()}?mode=ro&immutable=1", uri=True)
+            try:
+                row = con.execute("SELECT ros_distro FROM schema").fetchone()
+            finally:
+                con.close()
+        except sqlite3.Error:  # no schema table (before Humble 0.15.4), or not readable
+            continue
+        if row and row[0]:
+            return str(row[0]), "the .db3 schema table"
+    return None, ""
+
+
+def bag_types(path: Path, fmt: str, user_paths: Sequence[str | os.PathLike[str]] = ()
+              ) -> TypeResolution:
+    """The definitions to read the bag at ``path`` with (``path`` named as rosbags wants it).
+
+    A bag that cannot be opened here gives "stored in the bag": rosbags' reader then says
+    what is wrong with it.
+    """
+    if fmt == ROS1:
+        return stored(())
+    from rosbags.interfaces import MessageDefinitionFormat
+    from rosbags.rosbag2 import Reader, ReaderError
+
+    try:
+        with Reader(path) as r:
+            conns: list[Any] = list(r.connections)
+    except (ReaderError, OSError, ValueError, KeyError):
+        return stored(())
+    missing = sorted({c.msgtype for c in conns
+                      if c.msgdef.format == MessageDefinitionFormat.NONE})
+    if not missing:
+        return stored(c.msgtype for c in conns)
+    distro, where = recorded_distro(path)
+    return resolve(missing, distro, where, user_paths)
