@@ -4,7 +4,8 @@
   map_projection), azimuthal equidistant about the reference point (``ref_lat``,
   ``ref_lon`` of vehicle_local_position), Earth radius 6371000 m, as PX4 computes its
   local x (north) and y (east): used where a PX4 log's local frame must be matched.
-- :func:`geodetic_to_ned`: WGS-84 to local NED about an origin (pymap3d), for every other
+- :func:`geodetic_to_ned` (and its inverse :func:`ned_to_geodetic`): WGS-84 to local NED
+  about an origin (pymap3d), for every other
   source (ArduPilot's EKF origin, MAVROS home).
 
 Frame rotations are :mod:`sttlog.frames`; this module is geodesy only.
@@ -62,3 +63,15 @@ def geodetic_to_ned(lat_deg: np.ndarray, lon_deg: np.ndarray, alt_m: np.ndarray,
     n, e, d = pymap3d.geodetic2ned(np.asarray(lat_deg, float), np.asarray(lon_deg, float),
                                    np.asarray(alt_m, float), lat0_deg, lon0_deg, alt0_m)
     return np.asarray(n, float), np.asarray(e, float), np.asarray(d, float)
+
+
+def ned_to_geodetic(north_m: np.ndarray, east_m: np.ndarray, down_m: np.ndarray,
+                    lat0_deg: float, lon0_deg: float, alt0_m: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Local NED about an origin (m) -> WGS-84 latitude, longitude (deg) and ellipsoidal
+    altitude (m): the inverse of :func:`geodetic_to_ned` (pymap3d ``ned2geodetic``)."""
+    import pymap3d
+
+    lat, lon, alt = pymap3d.ned2geodetic(np.asarray(north_m, float), np.asarray(east_m, float),
+                                         np.asarray(down_m, float), lat0_deg, lon0_deg, alt0_m)
+    return np.asarray(lat, float), np.asarray(lon, float), np.asarray(alt, float)

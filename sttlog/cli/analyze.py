@@ -75,11 +75,13 @@ def analyze_command(
     rudder_topic: opt.RudderTopic = None,
     airspeed_topic: opt.AirspeedTopic = None,
     waypoints_topic: opt.WaypointsTopic = None,
+    msg_path: opt.MsgPath = None,
 ) -> None:
     """Re-plan every flown leg with the fast and the rigorous planner; review in Rerun."""
     if not log.exists():
         raise InputError(f"log {log} not found")
     reader_doc, config_dmax = opt.split_config(config)
+    reader_doc = opt.with_msg_paths(reader_doc, msg_path)
     topics = opt.role_topics(pose_topic, velocity_topic, wind_topic, rudder_topic,
                              airspeed_topic, waypoints_topic)
     opts = opt.analyze_options(

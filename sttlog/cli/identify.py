@@ -97,12 +97,14 @@ def identify_command(
     rudder_topic: Annotated[str | None, _topic("rudder")] = None,
     airspeed_topic: Annotated[str | None, _topic("airspeed")] = None,
     waypoints_topic: Annotated[str | None, _topic("waypoints")] = None,
+    msg_path: opt.MsgPath = None,
 ) -> None:
     """Identify a_psi and a_beta (eqs. 17-18) with 95% intervals; write coefficients.json
     and a self-contained report.html."""
     if not log.exists():
         raise InputError(f"log {log} not found")
     reader_doc, config_dmax = split_config(config)
+    reader_doc = opt.with_msg_paths(reader_doc, msg_path)
     topics = {
         "pose": pose_topic, "velocity": velocity_topic, "wind": wind_topic,
         "rudder": rudder_topic, "airspeed": airspeed_topic, "waypoints": waypoints_topic,

@@ -168,14 +168,22 @@ def simulate(
     fmt: Annotated[str | None, typer.Option(
         "--format", help="mcap, bag (ROS 1), db3 (rosbag2 sqlite3 folder) or ulg (PX4 ULog); "
         "default: from the --out suffix.")] = None,
+    stack: Annotated[str, typer.Option(
+        "--stack", help="Topics as recorded by: 'plain' (/odom, /wind, /rudder, ...) or "
+        "'mavros' (MAVROS under /mavros: bag, db3 as Humble writes it, without "
+        "definitions, or mcap).")] = "plain",
 ) -> None:
     """Simulate a skid-to-turn flight and write it as a log (MCAP, ROS 1 bag, rosbag2
-    sqlite3 or PX4 ULog) plus truth JSON."""
+    sqlite3 or PX4 ULog; or as MAVROS records it) plus truth JSON."""
     from sttlog.model import VehicleModel
     from sttlog.sim import DEFAULT_MODEL, WRITERS, NoiseConfig, SimConfig, truth_path
     from sttlog.sim import simulate as run
 
     fmt = _out_format(out, fmt)
+    if stack not in ("plain", "mavros"):
+        raise InputError(f"--stack must be plain or mavros, got {stack!r}")
+    if stack == "mavros" and fmt == "ulg":
+        raise InputError("--stack mavros writes ROS recordings: --format bag, db3 or mcap")
     if noise < 0:
         raise InputError(f"--noise must be >= 0, got {noise}")
     if not rate > 0:
@@ -196,7 +204,12 @@ def simulate(
                     wind_rate_hz=rate / math.ceil(rate / 10.0))
     res = run(cfg)
     kw: dict[str, Any] = {"compression": compression} if fmt == "mcap" else {}
-    WRITERS[fmt](res, out, airspeed=airspeed_topic, **kw)
+    if stack == "mavros":
+        from sttlog.sim.mavros_out import MAVROS_WRITERS
+
+        MAVROS_WRITERS[fmt](res, out, airspeed=airspeed_topic, **kw)
+    else:
+        WRITERS[fmt](res, out, airspeed=airspeed_topic, **kw)
     passes = len(res.passes)
     size = (sum(f.stat().st_size for f in out.iterdir()) if out.is_dir()
             else out.stat().st_size)
@@ -204,6 +217,12 @@ def simulate(
           f"{passes} waypoint passes, max miss {max(p.distance for p in res.passes):.1f} m)")
     if fmt == "ulg":
         print(f"  read it with [rudder] scale = {vm.delta_max} (rad at servo control = 1)")
+    if stack == "mavros":
+        from sttlog.sim.mavros_out import RUDDER_CONFIG
+
+        for topic, keys in RUDDER_CONFIG.items():
+            body = ", ".join(f"{k} = {v:g}" for k, v in keys.items())
+            print(f"  read /mavros/{topic} with [rudder] {body}")
     print(f"wrote {truth_path(out)}")
 
 

@@ -30,6 +30,7 @@ __all__ = [
     "DeltaMax",
     "Dubins",
     "LogArg",
+    "MsgPath",
     "PoseTopic",
     "Recording",
     "Rigorous",
@@ -44,6 +45,7 @@ __all__ = [
     "role_topics",
     "split_config",
     "topic_option",
+    "with_msg_paths",
 ]
 
 def topic_option(role: str) -> Any:
@@ -71,9 +73,9 @@ def split_config(path: Path | None) -> tuple[dict[str, Any], float | None]:
     """
     if path is None:
         return {}, None
-    from sttlog.io.config import read_toml
+    from sttlog.io.config import read_toml, relative_to
 
-    doc = read_toml(path)
+    doc = relative_to(read_toml(path), path.parent)
     vehicle = doc.pop("vehicle", {}) or {}
     if not isinstance(vehicle, dict):
         raise InputError(f"{path}: [vehicle] must be a table")
@@ -84,6 +86,17 @@ def split_config(path: Path | None) -> tuple[dict[str, Any], float | None]:
     if dmax is not None and not isinstance(dmax, int | float):
         raise InputError(f"{path}: [vehicle] delta_max must be a number (rad), got {dmax!r}")
     return doc, (float(dmax) if dmax is not None else None)
+
+
+def with_msg_paths(reader_doc: dict[str, Any], msg_paths: list[Path] | None) -> dict[str, Any]:
+    """The reader's config with the ``--msg-path`` folders added to ``[types] paths``."""
+    if not msg_paths:
+        return reader_doc
+    types = dict(reader_doc.get("types") or {})
+    have = types.get("paths") or []
+    have = [have] if isinstance(have, str) else list(have)
+    types["paths"] = have + [str(p) for p in msg_paths]
+    return {**reader_doc, "types": types}
 
 
 def load_log(path: Path, reader_doc: dict[str, Any], topics: dict[str, str | None]) -> FlightLog:
@@ -121,6 +134,9 @@ Recording = Annotated[bool, typer.Option(
 Config = Annotated[Path | None, typer.Option(
     "--config", help="TOML: the reader's options and an optional vehicle table with "
     "delta_max (rad).")]
+MsgPath = Annotated[list[Path] | None, typer.Option(
+    "--msg-path", help="Folder of .msg/.idl definitions for a bag that stores none (adds to "
+    "[types] paths of --config; repeatable).")]
 PoseTopic = Annotated[str | None, topic_option("pose")]
 VelocityTopic = Annotated[str | None, topic_option("velocity")]
 WindTopic = Annotated[str | None, topic_option("wind")]

@@ -128,7 +128,8 @@ def _aux_wanted(role: str, out: dict[str, RoleChoice]) -> bool:
     """Whether an auxiliary role serves a chosen role: the geo reference of a WaypointList
     mission, an IMU yaw rate for a pose without one."""
     if role in ("home", "global"):
-        return "waypoints" in out and out["waypoints"].schema == WPLIST
+        return ("waypoints" in out and out["waypoints"].schema == WPLIST
+                and (role == "home" or "home" not in out))
     pose = out.get("pose")
     return pose is not None and pose.schema not in (ODOM, PX4ODOM)
 
@@ -151,7 +152,7 @@ def _aux_roles(chans: list[ChannelInfo], cfg: ReadConfig, out: dict[str, RoleCho
                 raise LogError(unsupported_message(role, want, ch.schema, "[topics] " + role))
             got[role] = RoleChoice(role, want, normalize_type(ch.schema), "flag/config")
             continue
-        if not _aux_wanted(role, out):
+        if not _aux_wanted(role, {**out, **got}):
             continue
         cands = [c for c in chans if c.count > 0
                  and normalize_type(c.schema) in supported_types(role)]

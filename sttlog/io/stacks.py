@@ -88,7 +88,8 @@ def _mavros(have: dict[str, str], cfg: ReadConfig) -> Stack | None:
     pref["waypoints"] = p("waypoints", "mission/waypoints")
     if pref["waypoints"] is not None or "waypoints" in cfg.topics:
         pref["home"] = p("home", "home_position/home")
-        pref["global"] = p("global", "global_position/global")
+        if pref["home"] is None and "home" not in cfg.topics:
+            pref["global"] = p("global", "global_position/global")
     return Stack("mavros", "MAVROS", ns, f"{n} topics under {ns}/",
                  {r: t for r, t in pref.items() if t is not None})
 

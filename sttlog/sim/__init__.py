@@ -1,5 +1,6 @@
 """Simulated skid-to-turn flights: truth, noisy measurements, FlightLog and log output
-(ROS 2 MCAP, ROS 1 bag, rosbag2 sqlite3, PX4 ULog).
+(ROS 2 MCAP, ROS 1 bag, rosbag2 sqlite3, PX4 ULog; and as MAVROS records it,
+:mod:`sttlog.sim.mavros_out`).
 
 >>> from sttlog.sim import SimConfig, simulate
 >>> log = simulate(SimConfig(seed=1)).flightlog()

@@ -14,7 +14,6 @@ import os
 import sqlite3
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import yaml
 
@@ -26,9 +25,9 @@ def recorded_distro(path: Path) -> tuple[str | None, str]:
     """(ROS distro that recorded the bag, where that was read), or (None, "")."""
     folder = path if path.is_dir() else None
     meta = folder / "metadata.yaml" if folder is not None else None
-    if meta is not None and meta.is_file():
+    if meta is not None and meta.is_file() and "ros_distro" in (text := meta.read_text()):
         try:
-            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+            info = yaml.safe_load(text)["rosbag2_bagfile_information"]
             distro = str(info.get("ros_distro") or "")
         except (yaml.YAMLError, KeyError, TypeError, AttributeError):
             distro = ""
@@ -49,26 +48,47 @@ def recorded_distro(path: Path) -> tuple[str | None, str]:
     return None, ""
 
 
+def _db3_types(db: Path) -> tuple[set[str], set[str]] | None:
+    """(types of the topics, types with a stored definition) of one .db3; None if the file
+    cannot be read as a rosbag2 database."""
+    try:
+        con = sqlite3.connect(f"file:{db.resolve()}?mode=ro&immutable=1", uri=True)
+        try:
+            types = {r[0] for r in con.execute("SELECT type FROM topics")}
+            tables = {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE "
+                                                "type = 'table'")}
+            defined = ({r[0] for r in con.execute(
+                "SELECT topic_type FROM message_definitions WHERE "
+                "encoded_message_definition != ''")}
+                if "message_definitions" in tables else set())
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return None
+    return types, defined
+
+
 def bag_types(path: Path, fmt: str, user_paths: Sequence[str | os.PathLike[str]] = ()
               ) -> TypeResolution:
-    """The definitions to read the bag at ``path`` with (``path`` named as rosbags wants it).
+    """The definitions to read the bag at ``path`` (a rosbag2 folder or a .db3) with.
 
-    A bag that cannot be opened here gives "stored in the bag": rosbags' reader then says
-    what is wrong with it.
+    The topics' types and the stored definitions are read from the .db3 tables directly
+    (cheap; rosbags' reader parses every topic's QoS YAML). A bag that cannot be read here
+    gives "stored in the bag": rosbags' reader then says what is wrong with it.
     """
     if fmt == ROS1:
         return stored(())
-    from rosbags.interfaces import MessageDefinitionFormat
-    from rosbags.rosbag2 import Reader, ReaderError
-
-    try:
-        with Reader(path) as r:
-            conns: list[Any] = list(r.connections)
-    except (ReaderError, OSError, ValueError, KeyError):
-        return stored(())
-    missing = sorted({c.msgtype for c in conns
-                      if c.msgdef.format == MessageDefinitionFormat.NONE})
+    dbs = sorted(path.glob("*.db3")) if path.is_dir() else [path]
+    types: set[str] = set()
+    defined: set[str] = set()
+    for db in dbs:
+        got = _db3_types(db)
+        if got is None:
+            return stored(())
+        types |= got[0]
+        defined |= got[1]
+    missing = sorted(types - defined)
     if not missing:
-        return stored(c.msgtype for c in conns)
+        return stored(types)
     distro, where = recorded_distro(path)
     return resolve(missing, distro, where, user_paths)
