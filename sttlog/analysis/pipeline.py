@@ -116,6 +116,11 @@ def _model(log: FlightLog, ident: Identification | None, given: Coefficients
     elif ident is not None:
         v = float(ident.airspeed)
         src["airspeed"] = "identified (median)"
+        if not math.isfinite(v):
+            raise IdentificationError(
+                "no airspeed topic and no wind in the log, so the airspeed V cannot be derived "
+                "(|ground velocity - wind|): name an airspeed topic ([topics] airspeed in the "
+                "config) or give V with --airspeed")
     else:
         v = float(np.nanmedian(log.table["airspeed"].to_numpy(float)))
         src["airspeed"] = "median of the log"

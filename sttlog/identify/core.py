@@ -277,7 +277,9 @@ def identify(
     V = float(np.median(reg.airspeed[fin_v])) if fin_v.any() else math.nan
     if not fin_v.any():
         warnings.append(
-            "no airspeed and no ground velocity in the log: V and rho are unknown (null)"
+            "no airspeed topic and no wind in the log (the airspeed is derived as |ground "
+            "velocity - wind|): V and rho are unknown (null); name an airspeed topic ([topics] "
+            "airspeed) or give V to the analysis (--airspeed)"
         )
     rho = V / (abs(a_psi.value) * dmax) if a_psi.value != 0.0 else math.inf
     beta_hat = -a_beta.value * dmax if a_beta is not None else None

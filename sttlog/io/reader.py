@@ -29,7 +29,7 @@ from sttlog.io.columns import FieldRequest, TopicColumns
 from sttlog.io.config import ReadConfig
 from sttlog.io.detect import MCAP, NAMES, ULOG, detect
 from sttlog.io.families import TYPE_PATHS, decoder_name, family
-from sttlog.io.roles import RoleChoice, airspeed_problem, choose_roles
+from sttlog.io.roles import RoleChoice, choose_roles
 from sttlog.io.stacks import stack_defaults
 from sttlog.io.summary import LogSummary
 from sttlog.io.ulog.roles import format_defaults, relabel, rudder_channel
@@ -195,8 +195,6 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
         from sttlog.io.adapters.mavros import georeference
 
         wp_sig = georeference(wp_sig, geo.get("home"), geo.get("global"), sigs["pose"])
-    if "wind" not in sigs and "airspeed" not in sigs:
-        warn.append(airspeed_problem())
     t_abs, clock_notes = _clock_offsets(sigs)
     t0 = int(np.min(t_abs["pose"])) if len(t_abs["pose"]) else 0
     t_rel = {r: (t - t0) / 1e9 for r, t in t_abs.items()}

@@ -30,7 +30,10 @@ def test_simulate_each_format_and_info_reads_it(tmp_path, fmt, out, name):
     assert "span      6.00 s" in info.output
     doc = json.loads(runner.invoke(app, ["info", str(p), "--json"]).output)
     assert doc["roles"]["pose"]["topic"] in ("/odom", "vehicle_local_position+vehicle_attitude")
-    assert doc["problems"] == []
+    if fmt == "ulg":  # the servo command's scale to rad is not in the ULog
+        assert len(doc["problems"]) == 1 and "set [rudder] scale" in doc["problems"][0]
+    else:
+        assert doc["problems"] == []
     if fmt == "ulg":
         assert "rudder channel  actuator_servos control[3]: servo 3 (CA_SV_CS3_TYPE = 4, " \
                "Rudder); on actuator_outputs output[3] (PWM_MAIN_FUNC4 = 204) (proposed from " \

@@ -102,8 +102,9 @@ def _parse_msg(path: Path) -> Typesdict:
     try:
         return dict(get_types_from_msg(path.read_text(), name))
     except Exception as err:  # rosbags' parser errors have no common base
-        raise InputError(f"{path}: not a ROS .msg definition sttlog can parse ({err}); fix "
-                         "it or remove it from [types] paths") from err
+        raise InputError(f"{path}: not a ROS .msg definition sttlog can parse "
+                         f"({' '.join(str(err).split())}); fix it or remove it from [types] "
+                         "paths") from err
 
 
 def _parse_idl(path: Path) -> Typesdict:
@@ -112,8 +113,9 @@ def _parse_idl(path: Path) -> Typesdict:
     try:
         return dict(get_types_from_idl(path.read_text()))
     except Exception as err:
-        raise InputError(f"{path}: not a ROS .idl definition sttlog can parse ({err}); fix "
-                         "it or remove it from [types] paths") from err
+        raise InputError(f"{path}: not a ROS .idl definition sttlog can parse "
+                         f"({' '.join(str(err).split())}); fix it or remove it from [types] "
+                         "paths") from err
 
 
 def definitions_in(folder: str | os.PathLike[str]) -> Typesdict:
