@@ -184,6 +184,10 @@ def missing_role_message(role: str, summary: LogSummary) -> str:
     msg = (f"no topic for the required {role} role (types: {', '.join(supported_types(role))}"
            f"{'; Float32/Float64 and Twist types need a name hint' if role != 'pose' else ''}"
            f"); topics seen: {_listing(chans)}; name one with {flag(role)}")
+    if role == "rudder":
+        msg += ("; an array topic (RCOut channels[], ActuatorControl controls[], "
+                "Float32/Float64MultiArray data[], ...) is read as its element [rudder] "
+                "servo_index")
     if role == "rudder" and any(c.schema.startswith("px4_msgs/") for c in chans):
         msg = ("this PX4 log has no servo outputs, so there is no side-force surface "
                "deflection (delta_r): a default PX4 ROS 2 bridge does not publish "

@@ -232,3 +232,28 @@ def test_a_bag_storing_some_definitions_gets_the_rest(short, tmp_path):
     out, _ = decode_topics(s, {"/rudder": FieldRequest(("data",))})
     np.testing.assert_allclose(out["/rudder"].get("data"), 0.1 * np.arange(5))
     assert Odom not in s.extra["types"]["sources"]
+
+
+def test_foxy_type_names_without_msg_are_resolved_and_kept():
+    r = resolve(["std_msgs/String", "acme/Fin"])
+    assert r.sources["std_msgs/String"] == "typestore ros2_humble"
+    assert r.fielddefs["std_msgs/String"] == r.fielddefs["std_msgs/msg/String"]
+    assert r.unresolved == ("acme/Fin",)
+
+
+def test_metadata_topics_that_do_not_match_the_database_are_read_from_it(short, tmp_path):
+    """rosbags pairs metadata.yaml's topics with the .db3's by QoS too; a converted bag whose
+    metadata.yaml QoS differ gave no message: now read from the .db3 file, and said."""
+    from sttlog.io.columns import FieldRequest
+    from sttlog.io.reader import decode_topics
+
+    bag = write_mavros_db3(short, tmp_path / "b", only=("odom", "rc_out"))
+    meta = bag / "metadata.yaml"
+    doc = yaml.safe_load(meta.read_text())
+    for t in doc["rosbag2_bagfile_information"]["topics_with_message_count"]:
+        t["topic_metadata"]["offered_qos_profiles"] = ""
+    meta.write_text(yaml.safe_dump(doc))
+    s = summarize(bag)
+    out, notes = decode_topics(s, {"/mavros/rc/out": FieldRequest(("channels",))})
+    assert len(out["/mavros/rc/out"]) == len(short.measured.t)
+    assert any("read from the .db3 files directly" in n for n in notes)

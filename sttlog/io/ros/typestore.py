@@ -67,8 +67,9 @@ class TypeResolution:
         if self.store is None:
             return "stored in the bag"
         counts: dict[str, int] = {}
-        for src in self.sources.values():
-            counts[src] = counts.get(src, 0) + 1
+        for t, src in self.sources.items():
+            if t.count("/") == 2:  # not the "pkg/Type" alias of a type counted already
+                counts[src] = counts.get(src, 0) + 1
         parts = [f"typestore {self.store} ({self.distro_from})"]
         parts += [f"{src} ({n} type{'s' if n > 1 else ''})" for src, n in counts.items()
                   if not src.startswith("typestore")]
@@ -214,6 +215,11 @@ def resolve(needed: Sequence[str], distro: str | None = None, distro_where: str 
         user.update(got)
         user_src.update(dict.fromkeys(got, f"user folder {p}"))
     extra = shipped()
+    # ROS 2 bags of Foxy and before may name types without "msg/" ("pkg/Type"): look them
+    # up as pkg/msg/Type, and register them under the name the bag uses too
+    alias = {t: f"{t.split('/')[0]}/msg/{t.split('/')[1]}" for t in needed
+             if len(t.split("/")) == 2}
+    needed = [alias.get(t, t) for t in needed]
     names, why = _candidates(distro)
     if distro and store_of_distro(distro) is not None and distro_where:
         why = f"ros_distro {distro!r} from {distro_where}"
@@ -232,8 +238,13 @@ def resolve(needed: Sequence[str], distro: str | None = None, distro_where: str 
     sources = {t: (user_src[t] if t in user else f"typestore {name}" if t in store_defs
                    else SHIPPED_NAMES.get(t.split("/")[0], "sttlog's definitions"))
                for t in have}
-    return TypeResolution(name, why, sources, tuple(missing), {t: defs[t] for t in have},
-                          tuple(str(p) for p in user_paths))
+    fielddefs = {t: defs[t] for t in have}
+    for raw, norm in alias.items():
+        if norm in fielddefs:
+            fielddefs[raw], sources[raw] = fielddefs[norm], sources[norm]
+    back = {v: k for k, v in alias.items()}
+    return TypeResolution(name, why, sources, tuple(sorted(back.get(m, m) for m in missing)),
+                          fielddefs, tuple(str(p) for p in user_paths))
 
 
 def stored(types: Iterable[str]) -> TypeResolution:

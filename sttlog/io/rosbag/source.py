@@ -216,6 +216,25 @@ def _check_defined(types: TypeResolution, requests: Mapping[str, FieldRequest],
         )
 
 
+def _by_database(folder: Path, types: TypeResolution, requests: Mapping[str, FieldRequest],
+                 schemas: Mapping[str, str], notes: list[str]) -> dict[str, TopicColumns]:
+    """Topics the folder reader returned no message of although metadata.yaml counts some,
+    read from each .db3 file itself: rosbags pairs metadata.yaml's topics with the
+    database's by their QoS too, and a converted or re-indexed bag may differ there."""
+    parts: dict[str, list[TopicColumns]] = {}
+    for db in sorted(folder.glob("*.db3")):
+        with _Reader(db, types) as r:
+            for t, cols in _decode_open(r, DB3, requests, schemas, notes, str(db)).items():
+                parts.setdefault(t, []).append(cols)
+    out = {t: join_parts(t, p[0].schema, p[0].engine, [c.log_time for c in p],
+                         [dict(c.arrays) for c in p], dict(p[0].first))
+           for t, p in parts.items()}
+    if out:
+        notes.append(f"{', '.join(out)}: read from the .db3 files directly (metadata.yaml's "
+                     "topic records do not match the database's, e.g. their QoS)")
+    return out
+
+
 def decode_rosbags(
     path: Path, fmt: str, requests: Mapping[str, FieldRequest], schemas: Mapping[str, str],
     type_paths: Sequence[str | os.PathLike[str]] = (),
@@ -240,6 +259,11 @@ def decode_rosbags(
             _check_defined(types, requests, schemas)
             with _Reader(named, types) as r:
                 out = _decode_open(r, fmt, requests, schemas, notes, str(path))
+                counts = {c.topic: int(c.msgcount) for c in r.connections}
+                compressed = any(getattr(x, "compression_mode", None) for x in r.readers)
+            lost = {t: q for t, q in requests.items() if t not in out and counts.get(t, 0)}
+            if lost and fmt == DB3 and named.is_dir() and not compressed:
+                out.update(_by_database(named, types, lost, schemas, notes))
     except SttlogError:  # a bad [types] folder, a type without definition: as raised
         raise
     except (AnyReaderError, OSError, ValueError, KeyError) as err:
