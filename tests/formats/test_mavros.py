@@ -222,3 +222,20 @@ def test_analyze_gives_every_leg_of_the_mission_from_the_bag(tmp_path):
     assert len(legs) == len(wp) - 1
     np.testing.assert_allclose(result.cut.waypoints, np.asarray(wp), atol=1e-6)
     assert result.model.a_psi == pytest.approx(sim.config.model.a_psi, rel=0.02)
+
+
+def test_a_pose_without_twist_takes_velocity_local_and_the_imu_rate(mavros, flight):
+    """--pose-topic local_position/pose: the stack adds velocity_local (ENU although its
+    frame_id is base_link, as MAVROS writes it) and the IMU's yaw rate (body rates rotated
+    by the orientation)."""
+    log = read_flightlog(mavros["bag"], config=_cfg("target_actuator_control"),
+                         pose_topic="/mavros/local_position/pose")
+    roles = log.meta["roles"]
+    assert roles["velocity"]["topic"] == "/mavros/local_position/velocity_local"
+    assert roles["yaw_rate"]["topic"] == "/mavros/imu/data"
+    assert not any(d.startswith(("r:", "vx")) for d in log.meta["derived"])
+    me, tab = flight.measured, log.table
+    n = min(len(tab), len(me.t))
+    np.testing.assert_allclose(tab["vx"][:n], me.vx[:n], atol=1e-9)
+    np.testing.assert_allclose(tab["vy"][:n], me.vy[:n], atol=1e-9)
+    np.testing.assert_allclose(tab["r"][:n], me.r[:n], atol=1e-9)
