@@ -34,19 +34,26 @@ def info(
     rudder_topic: Annotated[str | None, _topic_opt("rudder")] = None,
     airspeed_topic: Annotated[str | None, _topic_opt("airspeed")] = None,
     waypoints_topic: Annotated[str | None, _topic_opt("waypoints")] = None,
+    msg_path: Annotated[list[Path] | None, typer.Option(
+        "--msg-path", help="Folder of .msg/.idl definitions for a bag that stores none "
+        "(adds to [types] paths; repeatable).")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Topics, types, message counts and rates, detected roles and time span of a log."""
+    from dataclasses import replace
+
     from sttlog.io.config import ReadConfig, load_config
     from sttlog.io.detect import NAMES
     from sttlog.io.reader import summarize
-    from sttlog.io.roles import choose_roles, missing_role_message
+    from sttlog.io.roles import choose_roles, missing_role_message, role_problems
+    from sttlog.io.stacks import stack_defaults
     from sttlog.io.ulog.roles import format_defaults, relabel, rudder_channel
 
     cfg = (load_config(config) if config else ReadConfig()).with_topics(
         pose=pose_topic, velocity=velocity_topic, wind=wind_topic, rudder=rudder_topic,
         airspeed=airspeed_topic, waypoints=waypoints_topic)
-    s = summarize(log)
+    cfg = replace(cfg, type_paths=cfg.type_paths + tuple(str(p) for p in msg_path or ()))
+    s = summarize(log, cfg.type_paths)
     if s.fmt == "mcap":  # damaged chunks: the same clear error as reading the log gives
         from sttlog.io.mcap.integrity import check_mcap
 
@@ -54,6 +61,7 @@ def info(
             check_mcap(f)
     problems: list[str] = []
     fd = format_defaults(s, cfg)
+    scfg, by_stack, stack = stack_defaults(s, fd.cfg)
     px4 = None
     ardupilot: dict[str, Any] = {}
     try:
@@ -61,17 +69,23 @@ def info(
             from sttlog.io.dataflash.roles import dataflash_roles
 
             roles, ardupilot = dataflash_roles(s, ReadConfig(**{**cfg.__dict__, "required": ()}))
+            rcfg = cfg
         else:
-            roles = relabel(choose_roles(s, ReadConfig(**{**fd.cfg.__dict__, "required": ()})),
-                            fd.defaulted, fd.why)
-            _, px4 = rudder_channel(s, roles, fd.cfg)
+            roles = relabel(choose_roles(s, replace(scfg, required=())), fd.defaulted, fd.why)
+            if stack is not None:
+                roles = {r: (replace(c, how=f"detected ({stack.name} topic)") if r in by_stack
+                             else c) for r, c in roles.items()}
+            rcfg, px4 = rudder_channel(s, roles, fd.cfg)
     except LogError as err:
-        roles, problems = {}, [str(err)]
+        roles, problems, rcfg = {}, [str(err)], fd.cfg
     if ardupilot.get("rudder", {}).get("problem"):
         problems.append(ardupilot["rudder"]["problem"])
     for role in cfg.required:
         if role not in roles and not problems:
             problems.append(missing_role_message(role, s))
+    if not problems and s.fmt != "dataflash":
+        problems.extend(role_problems(s, roles, rcfg))
+    types = s.extra.get("types")
     boot = s.fmt in ("ulog", "dataflash")
     doc = {
         "log": str(log),
@@ -87,6 +101,9 @@ def info(
                    for c in s.channels],
         "roles": {r: {"topic": c.topic, "type": c.schema, "how": c.how}
                   for r, c in roles.items()},
+        "stack": ({"name": stack.name, "namespace": stack.namespace, "why": stack.why}
+                  if stack is not None else None),
+        "types": types,
         "problems": problems,
         "notes": list(s.notes),
     }
@@ -110,6 +127,10 @@ def info(
     if boot:
         print("utc       " + (utc.describe(s.start_ns // 1000) if utc is not None else
                              "- (no GPS time_utc_usec in the log)"))
+    if types is not None:
+        print(f"types     {types['how']}")
+    if stack is not None:
+        print(f"stack     {stack.name} ({stack.why})")
     width = max([len(c.topic) for c in s.channels] + [5])
     tw = max([len(c.schema) for c in s.channels] + [4])
     print(f"\n{'topic':<{width}}  {'type':<{tw}}  {'count':>8}  {'rate Hz':>8}")
@@ -117,9 +138,9 @@ def info(
         rate = f"{c.rate_hz:8.2f}" if c.rate_hz else f"{'-':>8}"
         print(f"{c.topic:<{width}}  {c.schema:<{tw}}  {c.count:>8}  {rate}")
     print("\nroles")
-    from sttlog.io.config import ROLES
+    from sttlog.io.config import AUX_ROLES, ROLES
 
-    for r in ROLES:
+    for r in ROLES + tuple(a for a in AUX_ROLES if a in roles):
         c = roles.get(r)
         print(f"  {r:<9} " + (f"{c.topic} ({c.schema}, {c.how})" if c else "-"))
     if px4 is not None:
@@ -196,9 +217,13 @@ def simulate(
     px4_generation: Annotated[str, typer.Option(
         "--px4-generation", help="ULog only: the PX4 release whose topics and field names "
         "are written: current, 1.12 or 1.11.")] = "current",
+    stack: Annotated[str, typer.Option(
+        "--stack", help="Topics as recorded by: 'plain' (/odom, /wind, /rudder, ...) or "
+        "'mavros' (MAVROS under /mavros: bag, db3 as Humble writes it, without "
+        "definitions, or mcap).")] = "plain",
 ) -> None:
     """Simulate a skid-to-turn flight and write it as a log (MCAP, ROS 1 bag, rosbag2
-    sqlite3, PX4 ULog or ArduPilot DataFlash) plus truth JSON."""
+    sqlite3, PX4 ULog or ArduPilot DataFlash; or as MAVROS records it) plus truth JSON."""
     from sttlog.model import VehicleModel
     from sttlog.sim import DEFAULT_MODEL, WRITERS, NoiseConfig, SimConfig, truth_path
     from sttlog.sim import simulate as run
@@ -206,6 +231,10 @@ def simulate(
     fmt = _out_format(out, fmt)
     if px4_generation != "current" and fmt != "ulg":
         raise InputError(f"--px4-generation applies to --format ulg only, got {fmt}")
+    if stack not in ("plain", "mavros"):
+        raise InputError(f"--stack must be plain or mavros, got {stack!r}")
+    if stack == "mavros" and fmt not in ("bag", "db3", "mcap"):
+        raise InputError("--stack mavros writes ROS recordings: --format bag, db3 or mcap")
     if noise < 0:
         raise InputError(f"--noise must be >= 0, got {noise}")
     if not rate > 0:
@@ -228,7 +257,12 @@ def simulate(
     kw: dict[str, Any] = {"compression": compression} if fmt == "mcap" else {}
     if fmt == "ulg":
         kw["px4_generation"] = px4_generation
-    WRITERS[fmt](res, out, airspeed=airspeed_topic, **kw)
+    if stack == "mavros":
+        from sttlog.sim.mavros_out import MAVROS_WRITERS
+
+        MAVROS_WRITERS[fmt](res, out, airspeed=airspeed_topic, **kw)
+    else:
+        WRITERS[fmt](res, out, airspeed=airspeed_topic, **kw)
     passes = len(res.passes)
     size = (sum(f.stat().st_size for f in out.iterdir()) if out.is_dir()
             else out.stat().st_size)
@@ -243,6 +277,12 @@ def simulate(
     if fmt == "bin":
         print(f"  read it with [rudder] full_throw = {vm.delta_max} (rad at SERVO4_MAX; the "
               "channel and range are in the log's SERVO4_* parameters)")
+    if stack == "mavros":
+        from sttlog.sim.mavros_out import RUDDER_CONFIG
+
+        for topic, keys in RUDDER_CONFIG.items():
+            body = ", ".join(f"{k} = {v:g}" for k, v in keys.items())
+            print(f"  read /mavros/{topic} with [rudder] {body}")
     print(f"wrote {truth_path(out)}")
 
 

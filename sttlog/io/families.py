@@ -12,6 +12,7 @@ module, a row here (docs/architecture.md).
 from __future__ import annotations
 
 import importlib
+import os
 from collections.abc import Mapping, Sequence
 from typing import Protocol, cast
 
@@ -24,8 +25,10 @@ from sttlog.io.summary import LogSummary
 class SourceFamily(Protocol):
     """What a family module provides."""
 
-    def summarize(self, det: Detected) -> LogSummary:
-        """Topics, types, counts and span of a detected log."""
+    def summarize(self, det: Detected, type_paths: Sequence[str | os.PathLike[str]] = ()
+                  ) -> LogSummary:
+        """Topics, types, counts and span of a detected log (``type_paths``: folders of
+        message definitions, for bags that store none)."""
         ...
 
     def decode(self, summary: LogSummary, requests: Mapping[str, FieldRequest],

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 import warnings
+from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -35,10 +36,12 @@ from sttlog.io.readinfo import (
     ReadInfo,
     ReadWarning,
     RoleInfo,
+    StackInfo,
     TimeBase,
     WarningKind,
 )
 from sttlog.io.roles import RoleChoice, choose_roles
+from sttlog.io.stacks import stack_defaults
 from sttlog.io.summary import LogSummary
 from sttlog.io.ulog.roles import format_defaults, relabel, rudder_channel
 
@@ -49,11 +52,13 @@ class LogWarning(UserWarning):
     """A log was read with a caveat (cut short, decoded by the fallback, ...)."""
 
 
-def summarize(path: str | os.PathLike[str]) -> LogSummary:
+def summarize(path: str | os.PathLike[str],
+              type_paths: Sequence[str | os.PathLike[str]] = ()) -> LogSummary:
     """Summarize a log of any supported format, detected from its content.
 
     MCAP file or rosbag2 MCAP folder (:func:`sttlog.io.mcap.files.resolve_files`), ROS 1
-    bag, rosbag2 sqlite3 (.db3 file or folder), PX4 ULog.
+    bag, rosbag2 sqlite3 (.db3 file or folder), PX4 ULog. ``type_paths``: folders of
+    .msg/.idl definitions for a bag that stores none (``[types] paths``).
 
     Raises
     ------
@@ -61,7 +66,7 @@ def summarize(path: str | os.PathLike[str]) -> LogSummary:
         Unsupported or unreadable format (names what was expected), damaged file.
     """
     det = detect(path)
-    s = family(det.fmt).summarize(det)
+    s = family(det.fmt).summarize(det, tuple(type_paths))
     if s.message_count == 0 and s.truncated:
         raise LogError(f"{path}: a {det.name} with no complete message (damaged or cut short "
                        f"near its start); notes: {'; '.join(s.notes) or 'none'}")
@@ -147,15 +152,21 @@ def read_flightlog(
         pose=pose_topic, velocity=velocity_topic, wind=wind_topic, rudder=rudder_topic,
         airspeed=airspeed_topic, waypoints=waypoints_topic,
     )
-    summary = summarize(path)
+    summary = summarize(path, cfg.type_paths)
     if summary.fmt == DATAFLASH:
         from sttlog.io.dataflash.roles import dataflash_roles
 
         choices, ardupilot = dataflash_roles(summary, cfg)
         return _read(summary, choices, cfg, engine, Path(path), None, ardupilot)
     fd = format_defaults(summary, cfg)
-    choices = relabel(choose_roles(summary, fd.cfg), fd.defaulted, fd.why)
+    scfg, by_stack, stack = stack_defaults(summary, fd.cfg)
+    choices = relabel(choose_roles(summary, scfg), fd.defaulted, fd.why)
+    if stack is not None:
+        choices = {r: (replace(c, how=f"detected ({stack.name} topic)") if r in by_stack else c)
+                   for r, c in choices.items()}
     cfg, rudder = rudder_channel(summary, choices, fd.cfg)
+    stack_info = (StackInfo(stack.name, stack.namespace, stack.why) if stack is not None
+                  else None)
     px4 = None
     if summary.fmt == ULOG:
         utc = summary.extra.get("utc")
@@ -163,12 +174,13 @@ def read_flightlog(
                       utc=None if utc is None else {
                           "topic": utc.topic, "offset_us": utc.offset_us, "fixes": utc.fixes,
                           "start": utc.iso(summary.start_ns // 1000)})
-    return _read(summary, choices, cfg, engine, Path(path), px4)
+    return _read(summary, choices, cfg, engine, Path(path), px4, stack=stack_info)
 
 
 def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, engine: str,
           path: Path, px4: Px4Info | None,
-          ardupilot: dict[str, Any] | None = None) -> FlightLog:
+          ardupilot: dict[str, Any] | None = None, stack: StackInfo | None = None
+          ) -> FlightLog:
     warn: list[ReadWarning] = list(summary.warnings)
     by_topic: dict[str, list[FieldRequest]] = {}
     for role, ch in choices.items():
@@ -197,6 +209,11 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
             sigs[role] = converted[key] = adapter.convert(cols, cfg, role)
 
     wp_sig = sigs.pop("waypoints", None)
+    geo = {r: sigs.pop(r) for r in ("home", "global") if r in sigs}
+    if wp_sig is not None and "lat" in wp_sig.values:  # a latitude/longitude mission
+        from sttlog.io.adapters.mavros import georeference
+
+        wp_sig = georeference(wp_sig, geo.get("home"), geo.get("global"), sigs["pose"])
     t_abs, clock_notes = _clock_offsets(sigs)
     t0 = int(np.min(t_abs["pose"])) if len(t_abs["pose"]) else 0
     t_rel = {r: (t - t0) / 1e9 for r, t in t_abs.items()}
@@ -206,7 +223,7 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
                  if wp_sig is not None else np.zeros((0, 2)))
     roles: list[RoleInfo] = []
     for role, ch in choices.items():
-        s = sigs.get(role) if role != "waypoints" else wp_sig
+        s = sigs.get(role, geo.get(role)) if role != "waypoints" else wp_sig
         cols = decoded.get(ch.topic)
         tr = t_rel.get(role)
         roles.append(RoleInfo(
@@ -237,6 +254,7 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
         messages_decoded=int(sum(len(c) for c in decoded.values())),
         px4=px4,
         ardupilot=ardupilot,
+        stack=stack,
     )
     for w in warn:
         warnings.warn(w.message, LogWarning, stacklevel=3)

@@ -64,6 +64,7 @@ class Derived(Enum):
     NO_WIND = "wx, wy: NaN (no wind topic)"
     NO_RUDDER = "delta_r: NaN (no deflection topic)"
     AIRSPEED_DERIVED = "airspeed: |ground velocity - wind| (no airspeed topic)"
+    NO_AIRSPEED = "airspeed: NaN (no airspeed topic, and no wind to derive it)"
 
 
 @dataclass(frozen=True)
@@ -157,6 +158,20 @@ class Px4Info:
 
 
 @dataclass(frozen=True)
+class StackInfo:
+    """The ROS stack recognized from the topic set (:mod:`sttlog.io.stacks`): ``name``
+    ("MAVROS", "px4_ros_com / uXRCE-DDS", "REP-105"), its topic ``namespace`` and ``why``."""
+
+    name: str
+    namespace: str
+    why: str
+
+    def to_json(self) -> dict[str, str]:
+        """JSON-ready dict."""
+        return {"name": self.name, "namespace": self.namespace, "why": self.why}
+
+
+@dataclass(frozen=True)
 class SimInfo:
     """A simulated flight: which signals the table holds ("measured" or "truth") and the
     JSON-ready truth (:meth:`sttlog.sim.SimResult.truth_dict`)."""
@@ -203,6 +218,8 @@ class ReadInfo:
     ardupilot : mapping or None
         ArduPilot DataFlash facts (rudder channel, servo range and their parameters, origin,
         UTC; :func:`sttlog.io.dataflash.roles.dataflash_roles`), None for other formats.
+    stack : StackInfo or None
+        The ROS stack recognized from the topics (MAVROS, px4_ros_com, REP-105).
     sim : SimInfo or None
         The simulator's truth (None for a log read from a file).
     """
@@ -223,6 +240,7 @@ class ReadInfo:
     messages_decoded: int = 0
     px4: Px4Info | None = None
     ardupilot: Mapping[str, Any] | None = None
+    stack: StackInfo | None = None
     sim: SimInfo | None = None
 
     @classmethod
@@ -273,6 +291,8 @@ class ReadInfo:
             doc["px4"] = self.px4.to_json()
         if self.ardupilot is not None:
             doc["ardupilot"] = dict(self.ardupilot)
+        if self.stack is not None:
+            doc["stack"] = self.stack.to_json()
         if self.sim is not None:
             doc["signals"] = self.sim.signals
             doc["truth"] = dict(self.sim.truth)

@@ -21,8 +21,9 @@ the format character's scale), plus what the adapters ask for beyond one message
 
 from __future__ import annotations
 
+import os
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -256,8 +257,10 @@ def decode_dataflash(path: Path, requests: Mapping[str, FieldRequest],
     return out, notes
 
 
-def summarize(det: Detected) -> LogSummary:
-    """Summarize a detected DataFlash log."""
+def summarize(det: Detected, type_paths: Sequence[str | os.PathLike[str]] = ()
+              ) -> LogSummary:
+    """Summarize a detected DataFlash log (``type_paths`` is for bags: the log
+    carries its own definitions)."""
     return summarize_dataflash(det.path)
 
 

@@ -9,7 +9,7 @@ chunks are refused first (:mod:`sttlog.io.mcap.integrity`).
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,8 +31,10 @@ from sttlog.io.summary import ChannelInfo, LogSummary
 ENGINES = ("rerun", "mcap_ros2")
 
 
-def summarize(det: Detected) -> LogSummary:
-    """Summarize a detected MCAP file or rosbag2 MCAP folder."""
+def summarize(det: Detected, type_paths: Sequence[str | os.PathLike[str]] = ()
+              ) -> LogSummary:
+    """Summarize a detected MCAP file or rosbag2 MCAP folder (``type_paths`` is for bags: the log
+    carries its own definitions)."""
     return summarize_mcap(det.path)
 
 

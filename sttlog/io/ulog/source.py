@@ -16,9 +16,10 @@ from __future__ import annotations
 import contextlib
 import functools
 import io
+import os
 import re
 import struct
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -284,8 +285,10 @@ def decode_ulog(path: Path, requests: dict[str, FieldRequest], schemas: dict[str
     return out, notes
 
 
-def summarize(det: Detected) -> LogSummary:
-    """Summarize a detected PX4 ULog."""
+def summarize(det: Detected, type_paths: Sequence[str | os.PathLike[str]] = ()
+              ) -> LogSummary:
+    """Summarize a detected PX4 ULog (``type_paths`` is for bags: the log
+    carries its own definitions)."""
     return summarize_ulog(det.path)
 
 
