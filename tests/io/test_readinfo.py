@@ -31,14 +31,14 @@ def _read(path, **kw):
     return log, [str(w.message) for w in got if issubclass(w.category, LogWarning)]
 
 
-def test_pose_only_log_says_velocity_yaw_rate_wind_and_airspeed_were_derived(tmp_path):
+def test_pose_only_log_says_velocity_yaw_rate_were_derived_and_wind_airspeed_are_missing(tmp_path):
     p = write_bag(tmp_path / "p.mcap", {
         "/pose": ("geometry_msgs/msg/PoseStamped", pose_stamped(TS)),
         "/rudder": ("std_msgs/msg/Float64", rudder(TS))})
     log, emitted = _read(p)
     r = log.read
     assert r.derived == (Derived.VELOCITY_DIFFERENTIATED, Derived.YAW_RATE_DERIVED,
-                         Derived.NO_WIND, Derived.AIRSPEED_DERIVED)
+                         Derived.NO_WIND, Derived.NO_AIRSPEED)
     assert not r.yaw_rate_measured
     # the flags say what the table holds: velocity from the pose (3, 2 m/s of the recipe),
     # psi constant so its derivative 0, no wind and so no airspeed anywhere
@@ -60,7 +60,7 @@ def test_odometry_without_rudder_measures_the_yaw_rate_and_flags_the_rest(tmp_pa
     p = write_bag(tmp_path / "o.mcap", {
         "/odom": ("nav_msgs/msg/Odometry", odometry(TS, yaw_rate=0.2))})
     log = read_flightlog(p, config=ReadConfig(required=("pose",)))
-    assert log.read.derived == (Derived.NO_WIND, Derived.NO_RUDDER, Derived.AIRSPEED_DERIVED)
+    assert log.read.derived == (Derived.NO_WIND, Derived.NO_RUDDER, Derived.NO_AIRSPEED)
     assert log.read.yaw_rate_measured
     np.testing.assert_allclose(log.table["r"], 0.2, atol=1e-9)  # the gyro, not d psi/dt = 0
     assert np.isnan(log.table["delta_r"]).all()
