@@ -98,7 +98,7 @@ def test_to_json_keeps_the_meta_keys_and_is_json(tmp_path):
     doc = json.loads(json.dumps(log.read.to_json(), allow_nan=False))
     assert set(doc) == META_KEYS | {"warning_kinds"}
     assert doc["derived"] == ["wx, wy: NaN (no wind topic)",
-                              "airspeed: |ground velocity - wind| (no airspeed topic)"]
+                              "airspeed: NaN (no airspeed topic, and no wind to derive it)"]
     assert doc["roles"]["pose"] == {
         "topic": "/odom", "type": "nav_msgs/msg/Odometry", "how": "detected",
         "messages": 40, "rate_hz": pytest.approx(10.0), "clock": "header",
