@@ -8,8 +8,9 @@ from pathlib import Path
 import yaml
 
 from sttlog.errors import LogError
+from sttlog.io.detect import MAGIC, MCAP
 
-MCAP_MAGIC = b"\x89MCAP0\r\n"
+MCAP_MAGIC = MAGIC[MCAP]
 
 
 def resolve_files(path: str | os.PathLike[str]) -> tuple[Path, ...]:

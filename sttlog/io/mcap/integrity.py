@@ -4,29 +4,63 @@ The Rust MCAP reader (rerun.chunk.McapReader) is fast but can spin forever, hold
 GIL, on a chunk whose bytes were garbled (seen here on uncompressed chunks), and a
 garbled chunk it does read can yield garbage messages without a word. So every chunk is
 checked first: its record framing, its decompression, its CRC (when the writer stored one)
-and the framing of the records inside it. A file that fails the scan is read by the
-reference decoder, skipping the bad chunks, with a warning naming them.
+and, without a CRC, the framing of the records inside it. A file that fails is refused
+with an error naming the first bad chunk's byte offset (:func:`check_mcap`).
 
-MCAP format (https://mcap.dev/spec): magic b"\\x89MCAP0\\r\\n", then records of
-opcode (u8), length (u64 LE), content. A Chunk (opcode 0x06) holds message_start_time
-(u64), message_end_time (u64), uncompressed_size (u64), uncompressed_crc (u32),
-compression (u32 length + string) and records (u64 length + bytes).
+The ``mcap`` package does the reading: its ``StreamReader`` walks the top-level records
+(``emit_chunks=True``, ``record_size_limit``) and parses each Chunk record, and
+``get_chunk_data_stream`` (the first half of ``breakup_chunk(chunk, validate_crc=True)``)
+decompresses a chunk and checks its CRC. What it does not do, and :class:`RecordWalk`
+adds through StreamReader's one per-record hook (``_read_record``):
+
+- say where a record starts (the error must name the byte offset);
+- keep a record's fields inside the record's length: StreamReader trusts the inner length
+  fields, so a garbled chunk ``records`` length reads on into the next records and
+  misaligns the rest of the walk, and a huge one asks the OS for that many bytes
+  (tests/io/test_integrity.py::test_a_chunk_whose_records_length_is_garbled_is_named and
+  ::test_a_length_field_of_2_63_is_an_error_not_an_allocation);
+- tell a file cut short (the last record runs past the end: readable up to it) from
+  garbled framing (an opcode no MCAP writer writes, a length past any plausible record);
+- skip the records the scan does not need unparsed: the library parses every Message
+  Index entry in Python, which alone would take longer than the whole scan.
+
+A chunk without a CRC has its inner records walked by hand (:func:`_records_tile`): the
+library's ``breakup_chunk`` takes their lengths as given (a Message whose length runs past
+the chunk comes back holding the rest of it; Schema and Channel lengths are not read at
+all), so a garbled length passes it
+(tests/io/test_integrity.py::test_records_are_walked_when_no_crc_was_stored), and it
+builds a Python object per message, far too slow to run before every read.
+
+MCAP format (https://mcap.dev/spec): magic, then records of opcode (u8), length (u64 LE),
+content; a Chunk holds start/end time, uncompressed size and CRC, compression and records.
 """
 
 from __future__ import annotations
 
 import os
 import struct
-import zlib
+from collections.abc import Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import IO
 
-MAGIC = b"\x89MCAP0\r\n"
-OP_CHUNK = 0x06
-OP_FOOTER = 0x02
-_IN_CHUNK = (0x03, 0x04, 0x05)  # Schema, Channel, Message
+from mcap.exceptions import InvalidMagic, McapError, RecordLengthLimitExceeded
+from mcap.opcode import Opcode
+from mcap.records import Chunk
+from mcap.stream_reader import CRCValidationError, StreamReader, get_chunk_data_stream
+
+from sttlog.io.mcap.files import MCAP_MAGIC
+
+MAGIC = MCAP_MAGIC
+OP_CHUNK = int(Opcode.CHUNK)
+#: Longest record (and largest uncompressed chunk) believed: the mcap package's own default
+#: ``record_size_limit``. A length field beyond it is garbled, not a file cut short.
+MAX_RECORD = 4 << 30
+_KNOWN = frozenset(int(o) for o in Opcode)
+_IN_CHUNK = (int(Opcode.SCHEMA), int(Opcode.CHANNEL), int(Opcode.MESSAGE))
 _HDR = struct.Struct("<BQ")
-_CHUNK_HEAD = struct.Struct("<QQQI")
+#: What mcap's readers raise on bytes that are not a valid record.
+READ_ERRORS = (McapError, struct.error, ValueError, EOFError, MemoryError, OverflowError)
 
 
 @dataclass(frozen=True)
@@ -59,51 +93,132 @@ class Integrity:
         return not self.bad_chunks and self.framing_error is None
 
 
-def _decompress(compression: str, data: bytes, size: int) -> bytes:
-    if compression == "":
+class _Bounded:
+    """A file read through, whose reads stop at ``end`` (the current record's last byte)."""
+
+    def __init__(self, fh: IO[bytes]) -> None:
+        self.fh, self.pos, self.end, self.overrun = fh, 0, -1, False
+
+    def read(self, n: int = -1) -> bytes:
+        if self.end >= 0 and (n < 0 or self.pos + n > self.end):
+            self.overrun, n = True, self.end - self.pos
+        data = self.fh.read(n)
+        self.pos += len(data)
         return data
-    if compression == "zstd":
-        import zstandard
-
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-    if compression == "lz4":
-        import lz4.frame
-
-        return lz4.frame.decompress(data)
-    raise ValueError(f"unknown compression {compression!r}")
 
 
-def _check_chunk(content: bytes) -> str | None:
-    """Why a chunk's content is bad, or None."""
-    if len(content) < _CHUNK_HEAD.size + 4:
-        return "chunk record too short"
-    _t0, _t1, usize, crc = _CHUNK_HEAD.unpack_from(content, 0)
-    pos = _CHUNK_HEAD.size
-    (clen,) = struct.unpack_from("<I", content, pos)
-    pos += 4
-    if pos + clen + 8 > len(content):
-        return "compression field runs past the chunk"
-    try:
-        compression = content[pos : pos + clen].decode("ascii")
-    except UnicodeDecodeError:
-        return "compression field is not text"
-    pos += clen
-    (rlen,) = struct.unpack_from("<Q", content, pos)
-    pos += 8
-    if pos + rlen != len(content):
-        return "records length does not match the chunk length"
-    if usize > 1 << 34:
-        return f"implausible uncompressed size {usize}"
-    try:
-        data = _decompress(compression, content[pos:], usize)
-    except Exception as err:  # any decompressor error means garbled bytes
-        return f"{compression or 'uncompressed'} data does not decompress ({err})"
-    if len(data) != usize:
-        return f"decompressed to {len(data)} bytes, the chunk says {usize}"
-    if crc != 0:
-        # a matching CRC means the bytes are those written; no need to walk them
-        return None if zlib.crc32(data) == crc else "CRC mismatch"
-    # no CRC stored: walk the records inside; their lengths must tile the data exactly
+class _Cut(Exception):
+    """The file ends inside the record at ``offset``."""
+
+    def __init__(self, offset: int, opcode: int) -> None:
+        super().__init__(offset)
+        self.offset, self.opcode = offset, opcode
+
+
+class _End(Exception):
+    """The Footer record, which ends at ``end``: the walk is complete."""
+
+    def __init__(self, end: int) -> None:
+        super().__init__(end)
+        self.end = end
+
+
+class _Garbled(Exception):
+    """The top-level framing is garbled at ``offset``."""
+
+    def __init__(self, offset: int, why: str) -> None:
+        super().__init__(why)
+        self.offset, self.why = offset, why
+
+
+class _Reader(StreamReader):
+    """mcap's StreamReader, told where each record starts and kept inside its length."""
+
+    def __init__(self, src: _Bounded, size: int, whole: bool) -> None:
+        super().__init__(src, emit_chunks=True,  # type: ignore[arg-type]
+                         record_size_limit=MAX_RECORD)
+        self.src, self.size, self.whole = src, size, whole
+        self.at, self.done = 0, len(MAGIC)
+
+    def _read_record(self, opcode: int, length: int) -> object:
+        start = self.src.pos - _HDR.size
+        if opcode not in _KNOWN and opcode < 0x80:  # 0x80-0xff: user records, skipped
+            raise _Garbled(start, f"invalid record opcode 0x{opcode:02x} at offset {start}")
+        if start + _HDR.size + length > self.size:
+            # a file that ends with the magic was not cut short: the length is garbled
+            if not self.whole and (opcode == OP_CHUNK or length <= self.size):
+                raise _Cut(start, opcode)
+            raise _Garbled(start, f"record at offset {start} claims {length} bytes, "
+                                  f"past the end of the file ({self.size} bytes)")
+        self.at, self.done = start, start + _HDR.size + length
+        if opcode == Opcode.FOOTER:
+            raise _End(start + _HDR.size + length)
+        if opcode != OP_CHUNK:
+            return None  # not needed: StreamReader skips it as padding, unparsed
+        self.src.end, self.src.overrun = start + _HDR.size + length, False
+        try:
+            rec: object = super()._read_record(opcode, length)
+        except READ_ERRORS as err:  # UnicodeDecodeError is a ValueError
+            rec = f"chunk record does not parse ({type(err).__name__} {err})".replace(" )", ")")
+        finally:
+            self.src.end = -1
+        if self.src.overrun:
+            rec = "a length field inside the chunk record runs past its end"
+        elif self.src.pos != start + _HDR.size + length and not isinstance(rec, str):
+            rec = "the chunk record is longer than its fields"  # no writer pads a chunk
+        return rec
+
+
+class RecordWalk:
+    """The top-level records of an MCAP file, front to back, by mcap's StreamReader.
+
+    Iterating :meth:`chunks` yields ``(offset, Chunk)`` for each chunk record, or
+    ``(offset, reason)`` for one that does not parse; afterwards ``end_offset``,
+    ``truncated``, ``cut`` (offset and opcode of the record the file ends in) and
+    ``framing_error`` say how the walk ended.
+    """
+
+    def __init__(self, fh: IO[bytes], size: int) -> None:
+        self._fh, self.size = fh, size
+        self.end_offset, self.truncated, self.framing_error = 0, False, None
+        self.cut: tuple[int, int] | None = None
+
+    def chunks(self) -> Iterator[tuple[int, Chunk | str]]:
+        fh = self._fh
+        whole = False
+        if self.size >= 2 * len(MAGIC):
+            fh.seek(self.size - len(MAGIC))
+            whole = fh.read(len(MAGIC)) == MAGIC
+        fh.seek(0)
+        src = _Bounded(fh)
+        reader = _Reader(src, self.size, whole)
+        try:
+            for rec in reader.records:
+                yield reader.at, rec  # type: ignore[misc]
+        except _End as end:  # the footer: everything before it was walked
+            self.end_offset = end.end
+        except _Cut as cut:
+            self.cut, self.truncated, self.end_offset = (cut.offset, cut.opcode), True, cut.offset
+        except _Garbled as bad:
+            self.framing_error, self.end_offset = bad.why, bad.offset
+        except RecordLengthLimitExceeded as err:
+            self.end_offset = src.pos - _HDR.size
+            self.framing_error = f"record at offset {self.end_offset}: {err}"
+        except READ_ERRORS as err:
+            if isinstance(err, InvalidMagic) or src.pos < len(MAGIC):
+                self.framing_error = "not an MCAP file"
+            elif src.pos >= self.size:  # ended inside a record header, or between two
+                self.truncated, self.end_offset = True, reader.done
+            else:
+                self.end_offset = reader.done
+                self.framing_error = (f"the record at offset {reader.done} does not parse "
+                                      f"({type(err).__name__} {err})")
+        else:  # the reader stopped without a footer (it never does): treat as cut short
+            self.truncated, self.end_offset = True, reader.done
+
+
+def _records_tile(data: bytes) -> str | None:
+    """Why the records of an uncompressed chunk do not tile it exactly, or None."""
     p, n = 0, len(data)
     while p < n:
         if p + _HDR.size > n:
@@ -117,55 +232,48 @@ def _check_chunk(content: bytes) -> str | None:
     return None
 
 
+def _check_chunk(chunk: Chunk | str) -> str | None:
+    """Why a chunk is bad, or None (runs on a worker thread: zstd, lz4, crc32 free the GIL)."""
+    if isinstance(chunk, str):
+        return chunk
+    usize = chunk.uncompressed_size
+    if usize > MAX_RECORD:
+        return f"implausible uncompressed size {usize}"
+    if chunk.compression not in ("", "zstd", "lz4"):
+        return f"unknown compression {chunk.compression!r}"
+    try:
+        stream, n = get_chunk_data_stream(chunk, validate_crc=True)
+    except CRCValidationError:
+        return "CRC mismatch"
+    except Exception as err:  # any decompressor error means garbled bytes
+        return f"{chunk.compression or 'uncompressed'} data does not decompress ({err})"
+    if n != usize:
+        return f"decompressed to {n} bytes, the chunk says {usize}"
+    if chunk.uncompressed_crc != 0:
+        return None  # a matching CRC means the bytes are those written
+    return _records_tile(stream.read(n) if n else b"")
+
+
 def scan_mcap(path: str | os.PathLike[str]) -> Integrity:
     """Scan every chunk of the MCAP file at ``path`` (read once, sequentially; the chunks
     are checked on a thread pool: decompression and CRC release the GIL)."""
-    with ThreadPoolExecutor(max(1, min(4, os.cpu_count() or 1))) as pool:
-        return _scan(path, pool)
-
-
-def _scan(path: str | os.PathLike[str], pool: ThreadPoolExecutor) -> Integrity:
-    pending: list[tuple[int, Future[str | None]]] = []
-    n_chunks = 0
     size = os.path.getsize(path)
-
-    def done(**kw) -> Integrity:
+    pending: list[tuple[int, Future[str | None]]] = []
+    with ThreadPoolExecutor(max(1, min(4, os.cpu_count() or 1))) as pool, \
+            open(path, "rb") as fh:
+        walk = RecordWalk(fh, size)
+        for off, chunk in walk.chunks():
+            pending.append((off, pool.submit(_check_chunk, chunk)))
         bad = tuple(BadChunk(o, r) for o, f in pending if (r := f.result()) is not None)
-        return Integrity(n_chunks, bad, **kw)
-
-    with open(path, "rb") as fh:
-        if fh.read(len(MAGIC)) != MAGIC:
-            return done(end_offset=0, truncated=False, framing_error="not an MCAP file")
-        off = len(MAGIC)
-        while off < size:
-            head = fh.read(_HDR.size)
-            if len(head) < _HDR.size:
-                return done(end_offset=off, truncated=True, framing_error=None)
-            op, ln = _HDR.unpack(head)
-            if off + _HDR.size + ln > size:
-                if op == OP_CHUNK or ln <= size:
-                    return done(end_offset=off, truncated=True, framing_error=None)
-                return done(end_offset=off, truncated=False,
-                            framing_error=f"record at offset {off} claims {ln} bytes")
-            if op == OP_CHUNK:
-                n_chunks += 1
-                pending.append((off, pool.submit(_check_chunk, fh.read(ln))))
-            else:
-                if op == 0 or (op > 0x0F and op < 0x80):
-                    return done(end_offset=off, truncated=False,
-                                framing_error=f"invalid record opcode 0x{op:02x} at offset {off}")
-                fh.seek(ln, os.SEEK_CUR)
-                if op == OP_FOOTER:
-                    off += _HDR.size + ln
-                    break
-            off += _HDR.size + ln
-    return done(end_offset=off, truncated=False, framing_error=None)
+    return Integrity(len(pending), bad, walk.end_offset, walk.truncated, walk.framing_error)
 
 
 def check_mcap(path: str | os.PathLike[str]) -> Integrity:
     """Scan ``path`` and raise LogError if any chunk is damaged or the framing is broken.
 
-    A file that merely ends early (truncated) passes: its complete part is readable.
+    A file that merely ends early (truncated) passes: its complete part is readable. The
+    error names the first problem in the file: the first bad chunk, or where the framing
+    breaks.
     """
     from pathlib import Path
 
@@ -173,14 +281,16 @@ def check_mcap(path: str | os.PathLike[str]) -> Integrity:
 
     res = scan_mcap(path)
     name = Path(path).name
+    if res.bad_chunks:
+        first = res.bad_chunks[0]
+        also = (f"; the record framing also breaks at byte {res.end_offset}"
+                if res.framing_error is not None else "")
+        raise LogError(
+            f"{name} is damaged: {len(res.bad_chunks)} of {res.n_chunks} chunks fail their "
+            f"check (first at byte {first.offset}: {first.reason}){also}. The bytes changed "
+            "after recording; copy the file again from the recorder's storage."
+        )
     if res.framing_error is not None:
         raise LogError(f"{name} is damaged: {res.framing_error}; it cannot be read past "
                        f"byte {res.end_offset}. Copy it again from the recorder's storage.")
-    if res.bad_chunks:
-        first = res.bad_chunks[0]
-        raise LogError(
-            f"{name} is damaged: {len(res.bad_chunks)} of {res.n_chunks} chunks fail their "
-            f"check (first at byte {first.offset}: {first.reason}). The bytes changed after "
-            "recording; copy the file again from the recorder's storage."
-        )
     return res

@@ -5,21 +5,30 @@ file. Readers drop it whole; the complete messages inside are still there: uncom
 or in the finished zstd blocks / lz4 blocks before the cut. This module finds that record,
 decompresses what it can and returns the complete Message records (and any Schema and
 Channel records), for the reference decoder.
+
+The ``mcap`` package does the parsing: :class:`~sttlog.io.mcap.integrity.RecordWalk` (its
+StreamReader) finds the record the file ends in, ``Chunk.read`` parses that chunk's
+fields (its data is whatever was written before the cut), and a StreamReader over the
+decompressed part parses the records inside, stopping at the one the cut went through.
+What no mcap API does is the step between: decompress the *prefix* of a chunk (mcap
+decompresses whole chunks only, and refuses a partial one), done here with the
+compressors' streaming decoders
+(tests/io/test_io_files.py::test_complete_messages_of_the_chunk_cut_in_the_middle_are_salvaged).
 """
 
 from __future__ import annotations
 
+import io
 import os
-import struct
 from dataclasses import dataclass, field
-from pathlib import Path
 
-import lz4.frame
-import zstandard
+from mcap.data_stream import ReadDataStream
+from mcap.records import Channel, Chunk, Message, Schema
+from mcap.stream_reader import StreamReader
 
-from sttlog.io.mcap.files import MCAP_MAGIC
+from sttlog.io.mcap.integrity import OP_CHUNK, READ_ERRORS, RecordWalk
 
-_CHUNK, _SCHEMA, _CHANNEL, _MESSAGE = 0x06, 0x03, 0x04, 0x05
+_HEADER = 9  # opcode (u8) and length (u64) of a record
 
 
 @dataclass(frozen=True)
@@ -37,29 +46,30 @@ class Salvage:
     schemas: dict[int, tuple[str, str, bytes]] = field(default_factory=dict)
 
 
-def _string(buf: memoryview, pos: int) -> tuple[str, int]:
-    (n,) = struct.unpack_from("<I", buf, pos)
-    return bytes(buf[pos + 4 : pos + 4 + n]).decode(), pos + 4 + n
-
-
 def partial_chunk_offset(path: str | os.PathLike[str]) -> int | None:
-    """Byte offset of a Chunk record cut by the end of the file, or None.
-
-    Walks the top-level records by their length prefixes (no decompression).
-    """
-    size = os.path.getsize(path)
+    """Byte offset of a Chunk record cut by the end of the file, or None."""
     with open(path, "rb") as fh:
-        if fh.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-            return None
-        pos = len(MCAP_MAGIC)
-        while pos + 9 <= size:
-            fh.seek(pos)
-            head = fh.read(9)
-            op, length = head[0], struct.unpack("<Q", head[1:])[0]
-            if pos + 9 + length > size:
-                return pos if op == _CHUNK else None
-            pos += 9 + length
-    return None
+        walk = RecordWalk(fh, os.path.getsize(path))
+        for _ in walk.chunks():
+            pass
+    return walk.cut[0] if walk.cut is not None and walk.cut[1] == OP_CHUNK else None
+
+
+def _decompressed_prefix(compression: str, data: bytes) -> bytes | None:
+    """The bytes that the complete compressed blocks of ``data`` decode to (None: unknown
+    compression or garbled bytes)."""
+    try:
+        if compression == "zstd":
+            import zstandard
+
+            return zstandard.ZstdDecompressor().decompressobj().decompress(data)
+        if compression == "lz4":
+            import lz4.frame
+
+            return lz4.frame.LZ4FrameDecompressor().decompress(data)
+    except Exception:  # zstandard.ZstdError, lz4's RuntimeError: garbled bytes before the cut
+        return None
+    return data if compression == "" else None
 
 
 def salvage_partial_chunk(path: str | os.PathLike[str]) -> Salvage | None:
@@ -67,48 +77,26 @@ def salvage_partial_chunk(path: str | os.PathLike[str]) -> Salvage | None:
     off = partial_chunk_offset(path)
     if off is None:
         return None
-    with open(Path(path), "rb") as fh:
-        fh.seek(off + 9)
-        body = memoryview(fh.read())
-    pos = 8 + 8 + 8 + 4  # start time, end time, uncompressed size, crc
-    if len(body) < pos + 4:
-        return Salvage(off)
-    compression, pos = _string(body, pos)
-    if len(body) < pos + 8:
-        return Salvage(off)
-    pos += 8  # records length
-    data = bytes(body[pos:])
-    try:
-        if compression == "zstd":
-            data = zstandard.ZstdDecompressor().decompressobj().decompress(data)
-        elif compression == "lz4":
-            data = lz4.frame.LZ4FrameDecompressor().decompress(data)
-        elif compression != "":
-            return Salvage(off)
-    except (zstandard.ZstdError, RuntimeError):
-        return Salvage(off)
+    with open(path, "rb") as fh:
+        fh.seek(off + _HEADER)
+        body = fh.read()
     out = Salvage(off)
-    buf = memoryview(data)
-    p = 0
-    while p + 9 <= len(buf):
-        op = buf[p]
-        (length,) = struct.unpack_from("<Q", buf, p + 1)
-        start, end = p + 9, p + 9 + length
-        if end > len(buf):
-            break  # the record the cut went through
-        if op == _MESSAGE:
-            cid, _seq, log_time, _pub = struct.unpack_from("<HIQQ", buf, start)
-            out.messages.append((cid, log_time, bytes(buf[start + 22 : end])))
-        elif op == _CHANNEL:
-            cid, sid = struct.unpack_from("<HH", buf, start)
-            topic, q = _string(buf, start + 4)
-            enc, q = _string(buf, q)
-            out.channels[cid] = (topic, sid, enc)
-        elif op == _SCHEMA:
-            (sid,) = struct.unpack_from("<H", buf, start)
-            name, q = _string(buf, start + 2)
-            enc, q = _string(buf, q)
-            (n,) = struct.unpack_from("<I", buf, q)
-            out.schemas[sid] = (name, enc, bytes(buf[q + 4 : q + 4 + n]))
-        p = end
+    try:
+        chunk = Chunk.read(ReadDataStream(io.BytesIO(body)))
+    except READ_ERRORS:  # the cut went through the chunk's own fields
+        return out
+    data = _decompressed_prefix(chunk.compression, chunk.data)
+    if not data:
+        return out
+    records = StreamReader(io.BytesIO(data), skip_magic=True, record_size_limit=len(data))
+    try:
+        for rec in records.records:
+            if isinstance(rec, Message):
+                out.messages.append((rec.channel_id, rec.log_time, rec.data))
+            elif isinstance(rec, Channel):
+                out.channels[rec.id] = (rec.topic, rec.schema_id, rec.message_encoding)
+            elif isinstance(rec, Schema):
+                out.schemas[rec.id] = (rec.name, rec.encoding, rec.data)
+    except READ_ERRORS:  # the record the cut went through (or the end of the prefix)
+        pass
     return out
