@@ -194,6 +194,9 @@ class RecordWalk:
         reader = _Reader(src, self.size, whole)
         try:
             for rec in reader.records:
+                if reader.done == len(MAGIC):  # a record came back without the hook's check
+                    raise RuntimeError("mcap's StreamReader no longer reads records through "
+                                       "_read_record: update sttlog.io.mcap.integrity")
                 yield reader.at, rec  # type: ignore[misc]
         except _End as end:  # the footer: everything before it was walked
             self.end_offset = end.end
