@@ -267,3 +267,23 @@ def test_salvage_returns_the_leading_messages_of_the_cut_chunk(tmp_path, compres
         assert 0.4 * len(whole) < len(got.messages) < 0.6 * len(whole)
     else:  # the finished zstd blocks only
         assert len(got.messages) < len(whole)
+
+
+def test_a_file_cut_in_a_message_index_longer_than_the_file_is_cut_short(tmp_path):
+    from mcap_bags import times, write_bag
+
+    # one zstd chunk of small alike messages: its message index (16 bytes a message) is
+    # longer than the compressed chunk, so a cut inside it leaves a record longer than the
+    # file (as in rosbag2's own short test bags)
+    msgs = [(t, {"data": 1.0}) for t in times(20000, rate=50.0)]
+    src = write_bag(tmp_path / "one.mcap", {"/rudder": ("std_msgs/msg/Float64", msgs)},
+                    chunk_size=1 << 24)
+    with open(src, "rb") as fh:
+        (ci,) = make_reader(fh).get_summary().chunk_indexes
+    (mi_at,) = ci.message_index_offsets.values()
+    cut_at = mi_at + ci.message_index_length // 2
+    assert ci.message_index_length > cut_at  # the record claims more than the cut file
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(src.read_bytes()[:cut_at])
+    res = check_mcap(cut)
+    assert res.truncated and res.n_chunks == 1 and res.end_offset == mi_at

@@ -19,8 +19,9 @@ adds through StreamReader's one per-record hook (``_read_record``):
   misaligns the rest of the walk, and a huge one asks the OS for that many bytes
   (tests/io/test_integrity.py::test_a_chunk_whose_records_length_is_garbled_is_named and
   ::test_a_length_field_of_2_63_is_an_error_not_an_allocation);
-- tell a file cut short (the last record runs past the end: readable up to it) from
-  garbled framing (an opcode no MCAP writer writes, a length past any plausible record);
+- tell a file cut short (no end magic, and the last record runs past the end: readable up
+  to it) from garbled framing (an opcode no MCAP writer writes, a length past
+  ``record_size_limit``, or past the end of a file that does end with the magic);
 - skip the records the scan does not need unparsed: the library parses every Message
   Index entry in Python, which alone would take longer than the whole scan.
 
@@ -145,8 +146,9 @@ class _Reader(StreamReader):
         if opcode not in _KNOWN and opcode < 0x80:  # 0x80-0xff: user records, skipped
             raise _Garbled(start, f"invalid record opcode 0x{opcode:02x} at offset {start}")
         if start + _HDR.size + length > self.size:
-            # a file that ends with the magic was not cut short: the length is garbled
-            if not self.whole and (opcode == OP_CHUNK or length <= self.size):
+            # a file that ends with the magic was not cut short: the length is garbled;
+            # one that does not was cut in this record (its length is within MAX_RECORD)
+            if not self.whole:
                 raise _Cut(start, opcode)
             raise _Garbled(start, f"record at offset {start} claims {length} bytes, "
                                   f"past the end of the file ({self.size} bytes)")
