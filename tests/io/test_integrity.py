@@ -4,6 +4,7 @@ The Rust reader span forever on a garbled uncompressed chunk, and returned garba
 garbled zstd chunk without a word; both are now caught by the chunk scan.
 """
 
+import functools
 import random
 import struct
 import tracemalloc
@@ -113,11 +114,15 @@ def test_a_file_that_is_not_mcap_is_named(tmp_path):
 
 
 # ------------------------------------------------ three chunks, checked against mcap's index
+@functools.cache
+def _flight20():
+    return simulate(SimConfig(seed=4, duration=20.0))
+
+
 def _three_chunks(tmp_path, compression="zstd"):
     """A 20 s flight in exactly three chunks, and their index entries (mcap's summary)."""
     path = tmp_path / f"three_{compression}.mcap"
-    write_mcap(simulate(SimConfig(seed=4, duration=20.0)), path, compression=compression,
-               chunk_size=300 << 10)
+    write_mcap(_flight20(), path, compression=compression, chunk_size=300 << 10)
     with open(path, "rb") as fh:
         idx = sorted(make_reader(fh).get_summary().chunk_indexes,
                      key=lambda c: c.chunk_start_offset)

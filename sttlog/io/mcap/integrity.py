@@ -256,7 +256,7 @@ def _check_chunk(chunk: Chunk | str) -> str | None:
         return f"decompressed to {n} bytes, the chunk says {usize}"
     if chunk.uncompressed_crc != 0:
         return None  # a matching CRC means the bytes are those written
-    return _records_tile(stream.read(n) if n else b"")
+    return _records_tile(stream.read(n))
 
 
 def scan_mcap(path: str | os.PathLike[str]) -> Integrity:
