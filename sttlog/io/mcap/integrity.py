@@ -108,28 +108,14 @@ class _Bounded:
         return data
 
 
-class _Cut(Exception):
-    """The file ends inside the record at ``offset``."""
+class _Stop(Exception):
+    """Why the walk stops at ``offset``: ``"cut"`` (the file ends inside the record there,
+    of ``opcode``), ``"footer"`` (offset: the footer's end; the walk is complete) or
+    ``"garbled"`` (the framing breaks there, ``why``)."""
 
-    def __init__(self, offset: int, opcode: int) -> None:
-        super().__init__(offset)
-        self.offset, self.opcode = offset, opcode
-
-
-class _End(Exception):
-    """The Footer record, which ends at ``end``: the walk is complete."""
-
-    def __init__(self, end: int) -> None:
-        super().__init__(end)
-        self.end = end
-
-
-class _Garbled(Exception):
-    """The top-level framing is garbled at ``offset``."""
-
-    def __init__(self, offset: int, why: str) -> None:
-        super().__init__(why)
-        self.offset, self.why = offset, why
+    def __init__(self, kind: str, offset: int, opcode: int = 0, why: str = "") -> None:
+        super().__init__(kind, offset)
+        self.kind, self.offset, self.opcode, self.why = kind, offset, opcode, why
 
 
 class _Reader(StreamReader):
@@ -144,17 +130,19 @@ class _Reader(StreamReader):
     def _read_record(self, opcode: int, length: int) -> object:
         start = self.src.pos - _HDR.size
         if opcode not in _KNOWN and opcode < 0x80:  # 0x80-0xff: user records, skipped
-            raise _Garbled(start, f"invalid record opcode 0x{opcode:02x} at offset {start}")
+            raise _Stop("garbled", start,
+                        why=f"invalid record opcode 0x{opcode:02x} at offset {start}")
         if start + _HDR.size + length > self.size:
             # a file that ends with the magic was not cut short: the length is garbled;
             # one that does not was cut in this record (its length is within MAX_RECORD)
             if not self.whole:
-                raise _Cut(start, opcode)
-            raise _Garbled(start, f"record at offset {start} claims {length} bytes, "
-                                  f"past the end of the file ({self.size} bytes)")
+                raise _Stop("cut", start, opcode)
+            raise _Stop("garbled", start, why=f"record at offset {start} claims {length} "
+                                              f"bytes, past the end of the file ({self.size} "
+                                              "bytes)")
         self.at, self.done = start, start + _HDR.size + length
         if opcode == Opcode.FOOTER:
-            raise _End(start + _HDR.size + length)
+            raise _Stop("footer", start + _HDR.size + length)
         if opcode != OP_CHUNK:
             return None  # not needed: StreamReader skips it as padding, unparsed
         self.src.end, self.src.overrun = start + _HDR.size + length, False
@@ -200,12 +188,12 @@ class RecordWalk:
                     raise RuntimeError("mcap's StreamReader no longer reads records through "
                                        "_read_record: update sttlog.io.mcap.integrity")
                 yield reader.at, rec  # type: ignore[misc]
-        except _End as end:  # the footer: everything before it was walked
-            self.end_offset = end.end
-        except _Cut as cut:
-            self.cut, self.truncated, self.end_offset = (cut.offset, cut.opcode), True, cut.offset
-        except _Garbled as bad:
-            self.framing_error, self.end_offset = bad.why, bad.offset
+        except _Stop as stop:
+            self.end_offset = stop.offset
+            if stop.kind == "cut":
+                self.cut, self.truncated = (stop.offset, stop.opcode), True
+            elif stop.kind == "garbled":
+                self.framing_error = stop.why
         except RecordLengthLimitExceeded as err:
             self.end_offset = src.pos - _HDR.size
             self.framing_error = f"record at offset {self.end_offset}: {err}"
