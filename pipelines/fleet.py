@@ -215,7 +215,7 @@ def _crashed_row(task: LogTask, err: BaseException) -> FleetRow:
         reason = f"task failed: {type(err).__name__}: {err}"
     row = failed_row(task.name, task.path, sha, reason)
     with contextlib.suppress(Exception):  # best effort: the table has the row anyway
-        from sttlog.analysis.pipeline import FILES as ANALYSIS_FILES
+        from sttlog.analysis.outputs import FILES as ANALYSIS_FILES
 
         out = Path(task.out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -276,13 +276,9 @@ def write_fleet_tables(rows: tuple[FleetRow, ...] | list[FleetRow], out_dir: Pat
 def write_fleet_report(rows: tuple[FleetRow, ...] | list[FleetRow], out_dir: Path,
                        meta: dict[str, Any]) -> Path:
     """Write DIR/fleet_report.html atomically."""
-    from sttlog.io.atomic import atomic_output
-    from sttlog.report.fleet import render_fleet_report
+    from sttlog.report.fleet import write_fleet_page
 
-    path = out_dir / FILES["report"]
-    with atomic_output(path, "w") as fh:
-        fh.write(render_fleet_report(rows, meta))
-    return path
+    return write_fleet_page(rows, meta, out_dir / FILES["report"])
 
 
 def run_fleet(

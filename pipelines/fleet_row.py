@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import csv
 import io
-import math
-import statistics
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
@@ -122,7 +120,7 @@ def row_from_analysis(name: str, path: str, sha256: str, analysis: Any,
             return None, None
         return json_num(coef.ci95[0]), json_num(coef.ci95[1])
 
-    lost = tuple(float(r.time_lost_s) for r in analysis.results if math.isfinite(r.time_lost_s))
+    legs = analysis.leg_summary
     t0 = analysis.log.meta.get("time_base", {}).get("t0_unix_ns")
     psi_lo, psi_hi = interval("a_psi")
     beta_lo, beta_hi = interval("a_beta")
@@ -131,14 +129,13 @@ def row_from_analysis(name: str, path: str, sha256: str, analysis: Any,
         a_psi=json_num(m.a_psi), a_psi_ci95_lo=psi_lo, a_psi_ci95_hi=psi_hi,
         a_beta=json_num(m.a_beta), a_beta_ci95_lo=beta_lo, a_beta_ci95_hi=beta_hi,
         airspeed=json_num(m.airspeed), delta_max=json_num(m.delta_max),
-        n_legs=len(analysis.results),
-        time_lost_median_s=statistics.median(lost) if lost else None,
-        time_lost_total_s=math.fsum(lost) if lost else None,
-        rigorous_converged=sum(1 for r in analysis.results
-                               if r.rigorous is not None and r.rigorous.converged),
+        n_legs=legs.n_legs,
+        time_lost_median_s=legs.time_lost_median_s,
+        time_lost_total_s=legs.time_lost_total_s,
+        rigorous_converged=legs.n_rigorous_converged,
         wall_time_s=float(wall_time_s),
         log_start_unix_s=float(t0) / 1e9 if t0 is not None else None,
-        time_lost_legs_s=lost,
+        time_lost_legs_s=legs.time_lost_s,
         warnings=tuple(str(w) for w in analysis.warnings),
     )
 

@@ -138,14 +138,15 @@ def _analyse(task: LogTask, sha256: str, t0: float) -> tuple[FleetRow, list[str]
     import warnings
 
     from pipelines.fleet_row import row_from_analysis
-    from sttlog.analysis.pipeline import analyze, write_outputs
+    from sttlog.analysis.outputs import write_outputs
+    from sttlog.analysis.pipeline import analyze
     from sttlog.cli.options import load_log
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         flight = load_log(Path(task.path), task.reader_doc, task.topics)
         result = analyze(flight, task.options)
-        paths = write_outputs(result, task.out_dir, recording=task.recording)
+        written = write_outputs(result, task.out_dir, recording=task.recording)
     row = row_from_analysis(task.name, task.path, sha256, result, time.perf_counter() - t0)
     extra = tuple(dict.fromkeys(str(w.message) for w in caught))
     if extra:
@@ -153,11 +154,11 @@ def _analyse(task: LogTask, sha256: str, t0: float) -> tuple[FleetRow, list[str]
 
         row = replace(row, warnings=row.warnings + tuple(e for e in extra
                                                          if e not in row.warnings))
-    return row, sorted(p.name for p in paths.values())
+    return row, sorted(p.name for p in written.paths.values())
 
 
 def _remove_outputs(out_dir: Path) -> None:
-    from sttlog.analysis.pipeline import FILES
+    from sttlog.analysis.outputs import FILES
 
     for name in FILES.values():
         (out_dir / name).unlink(missing_ok=True)

@@ -1,42 +1,28 @@
-"""The analysis pipeline: FlightLog -> coefficients -> legs -> plans -> outputs.
+"""The analysis pipeline: FlightLog -> coefficients -> legs -> plans.
 
 :func:`analyze` is pure (no files): identify the coefficients (or take them as given),
 cut the legs, re-plan each with the fast and the rigorous planner (and the a_beta = 0
-model), and time each stage. :func:`write_outputs` writes coefficients.json, legs.json,
-legs.csv, report.html and recording.rrd into a folder, each atomically.
+model), summarise the legs and time each stage; it returns a frozen :class:`Analysis`.
+:func:`sttlog.analysis.outputs.write_outputs` writes it into a folder.
 """
 
 from __future__ import annotations
 
-import csv
-import io
-import json
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from sttlog.analysis.legs import DEFAULT_ACCEPTANCE_RADIUS, LegCut, cut_legs
 from sttlog.analysis.replan import LegResult, replan_leg
-from sttlog.errors import IdentificationError, InputError
+from sttlog.analysis.summary import LegSummary, summarize_legs
+from sttlog.errors import IdentificationError
 from sttlog.flightlog import FlightLog
 from sttlog.identify import Identification, identify
-from sttlog.io.atomic import write_text
-from sttlog.jsonsafe import json_num
 from sttlog.model import VehicleModel
-
-#: Output file names in the analysis folder.
-FILES = {
-    "coefficients": "coefficients.json",
-    "legs_json": "legs.json",
-    "legs_csv": "legs.csv",
-    "report": "report.html",
-    "recording": "recording.rrd",
-}
 
 Progress = Callable[[str, int, int], None]  # (stage, done, total)
 
@@ -76,8 +62,20 @@ class AnalyzeOptions:
 class Analysis:
     """Everything an analysis found.
 
-    model_source says where each coefficient came from ("identified" or "given").
-    timings are wall-clock seconds per stage.
+    Attributes
+    ----------
+    log : the analysed flight.
+    identification : the identification, or None when it failed and the coefficients
+        were all given.
+    model : the vehicle model the legs were re-planned with.
+    model_source : where each coefficient came from ("identified", "given", ...).
+    cut : the legs, passages and missed waypoints.
+    results : one re-planned leg per leg of ``cut``.
+    leg_summary : time lost and rigorous convergence over ``results``.
+    timings : wall-clock seconds of the stages of :func:`analyze` ("identify", "legs",
+        "replan"); read-only. Writing the outputs reports its own stages
+        (:class:`sttlog.analysis.outputs.WrittenOutputs`).
+    warnings : what the user should know (missed waypoints, identification fallback).
     """
 
     log: FlightLog
@@ -86,7 +84,8 @@ class Analysis:
     model_source: dict[str, str]
     cut: LegCut
     results: tuple[LegResult, ...]
-    timings: dict[str, float]
+    leg_summary: LegSummary
+    timings: Mapping[str, float]
     warnings: tuple[str, ...] = ()
 
 
@@ -168,117 +167,19 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
                                   rigorous=opt.rigorous, dubins=opt.dubins))
     say("replan", n, n)
     timings["replan"] = time.perf_counter() - t0
-    return Analysis(log, ident, model, source, cut, tuple(results), timings, tuple(warnings))
+    return Analysis(log, ident, model, source, cut, tuple(results), summarize_legs(results),
+                    timings, tuple(warnings))
 
 
-
-def leg_rows(analysis: Analysis) -> list[dict[str, Any]]:
-    """legs.json rows (plain JSON types; null where a value does not exist)."""
-    rows = []
-    for r in analysis.results:
-        lg = r.leg
-        rig = r.rigorous
-        rows.append({
-            "index": lg.index,
-            "waypoint_from": lg.waypoint_from,
-            "waypoint_to": lg.waypoint_to,
-            "t_start": lg.t_start,
-            "t_end": lg.t_end,
-            "start": list(lg.start),
-            "end": list(lg.end),
-            "wind": list(lg.wind),
-            "wind_std": list(lg.wind_std),
-            "flown_time_s": lg.flown_time_s,
-            "fast_time_s": json_num(r.fast.time_s) if r.fast.converged else None,
-            "fast_path_type": r.fast.path_type if r.fast.converged else None,
-            "fast_variant": r.fast.detail.get("variant") if r.fast.converged else None,
-            "rigorous_time_s": json_num(rig.time_s) if rig is not None and rig.converged else None,
-            "rigorous_converged": bool(rig.converged) if rig is not None else None,
-            "rigorous_reason": (rig.reason or None) if rig is not None and not rig.converged
-            else None,
-            "dubins_time_s": json_num(r.dubins.time_s) if r.dubins is not None
-            and r.dubins.converged else None,
-            "time_lost_s": json_num(r.time_lost_s),
-            "optimal_source": r.optimal_source,
-            "deviation_mean_m": json_num(r.deviation_mean_m),
-            "deviation_max_m": json_num(r.deviation_max_m),
-        })
-    return rows
+#: Names that moved to :mod:`sttlog.analysis.outputs`, still importable from here for
+#: code written before the split; new code imports them from there.
+_MOVED_TO_OUTPUTS = frozenset({"CSV_FIELDS", "FILES", "coefficients_json", "leg_rows",
+                               "legs_csv", "write_outputs"})
 
 
-CSV_FIELDS = ("index", "waypoint_from", "waypoint_to", "t_start", "t_end", "start_x",
-              "start_y", "start_psi", "end_x", "end_y", "end_psi", "wind_x", "wind_y",
-              "flown_time_s", "fast_time_s", "fast_path_type", "rigorous_time_s",
-              "rigorous_converged", "dubins_time_s", "time_lost_s", "optimal_source",
-              "deviation_mean_m", "deviation_max_m")
+def __getattr__(name: str) -> Any:
+    if name in _MOVED_TO_OUTPUTS:
+        from sttlog.analysis import outputs
 
-
-def legs_csv(rows: list[dict[str, Any]]) -> str:
-    """legs.csv text: one row per leg, states and wind split into columns."""
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=CSV_FIELDS, extrasaction="ignore", lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        flat = dict(r)
-        for key, names in (("start", ("start_x", "start_y", "start_psi")),
-                           ("end", ("end_x", "end_y", "end_psi")),
-                           ("wind", ("wind_x", "wind_y"))):
-            flat.update(zip(names, r[key], strict=True))
-        w.writerow({k: ("" if flat.get(k) is None else flat[k]) for k in CSV_FIELDS})
-    return buf.getvalue()
-
-
-def coefficients_json(analysis: Analysis) -> dict[str, Any]:
-    """coefficients.json: the identification (when it ran) plus the model used."""
-    out: dict[str, Any] = analysis.identification.to_json() if analysis.identification else {}
-    m = analysis.model
-    out["model_used"] = {"airspeed": m.airspeed, "a_psi": m.a_psi, "a_beta": m.a_beta,
-                         "delta_max": m.delta_max, "rho": m.rho, "beta_hat": m.beta_hat,
-                         "source": analysis.model_source}
-    return out
-
-
-def write_outputs(
-    analysis: Analysis,
-    out_dir: str | Path,
-    *,
-    recording: bool = True,
-    spawn: bool = False,
-    connect: str | None = None,
-    progress: Progress | None = None,
-) -> dict[str, Path]:
-    """Write the analysis files into ``out_dir`` (created if needed), each atomically.
-
-    Returns the paths written. ``analysis.timings`` gains "report" and "rerun".
-    """
-    from sttlog.report.analysis import render_analysis_report
-
-    out = Path(out_dir)
-    src = analysis.log.meta.get("path")
-    if src and Path(src).resolve() == out.resolve():
-        raise InputError(f"--out {out} is the log itself; choose another folder")
-    out.mkdir(parents=True, exist_ok=True)
-    say = progress or (lambda stage, done, total: None)
-    paths: dict[str, Path] = {}
-    rows = leg_rows(analysis)
-    paths["coefficients"] = write_text(
-        out / FILES["coefficients"],
-        json.dumps(coefficients_json(analysis), indent=2, allow_nan=False) + "\n")
-    paths["legs_json"] = write_text(out / FILES["legs_json"],
-                                     json.dumps(rows, indent=2, allow_nan=False) + "\n")
-    paths["legs_csv"] = write_text(out / FILES["legs_csv"], legs_csv(rows))
-    t0 = time.perf_counter()
-    say("report", 0, 1)
-    paths["report"] = write_text(out / FILES["report"], render_analysis_report(analysis))
-    analysis.timings["report"] = time.perf_counter() - t0
-    if recording:
-        from sttlog.report.recording import save_recording
-
-        t0 = time.perf_counter()
-        say("rerun", 0, 1)
-        paths["recording"] = save_recording(out / FILES["recording"], analysis.log,
-                                            analysis.results, analysis.identification,
-                                            spawn=spawn, connect=connect,
-                                            waypoints=analysis.cut.waypoints)
-        analysis.timings["rerun"] = time.perf_counter() - t0
-    return paths
+        return getattr(outputs, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -8,7 +8,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from sttlog.analysis.pipeline import AnalyzeOptions, analyze, write_outputs
+from sttlog.analysis.outputs import write_outputs
+from sttlog.analysis.pipeline import AnalyzeOptions, analyze
 from sttlog.errors import InputError
 
 STAGES = ("load", "identify", "legs", "replan", "report", "rerun")
@@ -31,10 +32,9 @@ def run_analyze_bench(log: str | Path, repeats: int = 3,
             flight = read_flightlog(path)
             t_load = time.perf_counter() - t0
             a = analyze(flight, AnalyzeOptions(acceptance_radius=acceptance_radius))
-            a.timings["load"] = t_load
-            write_outputs(a, tmp)
-            a.timings["total"] = time.perf_counter() - t_all
-            runs.append(dict(a.timings))
+            written = write_outputs(a, tmp)
+            runs.append({"load": t_load, **a.timings, **written.timings,
+                         "total": time.perf_counter() - t_all})
             n_rows, n_legs = len(flight.table), len(a.results)
     med = {k: statistics.median(r.get(k, 0.0) for r in runs) for k in (*STAGES, "total")}
     return {"log": str(path), "rows": n_rows, "legs": n_legs, "repeats": repeats,

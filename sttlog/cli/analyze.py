@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 from pathlib import Path
 from typing import Annotated
 
@@ -19,7 +18,8 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from sttlog.analysis.pipeline import Analysis, analyze, write_outputs
+from sttlog.analysis.outputs import write_outputs
+from sttlog.analysis.pipeline import Analysis, analyze
 from sttlog.cli import options as opt
 from sttlog.cli._app import app, reports_errors
 from sttlog.errors import InputError
@@ -101,27 +101,24 @@ def analyze_command(
             bar.update(tasks[stage], completed=done, total=max(total, 1))
 
         progress("load", 0, 1)
-        t0 = time.perf_counter()
         flight = opt.load_log(log, reader_doc, topics)
-        t_load = time.perf_counter() - t0
         progress("load", 1, 1)
         result = analyze(flight, opts, progress)
-        result.timings["load"] = t_load
-        paths = write_outputs(result, out_dir, recording=recording, spawn=spawn,
-                              connect=connect, progress=progress)
+        written = write_outputs(result, out_dir, recording=recording, spawn=spawn,
+                                connect=connect, progress=progress)
         for stage in ("report", "rerun"):
             if stage in tasks:
                 progress(stage, 1, 1)
     out_console = Console()
     out_console.print(_summary_table(result))
-    lost = [r.time_lost_s for r in result.results if math.isfinite(r.time_lost_s)]
-    n_rig = sum(1 for r in result.results if r.rigorous is not None and r.rigorous.converged)
+    legs = result.leg_summary
     m = result.model
+    lost = "n/a" if legs.time_lost_total_s is None else f"{legs.time_lost_total_s:.2f} s"
     out_console.print(
         f"model: V = {m.airspeed:.2f} m/s, a_psi = {m.a_psi:.4g} 1/s, a_beta = {m.a_beta:.4g}, "
-        f"delta_max = {m.delta_max:.4g} rad; {len(result.results)} legs, rigorous converged "
-        f"on {n_rig}; time lost total {sum(lost):.2f} s")
+        f"delta_max = {m.delta_max:.4g} rad; {legs.n_legs} legs, rigorous converged "
+        f"on {legs.n_rigorous_converged}; time lost total {lost}")
     for w in result.warnings:
         out_console.print(f"warning: {w}")
-    for p in paths.values():
+    for p in written.paths.values():
         out_console.print(f"wrote {p}")

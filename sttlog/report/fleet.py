@@ -1,18 +1,28 @@
-"""fleet_report.html: one self-contained page (PNG figures embedded as base64, no links out).
+"""fleet_report.html: one self-contained page in the shared report shell.
 
 Coefficient estimates over the flights with their 95 % intervals, the distribution of the
-time lost per leg, and the fleet table with every failure's reason.
+time lost per leg, and the fleet table with every failure's reason (template
+``fleet.html.j2``, figures from :mod:`sttlog.report.plotting`).
 """
 
 from __future__ import annotations
 
-import base64
-import html
-import io
 import math
+import os
+import statistics
+from pathlib import Path
 from typing import Any
 
 from pipelines.fleet_row import FleetRow, summary_counts
+from sttlog.report.page import render_page, write_page
+from sttlog.report.plotting import C_DATA, C_GREEN, C_OUT, figure, png_base64
+
+TEMPLATE = "fleet.html.j2"
+
+#: Columns of the fleet table.
+TABLE_HEAD = ("log", "status", "a_psi (1/s)", "95 %", "a_beta", "95 %", "V (m/s)",
+              "δmax (rad)", "legs", "lost median (s)", "lost total (s)", "rigorous ok",
+              "wall (s)", "reason")
 
 
 def flight_order(rows: tuple[FleetRow, ...] | list[FleetRow]) -> list[FleetRow]:
@@ -22,73 +32,56 @@ def flight_order(rows: tuple[FleetRow, ...] | list[FleetRow]) -> list[FleetRow]:
                                      r.name))
 
 
-def _png(fig: Any) -> str:
-    import matplotlib.pyplot as plt
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return base64.b64encode(buf.getvalue()).decode("ascii")
-
-
 def coefficients_figure(rows: list[FleetRow]) -> str:
     """PNG (base64) of a_psi and a_beta over the flights, 95 % intervals as error bars."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, 1, figsize=(max(6.0, 0.5 * len(rows) + 3.0), 5.5), sharex=True)
-    x = list(range(len(rows)))
-    for ax, name, unit in ((axes[0], "a_psi", "1/s"), (axes[1], "a_beta", "rad/rad")):
-        ys, lo, hi = [], [], []
-        for r in rows:
-            v = getattr(r, name)
-            ys.append(math.nan if v is None else v)
-            a, b = getattr(r, f"{name}_ci95_lo"), getattr(r, f"{name}_ci95_hi")
-            lo.append(0.0 if a is None or v is None else v - a)
-            hi.append(0.0 if b is None or v is None else b - v)
-        ax.errorbar(x, ys, yerr=[lo, hi], fmt="o", capsize=4, color="C0" if name == "a_psi"
-                    else "C1", label="estimate, 95 % interval")
-        finite = sorted(y for y in ys if math.isfinite(y))
-        if finite:
-            med = finite[len(finite) // 2] if len(finite) % 2 else \
-                0.5 * (finite[len(finite) // 2 - 1] + finite[len(finite) // 2])
-            ax.axhline(med, color="0.5", lw=0.8, ls="--", label=f"fleet median {med:.4g}")
-        ax.set_ylabel(f"{name} ({unit})")
-        ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
-    axes[1].set_xticks(x, [r.name for r in rows], rotation=45, ha="right", fontsize=8)
-    axes[1].set_xlabel("flight (in order of the log's start time)")
-    fig.suptitle("Identified coefficients over the flights")
-    return _png(fig)
+    with figure(max(6.0, 0.5 * len(rows) + 3.0), 5.5) as fig:
+        axes = fig.subplots(2, 1, sharex=True)
+        x = list(range(len(rows)))
+        for ax, name, unit, color in ((axes[0], "a_psi", "1/s", C_DATA),
+                                      (axes[1], "a_beta", "rad/rad", C_OUT)):
+            ys, lo, hi = [], [], []
+            for r in rows:
+                v = getattr(r, name)
+                ys.append(math.nan if v is None else v)
+                a, b = getattr(r, f"{name}_ci95_lo"), getattr(r, f"{name}_ci95_hi")
+                lo.append(0.0 if a is None or v is None else v - a)
+                hi.append(0.0 if b is None or v is None else b - v)
+            ax.errorbar(x, ys, yerr=[lo, hi], fmt="o", capsize=4, color=color,
+                        label="estimate, 95 % interval")
+            finite = [y for y in ys if math.isfinite(y)]
+            if finite:
+                med = statistics.median(finite)
+                ax.axhline(med, color="0.5", lw=0.8, ls="--", label=f"fleet median {med:.4g}")
+            ax.set_ylabel(f"{name} ({unit})")
+            ax.grid(True)
+            ax.legend(loc="best")
+        axes[1].set_xticks(x, [r.name for r in rows], rotation=45, ha="right", fontsize=8)
+        axes[1].set_xlabel("flight (in order of the log's start time)")
+        fig.suptitle("Identified coefficients over the flights")
+    return png_base64(fig)
 
 
 def time_lost_figure(rows: list[FleetRow]) -> str:
     """PNG (base64): histogram of the time lost per leg over the fleet, and per flight."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11.0, 4.0))
-    legs = [v for r in rows for v in r.time_lost_legs_s]
-    if legs:
-        ax0.hist(legs, bins=max(5, min(40, len(legs) // 2)), color="C2", alpha=0.8)
-    ax0.set_xlabel("time lost per leg (flown - optimal), s")
-    ax0.yaxis.get_major_locator().set_params(integer=True)
-    ax0.set_ylabel("legs")
-    ax0.set_title(f"{len(legs)} legs over {len(rows)} flights")
-    ax0.grid(alpha=0.3)
-    with_legs = [r for r in rows if r.time_lost_legs_s]
-    if with_legs:
-        ax1.boxplot([list(r.time_lost_legs_s) for r in with_legs])
-        ax1.set_xticks(range(1, len(with_legs) + 1), [r.name for r in with_legs],
-                       rotation=45, ha="right", fontsize=8)
-    ax1.set_ylabel("time lost per leg, s")
-    ax1.set_title("per flight")
-    ax1.grid(alpha=0.3)
-    return _png(fig)
+    with figure(11.0, 4.0) as fig:
+        ax0, ax1 = fig.subplots(1, 2)
+        legs = [v for r in rows for v in r.time_lost_legs_s]
+        if legs:
+            ax0.hist(legs, bins=max(5, min(40, len(legs) // 2)), color=C_GREEN, alpha=0.8)
+        ax0.set_xlabel("time lost per leg (flown - optimal), s")
+        ax0.yaxis.get_major_locator().set_params(integer=True)
+        ax0.set_ylabel("legs")
+        ax0.set_title(f"{len(legs)} legs over {len(rows)} flights")
+        ax0.grid(True)
+        with_legs = [r for r in rows if r.time_lost_legs_s]
+        if with_legs:
+            ax1.boxplot([list(r.time_lost_legs_s) for r in with_legs])
+            ax1.set_xticks(range(1, len(with_legs) + 1), [r.name for r in with_legs],
+                           rotation=45, ha="right", fontsize=8)
+        ax1.set_ylabel("time lost per leg, s")
+        ax1.set_title("per flight")
+        ax1.grid(True)
+    return png_base64(fig)
 
 
 def _cell(v: Any, fmt: str = "{:.4g}") -> str:
@@ -96,36 +89,56 @@ def _cell(v: Any, fmt: str = "{:.4g}") -> str:
         return "—"
     if isinstance(v, float):
         return fmt.format(v)
-    return html.escape(str(v))
+    return str(v)
 
 
 def _ci(lo: float | None, hi: float | None) -> str:
     return "—" if lo is None or hi is None else f"[{lo:.4g}, {hi:.4g}]"
 
 
-def table_html(rows: tuple[FleetRow, ...] | list[FleetRow]) -> str:
-    """The fleet table (every log, failures with their reason)."""
-    head = ("log", "status", "a_psi (1/s)", "95 %", "a_beta", "95 %", "V (m/s)", "δmax (rad)",
-            "legs", "lost median (s)", "lost total (s)", "rigorous ok", "wall (s)", "reason")
-    out = ["<table><thead><tr>", *(f"<th>{h}</th>" for h in head), "</tr></thead><tbody>"]
-    for r in rows:
-        status = r.status + (" (up to date)" if r.skipped else "")
-        cls = "ok" if r.ok else "failed"
-        cells = (html.escape(r.name), status, _cell(r.a_psi),
-                 _ci(r.a_psi_ci95_lo, r.a_psi_ci95_hi), _cell(r.a_beta),
-                 _ci(r.a_beta_ci95_lo, r.a_beta_ci95_hi), _cell(r.airspeed),
-                 _cell(r.delta_max), _cell(r.n_legs), _cell(r.time_lost_median_s, "{:.2f}"),
-                 _cell(r.time_lost_total_s, "{:.2f}"), _cell(r.rigorous_converged),
-                 _cell(r.wall_time_s, "{:.1f}"), _cell(r.reason))
-        out.append(f'<tr class="{cls}">' + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
-    out.append("</tbody></table>")
-    return "\n".join(out)
+def table_rows(rows: tuple[FleetRow, ...] | list[FleetRow]) -> list[tuple[str, ...]]:
+    """The cells (plain text) of the fleet table, one tuple per log, as :data:`TABLE_HEAD`."""
+    return [
+        (r.name, r.status + (" (up to date)" if r.skipped else ""), _cell(r.a_psi),
+         _ci(r.a_psi_ci95_lo, r.a_psi_ci95_hi), _cell(r.a_beta),
+         _ci(r.a_beta_ci95_lo, r.a_beta_ci95_hi), _cell(r.airspeed), _cell(r.delta_max),
+         _cell(r.n_legs), _cell(r.time_lost_median_s, "{:.2f}"),
+         _cell(r.time_lost_total_s, "{:.2f}"), _cell(r.rigorous_converged),
+         _cell(r.wall_time_s, "{:.1f}"), _cell(r.reason))
+        for r in rows
+    ]
 
 
-_CSS = """body{font-family:system-ui,sans-serif;margin:2em;max-width:1200px;color:#222}
-table{border-collapse:collapse;font-size:13px}td,th{border:1px solid #ccc;padding:3px 6px;
-text-align:right}td:first-child,td:last-child{text-align:left}tr.failed{background:#fde8e8}
-img{max-width:100%}.counts{font-size:15px}"""
+def _source(rows: tuple[FleetRow, ...] | list[FleetRow]) -> str:
+    folders = sorted({str(Path(r.path).parent) for r in rows})
+    where = folders[0] if len(folders) == 1 else f"{len(folders)} folders"
+    return f"{len(rows)} logs in {where}" if rows else "no logs"
+
+
+def _context(rows: tuple[FleetRow, ...] | list[FleetRow], meta: dict[str, Any]
+             ) -> dict[str, Any]:
+    flights = flight_order(rows)
+    figures = []
+    if flights:
+        figures = [
+            {"b64": coefficients_figure(flights), "alt": "coefficients", "wide": True,
+             "caption": "a_psi and a_beta of each flight (flights in the order of the "
+                        "log's start time); dashed: the fleet median."},
+            {"b64": time_lost_figure(flights), "alt": "time lost", "wide": True,
+             "caption": "Time lost per leg over the fleet (left) and per flight (right)."},
+        ]
+    return {
+        "title": "Fleet analysis",
+        "subtitle": f"Output folder: {meta.get('out', '')}" if meta.get("out") else "",
+        "source": _source(rows),
+        "counts": summary_counts(rows),
+        "created": str(meta.get("created_utc", "")),
+        "run_version": str(meta.get("sttlog", "")),
+        "figures": figures,
+        "head": TABLE_HEAD,
+        "rows": table_rows(rows),
+        "row_classes": ["ok" if r.ok else "failed" for r in rows],
+    }
 
 
 def render_fleet_report(rows: tuple[FleetRow, ...] | list[FleetRow], meta: dict[str, Any]
@@ -137,31 +150,12 @@ def render_fleet_report(rows: tuple[FleetRow, ...] | list[FleetRow], meta: dict[
     rows : sequence of FleetRow
         Every log of the run, failed ones included.
     meta : dict
-        Run settings shown at the top (``created_utc``, ``out``, ...).
+        Run settings shown at the top (``created_utc``, ``sttlog``, ``out``, ...).
     """
-    flights = flight_order(rows)
-    c = summary_counts(rows)
-    parts = [
-        "<!DOCTYPE html><html><head><meta charset='utf-8'><title>sttlog fleet</title>",
-        f"<style>{_CSS}</style></head><body>",
-        "<h1>Fleet analysis</h1>",
-        f"<p class='counts'>{c['logs']} logs: <b>{c['ok']} ok</b> ({c['skipped']} up to date, "
-        f"not re-analysed), <b>{c['failed']} failed</b>. Created "
-        f"{html.escape(str(meta.get('created_utc', '')))} by sttlog "
-        f"{html.escape(str(meta.get('sttlog', '')))}.</p>",
-    ]
-    if flights:
-        parts += ["<h2>Coefficients over the flights</h2>",
-                  "<p>Identified a_psi (eq. 17) and a_beta (eq. 18) of each flight with the "
-                  "95 % interval of its identification (no bar: the value was given).</p>",
-                  f"<img alt='coefficients' src='data:image/png;base64,"
-                  f"{coefficients_figure(flights)}'>",
-                  "<h2>Time lost</h2>",
-                  "<p>Flown time minus the optimal time of each leg, against the model "
-                  "identified for that flight.</p>",
-                  f"<img alt='time lost' src='data:image/png;base64,"
-                  f"{time_lost_figure(flights)}'>"]
-    else:
-        parts.append("<p>No log was analysed: no figures.</p>")
-    parts += ["<h2>Logs</h2>", table_html(rows), "</body></html>"]
-    return "\n".join(parts) + "\n"
+    return render_page(TEMPLATE, _context(rows, meta))
+
+
+def write_fleet_page(rows: tuple[FleetRow, ...] | list[FleetRow], meta: dict[str, Any],
+                     path: str | os.PathLike[str]) -> Path:
+    """Write :func:`render_fleet_report` to ``path`` atomically; return the path."""
+    return write_page(path, TEMPLATE, _context(rows, meta))

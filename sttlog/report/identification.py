@@ -2,41 +2,42 @@
 
 ``report_sections`` returns the pieces (HTML fragments with their figures embedded as
 base64 PNGs, plus the stylesheet) so that a larger report (``sttlog analyze``) can embed
-them; ``render_report`` / ``write_report`` make the stand-alone page. When the data are
-not identifiable, ``failure_sections`` / ``write_failure_report`` say why.
+them; ``render_report`` / ``write_report`` make the stand-alone page (the shared shell of
+:mod:`sttlog.report.page`, template ``identification.html.j2``). When the data are not
+identifiable, ``failure_sections`` / ``write_failure_report`` say why.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import jinja2
 import numpy as np
 
-import sttlog
 from sttlog.errors import SttlogError
 from sttlog.flightlog import FlightLog
 from sttlog.identify.core import identify, measured_yaw_rate
 from sttlog.identify.regressors import build_regressors
 from sttlog.identify.result import Identification
-from sttlog.io.atomic import write_text
-from sttlog.report import figures
+from sttlog.report import identification_figures as figures
+from sttlog.report.page import Section, macros, render_page, report_css, write_page
 
 REPORT_NAME = "report.html"
+TEMPLATE = "identification.html.j2"
 
-
-@dataclass(frozen=True)
-class Section:
-    """One report section: ``id`` (HTML anchor), ``title`` and its ``html`` fragment."""
-
-    id: str
-    title: str
-    html: str
+__all__ = [
+    "REPORT_NAME",
+    "ReportSections",
+    "Section",
+    "failure_sections",
+    "log_source",
+    "render_report",
+    "report_sections",
+    "write_failure_report",
+    "write_report",
+]
 
 
 @dataclass(frozen=True)
@@ -56,26 +57,6 @@ class ReportSections:
     sections: tuple[Section, ...]
     figures: dict[str, str]
     css: str
-
-
-@lru_cache(maxsize=1)
-def _env() -> jinja2.Environment:
-    return jinja2.Environment(
-        loader=jinja2.PackageLoader("sttlog.report", "templates"),
-        autoescape=jinja2.select_autoescape(["html", "j2"]),
-        undefined=jinja2.StrictUndefined,
-        trim_blocks=True,
-        lstrip_blocks=True,
-    )
-
-
-def report_css() -> str:
-    """The report stylesheet (CSS text)."""
-    return resources.files("sttlog.report").joinpath("templates/report.css").read_text()
-
-
-def _macros() -> Any:
-    return _env().get_template("sections.html.j2").module
 
 
 def _f(v: float | None, fmt: str = ".4g", unit: str = "") -> str:
@@ -167,7 +148,7 @@ def report_sections(ident: Identification, log: FlightLog) -> ReportSections:
     data = ident.data
     assert data is not None
     reg = data.regressors
-    m = _macros()
+    m = macros()
     sel = ident.selection
 
     summary = [
@@ -257,7 +238,7 @@ def report_sections(ident: Identification, log: FlightLog) -> ReportSections:
 
 def failure_sections(log: FlightLog, reason: str) -> ReportSections:
     """Sections of the report for a log that could not be identified, saying why."""
-    m = _macros()
+    m = macros()
     figs: dict[str, str] = {}
     try:
         reg = build_regressors(log.table, use_r=measured_yaw_rate(log.meta))
@@ -281,31 +262,33 @@ def failure_sections(log: FlightLog, reason: str) -> ReportSections:
     )
 
 
-def render_page(parts: ReportSections, subtitle: str = "") -> str:
-    """One self-contained HTML page from report sections."""
-    return _env().get_template("page.html.j2").render(
-        title=parts.title, subtitle=subtitle, css=parts.css, sections=parts.sections,
-        version=sttlog.__version__,
-    )
+def log_source(log: FlightLog) -> str:
+    """The log a report is about, as the page shows it (its path when read from a file)."""
+    return str(log.meta.get("path") or log.meta.get("source") or "in-memory FlightLog")
 
 
-def _subtitle(log: FlightLog) -> str:
-    src = log.meta.get("path") or log.meta.get("source") or "in-memory FlightLog"
-    return f"Log: {src} — model psi_dot = a_psi delta_r, beta = a_beta delta_r (eqs. 17-18)"
+def _context(parts: ReportSections, log: FlightLog) -> dict[str, Any]:
+    return {
+        "title": parts.title,
+        "subtitle": f"Log: {log_source(log)} — model psi_dot = a_psi delta_r, "
+                    "beta = a_beta delta_r (eqs. 17-18)",
+        "source": log_source(log),
+        "sections": parts.sections,
+    }
 
 
 def render_report(ident: Identification, log: FlightLog) -> str:
     """The stand-alone report.html text for an identification."""
-    return render_page(report_sections(ident, log), _subtitle(log))
+    return render_page(TEMPLATE, _context(report_sections(ident, log), log))
 
 
 def write_report(ident: Identification, log: FlightLog, out_dir: str | Path) -> Path:
     """Write ``out_dir/report.html`` atomically (temp file + os.replace); return its path."""
-    return write_text(Path(out_dir) / REPORT_NAME, render_report(ident, log))
+    return write_page(Path(out_dir) / REPORT_NAME, TEMPLATE,
+                      _context(report_sections(ident, log), log))
 
 
 def write_failure_report(log: FlightLog, reason: str, out_dir: str | Path) -> Path:
     """Write ``out_dir/report.html`` explaining why the log is not identifiable."""
-    return write_text(
-        Path(out_dir) / REPORT_NAME, render_page(failure_sections(log, reason), _subtitle(log))
-    )
+    return write_page(Path(out_dir) / REPORT_NAME, TEMPLATE,
+                      _context(failure_sections(log, reason), log))
