@@ -115,7 +115,8 @@ def _legs_table(rows: list[dict]) -> list[tuple[str, ...]]:
     return out
 
 
-def _legs_summary(a: Analysis) -> str:
+def legs_summary_text(a: Analysis) -> str:
+    """The sentence over the legs table: legs, model, rigorous convergence, time lost."""
     s = a.leg_summary
     m = a.model
     text = (
@@ -139,7 +140,7 @@ def legs_context(a: Analysis) -> dict[str, Any]:
     """What the legs section of the page shows: summary text, warnings, table, figures."""
     rows = leg_rows(a)
     return {
-        "summary": _legs_summary(a),
+        "summary": legs_summary_text(a),
         "warnings": list(a.warnings),
         "head": LEGS_HEAD,
         "rows": _legs_table(rows),

@@ -62,6 +62,21 @@ def test_outputs_are_all_written(analyzed):
     assert "time lost" in res.stdout
 
 
+def test_the_summary_line_and_the_report_state_the_legs_totals(analyzed):
+    _, out, res = analyzed
+    legs = json.loads((out / "legs.json").read_text())
+    lost = sorted(lg["time_lost_s"] for lg in legs)
+    total = sum(lost)
+    mid = len(lost) // 2
+    median = lost[mid] if len(lost) % 2 else (lost[mid - 1] + lost[mid]) / 2
+    line = " ".join(res.stdout.split())  # rich wraps long lines
+    assert f"{len(legs)} legs, rigorous converged on {len(legs)}; " in line
+    assert f"time lost total {total:.2f} s" in line
+    html = (out / "report.html").read_text()
+    assert f"Rigorous solver converged on {len(legs)} of {len(legs)} legs." in html
+    assert f"Time lost: total {total:.2f} s, median {median:.2f} s per leg." in html
+
+
 @pytest.mark.skipif(RERUN is None, reason="the rerun CLI ships with rerun-sdk; not on PATH")
 def test_recording_verifies_and_holds_the_documented_entities(analyzed):
     sim, out, _ = analyzed
