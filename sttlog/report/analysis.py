@@ -89,6 +89,7 @@ def _time_lost_png(rows: list[dict]) -> str:
     with figure(10.0, 3.2) as fig:
         ax = fig.subplots()
         ax.bar(idx, lost, color=C_OPT)
+        ax.xaxis.get_major_locator().set_params(integer=True)  # legs are whole numbers
         ax.set_xlabel("leg")
         ax.set_ylabel("time lost (s)")
         ax.set_title("Time lost per leg = flown time - optimal time")
