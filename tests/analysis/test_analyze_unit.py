@@ -11,13 +11,9 @@ import math
 import numpy as np
 import pytest
 
+from sttlog.analysis.outputs import write_outputs
 from sttlog.analysis.pipeline import AnalyzeOptions, analyze
 from sttlog.sim import SimConfig, simulate
-
-try:  # the writers may live beside the pipeline (sttlog.analysis.outputs)
-    from sttlog.analysis.outputs import write_outputs
-except ImportError:
-    from sttlog.analysis.pipeline import write_outputs
 
 # 3 legs of 250-280 m: identification and both planners in a few seconds
 CONFIG = SimConfig(seed=3, waypoints=((0.0, 0.0), (250.0, 60.0), (300.0, 330.0), (60.0, 380.0)))
@@ -92,7 +88,7 @@ def test_legs_json_holds_the_analysis(analysis, written):
     out, paths = written
     assert {p.name for p in out.iterdir()} == {"coefficients.json", "legs.json", "legs.csv",
                                               "report.html"}
-    assert {k: p.name for k, p in paths.items()}["legs_json"] == "legs.json"
+    assert {k: p.name for k, p in paths.paths.items()}["legs_json"] == "legs.json"
     rows = json.loads((out / "legs.json").read_text())
     assert len(rows) == len(a.results)
     for row, r in zip(rows, a.results, strict=True):
