@@ -18,11 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sttlog.analysis import DEFAULT_ACCEPTANCE_RADIUS
 from sttlog.angles import wrap_pi
 from sttlog.errors import LogError
 from sttlog.flightlog import FlightLog
-
-DEFAULT_ACCEPTANCE_RADIUS = 25.0  # m
 
 
 @dataclass(frozen=True)

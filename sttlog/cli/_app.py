@@ -1,15 +1,26 @@
-"""The typer application objects that every command module registers on."""
+"""The typer application objects that every command module registers on, and the error
+decorator that turns a domain error into one line naming the flag that fixes it.
+
+Only typer is imported here: ``sttlog --help`` loads this and
+the command modules, never the libraries a command uses (see docs/cli.md).
+"""
 
 from __future__ import annotations
 
 import functools
+import inspect
 import sys
-from collections.abc import Callable
+import typing
+from collections.abc import Callable, Iterable
 from typing import Any, TypeVar
 
 import typer
 
 from sttlog.errors import SttlogError
+
+#: Help is formatted by click, not rich (``rich_markup_mode=None``): typer's rich help loads
+#: rich and markdown-it, which tripled the time of ``sttlog --help`` (docs/cli.md).
+HELP_SETTINGS: dict[str, object] = {"max_content_width": 100}
 
 app = typer.Typer(
     name="sttlog",
@@ -17,18 +28,90 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+    context_settings=HELP_SETTINGS,
 )
 
 #: `sttlog bench ...`: benchmarks (never run by the test suite). The planner benchmark is
 #: the group's own callback (`sttlog bench --runs N`); other benchmarks are subcommands.
 bench_app = typer.Typer(
-    help="Benchmarks: planner latency (default), `ingest LOG`, `analyze LOG`.",
+    help="Benchmarks: planner latency (default), `ingest LOG`, `analyze LOG`, `startup`.",
     invoke_without_command=True,
     add_completion=False,
+    rich_markup_mode=None,
+    context_settings=HELP_SETTINGS,
 )
 app.add_typer(bench_app, name="bench")
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+#: Library keyword settings whose command-line parameter has another name.
+PARAM_OF_SETTING: dict[str, str] = {"out_dir": "out"}
+
+
+def param_of_setting(setting: str) -> str:
+    """The name of the command parameter that sets ``setting`` (see sttlog.errors).
+
+    ``topics.<role>`` is the ``--<role>-topic`` option, every other section of the reader's
+    config (``rudder.servo_index``, ``timebase.rate_hz`` ...) is the ``--config`` file, and
+    a keyword argument is the option of the same name unless PARAM_OF_SETTING says otherwise.
+    """
+    section, _, key = setting.partition(".")
+    if key:
+        return f"{key}_topic" if section == "topics" else "config"
+    return PARAM_OF_SETTING.get(setting, setting)
+
+
+def setting_flags(settings: Iterable[str], params: dict[str, str]) -> list[str]:
+    """The flags (``params``: parameter name -> flag) that set ``settings``, in order, once."""
+    out: list[str] = []
+    for s in settings:
+        f = params.get(param_of_setting(s))
+        if f is not None and f not in out:
+            out.append(f)
+    return out
+
+
+def command_flags(func: Callable[..., Any]) -> dict[str, str]:
+    """Parameter name -> its long flag (``pose_topic`` -> ``--pose-topic``) of a command.
+
+    Read from the typer declarations of ``func``'s parameters (``typer.Option("--json")``),
+    else typer's rule (``a_psi`` -> ``--a-psi``); arguments have no flag.
+    """
+    from typer.models import ArgumentInfo, OptionInfo, ParameterInfo
+
+    hints = typing.get_type_hints(func, include_extras=True)
+    out: dict[str, str] = {}
+    for name, p in inspect.signature(func).parameters.items():
+        infos = [m for m in getattr(hints.get(name), "__metadata__", ())
+                 if isinstance(m, ParameterInfo)]
+        if isinstance(p.default, ParameterInfo):
+            infos.append(p.default)
+        if any(isinstance(i, ArgumentInfo) for i in infos) or (
+                not infos and p.default is inspect.Parameter.empty):
+            continue
+        decls = [d.split("/")[0] for i in infos if isinstance(i, OptionInfo)
+                 for d in (i.param_decls or ())]
+        longs = [d for d in decls if d.startswith("--")]
+        out[name] = longs[0] if longs else "--" + name.replace("_", "-")
+    return out
+
+
+def describe(err: SttlogError, command: Callable[..., Any] | None = None) -> str:
+    """The error's message, plus the flag(s) of ``command`` that set its settings."""
+    msg = str(err)
+    if command is None or not err.settings:
+        return msg
+    try:
+        params = command_flags(command)
+    except (NameError, TypeError):  # an unresolvable annotation: the message alone
+        return msg
+    flags = setting_flags(err.settings, params)
+    if not flags:
+        return msg
+    if flags == ["--config"]:
+        return f"{msg} (in the --config file)"
+    return f"{msg} ({'flag' if len(flags) == 1 else 'flags'} {', '.join(flags)})"
 
 
 def fail(message: str, code: int = 2) -> typer.Exit:
@@ -38,13 +121,17 @@ def fail(message: str, code: int = 2) -> typer.Exit:
 
 
 def reports_errors(func: F) -> F:
-    """Decorator: turn domain errors (SttlogError) into a one-line message and exit 2."""
+    """Decorator: turn domain errors (SttlogError) into a one-line message and exit 2.
+
+    The message is the library's, which names the setting (``[topics] pose``); the flag of
+    this command that sets it is added (``(flag --pose-topic)``).
+    """
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return func(*args, **kwargs)
         except SttlogError as err:
-            raise fail(str(err)) from None
+            raise fail(describe(err, func)) from None
 
     return wrapper  # type: ignore[return-value]

@@ -12,17 +12,18 @@ import math
 import sys
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.console import Console
-from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
-from rich.table import Table
 
-from sttlog.analysis.pipeline import Analysis, analyze, write_outputs
 from sttlog.cli import options as opt
 from sttlog.cli._app import app, reports_errors
 from sttlog.errors import InputError
+
+if TYPE_CHECKING:
+    from rich.table import Table
+
+    from sttlog.analysis.pipeline import Analysis
 
 STAGES = {"load": "reading the log", "identify": "identifying a_psi, a_beta",
           "replan": "re-planning legs", "report": "writing report.html",
@@ -30,6 +31,8 @@ STAGES = {"load": "reading the log", "identify": "identifying a_psi, a_beta",
 
 
 def _summary_table(a: Analysis) -> Table:
+    from rich.table import Table
+
     tab = Table(title="Legs (times in s)", show_lines=False)
     for col in ("leg", "WP", "flown", "fast", "type", "optimal", "lost", "rigorous"):
         tab.add_column(col, justify="right")
@@ -77,6 +80,17 @@ def analyze_command(
     waypoints_topic: opt.WaypointsTopic = None,
 ) -> None:
     """Re-plan every flown leg with the fast and the rigorous planner; review in Rerun."""
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        Progress,
+        TaskProgressColumn,
+        TextColumn,
+        TimeElapsedColumn,
+    )
+
+    from sttlog.analysis.pipeline import analyze, write_outputs
+
     if not log.exists():
         raise InputError(f"log {log} not found")
     reader_doc, config_dmax = opt.split_config(config)

@@ -55,3 +55,21 @@ def bench_analyze(
         raise InputError(f"--repeats must be >= 1, got {repeats}")
     result = run_analyze_bench(log, repeats=repeats, acceptance_radius=acceptance_radius)
     print(json.dumps(result) if as_json else format_analyze_bench(result))
+
+
+@bench_app.command("startup")
+@reports_errors
+def bench_startup(
+    runs: Annotated[int, typer.Option(help="Timed runs per command; the median is shown.")] = 5,
+    log: Annotated[str | None, typer.Option(
+        help="Log for `sttlog info` (default: sample_logs/demo.mcap).")] = None,
+    cold: Annotated[bool, typer.Option(
+        "--cold/--no-cold", help="Also time one `sttlog plan` with an empty numba cache.")]
+    = True,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Start-up time of `sttlog --help`, `sttlog plan` and `sttlog info`, new process each."""
+    from sttlog.bench.startup import format_startup_bench, run_startup_bench
+
+    result = run_startup_bench(runs, log, cold=cold)
+    print(json.dumps(result) if as_json else format_startup_bench(result))

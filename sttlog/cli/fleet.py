@@ -14,39 +14,22 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.console import Console
-from rich.markup import escape
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-)
 
-from pipelines.fleet import (
-    FleetSpec,
-    default_workers,
-    exit_status,
-    expand_logs,
-    fleet_client,
-    plan_tasks,
-    run_fleet,
-    run_meta,
-    write_fleet_report,
-    write_fleet_tables,
-)
-from pipelines.fleet_row import FleetRow, summary_counts
 from sttlog.cli import options as opt
 from sttlog.cli._app import app, reports_errors
 from sttlog.errors import InputError
 
+if TYPE_CHECKING:
+    from pipelines.fleet_row import FleetRow
+
 
 def _row_line(r: FleetRow) -> str:
     """One line per finished log (rich markup; the log's name and reason escaped)."""
+    from rich.markup import escape
+
     name = escape(r.name)
     if not r.ok:
         return f"[red]failed[/red] {name}: {escape(r.reason or '')}"
@@ -102,6 +85,29 @@ def fleet_command(
 
     Exit status 0: all ok; 1: some logs failed (partial); 2: bad usage or input.
     """
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+    )
+
+    from pipelines.fleet import (
+        FleetSpec,
+        default_workers,
+        exit_status,
+        expand_logs,
+        fleet_client,
+        plan_tasks,
+        run_fleet,
+        run_meta,
+        write_fleet_report,
+        write_fleet_tables,
+    )
+    from pipelines.fleet_row import summary_counts
+
     if scheduler is not None and workers is not None:
         raise InputError("--workers sizes the local cluster; with --scheduler, size the "
                          "cluster with its `dask worker` commands")

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -17,10 +17,10 @@ from sttlog.cli._app import app, reports_errors
 from sttlog.cli.options import default_out_dir, load_log, split_config
 from sttlog.cli.options import topic_option as _topic
 from sttlog.errors import IdentificationError, InputError
-from sttlog.flightlog import FlightLog
-from sttlog.identify import Identification, identify
-from sttlog.io.atomic import write_text
-from sttlog.report.identification import write_failure_report, write_report
+
+if TYPE_CHECKING:
+    from sttlog.flightlog import FlightLog
+    from sttlog.identify import Identification
 
 COEFFICIENTS_NAME = "coefficients.json"
 
@@ -56,6 +56,10 @@ def run_identify(
     Raises IdentificationError (after writing a report.html that says why) when the
     log is not identifiable.
     """
+    from sttlog.identify import identify
+    from sttlog.io.atomic import write_text
+    from sttlog.report.identification import write_failure_report, write_report
+
     if out_dir.resolve() == log_path.resolve():
         raise InputError(f"--out {out_dir} is the log itself; choose another folder")
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -98,8 +102,10 @@ def identify_command(
     airspeed_topic: Annotated[str | None, _topic("airspeed")] = None,
     waypoints_topic: Annotated[str | None, _topic("waypoints")] = None,
 ) -> None:
-    """Identify a_psi and a_beta (eqs. 17-18) with 95% intervals; write coefficients.json
-    and a self-contained report.html."""
+    """Identify a_psi and a_beta (paper, equations 17-18) with 95% intervals.
+
+    Writes coefficients.json and a self-contained report.html.
+    """
     if not log.exists():
         raise InputError(f"log {log} not found")
     reader_doc, config_dmax = split_config(config)
@@ -111,6 +117,8 @@ def identify_command(
     out_dir = out if out is not None else default_out_dir(log)
     dmax = delta_max if delta_max is not None else config_dmax
     if delta_max is None and config_dmax is not None:
+        from sttlog.flightlog import FlightLog
+
         # named "config" in the result, not "argument"
         flight = FlightLog(flight.table, flight.waypoints, {**flight.meta, "delta_max": dmax})
         dmax = None

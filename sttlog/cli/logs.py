@@ -39,7 +39,7 @@ def info(
     """Topics, types, message counts and rates, detected roles and time span of a log."""
     from sttlog.io.config import ReadConfig, load_config
     from sttlog.io.detect import NAMES
-    from sttlog.io.reader import summarize
+    from sttlog.io.families import summarize
     from sttlog.io.roles import choose_roles, missing_role_message
     from sttlog.io.ulog.roles import format_defaults, relabel, rudder_channel
 
@@ -149,8 +149,10 @@ def simulate(
         "--format", help="mcap, bag (ROS 1), db3 (rosbag2 sqlite3 folder) or ulg (PX4 ULog); "
         "default: from the --out suffix.")] = None,
 ) -> None:
-    """Simulate a skid-to-turn flight and write it as a log (MCAP, ROS 1 bag, rosbag2
-    sqlite3 or PX4 ULog) plus truth JSON."""
+    """Simulate a skid-to-turn flight; write it as a log with its truth JSON.
+
+    Log formats: MCAP, ROS 1 bag, rosbag2 sqlite3 or PX4 ULog.
+    """
     from sttlog.model import VehicleModel
     from sttlog.sim import DEFAULT_MODEL, WRITERS, NoiseConfig, SimConfig, truth_path
     from sttlog.sim import simulate as run

@@ -4,20 +4,24 @@ The definitions are those of ``sttlog analyze`` (:mod:`sttlog.cli.analyze`), as 
 ``Annotated`` aliases, so that ``sttlog fleet`` and ``sttlog analyze`` spell, default and
 document every option the same way. :func:`analyze_options` and :func:`role_topics` turn
 the parsed values into the library's inputs.
+
+Only typer is imported at the top: the library is imported inside the functions that use
+it, so that ``sttlog --help`` does not load numpy, pandas or numba.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from sttlog.analysis.legs import DEFAULT_ACCEPTANCE_RADIUS
-from sttlog.analysis.pipeline import AnalyzeOptions, Coefficients
-from sttlog.analysis.waypoints import read_waypoints
+from sttlog.analysis import DEFAULT_ACCEPTANCE_RADIUS
 from sttlog.errors import InputError
-from sttlog.flightlog import FlightLog
+
+if TYPE_CHECKING:
+    from sttlog.analysis.pipeline import AnalyzeOptions
+    from sttlog.flightlog import FlightLog
 
 __all__ = [
     "DEFAULT_ACCEPTANCE_RADIUS",
@@ -173,6 +177,9 @@ def analyze_options(
     InputError
         The waypoints file cannot be read.
     """
+    from sttlog.analysis.pipeline import AnalyzeOptions, Coefficients
+    from sttlog.analysis.waypoints import read_waypoints
+
     wp = read_waypoints(waypoints) if waypoints is not None else None
     coefs = Coefficients(a_psi, a_beta, delta_max if delta_max is not None else config_delta_max,
                          airspeed)

@@ -10,16 +10,20 @@ import csv
 import json
 import math
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 from sttlog.cli._app import app, reports_errors
 from sttlog.errors import InputError
-from sttlog.model import VehicleModel
-from sttlog.planning.fast import plan_fast
-from sttlog.planning.plan import Plan
+
+if TYPE_CHECKING:
+    from sttlog.model import VehicleModel
+    from sttlog.planning.plan import Plan
+
+Floats = Sequence[float]
 
 METHODS = ("fast", "rigorous", "both")
 
@@ -44,7 +48,8 @@ def _method(method: str) -> str:
     return method
 
 
-def _rigorous(start, goal, wind, model: VehicleModel, init: Plan | None) -> dict[str, Any]:
+def _rigorous(start: Floats, goal: Floats, wind: Floats, model: VehicleModel,
+              init: Plan | None) -> dict[str, Any]:
     """The rigorous plan's JSON, or a not-converged object naming why."""
     try:
         from sttlog.planning.rigorous import plan_rigorous
@@ -53,7 +58,7 @@ def _rigorous(start, goal, wind, model: VehicleModel, init: Plan | None) -> dict
     return plan_rigorous(start, goal, wind, model, init=init).to_json()
 
 
-def case_json(start, goal, wind, model: VehicleModel) -> dict[str, Any]:
+def case_json(start: Floats, goal: Floats, wind: Floats, model: VehicleModel) -> dict[str, Any]:
     """The "case" object of the JSON output."""
     return {
         "start": list(start), "goal": list(goal), "wind": list(wind),
@@ -62,8 +67,11 @@ def case_json(start, goal, wind, model: VehicleModel) -> dict[str, Any]:
     }
 
 
-def plan_case(start, goal, wind, model: VehicleModel, method: str) -> dict[str, Any]:
+def plan_case(start: Floats, goal: Floats, wind: Floats, model: VehicleModel,
+              method: str) -> dict[str, Any]:
     """Plan one case with the chosen method(s); the `sttlog plan --json` object."""
+    from sttlog.planning.fast import plan_fast
+
     out: dict[str, Any] = {"case": case_json(start, goal, wind, model)}
     fast = plan_fast(start, goal, wind, model)  # always: it also seeds the rigorous solver
     out["fast"] = fast.to_json()
@@ -122,6 +130,8 @@ def plan(
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Plan the minimum-time path between two waypoints in constant wind."""
+    from sttlog.model import VehicleModel
+
     model = VehicleModel(airspeed, a_psi, a_beta, delta_max)
     obj = plan_case(parse_floats(start, 3, "start"), parse_floats(goal, 3, "goal"),
                     parse_floats(wind, 2, "wind"), model, _method(method))
@@ -147,6 +157,8 @@ def plan_batch(
     "error" naming the problem; the other rows are planned. Exit status 1 if any row
     failed, 0 otherwise.
     """
+    from sttlog.model import VehicleModel
+
     model = VehicleModel(airspeed, a_psi, a_beta, delta_max)
     _method(method)
     if not cases.is_file():

@@ -16,13 +16,14 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from sttlog.io.config import ROLES, ReadConfig, load_config
-    from sttlog.io.reader import LogWarning, decode_topics, read_flightlog, summarize
+    from sttlog.io.families import summarize
+    from sttlog.io.reader import LogWarning, decode_topics, read_flightlog
     from sttlog.io.summary import ChannelInfo, LogSummary
 
 _WHERE = {
     "ROLES": "config", "ReadConfig": "config", "load_config": "config",
     "LogWarning": "reader", "decode_topics": "reader", "read_flightlog": "reader",
-    "ChannelInfo": "summary", "LogSummary": "summary", "summarize": "reader",
+    "ChannelInfo": "summary", "LogSummary": "summary", "summarize": "families",
 }
 
 __all__ = [

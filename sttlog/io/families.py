@@ -11,11 +11,14 @@ module, a row here (docs/architecture.md).
 from __future__ import annotations
 
 import importlib
+import os
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import Protocol, cast
 
+from sttlog.errors import LogError
 from sttlog.io.columns import FieldRequest, TopicColumns
-from sttlog.io.detect import DB3, MCAP, ROS1, ULOG, Detected
+from sttlog.io.detect import DB3, MCAP, ROS1, ULOG, Detected, detect
 from sttlog.io.summary import LogSummary
 
 
@@ -50,3 +53,23 @@ def family(fmt: str) -> SourceFamily:
 def decoder_name(fmt: str, engine: str) -> str:
     """The decoder that reads ``fmt``: the chosen MCAP engine, else the family's library."""
     return FAMILIES[fmt][1] or engine
+
+
+def summarize(path: str | os.PathLike[str]) -> LogSummary:
+    """Summarize a log of any supported format, detected from its content.
+
+    MCAP file or rosbag2 MCAP folder (:func:`sttlog.io.mcap.files.resolve_files`), ROS 1
+    bag, rosbag2 sqlite3 (.db3 file or folder), PX4 ULog. Only the family's summary code
+    is loaded (not the decoders, nor pandas): ``sttlog info`` starts fast.
+
+    Raises
+    ------
+    LogError
+        Unsupported or unreadable format (names what was expected), damaged file.
+    """
+    det = detect(path)
+    s = family(det.fmt).summarize(det)
+    if s.message_count == 0 and s.truncated:
+        raise LogError(f"{path}: a {det.name} with no complete message (damaged or cut short "
+                       f"near its start); notes: {'; '.join(s.notes) or 'none'}")
+    return replace(s, fmt=det.fmt, detected=det.how)

@@ -26,8 +26,8 @@ from sttlog.io.adapters.registry import ADAPTERS, merged_request
 from sttlog.io.build import build_table, median_period
 from sttlog.io.columns import FieldRequest, TopicColumns
 from sttlog.io.config import ReadConfig
-from sttlog.io.detect import MCAP, NAMES, ULOG, detect
-from sttlog.io.families import decoder_name, family
+from sttlog.io.detect import MCAP, NAMES, ULOG
+from sttlog.io.families import decoder_name, family, summarize
 from sttlog.io.roles import RoleChoice, choose_roles
 from sttlog.io.summary import LogSummary
 from sttlog.io.ulog.roles import format_defaults, relabel, rudder_channel
@@ -37,26 +37,6 @@ ENGINES = ("rerun", "mcap_ros2")
 
 class LogWarning(UserWarning):
     """A log was read with a caveat (cut short, decoded by the fallback, ...)."""
-
-
-def summarize(path: str | os.PathLike[str]) -> LogSummary:
-    """Summarize a log of any supported format, detected from its content.
-
-    MCAP file or rosbag2 MCAP folder (:func:`sttlog.io.mcap.files.resolve_files`), ROS 1
-    bag, rosbag2 sqlite3 (.db3 file or folder), PX4 ULog.
-
-    Raises
-    ------
-    LogError
-        Unsupported or unreadable format (names what was expected), damaged file.
-    """
-    det = detect(path)
-    s = family(det.fmt).summarize(det)
-    if s.message_count == 0 and s.truncated:
-        raise LogError(f"{path}: a {det.name} with no complete message (damaged or cut short "
-                       f"near its start); notes: {'; '.join(s.notes) or 'none'}")
-    return replace(s, fmt=det.fmt, detected=det.how)
-
 
 
 def decode_topics(

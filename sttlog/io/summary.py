@@ -1,5 +1,5 @@
 """What a log holds (topics, types, counts, rates, time span): the records every source
-family fills (:func:`sttlog.io.reader.summarize` dispatches to them)."""
+family fills (:func:`sttlog.io.families.summarize` dispatches to them)."""
 
 from __future__ import annotations
 

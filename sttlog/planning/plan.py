@@ -9,14 +9,16 @@ in the inertial or the air-mass frame (eq. 79: x = x_tilde + w_x t, y = y_tilde 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-import pandas as pd
 from numpy.typing import NDArray
 
 from sttlog.model import VehicleModel
 from sttlog.planning.kinematics import sample_schedule
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 State = tuple[float, float, float]
 Frame = Literal["inertial", "air"]
@@ -82,6 +84,8 @@ class Plan:
 
         Returns a DataFrame with columns t (s), x, y (m), psi (rad), delta_r (rad).
         """
+        import pandas as pd  # here: planning without sampling (`sttlog plan`) needs no pandas
+
         if not self.converged:
             return pd.DataFrame(columns=["t", "x", "y", "psi", "delta_r"])
         n = max(2, int(np.ceil(self.time_s * rate_hz)) + 1)

@@ -21,7 +21,6 @@ from mcap.stream_reader import StreamReader
 from sttlog.errors import LogError
 from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
 from sttlog.io.detect import Detected
-from sttlog.io.mcap import rerun_engine, ros2_decode
 from sttlog.io.mcap.files import ends_with_magic, resolve_files
 from sttlog.io.mcap.integrity import check_mcap
 from sttlog.io.mcap.salvage import salvage_partial_chunk
@@ -168,6 +167,9 @@ def decode(
     is decoded with mcap_ros2 instead (said in the returned notes); ``"mcap_ros2"`` uses
     the reference decoder only.
     """
+    # the decoders load rerun, pyarrow and mcap_ros2: here, so that summarize() needs none
+    from sttlog.io.mcap import rerun_engine, ros2_decode
+
     if engine not in ENGINES:
         raise LogError(f"engine must be one of {ENGINES}, got {engine!r}")
     per_topic: dict[str, list[TopicColumns]] = {t: [] for t in requests}

@@ -1,0 +1,117 @@
+"""Start-up benchmark: wall-clock time of short sttlog commands, each in a new process.
+
+Every command runs ``runs`` times as ``python -m sttlog.cli ARGS`` (what the ``sttlog``
+console script does: start Python, import sttlog.cli, run the command); the median is
+reported with the load average, since on a shared machine the load moves the numbers more
+than any change does. ``python -c pass`` and ``import typer`` are timed the same way as the
+floor that no change to sttlog can go below.
+
+The planner's numba functions are compiled once and cached (``cache=True``, in
+``__pycache__`` beside the sources or in ``NUMBA_CACHE_DIR``); ``cold_plan`` times one
+``sttlog plan`` with an empty cache folder: what the first run after an install costs.
+Never run by the test suite (timings are asserted nowhere).
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from sttlog.errors import InputError
+
+#: Table 1, case 1 of the paper (x north, y east in m, psi in rad, wind in m/s).
+PLAN_ARGS: tuple[str, ...] = (
+    "plan", "--start", "0,0,0", "--goal", "100,-100,-0.785398", "--wind", "-2,-4",
+    "--airspeed", "10", "--a-psi", "1", "--a-beta", "-1", "--delta-max", "0.174533",
+)
+
+
+def default_log() -> Path:
+    """The shipped sample log (sample_logs/demo.mcap of the source tree)."""
+    return Path(__file__).resolve().parents[2] / "sample_logs" / "demo.mcap"
+
+
+def commands(log: Path) -> dict[str, list[str]]:
+    """Name -> full argv of every timed command."""
+    py = [sys.executable]
+    cli = [*py, "-m", "sttlog.cli"]
+    return {
+        "python -c pass": [*py, "-c", "pass"],
+        "import typer": [*py, "-c", "import typer"],
+        "sttlog --help": [*cli, "--help"],
+        "sttlog plan (Table 1 case 1)": [*cli, *PLAN_ARGS],
+        f"sttlog info {log.name}": [*cli, "info", str(log)],
+    }
+
+
+def _time_once(argv: Sequence[str], env: dict[str, str] | None = None) -> float:
+    t0 = time.perf_counter()
+    proc = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                          env=env, check=False)
+    dt = time.perf_counter() - t0
+    if proc.returncode != 0:
+        last = proc.stderr.decode(errors="replace").strip().splitlines()[-1:]
+        raise InputError(f"{' '.join(argv[1:])} failed (exit {proc.returncode}): {last}")
+    return dt
+
+
+def run_startup_bench(runs: int = 5, log: str | os.PathLike[str] | None = None,
+                      cold: bool = True) -> dict[str, Any]:
+    """Time each command ``runs`` times (after one untimed warm-up run).
+
+    Parameters
+    ----------
+    runs : int
+        Timed runs per command; the median is reported.
+    log : path, optional
+        Log for ``sttlog info``; default sample_logs/demo.mcap.
+    cold : bool
+        Also time one ``sttlog plan`` with an empty numba cache.
+
+    Returns
+    -------
+    dict
+        JSON-ready: per command its median and all times (s), the load average before and
+        after, the CPU count.
+    """
+    if runs < 1:
+        raise InputError(f"runs must be >= 1, got {runs}", setting="runs")
+    p = Path(log) if log is not None else default_log()
+    if not p.exists():
+        raise InputError(f"log {p} not found", setting="log")
+    load_before = os.getloadavg()
+    out: dict[str, Any] = {}
+    for name, argv in commands(p).items():
+        _time_once(argv)  # warm the file cache and the numba cache
+        times = [_time_once(argv) for _ in range(runs)]
+        out[name] = {"median_s": statistics.median(times), "all_s": times}
+    if cold:
+        with tempfile.TemporaryDirectory() as cache:
+            env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+            argv = [sys.executable, "-m", "sttlog.cli", *PLAN_ARGS]
+            out["sttlog plan, empty numba cache (1 run)"] = {"median_s": _time_once(argv, env),
+                                                            "all_s": []}
+    return {"runs": runs, "commands": out, "cpus": os.cpu_count(),
+            "load_average_before": list(load_before),
+            "load_average_after": list(os.getloadavg())}
+
+
+def format_startup_bench(r: dict[str, Any]) -> str:
+    """Human-readable lines of :func:`run_startup_bench`'s result."""
+    width = max(len(k) for k in r["commands"])
+    lines = [f"{'command':<{width}}  median of {r['runs']}, s"]
+    for name, c in r["commands"].items():
+        spread = (f"  (min {min(c['all_s']):.3f}, max {max(c['all_s']):.3f})"
+                  if c["all_s"] else "")
+        lines.append(f"{name:<{width}}  {c['median_s']:8.3f}{spread}")
+    b, a = r["load_average_before"], r["load_average_after"]
+    lines.append(f"load average (1, 5, 15 min): before {b[0]:.2f} {b[1]:.2f} {b[2]:.2f}, "
+                 f"after {a[0]:.2f} {a[1]:.2f} {a[2]:.2f}; {r['cpus']} CPUs")
+    return "\n".join(lines)
