@@ -114,7 +114,8 @@ def plan_tasks(logs: tuple[Path, ...], spec: FleetSpec, run_id: str | None = Non
 
     out = spec.out_dir.resolve()
     if out in logs:
-        raise InputError(f"--out {spec.out_dir} is one of the logs; choose another folder")
+        raise InputError(f"the output folder {spec.out_dir} is one of the logs; choose another "
+                         "folder", setting="out_dir")
     fp = spec.fingerprint()
     run = run_id or uuid.uuid4().hex[:12]
     return tuple(

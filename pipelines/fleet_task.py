@@ -138,7 +138,8 @@ def _analyse(task: LogTask, sha256: str, t0: float) -> tuple[FleetRow, list[str]
     import warnings
 
     from pipelines.fleet_row import row_from_analysis
-    from sttlog.analysis.pipeline import analyze, write_outputs
+    from sttlog.analysis.outputs import write_outputs
+    from sttlog.analysis.pipeline import analyze
     from sttlog.cli.options import load_log
 
     with warnings.catch_warnings(record=True) as caught:

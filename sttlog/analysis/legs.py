@@ -151,11 +151,14 @@ def cut_legs(
     wp = wp.reshape(-1, 2)
     if len(wp) < 2:
         raise LogError(
-            "the log has no waypoints to cut legs at (need at least 2): give them with "
-            "--waypoints FILE (CSV or TOML, x north / y east in m) or --waypoints-topic"
+            "the log has no waypoints to cut legs at (need at least 2): give them "
+            "(waypoints=, a waypoints file: CSV or TOML, x north / y east in m) or name "
+            "the log's waypoints topic ([topics] waypoints in the config)",
+            setting=("waypoints", "topics.waypoints"),
         )
     if not (math.isfinite(acceptance_radius) and acceptance_radius > 0):
-        raise LogError(f"acceptance radius must be > 0 m, got {acceptance_radius}")
+        raise LogError(f"acceptance_radius must be > 0 m, got {acceptance_radius}",
+                       setting="acceptance_radius")
     tab = log.table
     t = tab["t"].to_numpy(float)
     x = tab["x"].to_numpy(float)
@@ -164,7 +167,8 @@ def cut_legs(
     if len(passages) < 2:
         raise LogError(
             f"only {len(passages)} waypoint passage(s) within {acceptance_radius:g} m: no leg "
-            "to analyse; check the waypoints' frame or raise --acceptance-radius"
+            "to analyse; check the waypoints' frame or raise acceptance_radius",
+            setting="acceptance_radius",
         )
     psi = tab["psi"].to_numpy(float)
     wx = tab["wx"].to_numpy(float)
@@ -175,7 +179,8 @@ def cut_legs(
         if not (np.isfinite(wx[sl]).any() and np.isfinite(wy[sl]).any()):
             raise LogError(
                 f"no wind estimate over leg {i} (t = {a.t:.1f} to {b.t:.1f} s): the "
-                "replanning needs the wind; add a wind topic (--wind-topic)"
+                "replanning needs the wind; record a wind topic and name it with [topics] "
+                "wind in the config", setting="topics.wind",
             )
         legs.append(
             Leg(

@@ -1,31 +1,30 @@
-"""The analysis pipeline: FlightLog -> coefficients -> legs -> plans -> outputs.
+"""The analysis pipeline: FlightLog -> coefficients -> legs -> plans.
 
 :func:`analyze` is pure (no files): identify the coefficients (or take them as given),
 cut the legs, re-plan each with the fast and the rigorous planner (and the a_beta = 0
-model), and time each stage. :func:`write_outputs` writes coefficients.json, legs.json,
-legs.csv, report.html and recording.rrd into a folder, each atomically.
+model), and time each stage. :func:`leg_rows`, :func:`legs_csv` and
+:func:`coefficients_json` turn the result into the files' contents;
+:func:`sttlog.analysis.outputs.write_outputs` writes them with the report and the Rerun
+recording (it sits above the report, which renders an :class:`Analysis`).
 """
 
 from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from sttlog.analysis.legs import DEFAULT_ACCEPTANCE_RADIUS, LegCut, cut_legs
 from sttlog.analysis.replan import LegResult, replan_leg
-from sttlog.errors import IdentificationError, InputError
+from sttlog.errors import IdentificationError
 from sttlog.flightlog import FlightLog
 from sttlog.identify import Identification, identify
-from sttlog.io.atomic import write_text
 from sttlog.jsonsafe import json_num
 from sttlog.model import VehicleModel
 
@@ -101,8 +100,8 @@ def _model(log: FlightLog, ident: Identification | None, given: Coefficients
             return float(v)
         if identified is None or not math.isfinite(identified):
             raise IdentificationError(
-                f"{name} could not be identified from this log; give it with "
-                f"--{name.replace('_', '-')}"
+                f"{name} could not be identified from this log; give it "
+                f"(Coefficients({name}=...))", setting=name,
             )
         src[name] = "identified"
         return float(identified)
@@ -236,49 +235,3 @@ def coefficients_json(analysis: Analysis) -> dict[str, Any]:
                          "delta_max": m.delta_max, "rho": m.rho, "beta_hat": m.beta_hat,
                          "source": analysis.model_source}
     return out
-
-
-def write_outputs(
-    analysis: Analysis,
-    out_dir: str | Path,
-    *,
-    recording: bool = True,
-    spawn: bool = False,
-    connect: str | None = None,
-    progress: Progress | None = None,
-) -> dict[str, Path]:
-    """Write the analysis files into ``out_dir`` (created if needed), each atomically.
-
-    Returns the paths written. ``analysis.timings`` gains "report" and "rerun".
-    """
-    from sttlog.report.analysis import render_analysis_report
-
-    out = Path(out_dir)
-    src = analysis.log.meta.get("path")
-    if src and Path(src).resolve() == out.resolve():
-        raise InputError(f"--out {out} is the log itself; choose another folder")
-    out.mkdir(parents=True, exist_ok=True)
-    say = progress or (lambda stage, done, total: None)
-    paths: dict[str, Path] = {}
-    rows = leg_rows(analysis)
-    paths["coefficients"] = write_text(
-        out / FILES["coefficients"],
-        json.dumps(coefficients_json(analysis), indent=2, allow_nan=False) + "\n")
-    paths["legs_json"] = write_text(out / FILES["legs_json"],
-                                     json.dumps(rows, indent=2, allow_nan=False) + "\n")
-    paths["legs_csv"] = write_text(out / FILES["legs_csv"], legs_csv(rows))
-    t0 = time.perf_counter()
-    say("report", 0, 1)
-    paths["report"] = write_text(out / FILES["report"], render_analysis_report(analysis))
-    analysis.timings["report"] = time.perf_counter() - t0
-    if recording:
-        from sttlog.report.recording import save_recording
-
-        t0 = time.perf_counter()
-        say("rerun", 0, 1)
-        paths["recording"] = save_recording(out / FILES["recording"], analysis.log,
-                                            analysis.results, analysis.identification,
-                                            spawn=spawn, connect=connect,
-                                            waypoints=analysis.cut.waypoints)
-        analysis.timings["rerun"] = time.perf_counter() - t0
-    return paths

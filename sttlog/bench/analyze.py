@@ -8,7 +8,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from sttlog.analysis.pipeline import AnalyzeOptions, analyze, write_outputs
+from sttlog.analysis.outputs import write_outputs
+from sttlog.analysis.pipeline import AnalyzeOptions, analyze
 from sttlog.errors import InputError
 
 STAGES = ("load", "identify", "legs", "replan", "report", "rerun")

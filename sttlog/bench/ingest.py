@@ -97,7 +97,8 @@ def run_ingest_bench(path: str | os.PathLike[str], runs: int = 5,
     Returns a JSON-ready dict: messages, median seconds, messages/s, ratio, peak memory.
     """
     if runs < 1 or baseline_runs < 1:
-        raise InputError("--runs and --baseline-runs must be >= 1")
+        raise InputError(f"runs and baseline_runs must be >= 1, got {runs} and {baseline_runs}",
+                         setting=("runs", "baseline_runs"))
     p = Path(path)
     if not p.exists():
         raise InputError(f"{p}: no such file or folder")

@@ -10,7 +10,6 @@ from __future__ import annotations
 import functools
 import inspect
 import sys
-import typing
 from collections.abc import Callable, Iterable
 from typing import Any, TypeVar
 
@@ -46,7 +45,7 @@ app.add_typer(bench_app, name="bench")
 F = TypeVar("F", bound=Callable[..., Any])
 
 #: Library keyword settings whose command-line parameter has another name.
-PARAM_OF_SETTING: dict[str, str] = {"out_dir": "out"}
+PARAM_OF_SETTING: dict[str, str] = {"out_dir": "out", "gust_std": "gust", "lag_tau": "lag"}
 
 
 def param_of_setting(setting: str) -> str:
@@ -75,24 +74,19 @@ def setting_flags(settings: Iterable[str], params: dict[str, str]) -> list[str]:
 def command_flags(func: Callable[..., Any]) -> dict[str, str]:
     """Parameter name -> its long flag (``pose_topic`` -> ``--pose-topic``) of a command.
 
-    Read from the typer declarations of ``func``'s parameters (``typer.Option("--json")``),
-    else typer's rule (``a_psi`` -> ``--a-psi``); arguments have no flag.
+    Read the way typer reads ``func`` (``typer.Option("--json")`` in ``Annotated`` or as
+    the default), else typer's rule (``a_psi`` -> ``--a-psi``); arguments have no flag.
     """
-    from typer.models import ArgumentInfo, OptionInfo, ParameterInfo
+    from typer.models import ArgumentInfo, OptionInfo
+    from typer.utils import get_params_from_function
 
-    hints = typing.get_type_hints(func, include_extras=True)
     out: dict[str, str] = {}
-    for name, p in inspect.signature(func).parameters.items():
-        infos = [m for m in getattr(hints.get(name), "__metadata__", ())
-                 if isinstance(m, ParameterInfo)]
-        if isinstance(p.default, ParameterInfo):
-            infos.append(p.default)
-        if any(isinstance(i, ArgumentInfo) for i in infos) or (
-                not infos and p.default is inspect.Parameter.empty):
+    for name, meta in get_params_from_function(func).items():
+        info = meta.default
+        if isinstance(info, ArgumentInfo) or info is inspect.Parameter.empty:
             continue
-        decls = [d.split("/")[0] for i in infos if isinstance(i, OptionInfo)
-                 for d in (i.param_decls or ())]
-        longs = [d for d in decls if d.startswith("--")]
+        decls = info.param_decls or () if isinstance(info, OptionInfo) else ()
+        longs = [d.split("/")[0] for d in decls if d.startswith("--")]
         out[name] = longs[0] if longs else "--" + name.replace("_", "-")
     return out
 
@@ -104,7 +98,8 @@ def describe(err: SttlogError, command: Callable[..., Any] | None = None) -> str
         return msg
     try:
         params = command_flags(command)
-    except (NameError, TypeError):  # an unresolvable annotation: the message alone
+    except (ImportError, AttributeError, NameError, TypeError):  # typer changed, or an
+        # unresolvable annotation: the message alone beats a traceback in its place
         return msg
     flags = setting_flags(err.settings, params)
     if not flags:

@@ -89,7 +89,8 @@ def analyze_command(
         TimeElapsedColumn,
     )
 
-    from sttlog.analysis.pipeline import analyze, write_outputs
+    from sttlog.analysis.outputs import write_outputs
+    from sttlog.analysis.pipeline import analyze
 
     if not log.exists():
         raise InputError(f"log {log} not found")

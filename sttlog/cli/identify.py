@@ -67,7 +67,7 @@ def run_identify(
         ident = identify(log, delta_max=delta_max, lag_s=lag_s)
     except IdentificationError as err:
         report = write_failure_report(log, str(err), out_dir)
-        raise IdentificationError(f"{err} (report: {report})") from err
+        raise IdentificationError(f"{err} (report: {report})", setting=err.settings) from err
     text = json.dumps(ident.to_json(), indent=2, allow_nan=False) + "\n"
     coef = write_text(out_dir / COEFFICIENTS_NAME, text)
     report = write_report(ident, log, out_dir)

@@ -13,7 +13,7 @@ from typing import Annotated, Any
 
 import typer
 
-from sttlog.cli._app import app, bench_app, reports_errors
+from sttlog.cli._app import app, bench_app, describe, reports_errors
 from sttlog.errors import InputError, LogError
 
 
@@ -40,7 +40,7 @@ def info(
     from sttlog.io.config import ReadConfig, load_config
     from sttlog.io.detect import NAMES
     from sttlog.io.families import summarize
-    from sttlog.io.roles import choose_roles, missing_role_message
+    from sttlog.io.roles import choose_roles, missing_role_error
     from sttlog.io.ulog.roles import format_defaults, relabel, rudder_channel
 
     cfg = (load_config(config) if config else ReadConfig()).with_topics(
@@ -60,10 +60,10 @@ def info(
                         fd.defaulted)
         _, px4 = rudder_channel(s, roles, fd.cfg)
     except LogError as err:
-        roles, problems = {}, [str(err)]
+        roles, problems = {}, [describe(err, info)]
     for role in cfg.required:
         if role not in roles and not problems:
-            problems.append(missing_role_message(role, s))
+            problems.append(describe(missing_role_error(role, s), info))
     boot = s.fmt == "ulog"
     doc = {
         "log": str(log),

@@ -1,5 +1,10 @@
 """Which topic plays which role: from the schema names, a topic-name hint for generic types,
-and the user's overrides (flags or the config file's [topics])."""
+and the user's overrides (the config's [topics], which the command line's --<role>-topic
+flags fill).
+
+Errors name the setting that fixes them as ``[topics] <role>`` and carry it as
+``settings=("topics.<role>",)`` (sttlog.errors), so that the CLI can add its flag.
+"""
 
 from __future__ import annotations
 
@@ -39,9 +44,9 @@ class RoleChoice:
     how: str
 
 
-def flag(role: str) -> str:
-    """The command-line flag that picks the topic of ``role``."""
-    return f"--{role}-topic"
+def setting(role: str) -> str:
+    """The setting that picks the topic of ``role``: ``topics.<role>`` ([topics] <role>)."""
+    return f"topics.{role}"
 
 
 def normalize_type(name: str) -> str:
@@ -69,7 +74,7 @@ def choose_roles(summary: LogSummary, cfg: ReadConfig) -> dict[str, RoleChoice]:
     Raises
     ------
     LogError
-        Two candidate topics for a role (lists them and the flag that picks one); a required
+        Two candidate topics for a role (lists them and the setting that picks one); a required
         role with no topic (names it and lists the topics seen); an override naming a topic
         that is absent or of a type the role cannot read.
     """
@@ -81,12 +86,13 @@ def choose_roles(summary: LogSummary, cfg: ReadConfig) -> dict[str, RoleChoice]:
         if want is not None:
             ch = by_topic.get(want)
             if ch is None:
-                raise LogError(f"{flag(role)} {want}: no such topic in the log; topics: "
-                               f"{_listing(chans)}")
+                raise LogError(f"[topics] {role} = \"{want}\": no such topic in the log; "
+                               f"topics: {_listing(chans)}", setting=setting(role))
             typ = normalize_type(ch.schema)
             if typ not in supported_types(role):
-                raise LogError(f"{flag(role)} {want} is {ch.schema}, which cannot give the "
-                               f"{role} role; supported: {', '.join(supported_types(role))}")
+                raise LogError(f"[topics] {role} = \"{want}\" is {ch.schema}, which cannot give "
+                               f"the {role} role; supported: "
+                               f"{', '.join(supported_types(role))}", setting=setting(role))
             out[role] = RoleChoice(role, want, typ, "flag/config")
             continue
         if role == "velocity" and "pose" in out and out["pose"].schema in (ODOM, PX4ODOM):
@@ -104,28 +110,29 @@ def choose_roles(summary: LogSummary, cfg: ReadConfig) -> dict[str, RoleChoice]:
         if len(cands) > 1:
             raise LogError(
                 f"{len(cands)} candidate topics for the {role} role: {_listing(cands)}; "
-                f"choose one with {flag(role)} (or [topics] {role} = \"...\" in --config)"
+                f"choose one with [topics] {role} = \"...\" in the config",
+                setting=setting(role),
             )
         if cands:
             c = cands[0]
             out[role] = RoleChoice(role, c.topic, normalize_type(c.schema), "detected")
     for role in cfg.required:
         if role not in out:
-            raise LogError(missing_role_message(role, summary))
+            raise missing_role_error(role, summary)
     return out
 
 
-def missing_role_message(role: str, summary: LogSummary) -> str:
+def missing_role_error(role: str, summary: LogSummary) -> LogError:
     """The error for a required role that no topic fills."""
     chans = list(summary.channels)
     msg = (f"no topic for the required {role} role (types: {', '.join(supported_types(role))}"
            f"{'; Float32/Float64 and Twist types need a name hint' if role != 'pose' else ''}"
-           f"); topics seen: {_listing(chans)}; name one with {flag(role)}")
+           f"); topics seen: {_listing(chans)}; name one with [topics] {role} in the config")
     if role == "rudder" and any(c.schema.startswith("px4_msgs/") for c in chans):
         msg = ("this PX4 log has no servo outputs, so there is no side-force surface "
                "deflection (delta_r): a default PX4 ROS 2 bridge does not publish "
                "actuator_servos (only /fmu/in/actuator_servos, as an input). Add "
                "actuator_servos to the bridge's dds_topics.yaml publications, or record a "
-               f"deflection topic, and pass it with --rudder-topic. Topics seen: "
-               f"{_listing(chans)}")
-    return msg
+               f"deflection topic, and name it with [topics] rudder in the config. Topics "
+               f"seen: {_listing(chans)}")
+    return LogError(msg, setting=setting(role))

@@ -150,12 +150,13 @@ class SimConfig:
         if not w < self.model.airspeed:
             raise InputError(
                 f"wind |w| + 3 gust_std = {w:.2f} m/s must stay below the airspeed "
-                f"{self.model.airspeed} m/s (the paper's Assumption 1); lower --wind"
+                f"{self.model.airspeed} m/s (the paper's Assumption 1); lower wind or gust_std",
+                setting=("wind", "gust_std"),
             )
         for name in ("gust_std", "lag_tau", "excitation", "altitude", "acceptance_radius"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
-                raise InputError(f"{name} must be a finite number >= 0, got {v!r}")
+                raise InputError(f"{name} must be a finite number >= 0, got {v!r}", setting=name)
         if self.gust_tau <= 0.0 or self.guidance_gain <= 0.0:
             raise InputError("gust_tau and guidance_gain must be > 0")
         if self.duration is not None and not (self.duration > 0.0):

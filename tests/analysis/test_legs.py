@@ -65,8 +65,9 @@ def test_noise_at_the_rim_does_not_split_a_visit():
 
 
 def test_no_waypoints_is_a_clear_error():
-    with pytest.raises(LogError, match="--waypoints"):
+    with pytest.raises(LogError, match=r"waypoints=.*\[topics\] waypoints") as err:
         cut_legs(_line_log([0, 1], [0, 0]))
+    assert err.value.settings == ("waypoints", "topics.waypoints")
 
 
 def test_too_few_passages_is_a_clear_error():

@@ -47,12 +47,15 @@ def test_info_lists_topics_roles_and_span(sim_log):
 def test_info_reports_a_problem_but_still_lists(sim_log):
     res = runner.invoke(app, ["info", str(sim_log[0]), "--rudder-topic", "/nope"])
     assert res.exit_code == 0
-    assert "problem: --rudder-topic /nope: no such topic" in res.output
+    problem = next(ln for ln in res.output.splitlines() if ln.startswith("problem:"))
+    assert problem.startswith('problem: [topics] rudder = "/nope": no such topic')
+    assert problem.endswith("(flag --rudder-topic)")
 
 
 @pytest.mark.parametrize(("args", "match"), [
     (["--wind", "3"], "--wind must be two numbers"),
-    (["--wind", "30,0"], "must stay below the airspeed"),
+    (["--wind", "30,0"], "must stay below the airspeed 18.0 m/s (the paper's Assumption 1); "
+                         "lower wind or gust_std (flags --wind, --gust)"),
     (["--model", "18,1.2,-0.8"], "--model must be"),
     (["--noise", "-1"], "--noise must be >= 0"),
 ])

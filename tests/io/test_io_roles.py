@@ -11,14 +11,16 @@ from sttlog.io import ReadConfig, load_config, read_flightlog
 TS = times(20)
 
 
-def test_two_pose_candidates_is_an_error_listing_them_and_the_flag(tmp_path):
+def test_two_pose_candidates_is_an_error_listing_them_and_the_setting(tmp_path):
     p = write_bag(tmp_path / "a.mcap", {
         "/odom": ("nav_msgs/msg/Odometry", odometry(TS)),
         "/odom_fused": ("nav_msgs/msg/Odometry", odometry(TS)),
         "/rudder": ("std_msgs/msg/Float64", rudder(TS))})
     with pytest.raises(LogError, match=r"2 candidate topics for the pose role: /odom "
-                                       r"\(nav_msgs/msg/Odometry\), /odom_fused .*--pose-topic"):
+                                       r"\(nav_msgs/msg/Odometry\), /odom_fused .*"
+                                       r"\[topics\] pose = \"...\" in the config") as err:
         read_flightlog(p)
+    assert err.value.settings == ("topics.pose",)
     log = read_flightlog(p, pose_topic="/odom_fused")
     assert log.meta["roles"]["pose"] == {**log.meta["roles"]["pose"], "topic": "/odom_fused",
                                          "how": "flag/config"}
@@ -36,8 +38,10 @@ def test_name_hint_breaks_a_tie(tmp_path):
 def test_missing_pose_names_the_role_and_lists_topics(tmp_path):
     p = write_bag(tmp_path / "a.mcap", {"/rudder": ("std_msgs/msg/Float64", rudder(TS))})
     with pytest.raises(LogError, match=r"no topic for the required pose role .*topics seen: "
-                                       r"/rudder \(std_msgs/msg/Float64\).*--pose-topic"):
+                                       r"/rudder \(std_msgs/msg/Float64\).*\[topics\] pose"
+                                       ) as err:
         read_flightlog(p)
+    assert err.value.setting == "topics.pose"
 
 
 def test_generic_float_needs_a_name_hint(tmp_path):
@@ -66,10 +70,13 @@ def test_bad_overrides(tmp_path):
     p = write_bag(tmp_path / "a.mcap", {
         "/odom": ("nav_msgs/msg/Odometry", odometry(TS)),
         "/rudder": ("std_msgs/msg/Float64", rudder(TS))})
-    with pytest.raises(LogError, match=r"--wind-topic /nope: no such topic .*topics: /odom"):
+    with pytest.raises(LogError, match=r"\[topics\] wind = \"/nope\": no such topic .*"
+                                       r"topics: /odom") as err:
         read_flightlog(p, wind_topic="/nope")
-    with pytest.raises(LogError, match=r"--wind-topic /rudder is std_msgs/msg/Float64, which "
-                                       r"cannot give the wind role; supported: geometry_msgs"):
+    assert err.value.settings == ("topics.wind",)
+    with pytest.raises(LogError, match=r"\[topics\] wind = \"/rudder\" is "
+                                       r"std_msgs/msg/Float64, which cannot give the wind role; "
+                                       r"supported: geometry_msgs"):
         read_flightlog(p, wind_topic="/rudder")
 
 

@@ -124,6 +124,6 @@ def scaled(c: TopicColumns, cfg: ReadConfig, raw: np.ndarray, unit: str,
     if scale is None:
         raise LogError(
             f"{c.topic} ({c.schema}) gives the surface in {unit}: set [rudder] scale "
-            "(rad per unit) in the --config file"
+            "(rad per unit) in the config", setting="rudder.scale"
         )
     return raw * scale + cfg.rudder_offset, f"delta_r = {scale} * value + {cfg.rudder_offset} rad"

@@ -84,11 +84,13 @@ def _servos(c: TopicColumns, cfg: ReadConfig, role: str) -> RoleSignal:
         raise LogError(
             f"{c.topic} (ActuatorServos) has {arr.shape[1]} channels: set [rudder] "
             "servo_index (the channel whose CA_SV_CS<i>_TYPE parameter is 4, Rudder) and "
-            "scale (rad at control = 1) in the --config file"
+            "scale (rad at control = 1) in the config",
+            setting=("rudder.servo_index", "rudder.scale"),
         )
     if cfg.servo_index >= arr.shape[1]:
-        raise LogError(f"{c.topic}: servo_index {cfg.servo_index} out of range: this PX4 "
-                       f"generation has control[{arr.shape[1]}]")
+        raise LogError(f"{c.topic}: [rudder] servo_index {cfg.servo_index} out of range: this "
+                       f"PX4 generation has control[{arr.shape[1]}]",
+                       setting="rudder.servo_index")
     v, note = scaled(c, cfg, arr[:, cfg.servo_index], "normalised control (-1..1)", None)
     gen = "<= 1.17 (control[8])" if arr.shape[1] == 8 else f"control[{arr.shape[1]}]"
     return signal(role, c, t, clock, {"delta_r": v},
@@ -115,11 +117,11 @@ def _outputs(c: TopicColumns, cfg: ReadConfig, role: str) -> RoleSignal:
             f"{c.topic} (ActuatorOutputs) has {arr.shape[1]} channels: set [rudder] "
             "servo_index (the output whose <DRIVER>_FUNC<n> parameter is 201 + the rudder "
             "servo; index n - 1), scale and offset (rad = scale * output + offset) in the "
-            "--config file"
+            "config", setting=("rudder.servo_index", "rudder.scale", "rudder.offset"),
         )
     if cfg.servo_index >= arr.shape[1]:
-        raise LogError(f"{c.topic}: servo_index {cfg.servo_index} out of range: "
-                       f"output[{arr.shape[1]}]")
+        raise LogError(f"{c.topic}: [rudder] servo_index {cfg.servo_index} out of range: "
+                       f"output[{arr.shape[1]}]", setting="rudder.servo_index")
     v, note = scaled(c, cfg, arr[:, cfg.servo_index], "raw output units (PWM us)", None)
     return signal(role, c, t, clock, {"delta_r": v},
                    [*notes, f"output[{cfg.servo_index}]", note])

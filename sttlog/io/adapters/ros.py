@@ -122,7 +122,8 @@ def _joint_state(c: TopicColumns, cfg: ReadConfig, role: str) -> RoleSignal:
     if joint is None:
         if len(first) != 1:
             raise LogError(f"{c.topic} (JointState) has joints {first}: name the side-force "
-                           "surface with [rudder] joint = \"...\" in the --config file")
+                           "surface with [rudder] joint = \"...\" in the config",
+                           setting="rudder.joint")
         joint = first[0]
     width = np.diff(names.offsets)
     same = len(width) and np.all(width == width[0]) and np.array_equal(

@@ -169,12 +169,12 @@ def propose_rudder(params: dict[str, float]) -> RudderProposal:
              if (m := re.fullmatch(r"CA_SV_CS(\d+)_TYPE", k))}
     if not types:
         return RudderProposal(None, None, "no CA_SV_CS*_TYPE parameters in the log: set "
-                              "[rudder] servo_index in the --config file")
+                              "[rudder] servo_index in the config")
     rud = sorted(i for i, t in types.items() if t == RUDDER_TYPE)
     if not rud:
         listing = ", ".join(f"CA_SV_CS{i}_TYPE={t}" for i, t in sorted(types.items()))
         return RudderProposal(None, None, f"no servo has type 4 (Rudder) ({listing}): set "
-                              "[rudder] servo_index in the --config file")
+                              "[rudder] servo_index in the config")
     i = rud[0]
     why = f"servo {i} (CA_SV_CS{i}_TYPE = 4, Rudder)"
     if len(rud) > 1:
@@ -294,7 +294,8 @@ def _mission_local(u: ULogFile) -> tuple[dict[str, Any], np.ndarray, list[str]]:
     lp = u.data.get("vehicle_local_position")
     if lp is None or "ref_lat" not in lp or len(lp["ref_lat"]) == 0:
         raise LogError(f"{u.path}: navigator_mission_item without vehicle_local_position "
-                       "ref_lat/ref_lon: the waypoints cannot be placed; pass --waypoints")
+                       "ref_lat/ref_lon: the waypoints cannot be placed; give them as a "
+                       "waypoints file (waypoints=)", setting="waypoints")
     ref_lat, ref_lon = float(lp["ref_lat"][-1]), float(lp["ref_lon"][-1])
     north, east = project(f["latitude"], f["longitude"], ref_lat, ref_lon)
     cols = {"timestamp": f["timestamp"], "sequence_current": f["sequence_current"],

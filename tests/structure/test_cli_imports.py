@@ -1,0 +1,59 @@
+"""`sttlog --help` loads no numerical library: the commands import theirs when they run.
+
+Checked in a fresh interpreter (the test process has them all loaded); this is about what
+gets imported, not about time (benchmarks/startup.py measures time).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+HEAVY = ("numpy", "pandas", "numba", "rerun", "dask", "distributed", "matplotlib", "scipy",
+         "statsmodels", "pyarrow")
+
+PROBE = """
+import json, sys
+import sttlog.cli
+loaded = {"import": sorted(m for m in HEAVY if m in sys.modules)}
+from sttlog.cli import app
+for args in HELPS:
+    try:
+        app(args, prog_name="sttlog", standalone_mode=False)
+    except SystemExit:
+        pass
+loaded["help"] = sorted(m for m in HEAVY if m in sys.modules)
+print(json.dumps(loaded))
+"""
+
+HELPS = [["--help"], *([c, "--help"] for c in ("analyze", "identify", "fleet", "info",
+                                                "simulate", "plan", "plan-batch", "bench")),
+         ["bench", "ingest", "--help"], ["bench", "analyze", "--help"],
+         ["bench", "startup", "--help"]]
+
+
+def _probe() -> dict[str, list[str]]:
+    code = f"HEAVY = {HEAVY!r}\nHELPS = {HELPS!r}\n{PROBE}"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get(
+        "PYTHONPATH", "")])}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=env, cwd=ROOT, timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def test_importing_sttlog_cli_and_every_help_load_no_numerical_library():
+    loaded = _probe()
+    assert loaded["import"] == [], f"`import sttlog.cli` loads {loaded['import']}"
+    assert loaded["help"] == [], f"`sttlog ... --help` loads {loaded['help']}"
+
+
+def test_the_probe_sees_a_heavy_import():
+    code = "import sys, sttlog.cli, sttlog.planning.plan; print('numpy' in sys.modules)"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=ROOT, timeout=120, check=False)
+    assert proc.stdout.strip() == "True", proc.stderr
