@@ -71,7 +71,8 @@ def _unit(q: ArrayLike) -> F:
     a = np.asarray(q, dtype=float)
     n = np.sqrt(np.einsum("...i,...i->...", a, a))[..., None]
     with np.errstate(invalid="ignore", divide="ignore"):
-        return a / n
+        unit: F = a / n
+    return unit
 
 
 def rotation_matrix(q_xyzw: ArrayLike) -> F:
@@ -103,7 +104,8 @@ def quaternion_yaw(q_xyzw: ArrayLike) -> F:
     """
     a = np.asarray(q_xyzw, dtype=float)
     x, y, z, w = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    return np.arctan2(2 * (x * y + w * z), w * w + x * x - y * y - z * z)
+    yaw: F = np.arctan2(2 * (x * y + w * z), w * w + x * x - y * y - z * z)
+    return yaw
 
 
 def quaternion_from_euler(yaw: ArrayLike, pitch: ArrayLike = 0.0, roll: ArrayLike = 0.0) -> F:

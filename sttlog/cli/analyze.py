@@ -21,6 +21,7 @@ from sttlog.cli._app import app, reports_errors
 from sttlog.errors import InputError
 
 if TYPE_CHECKING:
+    from rich.progress import TaskID
     from rich.table import Table
 
     from sttlog.analysis.pipeline import Analysis
@@ -108,7 +109,7 @@ def analyze_command(
     with Progress(TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(),
                   TimeElapsedColumn(), console=console, transient=False,
                   disable=not sys.stderr.isatty()) as bar:
-        tasks: dict[str, int] = {}
+        tasks: dict[str, TaskID] = {}
 
         def progress(stage: str, done: int, total: int) -> None:
             if stage not in tasks:

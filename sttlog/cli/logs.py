@@ -104,8 +104,8 @@ def info(
     from sttlog.io.config import ROLES
 
     for r in ROLES:
-        c = roles.get(r)
-        print(f"  {r:<9} " + (f"{c.topic} ({c.schema}, {c.how})" if c else "-"))
+        rc = roles.get(r)
+        print(f"  {r:<9} " + (f"{rc.topic} ({rc.schema}, {rc.how})" if rc else "-"))
     if px4:
         src = {"parameters": "proposed from the log's parameters", "config": "from --config",
                None: "not found: set [rudder] servo_index"}[px4.get("source")]

@@ -131,16 +131,20 @@ class TopicColumns:
 
 
 def join_parts(
-    topic: str, schema: str, engine: str, times: list[np.ndarray],
-    parts: list[dict[str, Column]], first: dict[str, Any],
+    topic: str, schema: str, engine: str, times: Sequence[np.ndarray],
+    parts: Sequence[Mapping[str, Column]], first: dict[str, Any],
 ) -> TopicColumns:
     """Concatenate per-chunk columns of one topic into one TopicColumns (time-sorted)."""
     arrays: dict[str, Column] = {}
     keys = [k for k in (parts[0] if parts else {}) if all(k in p for p in parts)]
     for k in keys:
         vals = [p[k] for p in parts]
-        arrays[k] = (Ragged.concat(vals) if isinstance(vals[0], Ragged)  # type: ignore[arg-type]
-                     else np.concatenate(vals))
+        ragged = [v for v in vals if isinstance(v, Ragged)]
+        dense = [v for v in vals if not isinstance(v, Ragged)]
+        if ragged and dense:
+            raise LogError(f"{topic} {k}: variable-length in some parts of the log, fixed in "
+                           "others")
+        arrays[k] = Ragged.concat(ragged) if ragged else np.concatenate(dense)
     lt = np.concatenate(times) if times else np.zeros(0, dtype=np.int64)
     return TopicColumns(topic, schema, lt.astype(np.int64, copy=False), arrays, first,
                         engine).sorted_by_time()

@@ -446,7 +446,9 @@ def solve_batch(cases: np.ndarray, v: float, omega: float, kappa: float) -> np.n
 
 
 def _check_inputs(start: Sequence[float], goal: Sequence[float], wind: Sequence[float],
-                  model: VehicleModel) -> tuple[tuple[float, ...], ...]:
+                  model: VehicleModel
+                  ) -> tuple[tuple[float, float, float], tuple[float, float, float],
+                             tuple[float, float]]:
     """Validate and convert the inputs; raise InputError naming what is wrong."""
     vals = []
     for name, seq, n in (("start", start, 3), ("goal", goal, 3), ("wind", wind, 2)):
@@ -459,13 +461,14 @@ def _check_inputs(start: Sequence[float], goal: Sequence[float], wind: Sequence[
         if not all(math.isfinite(s) for s in t):
             raise InputError(f"{name} must be finite, got {t}")
         vals.append(t)
-    wn = math.hypot(*vals[2])
+    s, g, w = vals
+    wn = math.hypot(*w)
     if wn >= model.airspeed:
         raise InputError(
             f"wind speed {wn:.3g} m/s must be below the airspeed {model.airspeed:.3g} m/s "
             "(Assumption 1): the vehicle could not make headway"
         )
-    return tuple(vals)
+    return (s[0], s[1], s[2]), (g[0], g[1], g[2]), (w[0], w[1])
 
 
 def _words() -> tuple[tuple[str, tuple[int, int, int], bool], ...]:

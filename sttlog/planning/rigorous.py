@@ -291,7 +291,7 @@ def _obeys_minimum_principle(pieces: NDArray[np.float64], z: NDArray[np.float64]
 def _solve_guess(pb: Problem, g: Guess) -> tuple[_Solution | None, str]:
     fun = pb.turnpike if g.form == "turnpike" else pb.single
     res = newton(fun, np.array(g.z), np.array(g.scale))
-    if not res.ok:
+    if not res.ok or res.r is None:
         return None, f"{g.label}: {res.message}"
     z = res.z
     pieces = _pieces_turnpike(pb, z) if g.form == "turnpike" else _pieces_single(pb, z)
@@ -304,8 +304,10 @@ def _solve_guess(pb: Problem, g: Guess) -> tuple[_Solution | None, str]:
 def _failure(start: Sequence[float], goal: Sequence[float], wind: Sequence[float],
              model: VehicleModel, reason: str, detail: dict[str, Any] | None = None
              ) -> RigorousPlan:
-    return RigorousPlan("rigorous", tuple(start), tuple(goal), tuple(wind), model, False,
-                        math.nan, reason=reason, detail=detail or {})
+    return RigorousPlan("rigorous", (float(start[0]), float(start[1]), float(start[2])),
+                        (float(goal[0]), float(goal[1]), float(goal[2])),
+                        (float(wind[0]), float(wind[1])), model, False, math.nan,
+                        reason=reason, detail=detail or {})
 
 
 def _build(start: tuple[float, float, float], goal: tuple[float, float, float],

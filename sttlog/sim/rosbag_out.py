@@ -104,7 +104,7 @@ def _write(result: SimResult, path: Path, ros1: bool, airspeed: bool,
             writer: Any = W1(tmp)
             if compression != "none":
                 writer.set_compression(W1.CompressionFormat[compression.upper()])
-            ser: Callable[[Any, str], bytes] = store.serialize_ros1
+            ser: Callable[[Any, str], bytes | memoryview] = store.serialize_ros1
         else:
             from rosbags.rosbag2 import Writer as W2
 

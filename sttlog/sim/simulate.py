@@ -66,7 +66,7 @@ def simulate(cfg: SimConfig) -> SimResult:
     wps = cfg.waypoints
     n_wp = len(wps)
     cyclic = cfg.duration is not None
-    t_end = cfg.duration if cyclic else _max_duration(cfg)
+    t_end = cfg.duration if cfg.duration is not None else _max_duration(cfg)
     n_out_max = math.floor(t_end * cfg.rate_hz + 1e-9) + 1
 
     ss = np.random.SeedSequence(cfg.seed)

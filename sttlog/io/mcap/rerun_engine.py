@@ -216,7 +216,8 @@ def _scan(path: str | os.PathLike[str], regex: list[str], by_key: dict[str, str]
     times: dict[str, list[np.ndarray]] = {}
     parts: dict[str, list[dict[str, Column]]] = {}
     firsts: dict[str, dict[str, Any]] = {}
-    kw = {} if window is None else {"start_time_ns": window[0], "end_time_ns": window[1]}
+    kw: dict[str, Any] = ({} if window is None
+                          else {"start_time_ns": window[0], "end_time_ns": window[1]})
     reader = rrc.McapReader(str(path), decoders=["ros2_reflection"],
                             include_topic_regex=regex, recover=True, **kw)
     topic_of: dict[str, str | None] = {}

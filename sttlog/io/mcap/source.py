@@ -54,7 +54,7 @@ def _one(path: Path) -> _FileSummary:
     truncated = not ends_with_magic(path)
     if summary is not None and summary.statistics is not None:
         st = summary.statistics
-        chans = {}
+        chans: dict[str, tuple[str, int]] = {}
         for cid, ch in summary.channels.items():
             sch = summary.schemas.get(ch.schema_id)
             prev = chans.get(ch.topic, ("", 0))

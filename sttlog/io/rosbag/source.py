@@ -47,7 +47,8 @@ class _Named:
     a bare rosbag2 file by ``.db3``; a file named otherwise is linked under such a name."""
 
     def __init__(self, path: Path, fmt: str) -> None:
-        self.path, self.fmt, self.tmp = path, fmt, None
+        self.path, self.fmt = path, fmt
+        self.tmp: tempfile.TemporaryDirectory[str] | None = None
 
     def __enter__(self) -> Path:
         want = ".bag" if self.fmt == ROS1 else ".db3"
