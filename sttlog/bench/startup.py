@@ -1,10 +1,11 @@
 """Start-up benchmark: wall-clock time of short sttlog commands, each in a new process.
 
-Every command runs ``runs`` times as ``python -m sttlog.cli ARGS`` (what the ``sttlog``
-console script does: start Python, import sttlog.cli, run the command); the median is
-reported with the load average, since on a shared machine the load moves the numbers more
-than any change does. ``python -c pass`` and ``import typer`` are timed the same way as the
-floor that no change to sttlog can go below.
+Every command runs ``runs`` times as ``python -c "from sttlog.cli import main; main()"
+ARGS`` (what the ``sttlog`` console script does: start Python, import sttlog.cli, run the
+command). The median wall-clock time is reported with the median CPU time of the process
+(user + system) and the load average: on a shared machine the load moves the wall-clock
+numbers more than any change does, the CPU time much less. ``python -c pass`` and
+``import typer`` are timed the same way as the floor that no change to sttlog goes below.
 
 The planner's numba functions are compiled once and cached (``cache=True``, in
 ``__pycache__`` beside the sources or in ``NUMBA_CACHE_DIR``); ``cold_plan`` times one
@@ -15,6 +16,7 @@ Never run by the test suite (timings are asserted nowhere).
 from __future__ import annotations
 
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -33,6 +35,11 @@ PLAN_ARGS: tuple[str, ...] = (
 )
 
 
+#: The body of the ``sttlog`` console script (the entry point of pyproject.toml).
+CONSOLE_SCRIPT = ("import sys; from sttlog.cli import main; sys.argv[0] = 'sttlog'; "
+                  "sys.exit(main())")
+
+
 def default_log() -> Path:
     """The shipped sample log (sample_logs/demo.mcap of the source tree)."""
     return Path(__file__).resolve().parents[2] / "sample_logs" / "demo.mcap"
@@ -40,8 +47,8 @@ def default_log() -> Path:
 
 def commands(log: Path) -> dict[str, list[str]]:
     """Name -> full argv of every timed command."""
-    py = [sys.executable]
-    cli = [*py, "-m", "sttlog.cli"]
+    py = [sys.executable, "-P"]  # -P: like the console script, no current folder on sys.path
+    cli = [*py, "-c", CONSOLE_SCRIPT]
     return {
         "python -c pass": [*py, "-c", "pass"],
         "import typer": [*py, "-c", "import typer"],
@@ -51,15 +58,21 @@ def commands(log: Path) -> dict[str, list[str]]:
     }
 
 
-def _time_once(argv: Sequence[str], env: dict[str, str] | None = None) -> float:
-    t0 = time.perf_counter()
+def _cpu_children() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _time_once(argv: Sequence[str], env: dict[str, str] | None = None) -> tuple[float, float]:
+    """(wall-clock s, CPU s of the child) of one run of ``argv``."""
+    c0, t0 = _cpu_children(), time.perf_counter()
     proc = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                           env=env, check=False)
-    dt = time.perf_counter() - t0
+    dt, dc = time.perf_counter() - t0, _cpu_children() - c0
     if proc.returncode != 0:
         last = proc.stderr.decode(errors="replace").strip().splitlines()[-1:]
         raise InputError(f"{' '.join(argv[1:])} failed (exit {proc.returncode}): {last}")
-    return dt
+    return dt, dc
 
 
 def run_startup_bench(runs: int = 5, log: str | os.PathLike[str] | None = None,
@@ -78,8 +91,8 @@ def run_startup_bench(runs: int = 5, log: str | os.PathLike[str] | None = None,
     Returns
     -------
     dict
-        JSON-ready: per command its median and all times (s), the load average before and
-        after, the CPU count.
+        JSON-ready: per command the median wall-clock and CPU times and all wall-clock
+        times (s), the load average before and after, the CPU count.
     """
     if runs < 1:
         raise InputError(f"runs must be >= 1, got {runs}", setting="runs")
@@ -91,13 +104,16 @@ def run_startup_bench(runs: int = 5, log: str | os.PathLike[str] | None = None,
     for name, argv in commands(p).items():
         _time_once(argv)  # warm the file cache and the numba cache
         times = [_time_once(argv) for _ in range(runs)]
-        out[name] = {"median_s": statistics.median(times), "all_s": times}
+        out[name] = {"median_s": statistics.median(t for t, _ in times),
+                     "cpu_median_s": statistics.median(c for _, c in times),
+                     "all_s": [t for t, _ in times]}
     if cold:
         with tempfile.TemporaryDirectory() as cache:
             env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-            argv = [sys.executable, "-m", "sttlog.cli", *PLAN_ARGS]
-            out["sttlog plan, empty numba cache (1 run)"] = {"median_s": _time_once(argv, env),
-                                                            "all_s": []}
+            wall, cpu = _time_once([sys.executable, "-P", "-c", CONSOLE_SCRIPT, *PLAN_ARGS],
+                                   env)
+            out["sttlog plan, empty numba cache (1 run)"] = {
+                "median_s": wall, "cpu_median_s": cpu, "all_s": []}
     return {"runs": runs, "commands": out, "cpus": os.cpu_count(),
             "load_average_before": list(load_before),
             "load_average_after": list(os.getloadavg())}
@@ -106,11 +122,10 @@ def run_startup_bench(runs: int = 5, log: str | os.PathLike[str] | None = None,
 def format_startup_bench(r: dict[str, Any]) -> str:
     """Human-readable lines of :func:`run_startup_bench`'s result."""
     width = max(len(k) for k in r["commands"])
-    lines = [f"{'command':<{width}}  median of {r['runs']}, s"]
+    lines = [f"{'command':<{width}}  wall s   CPU s   (median of {r['runs']}; wall min, max)"]
     for name, c in r["commands"].items():
-        spread = (f"  (min {min(c['all_s']):.3f}, max {max(c['all_s']):.3f})"
-                  if c["all_s"] else "")
-        lines.append(f"{name:<{width}}  {c['median_s']:8.3f}{spread}")
+        spread = (f"  ({min(c['all_s']):.3f}, {max(c['all_s']):.3f})" if c["all_s"] else "")
+        lines.append(f"{name:<{width}}  {c['median_s']:6.3f}  {c['cpu_median_s']:6.3f}{spread}")
     b, a = r["load_average_before"], r["load_average_after"]
     lines.append(f"load average (1, 5, 15 min): before {b[0]:.2f} {b[1]:.2f} {b[2]:.2f}, "
                  f"after {a[0]:.2f} {a[1]:.2f} {a[2]:.2f}; {r['cpus']} CPUs")
