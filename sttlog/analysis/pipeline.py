@@ -12,7 +12,6 @@ import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
@@ -100,8 +99,8 @@ def _model(log: FlightLog, ident: Identification | None, given: Coefficients
             return float(v)
         if identified is None or not math.isfinite(identified):
             raise IdentificationError(
-                f"{name} could not be identified from this log; give it with "
-                f"--{name.replace('_', '-')}"
+                f"{name} could not be identified from this log; give it "
+                f"(Coefficients({name}=...))", setting=name,
             )
         src[name] = "identified"
         return float(identified)
@@ -174,17 +173,3 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
     timings["replan"] = time.perf_counter() - t0
     return Analysis(log, ident, model, source, cut, tuple(results), summarize_legs(results),
                     timings, tuple(warnings))
-
-
-#: Names that moved to :mod:`sttlog.analysis.outputs`, still importable from here for
-#: code written before the split; new code imports them from there.
-_MOVED_TO_OUTPUTS = frozenset({"CSV_FIELDS", "FILES", "coefficients_json", "leg_rows",
-                               "legs_csv", "write_outputs"})
-
-
-def __getattr__(name: str) -> Any:
-    if name in _MOVED_TO_OUTPUTS:
-        from sttlog.analysis import outputs
-
-        return getattr(outputs, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

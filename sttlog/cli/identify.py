@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -17,10 +17,10 @@ from sttlog.cli._app import app, reports_errors
 from sttlog.cli.options import default_out_dir, load_log, split_config
 from sttlog.cli.options import topic_option as _topic
 from sttlog.errors import IdentificationError, InputError
-from sttlog.flightlog import FlightLog
-from sttlog.identify import Identification, identify
-from sttlog.io.atomic import write_text
-from sttlog.report.identification import write_failure_report, write_report
+
+if TYPE_CHECKING:
+    from sttlog.flightlog import FlightLog
+    from sttlog.identify import Identification
 
 COEFFICIENTS_NAME = "coefficients.json"
 
@@ -57,6 +57,10 @@ def run_identify(
     Raises IdentificationError (after writing a report.html that says why) when the
     log is not identifiable.
     """
+    from sttlog.identify import identify
+    from sttlog.io.atomic import write_text
+    from sttlog.report.identification import write_failure_report, write_report
+
     if out_dir.resolve() == log_path.resolve():
         raise InputError(f"--out {out_dir} is the log itself; choose another folder")
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -65,7 +69,7 @@ def run_identify(
                          lag_s=lag_s)
     except IdentificationError as err:
         report = write_failure_report(log, str(err), out_dir)
-        raise IdentificationError(f"{err} (report: {report})") from err
+        raise IdentificationError(f"{err} (report: {report})", setting=err.settings) from err
     text = json.dumps(ident.to_json(), indent=2, allow_nan=False) + "\n"
     coef = write_text(out_dir / COEFFICIENTS_NAME, text)
     report = write_report(ident, log, out_dir)
@@ -101,8 +105,10 @@ def identify_command(
     waypoints_topic: Annotated[str | None, _topic("waypoints")] = None,
     msg_path: opt.MsgPath = None,
 ) -> None:
-    """Identify a_psi and a_beta (eqs. 17-18) with 95% intervals; write coefficients.json
-    and a self-contained report.html."""
+    """Identify a_psi and a_beta (paper, equations 17-18) with 95% intervals.
+
+    Writes coefficients.json and a self-contained report.html.
+    """
     if not log.exists():
         raise InputError(f"log {log} not found")
     reader_doc, config_dmax = split_config(config)

@@ -13,7 +13,7 @@ from typing import Annotated, Any
 
 import typer
 
-from sttlog.cli._app import app, bench_app, reports_errors
+from sttlog.cli._app import app, bench_app, describe, reports_errors
 from sttlog.errors import InputError, LogError
 
 
@@ -44,8 +44,8 @@ def info(
 
     from sttlog.io.config import ReadConfig, load_config
     from sttlog.io.detect import NAMES
-    from sttlog.io.reader import summarize
-    from sttlog.io.roles import choose_roles, missing_role_message, role_problems
+    from sttlog.io.families import summarize
+    from sttlog.io.roles import choose_roles, missing_role_error, role_problems
     from sttlog.io.stacks import stack_defaults
     from sttlog.io.ulog.roles import format_defaults, relabel, rudder_channel
 
@@ -77,12 +77,12 @@ def info(
                              else c) for r, c in roles.items()}
             rcfg, px4 = rudder_channel(s, roles, fd.cfg)
     except LogError as err:
-        roles, problems, rcfg = {}, [str(err)], fd.cfg
+        roles, problems, rcfg = {}, [describe(err, info)], fd.cfg
     if ardupilot.get("rudder", {}).get("problem"):
         problems.append(ardupilot["rudder"]["problem"])
     for role in cfg.required:
         if role not in roles and not problems:
-            problems.append(missing_role_message(role, s))
+            problems.append(describe(missing_role_error(role, s), info))
     if not problems and s.fmt != "dataflash":
         problems.extend(role_problems(s, roles, rcfg))
     types = s.extra.get("types")
@@ -141,8 +141,8 @@ def info(
     from sttlog.io.config import AUX_ROLES, ROLES
 
     for r in ROLES + tuple(a for a in AUX_ROLES if a in roles):
-        c = roles.get(r)
-        print(f"  {r:<9} " + (f"{c.topic} ({c.schema}, {c.how})" if c else "-"))
+        rc = roles.get(r)
+        print(f"  {r:<9} " + (f"{rc.topic} ({rc.schema}, {rc.how})" if rc else "-"))
     if px4 is not None:
         src = {"parameters": "proposed from the log's parameters", "config": "from --config",
                None: "not found: set [rudder] servo_index"}.get(px4.source, "")
@@ -222,8 +222,11 @@ def simulate(
         "'mavros' (MAVROS under /mavros: bag, db3 as Humble writes it, without "
         "definitions, or mcap).")] = "plain",
 ) -> None:
-    """Simulate a skid-to-turn flight and write it as a log (MCAP, ROS 1 bag, rosbag2
-    sqlite3, PX4 ULog or ArduPilot DataFlash; or as MAVROS records it) plus truth JSON."""
+    """Simulate a skid-to-turn flight; write it as a log with its truth JSON.
+
+    Log formats: MCAP, ROS 1 bag, rosbag2 sqlite3, PX4 ULog or ArduPilot DataFlash; or as
+    MAVROS records it (--stack mavros).
+    """
     from sttlog.model import VehicleModel
     from sttlog.sim import DEFAULT_MODEL, WRITERS, NoiseConfig, SimConfig, truth_path
     from sttlog.sim import simulate as run

@@ -14,10 +14,12 @@ from __future__ import annotations
 import importlib
 import os
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from typing import Protocol, cast
 
+from sttlog.errors import LogError
 from sttlog.io.columns import FieldRequest, TopicColumns
-from sttlog.io.detect import DATAFLASH, DB3, MCAP, ROS1, ULOG, Detected
+from sttlog.io.detect import DATAFLASH, DB3, MCAP, ROS1, ULOG, Detected, detect
 from sttlog.io.readinfo import DecodeNote
 from sttlog.io.summary import LogSummary
 
@@ -58,3 +60,26 @@ def family(fmt: str) -> SourceFamily:
 def decoder_name(fmt: str, engine: str) -> str:
     """The decoder that reads ``fmt``: the chosen MCAP engine, else the family's library."""
     return FAMILIES[fmt][1] or engine
+
+
+def summarize(path: str | os.PathLike[str],
+              type_paths: Sequence[str | os.PathLike[str]] = ()) -> LogSummary:
+    """Summarize a log of any supported format, detected from its content.
+
+    MCAP file or rosbag2 MCAP folder (:func:`sttlog.io.mcap.files.resolve_files`), ROS 1
+    bag, rosbag2 sqlite3 (.db3 file or folder), PX4 ULog, ArduPilot DataFlash.
+    ``type_paths``: folders of .msg/.idl definitions for a bag that stores none (``[types]
+    paths``). Only the family's summary code is loaded (not the decoders, nor pandas):
+    ``sttlog info`` starts fast.
+
+    Raises
+    ------
+    LogError
+        Unsupported or unreadable format (names what was expected), damaged file.
+    """
+    det = detect(path)
+    s = family(det.fmt).summarize(det, tuple(type_paths))
+    if s.message_count == 0 and s.truncated:
+        raise LogError(f"{path}: a {det.name} with no complete message (damaged or cut short "
+                       f"near its start); notes: {'; '.join(s.notes) or 'none'}")
+    return replace(s, fmt=det.fmt, detected=det.how)

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -28,8 +27,8 @@ from sttlog.io.adapters.registry import ADAPTERS, merged_request
 from sttlog.io.build import build_table, median_period
 from sttlog.io.columns import FieldRequest, TopicColumns
 from sttlog.io.config import ReadConfig
-from sttlog.io.detect import DATAFLASH, NAMES, ULOG, detect
-from sttlog.io.families import decoder_name, family
+from sttlog.io.detect import DATAFLASH, NAMES, ULOG
+from sttlog.io.families import decoder_name, family, summarize
 from sttlog.io.readinfo import (
     DecodeNote,
     Px4Info,
@@ -50,28 +49,6 @@ ENGINES = ("rerun", "mcap_ros2")
 
 class LogWarning(UserWarning):
     """A log was read with a caveat (cut short, decoded by the fallback, ...)."""
-
-
-def summarize(path: str | os.PathLike[str],
-              type_paths: Sequence[str | os.PathLike[str]] = ()) -> LogSummary:
-    """Summarize a log of any supported format, detected from its content.
-
-    MCAP file or rosbag2 MCAP folder (:func:`sttlog.io.mcap.files.resolve_files`), ROS 1
-    bag, rosbag2 sqlite3 (.db3 file or folder), PX4 ULog. ``type_paths``: folders of
-    .msg/.idl definitions for a bag that stores none (``[types] paths``).
-
-    Raises
-    ------
-    LogError
-        Unsupported or unreadable format (names what was expected), damaged file.
-    """
-    det = detect(path)
-    s = family(det.fmt).summarize(det, tuple(type_paths))
-    if s.message_count == 0 and s.truncated:
-        raise LogError(f"{path}: a {det.name} with no complete message (damaged or cut short "
-                       f"near its start); notes: {'; '.join(s.notes) or 'none'}")
-    return replace(s, fmt=det.fmt, detected=det.how)
-
 
 
 def decode_topics(

@@ -66,7 +66,8 @@ def _pos(c: TopicColumns, cfg: ReadConfig, role: str) -> RoleSignal:
     notes = ["TimeUS (us since boot)"]
     if not c.has("ATT.Yaw"):
         raise LogError(f"{c.topic} (POS) gives the position only: the heading comes from "
-                       "ATT, which the log does not have; choose XKF1 with --pose-topic")
+                       "ATT, which the log does not have; choose XKF1 with [topics] pose",
+                       setting="topics.pose")
     x, y = frames.ned_to_paper(f64(c, "north"), f64(c, "east"))
     yaw = f64(c, "ATT.Yaw")
     vals = {"x": x, "y": y, "psi": frames.psi_from_ned_yaw_deg(yaw)}

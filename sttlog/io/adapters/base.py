@@ -125,7 +125,7 @@ def scaled(c: TopicColumns, cfg: ReadConfig, raw: np.ndarray, unit: str,
     if scale is None:
         raise LogError(
             f"{c.topic} ({c.schema}) gives the surface in {unit}: set [rudder] scale "
-            "(rad per unit) in the --config file"
+            "(rad per unit) in the config", setting="rudder.scale"
         )
     return raw * scale + cfg.rudder_offset, f"delta_r = {scale} * value + {cfg.rudder_offset} rad"
 
@@ -163,5 +163,5 @@ def surface_rad(c: TopicColumns, cfg: ReadConfig, raw: np.ndarray, kind: str, un
                 "[rudder] full_throw (rad at the servo's max) with the log's PWM range, or "
                 "scale and offset (rad = scale * PWM + offset)")
         raise LogError(f"{c.topic} ({c.schema}) gives the surface in {unit}: set {need} in "
-                       "the --config file")
+                       "the config", setting=("rudder.full_throw", "rudder.scale"))
     return m.to_rad(raw), m.describe()

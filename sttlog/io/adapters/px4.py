@@ -107,11 +107,13 @@ def _servos(c: TopicColumns, cfg: ReadConfig, role: str) -> RoleSignal:
         raise LogError(
             f"{c.topic} (ActuatorServos) has {arr.shape[1]} channels: set [rudder] "
             "servo_index (the channel whose CA_SV_CS<i>_TYPE parameter is 4, Rudder) and "
-            "full_throw (rad at control = 1) in the --config file"
+            "full_throw (rad at control = 1) in the config",
+            setting=("rudder.servo_index", "rudder.full_throw"),
         )
     if cfg.servo_index >= arr.shape[1]:
-        raise LogError(f"{c.topic}: servo_index {cfg.servo_index} out of range: this PX4 "
-                       f"generation has control[{arr.shape[1]}]")
+        raise LogError(f"{c.topic}: [rudder] servo_index {cfg.servo_index} out of range: this "
+                       f"PX4 generation has control[{arr.shape[1]}]",
+                       setting="rudder.servo_index")
     v, note = surface_rad(c, cfg, arr[:, cfg.servo_index], "normalized",
                           "normalised control (-1..1)")
     gen = "<= 1.17 (control[8])" if arr.shape[1] == 8 else f"control[{arr.shape[1]}]"
@@ -161,11 +163,11 @@ def _outputs(c: TopicColumns, cfg: ReadConfig, role: str) -> RoleSignal:
             "servo_index (the output whose <DRIVER>_FUNC<n> parameter is 201 + the rudder "
             "servo; index n - 1; or the mixer's rudder output) and full_throw (with the "
             "log's PWM range) or scale and offset (rad = scale * output + offset) in the "
-            "--config file"
+            "config", setting=("rudder.servo_index", "rudder.full_throw", "rudder.scale"),
         )
     if cfg.servo_index >= arr.shape[1]:
-        raise LogError(f"{c.topic}: servo_index {cfg.servo_index} out of range: "
-                       f"output[{arr.shape[1]}]")
+        raise LogError(f"{c.topic}: [rudder] servo_index {cfg.servo_index} out of range: "
+                       f"output[{arr.shape[1]}]", setting="rudder.servo_index")
     v, note = surface_rad(c, cfg, arr[:, cfg.servo_index], "pwm", "raw output units (PWM us)")
     return signal(role, c, t, clock, {"delta_r": v},
                    [*notes, f"output[{cfg.servo_index}]", note])

@@ -72,12 +72,12 @@ def propose_rudder(params: Mapping[str, float]) -> RudderProposal:
              if (m := re.fullmatch(r"CA_SV_CS(\d+)_TYPE", k))}
     if not types:
         return RudderProposal(None, None, "no CA_SV_CS*_TYPE parameters in the log: set "
-                              "[rudder] servo_index in the --config file")
+                              "[rudder] servo_index in the config")
     rud = sorted(i for i, t in types.items() if t == RUDDER_TYPE)
     if not rud:
         listing = ", ".join(f"CA_SV_CS{i}_TYPE={t}" for i, t in sorted(types.items()))
         return RudderProposal(None, None, f"no servo has type 4 (Rudder) ({listing}): set "
-                              "[rudder] servo_index in the --config file")
+                              "[rudder] servo_index in the config")
     i = rud[0]
     why = f"servo {i} (CA_SV_CS{i}_TYPE = 4, Rudder)"
     if len(rud) > 1:
