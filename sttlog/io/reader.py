@@ -186,7 +186,7 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
             sigs[role] = converted[key] = adapter.convert(cols, cfg, role)
 
     wp_sig = sigs.pop("waypoints", None)
-    geo = {r: sigs.pop(r) for r in ("home", "global") if r in sigs}
+    geo: dict[str, RoleSignal] = {r: sigs.pop(r) for r in ("home", "global") if r in sigs}
     if wp_sig is not None and "lat" in wp_sig.values:  # a latitude/longitude mission
         from sttlog.io.adapters.mavros import georeference
 

@@ -89,7 +89,9 @@ def _time_lost_png(rows: list[dict]) -> str:
     with figure(10.0, 3.2) as fig:
         ax = fig.subplots()
         ax.bar(idx, lost, color=C_OPT)
-        ax.xaxis.get_major_locator().set_params(integer=True)  # legs are whole numbers
+        from matplotlib.ticker import MaxNLocator
+
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # legs are whole numbers
         ax.set_xlabel("leg")
         ax.set_ylabel("time lost (s)")
         ax.set_title("Time lost per leg = flown time - optimal time")
@@ -101,8 +103,8 @@ def _fmt(v: Any, spec: str = ".2f") -> str:
     return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
 
 
-def _legs_table(rows: list[dict]) -> list[tuple[str, ...]]:
-    out = []
+def _legs_table(rows: list[dict[str, Any]]) -> list[tuple[str, ...]]:
+    out: list[tuple[str, ...]] = []
     for r in rows:
         opt = r["rigorous_time_s"] if r["rigorous_converged"] else r["fast_time_s"]
         note = "" if r["rigorous_converged"] in (True, None) else (

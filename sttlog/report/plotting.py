@@ -93,7 +93,7 @@ def figure(width_in: float, height_in: float) -> Iterator[Figure]:
     import matplotlib
     from matplotlib.figure import Figure
 
-    with matplotlib.rc_context(_style()):
+    with matplotlib.rc_context(_style()):  # type: ignore[arg-type]  # keys checked by matplotlib
         yield Figure(figsize=(width_in, height_in))
 
 

@@ -119,8 +119,8 @@ def _mission(c: TopicColumns, cfg: ReadConfig, role: str) -> RoleSignal:
     for i, n in enumerate(num.tolist()):
         last[n] = i  # the last logged item of each number: the mission as last uploaded
     limit = int(tot[-1]) if len(tot) else 0
-    keep = [last[n] for n in sorted(last) if n < limit and cid[last[n]] == NAV_WAYPOINT]
-    keep = np.asarray(keep, dtype=np.int64)
+    keep = np.asarray([last[n] for n in sorted(last) if n < limit and cid[last[n]] == NAV_WAYPOINT],
+                      dtype=np.int64)
     x, y = frames.ned_to_paper(north[keep], east[keep])
     notes = [f"{len(keep)} mission items CId 16 (NAV_WAYPOINT) of {limit} (CTot), CMD 0 = "
              "home included; Lat/Lng projected about the origin"]

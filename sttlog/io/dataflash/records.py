@@ -273,7 +273,7 @@ def _gaps(offsets: dict[str, np.ndarray], lengths: dict[str, int], size: int
 def _load_cached(path: str, mtime_ns: int, size: int) -> DataFlashLog:
     from pymavlink import DFReader
 
-    class _Index(DFReader.DFReader_binary):  # type: ignore[misc]
+    class _Index(DFReader.DFReader_binary):
         """DFReader's index and formats without its clock: sttlog times messages by
         TimeUS itself (the clock search walks every message of a log without GPS)."""
 

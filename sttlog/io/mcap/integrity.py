@@ -43,7 +43,7 @@ import struct
 from collections.abc import Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import IO
+from typing import IO, Any
 
 from mcap.exceptions import InvalidMagic, McapError, RecordLengthLimitExceeded
 from mcap.opcode import Opcode
@@ -127,7 +127,7 @@ class _Reader(StreamReader):
         self.src, self.size, self.whole = src, size, whole
         self.at, self.done = 0, len(MAGIC)
 
-    def _read_record(self, opcode: int, length: int) -> object:
+    def _read_record(self, opcode: int, length: int) -> Any:
         start = self.src.pos - _HDR.size
         if opcode not in _KNOWN and opcode < 0x80:  # 0x80-0xff: user records, skipped
             raise _Stop("garbled", start,
@@ -170,7 +170,8 @@ class RecordWalk:
 
     def __init__(self, fh: IO[bytes], size: int) -> None:
         self._fh, self.size = fh, size
-        self.end_offset, self.truncated, self.framing_error = 0, False, None
+        self.end_offset, self.truncated = 0, False
+        self.framing_error: str | None = None
         self.cut: tuple[int, int] | None = None
 
     def chunks(self) -> Iterator[tuple[int, Chunk | str]]:

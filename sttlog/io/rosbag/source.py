@@ -220,7 +220,7 @@ def _check_defined(types: TypeResolution, requests: Mapping[str, FieldRequest],
 
 
 def _by_database(folder: Path, types: TypeResolution, requests: Mapping[str, FieldRequest],
-                 schemas: Mapping[str, str], notes: list[str]) -> dict[str, TopicColumns]:
+                 schemas: Mapping[str, str], notes: list[DecodeNote]) -> dict[str, TopicColumns]:
     """Topics the folder reader returned no message of although metadata.yaml counts some,
     read from each .db3 file itself: rosbags pairs metadata.yaml's topics with the
     database's by their QoS too, and a converted or re-indexed bag may differ there."""
