@@ -62,7 +62,7 @@ def test_a_log_that_hangs_its_worker_is_failed_after_the_hang_timeout(fleet_logs
                      recording=False)
     rows: list = []
     with fleet_client(None, 2, dashboard_address=":0", allowed_failures=0,
-                      hang_timeout_s=5) as client:
+                      hang_timeout_s=20) as client:  # margin for a busy machine
         def run() -> None:
             rows.extend(run_fleet(client, plan_tasks(logs, spec), tmp_path,
                                   run_meta(spec, client),

@@ -13,7 +13,6 @@ from mcap_bags import T0, enu_quat, header, odometry, rudder, times, write_bag
 from sttlog.io import ReadConfig, read_flightlog
 from sttlog.io.build import resample
 from sttlog.io.mcap import rerun_engine as rerun_mcap
-from sttlog.io.mcap import source as mcap_source
 
 TS = times(100)  # 10 Hz, 9.9 s
 
@@ -104,7 +103,7 @@ def test_topic_the_rust_reader_returns_short_is_decoded_with_mcap_ros2(bag, monk
         out.pop("/rudder")
         return out
 
-    monkeypatch.setattr(mcap_source.rerun_engine, "decode", drops_rudder)
+    monkeypatch.setattr(rerun_mcap, "decode", drops_rudder)
     log = read_flightlog(bag)
     pd.testing.assert_frame_equal(log.table, ref.table)
     assert log.read.role("rudder").decoder == "mcap_ros2"
@@ -119,7 +118,7 @@ def test_file_the_rust_reader_cannot_open_is_decoded_with_mcap_ros2(bag, monkeyp
     def fails(path, requests, schemas):
         raise rerun_mcap.EngineError("unsupported")
 
-    monkeypatch.setattr(mcap_source.rerun_engine, "decode", fails)
+    monkeypatch.setattr(rerun_mcap, "decode", fails)
     log = read_flightlog(bag)
     pd.testing.assert_frame_equal(log.table, ref.table)
     assert any("the Rust reader failed (unsupported); decoded with mcap_ros2" in n
