@@ -130,6 +130,10 @@ def plan(
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Plan the minimum-time path between two waypoints in constant wind."""
+    if _method(method) == "fast":
+        from sttlog.jit import use_python
+
+        use_python()  # one plan: ~10 ms as plain Python, less than loading numba (sttlog.jit)
     from sttlog.model import VehicleModel
 
     model = VehicleModel(airspeed, a_psi, a_beta, delta_max)

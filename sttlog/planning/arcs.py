@@ -53,27 +53,20 @@ is computed from the product of the roots (no cancellation), and t = ln(P/P_k)/a
 -1 backward in time) with the validity rule 0 < dir t <= |t_lim| (t_k < t <= t_e).
 
 Everything is scalar code compiled with numba (cache=True); set STTLOG_NO_JIT=1 to run
-it as plain Python. a_beta must be non-zero here (a_beta = 0 is the singular,
+it as plain Python (:mod:`sttlog.jit`). a_beta must be non-zero here (a_beta = 0 is the singular,
 bang-bang problem, handled by rigorous_singular.py).
 """
 
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
-from numba import njit
 
 from sttlog.angles import wrap_pi_scalar
+from sttlog.jit import njit
 
-if os.environ.get("STTLOG_NO_JIT"):
-
-    def _jit(f):  # debugging switch: plain Python
-        return f
-
-else:
-    _jit = njit(cache=True)
+_jit = njit(cache=True)
 
 
 UNSAT = 0

@@ -50,10 +50,10 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from numba import njit
 
 from sttlog.angles import TWO_PI, wrap_2pi
 from sttlog.errors import InputError
+from sttlog.jit import njit
 from sttlog.model import VehicleModel
 from sttlog.planning.plan import Plan, Segment
 

@@ -85,3 +85,32 @@ def test_plan_batch_names_missing_columns(tmp_path):
     csv.write_text("x0,y0,xf,yf\n0,0,1,1\n")
     res = runner.invoke(app, ["plan-batch", str(csv), *MODEL])
     assert res.exit_code == 2 and "psi0" in res.stderr
+
+
+def test_plan_in_plain_python_gives_the_compiled_plan_and_loads_no_numba():
+    """`sttlog plan` runs the fast planner as plain Python (sttlog.jit): a new process gives
+    bit for bit the plan the numba-compiled planner gives here, on Table 1's cases."""
+    import subprocess
+    import sys
+
+    from sttlog.model import VehicleModel
+    from sttlog.planning.fast import plan_fast
+
+    model = VehicleModel(10.0, 1.0, -1.0, math.pi / 18)
+    cases = [((0, 0, 0), (100, -100, -math.pi / 4), (-2, -4)),
+             ((0, 0, 0), (20, 0, math.pi), (3, 3)),
+             ((-5, -5, 1.0), (150, 40, -2.0), (0, -6))]
+    probe = ("import json, sys; from sttlog.cli import main; sys.argv = ['sttlog', 'plan', "
+             "*sys.argv[1:]]\ntry:\n    main()\nexcept SystemExit:\n    pass\n"
+             "print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] == 'numba')))")
+    for start, goal, wind in cases:
+        args = ["--start", ",".join(map(str, start)), "--goal", ",".join(map(str, goal)),
+                "--wind", ",".join(map(str, wind)), *MODEL, "--json"]
+        out = subprocess.run([sys.executable, "-c", probe, *args], capture_output=True,
+                             text=True, check=True).stdout.splitlines()
+        fast = json.loads(out[0])["fast"]
+        assert json.loads(out[1]) == []  # numba never imported
+        ref = plan_fast(start, goal, wind, model)
+        assert ref.converged and fast["converged"]
+        assert fast["time_s"] == ref.time_s and fast["path_type"] == ref.path_type
+        assert [s["duration_s"] for s in fast["segments"]] == [s.duration for s in ref.segments]
