@@ -1,26 +1,23 @@
 """The files of an analysis: coefficients.json, legs.json, legs.csv, report.html, recording.rrd.
 
-:func:`leg_rows`, :func:`legs_csv` and :func:`coefficients_json` turn an
-:class:`~sttlog.analysis.pipeline.Analysis` into plain JSON / CSV; :func:`write_outputs`
-writes every file into a folder, each atomically (:mod:`sttlog.io.atomic`), and returns a
-:class:`WrittenOutputs` with the paths and the time each stage took.
+:mod:`sttlog.analysis.tables` turns an :class:`~sttlog.analysis.pipeline.Analysis` into
+plain JSON / CSV; :func:`write_outputs` writes every file into a folder, each atomically
+(:mod:`sttlog.io.atomic`), and returns a :class:`WrittenOutputs` with the paths and the
+time each stage took.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from sttlog.analysis.pipeline import Analysis, Progress
+from sttlog.analysis.tables import coefficients_json, leg_rows, legs_csv
 from sttlog.errors import InputError
 from sttlog.io.atomic import write_text
-from sttlog.jsonsafe import json_num
 
 #: Output file names in the analysis folder.
 FILES = {
@@ -45,72 +42,6 @@ class WrittenOutputs:
 
     paths: Mapping[str, Path]
     timings: Mapping[str, float]
-def leg_rows(analysis: Analysis) -> list[dict[str, Any]]:
-    """legs.json rows (plain JSON types; null where a value does not exist)."""
-    rows = []
-    for r in analysis.results:
-        lg = r.leg
-        rig = r.rigorous
-        rows.append({
-            "index": lg.index,
-            "waypoint_from": lg.waypoint_from,
-            "waypoint_to": lg.waypoint_to,
-            "t_start": lg.t_start,
-            "t_end": lg.t_end,
-            "start": list(lg.start),
-            "end": list(lg.end),
-            "wind": list(lg.wind),
-            "wind_std": list(lg.wind_std),
-            "flown_time_s": lg.flown_time_s,
-            "fast_time_s": json_num(r.fast.time_s) if r.fast.converged else None,
-            "fast_path_type": r.fast.path_type if r.fast.converged else None,
-            "fast_variant": r.fast.detail.get("variant") if r.fast.converged else None,
-            "rigorous_time_s": json_num(rig.time_s) if rig is not None and rig.converged else None,
-            "rigorous_converged": bool(rig.converged) if rig is not None else None,
-            "rigorous_reason": (rig.reason or None) if rig is not None and not rig.converged
-            else None,
-            "dubins_time_s": json_num(r.dubins.time_s) if r.dubins is not None
-            and r.dubins.converged else None,
-            "time_lost_s": json_num(r.time_lost_s),
-            "optimal_source": r.optimal_source,
-            "deviation_mean_m": json_num(r.deviation_mean_m),
-            "deviation_max_m": json_num(r.deviation_max_m),
-        })
-    return rows
-
-
-CSV_FIELDS = ("index", "waypoint_from", "waypoint_to", "t_start", "t_end", "start_x",
-              "start_y", "start_psi", "end_x", "end_y", "end_psi", "wind_x", "wind_y",
-              "flown_time_s", "fast_time_s", "fast_path_type", "rigorous_time_s",
-              "rigorous_converged", "dubins_time_s", "time_lost_s", "optimal_source",
-              "deviation_mean_m", "deviation_max_m")
-
-
-def legs_csv(rows: list[dict[str, Any]]) -> str:
-    """legs.csv text: one row per leg, states and wind split into columns."""
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=CSV_FIELDS, extrasaction="ignore", lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        flat = dict(r)
-        for key, names in (("start", ("start_x", "start_y", "start_psi")),
-                           ("end", ("end_x", "end_y", "end_psi")),
-                           ("wind", ("wind_x", "wind_y"))):
-            flat.update(zip(names, r[key], strict=True))
-        w.writerow({k: ("" if flat.get(k) is None else flat[k]) for k in CSV_FIELDS})
-    return buf.getvalue()
-
-
-def coefficients_json(analysis: Analysis) -> dict[str, Any]:
-    """coefficients.json: the identification (when it ran) plus the model used."""
-    out: dict[str, Any] = analysis.identification.to_json() if analysis.identification else {}
-    m = analysis.model
-    out["model_used"] = {"airspeed": m.airspeed, "a_psi": m.a_psi, "a_beta": m.a_beta,
-                         "delta_max": m.delta_max, "rho": m.rho, "beta_hat": m.beta_hat,
-                         "source": analysis.model_source}
-    return out
-
-
 def write_outputs(
     analysis: Analysis,
     out_dir: str | Path,

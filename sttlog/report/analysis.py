@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from sttlog.analysis.outputs import leg_rows
 from sttlog.analysis.pipeline import Analysis
+from sttlog.analysis.tables import leg_rows
 from sttlog.report.identification import (
     failure_sections,
     log_source,

@@ -93,8 +93,9 @@ def test_px4_ros_com_both_generations_and_rep105():
 
 def test_an_unsupported_rudder_type_lists_types_and_the_array_setting():
     s = _summary(_mavros())
-    with pytest.raises(LogError, match=r"--rudder-topic /mavros/vfr_hud is mavros_msgs/msg/"
-                                       r"VfrHud, which cannot give the rudder role; supported: "
+    with pytest.raises(LogError, match=r"\[topics\] rudder = \"/mavros/vfr_hud\" is "
+                                       r"mavros_msgs/msg/VfrHud, which cannot give the rudder "
+                                       r"role; supported: "
                                        r".*RCOut.*array type.*\[rudder\] servo_index"):
         choose_roles(s, stack_defaults(s, ReadConfig(topics={"rudder": "/mavros/vfr_hud"}))[0])
 
