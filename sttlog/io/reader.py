@@ -42,7 +42,7 @@ from sttlog.io.roles import RoleChoice, choose_roles
 from sttlog.io.summary import LogSummary
 from sttlog.io.ulog.roles import format_defaults, relabel, rudder_channel
 
-ENGINES = ("rerun", "mcap_ros2")
+ENGINES = ("rerun", "index", "mcap_ros2")
 
 
 class LogWarning(UserWarning):

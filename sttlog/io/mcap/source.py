@@ -3,7 +3,9 @@
 Summary: the ``mcap`` package's summary section where there is one; a file without (cut
 short, or written without a summary) is scanned record by record, and the summary says so.
 Decoding: the Rust reader (rerun), with mcap_ros2 for what it cannot decode; damaged
-chunks are refused first (:mod:`sttlog.io.mcap.integrity`).
+chunks are refused first (:mod:`sttlog.io.mcap.integrity`). A big file whose role topics are
+a small part of its bytes (camera, lidar) is read through its chunk and message indexes
+instead, only where the role topics are (:mod:`sttlog.io.mcap.indexed`).
 """
 
 from __future__ import annotations
@@ -17,18 +19,20 @@ from mcap.exceptions import McapError
 from mcap.reader import breakup_chunk, make_reader
 from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import StreamReader
+from mcap.summary import Summary
 
 from sttlog.errors import LogError
 from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
 from sttlog.io.detect import Detected
-from sttlog.io.mcap import rerun_engine, ros2_decode
+from sttlog.io.mcap import indexed, rerun_engine, ros2_decode
 from sttlog.io.mcap.files import ends_with_magic, resolve_files
 from sttlog.io.mcap.integrity import check_mcap
 from sttlog.io.mcap.salvage import salvage_partial_chunk
+from sttlog.io.mcap.summary_records import read_summary
 from sttlog.io.readinfo import ReadWarning, WarningKind
 from sttlog.io.summary import ChannelInfo, LogSummary
 
-ENGINES = ("rerun", "mcap_ros2")
+ENGINES = ("rerun", "index", "mcap_ros2")
 
 
 def summarize(det: Detected) -> LogSummary:
@@ -44,13 +48,17 @@ class _FileSummary:
     compression: set[str]
     note: str | None
     truncated: bool
+    index: Summary | None = None  # the mcap package's summary, for the index read
 
 
 def _one(path: Path) -> _FileSummary:
     summary = None
     try:
         with open(path, "rb") as fh:
-            summary = make_reader(fh).get_summary()
+            summary = read_summary(fh, path.stat().st_size)  # fast; NotImplemented: mcap's
+            if summary is NotImplemented:
+                fh.seek(0)
+                summary = make_reader(fh).get_summary()
     except (McapError, ValueError, OSError, EOFError):
         summary = None
     truncated = not ends_with_magic(path)
@@ -64,7 +72,7 @@ def _one(path: Path) -> _FileSummary:
                                prev[1] + st.channel_message_counts.get(cid, 0))
         comp = {ci.compression or "none" for ci in summary.chunk_indexes}
         return _FileSummary(chans, st.message_start_time, st.message_end_time, comp, None,
-                            truncated)
+                            truncated, summary if not truncated else None)
     chans, start, end, comp, complete = _scan(path)
     why = "cut short (no summary, no end magic)" if truncated or not complete \
         else "written without a summary"
@@ -153,6 +161,9 @@ def summarize_mcap(path: str | os.PathLike[str]) -> LogSummary:
         warnings=tuple(ReadWarning(WarningKind.CUT_SHORT, f"{f.name} was cut short (no "
                                    "summary, no end magic): loaded the complete messages "
                                    "before the cut") for f in truncated),
+        # per file, the parsed summary section (None: none), so that the index read does not
+        # parse it again
+        extra={"mcap_index": tuple(p.index for p in parts)},
     )
 
 
@@ -169,28 +180,44 @@ def decode(
 ) -> tuple[dict[str, TopicColumns], list[str]]:
     """Decode ``requests`` (topic -> fields) from every file of the log.
 
-    With ``engine="rerun"`` the Rust reader is used and any file or topic it cannot decode
-    is decoded with mcap_ros2 instead (said in the returned notes); ``"mcap_ros2"`` uses
-    the reference decoder only.
+    ``engine="rerun"``: the Rust reader, or the index read (:mod:`sttlog.io.mcap.indexed`)
+    for a file whose role topics are a small part of its bytes; ``"index"``: the index read
+    wherever the file has its indexes; ``"mcap_ros2"``: the reference decoder only. Any file
+    or topic the first two cannot decode is decoded with mcap_ros2 (said in the notes).
     """
     if engine not in ENGINES:
         raise LogError(f"engine must be one of {ENGINES}, got {engine!r}")
     per_topic: dict[str, list[TopicColumns]] = {t: [] for t in requests}
     notes: list[str] = []
+    index = summary.extra.get("mcap_index", ())
     for i, f in enumerate(summary.files):
-        # refuse damaged chunks before any decoder sees them: the Rust reader can spin
-        # forever on a garbled chunk, and either engine can return garbage from one
-        check_mcap(f)
         expected = summary.file_counts[i] if summary.file_counts else {}
         got: dict[str, TopicColumns] = {}
-        if engine == "rerun":
-            try:
-                got = rerun_engine.decode(f, requests, schemas)
-            except rerun_engine.EngineError as err:
-                notes.append(f"{f.name}: the Rust reader failed ({err}); decoded with mcap_ros2")
-        # topics the Rust reader returned fewer messages of than the file holds (a type it
+        idx = index[i] if i < len(index) else None
+        by_index = engine != "mcap_ros2" and (
+            indexed.usable(idx) if engine == "index" else indexed.worthwhile(idx, requests))
+        if engine == "index" and not by_index:
+            notes.append(f"{f.name}: no chunk and message indexes to read by; decoded with "
+                         "the Rust reader")
+        if by_index:
+            # the index read checks what it reads (indexed module docstring); the full scan
+            # would read every chunk, which is what this path avoids
+            got, info = indexed.decode(f, idx, requests, schemas)
+            notes.append(info.note(f.name))
+        else:
+            # refuse damaged chunks before any decoder sees them: the Rust reader can spin
+            # forever on a garbled chunk, and either engine can return garbage from one. It
+            # reads every chunk, whatever its topic filter, so every chunk is checked.
+            check_mcap(f)
+            if engine != "mcap_ros2":
+                try:
+                    got = rerun_engine.decode(f, requests, schemas)
+                except rerun_engine.EngineError as err:
+                    notes.append(f"{f.name}: the Rust reader failed ({err}); decoded with "
+                                 "mcap_ros2")
+        # topics the first engine returned fewer messages of than the file holds (a type it
         # cannot reflect, chunks without message indexes, ...): decode those with mcap_ros2
-        if engine == "rerun":
+        if engine != "mcap_ros2":
             todo = {t: r for t, r in requests.items()
                     if (len(got[t]) if t in got else 0) < expected.get(t, 0)}
         else:
@@ -198,8 +225,9 @@ def decode(
         if todo:
             more, warns = ros2_decode.decode(f, todo, schemas)
             notes.extend(warns)
-            if engine == "rerun":
-                notes.extend(f"{f.name} {t}: the Rust reader returned "
+            if engine != "mcap_ros2":
+                what = "the index read" if by_index else "the Rust reader"
+                notes.extend(f"{f.name} {t}: {what} returned "
                              f"{len(got[t]) if t in got else 0} of {expected.get(t, 0)} "
                              "messages; decoded with mcap_ros2" for t in more)
             got.update(more)

@@ -123,10 +123,23 @@ def decode_vectorised(
     """
     if not raws:
         return None
-    first = raws[0]
-    length = len(first)
+    length = len(raws[0])
     if any(len(r) != length for r in raws):
         return None
+    rows = np.frombuffer(b"".join(raws), dtype=np.uint8).reshape(len(raws), length)
+    return decode_rows(fielddefs, msgtype, rows, paths, ros1)
+
+
+def decode_rows(
+    fielddefs: Mapping[str, Any], msgtype: str, rows: np.ndarray, paths: Sequence[str],
+    ros1: bool,
+) -> dict[str, np.ndarray] | None:
+    """:func:`decode_vectorised` of messages of one length given as the rows of an
+    (n_messages, length) uint8 array (what a reader that gathers them with numpy has)."""
+    if not len(rows):
+        return None
+    first = rows[0].tobytes()
+    length = len(first)
     if not ros1 and (length < 4 or first[1] != 1):  # CDR_LE / PL_CDR_LE only
         return None
     lay = _Layout(fielddefs, first, ros1)
@@ -136,7 +149,7 @@ def decode_vectorised(
         return None
     if end > length:
         return None
-    buf = np.frombuffer(b"".join(raws), dtype=np.uint8).reshape(len(raws), length)
+    buf = rows
     for off in lay.prefixes:
         col = buf[:, off:off + 4]
         if not np.all(col == col[0]):
@@ -154,7 +167,7 @@ def decode_vectorised(
         size = SIZES[typ]
         block = np.ascontiguousarray(buf[:, off:off + size * max(count, 1)])
         vals = block.view(DTYPES[typ])
-        out[p] = vals.reshape(len(raws), count) if count else vals.reshape(len(raws))
+        out[p] = vals.reshape(len(rows), count) if count else vals.reshape(len(rows))
         if typ == "bool":
             out[p] = out[p].astype(bool)
     return out

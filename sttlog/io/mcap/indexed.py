@@ -1,0 +1,531 @@
+"""Read only the role topics of a big MCAP: its chunk and message indexes say where they are.
+
+A bag with camera and lidar topics is mostly bytes no role needs: in a 2 GB bag the flight
+topics are a few MB. The Rust reader reads and parses every chunk whatever its topic filter
+(measured: an 845 MB bag of a 60 s flight took 2 s where the flight alone took 0.03 s), and
+so does the integrity scan before it. Here the file is read through its summary instead:
+
+1. The summary's chunk indexes (``message_index_offsets``) say which channels each chunk
+   holds; a chunk that holds no role topic is neither read nor decompressed nor checked.
+2. In a chunk that does, the message index records after it give the log time and the
+   offset of every message of each role topic. An uncompressed chunk (what ``ros2 bag
+   record -s mcap`` writes by default) is read only where those messages are: a camera
+   frame between two odometry messages is skipped. A compressed chunk is read and
+   decompressed whole (a zstd or lz4 stream cannot be entered in the middle).
+3. The messages are decoded from CDR with the type definitions of the file's own schema
+   records (rosbags' typestore): vectorised where every message of a topic has one byte
+   layout (:mod:`sttlog.io.rosbag.vector`), else message by message.
+
+What is checked (this path stands in for :func:`sttlog.io.mcap.integrity.check_mcap`, which
+would read every chunk): the summary section against the footer's CRC where the writer
+stored one; every chunk read against its chunk index (record opcode, lengths, compression,
+sizes), its decompression and its CRC where stored (the whole chunk is then read to check
+it); the message index records read (opcode, channel, length); and every message record
+read (opcode, length within the chunk, channel and log time equal to its index entry). A
+chunk of a role topic that fails any of these is refused with the chunk's byte offset, as
+the full scan would. Bytes that are not read (chunks of other topics; in an uncompressed
+chunk without a CRC, the other topics' messages) are not checked: damage there cannot reach
+the FlightLog.
+
+Used where the file has a summary with message indexes and the role topics are a small
+part of its bytes (:func:`worthwhile`), or when asked (``engine="index"``).
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import struct
+import zlib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sttlog.errors import LogError
+from sttlog.io import progress
+from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
+
+ENGINE = "mcap index + rosbags CDR"
+
+#: The index path is taken when the chunks hold more than this many uncompressed bytes per
+#: message of the role topics: flight topics are 10 B (Float64) to 750 B (Odometry with
+#: covariances) a message, so a file above it is mostly other topics (images, clouds).
+INDEX_MIN_BYTES_PER_MESSAGE = 4096
+#: Wanted messages closer than this (bytes) in an uncompressed chunk are read in one piece.
+RUN_GAP = 64 * 1024
+#: Bytes read past the last message of a piece before its length is known.
+SLACK = 1024
+
+_OP_CHUNK, _OP_MESSAGE_INDEX, _OP_MESSAGE, _OP_FOOTER = 0x06, 0x07, 0x05, 0x02
+_MAGIC_LEN = 8
+_FOOTER_LEN = 1 + 8 + 8 + 8 + 4
+
+
+@dataclass(frozen=True)
+class RawTopic:
+    """The raw CDR messages of one topic, in file order: log times (ns), and the payloads as
+    ``parts``: (uint8 array, start of each payload in it, its length)."""
+
+    topic: str
+    schema: str
+    log_time: np.ndarray
+    parts: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]
+
+    def __len__(self) -> int:
+        return len(self.log_time)
+
+    def length(self) -> int | None:
+        """The payload length when every message has the same (None: they differ)."""
+        lens = np.concatenate([n for _a, _s, n in self.parts]) if self.parts else np.zeros(0)
+        return int(lens[0]) if len(lens) and np.all(lens == lens[0]) else None
+
+    def rows(self, length: int) -> np.ndarray:
+        """The payloads as the rows of an (n, length) uint8 array."""
+        pieces = []
+        for a, s, _n in self.parts:
+            mv = memoryview(a)
+            pieces.extend(mv[i : i + length] for i in s.tolist())
+        return np.frombuffer(b"".join(pieces), dtype=np.uint8).reshape(-1, length)
+
+    def payloads(self) -> list[bytes]:
+        """Each payload as bytes."""
+        out: list[bytes] = []
+        for a, s, n in self.parts:
+            mv = memoryview(a)
+            out.extend(bytes(mv[i : i + k]) for i, k in zip(s.tolist(), n.tolist(), strict=True))
+        return out
+
+
+@dataclass(frozen=True)
+class IndexRead:
+    """What the index read did: chunks read of the file's, bytes read of its size."""
+
+    chunks_read: int
+    chunks_total: int
+    bytes_read: int
+    file_bytes: int
+
+    def note(self, name: str) -> str:
+        """One sentence for ``read.decoding``."""
+        return (f"{name}: read by its chunk and message indexes: {self.chunks_read} of "
+                f"{self.chunks_total} chunks hold the role topics, "
+                f"{self.bytes_read / 1e6:.1f} of {self.file_bytes / 1e6:.1f} MB read; the "
+                "other chunks and topics were not read")
+
+
+def usable(summary: Any) -> bool:
+    """Whether an ``mcap`` Summary can drive the index read: chunk indexes that list their
+    message index records (a writer may leave those out)."""
+    return (summary is not None and summary.statistics is not None
+            and bool(summary.chunk_indexes)
+            and all(ci.message_index_offsets or ci.message_index_length == 0
+                    for ci in summary.chunk_indexes)
+            and any(ci.message_index_offsets for ci in summary.chunk_indexes))
+
+
+def wanted_channels(summary: Any, topics: Mapping[str, Any]) -> dict[int, str]:
+    """Channel id -> topic, for the channels of ``topics``."""
+    return {cid: ch.topic for cid, ch in summary.channels.items() if ch.topic in topics}
+
+
+def worthwhile(summary: Any, topics: Mapping[str, Any]) -> bool:
+    """Whether the index read pays off: the file's chunks hold more than
+    :data:`INDEX_MIN_BYTES_PER_MESSAGE` uncompressed bytes per message of ``topics``."""
+    if not usable(summary):
+        return False
+    ids = wanted_channels(summary, topics)
+    n = sum(summary.statistics.channel_message_counts.get(c, 0) for c in ids)
+    size = sum(ci.uncompressed_size for ci in summary.chunk_indexes)
+    return size > INDEX_MIN_BYTES_PER_MESSAGE * max(n, 1)
+
+
+def _damaged(name: str, offset: int, why: str) -> LogError:
+    return LogError(f"{name} is damaged: the chunk at byte {offset} {why}. The bytes changed "
+                    "after recording; copy the file again from the recorder's storage.")
+
+
+def check_summary_crc(fh: Any, size: int, name: str) -> None:
+    """Check the summary section against the footer's CRC (when the writer stored one)."""
+    if size < 2 * _MAGIC_LEN + _FOOTER_LEN:
+        return
+    fh.seek(size - _MAGIC_LEN - _FOOTER_LEN)
+    foot = fh.read(_FOOTER_LEN)
+    if foot[0] != _OP_FOOTER:
+        return
+    start, _offsets, crc = struct.unpack_from("<QQI", foot, 9)
+    if crc == 0 or start == 0:
+        return
+    end = size - _MAGIC_LEN - 4  # up to and including the footer's summary_offset_start
+    fh.seek(start)
+    if zlib.crc32(fh.read(end - start)) != crc:
+        raise LogError(f"{name} is damaged: its summary section (byte {start}) fails the "
+                       "footer's CRC. Copy the file again from the recorder's storage.")
+
+
+def _decompress(compression: str, data: bytes, size: int) -> bytes:
+    if compression == "zstd":
+        import zstandard
+
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    if compression == "lz4":
+        import lz4.frame
+
+        return lz4.frame.decompress(data)
+    raise ValueError(f"unknown compression {compression!r}")
+
+
+def _gather(arr: np.ndarray, pos: np.ndarray, width: int, dtype: str) -> np.ndarray:
+    """The little-endian integers of ``width`` bytes at the byte positions ``pos`` of the
+    uint8 array ``arr`` (as int64)."""
+    if not len(pos):
+        return np.zeros(0, dtype=np.int64)
+    raw = np.ascontiguousarray(arr[pos[:, None] + np.arange(width)])
+    return raw.view(dtype).ravel().astype(np.int64)
+
+
+class _Pieces:
+    """Byte ranges of one file, read with one ``read`` per run of ranges closer than a gap.
+
+    ``buf`` holds the runs one after the other; :meth:`at` maps file offsets of the ranges
+    to positions in ``buf``.
+    """
+
+    def __init__(self, fh: Any, lo: np.ndarray, hi: np.ndarray, gap: int) -> None:
+        self.buf = b""
+        self.starts = self.ends = self.at_buf = np.zeros(0, dtype=np.int64)
+        if not len(lo):
+            return
+        order = np.argsort(lo, kind="stable")
+        lo_s, hi_s = lo[order], np.maximum.accumulate(hi[order])
+        new = np.concatenate([[True], lo_s[1:] > hi_s[:-1] + gap])
+        first = np.flatnonzero(new)
+        last = np.concatenate([first[1:], [len(lo_s)]]) - 1
+        self.starts, self.ends = lo_s[first], hi_s[last]
+        parts, at, total = [], [], 0
+        fd, pread = fh.fileno(), os.pread
+        for a, b in zip(self.starts.tolist(), self.ends.tolist(), strict=True):
+            part = pread(fd, b - a, a)
+            parts.append(part)
+            at.append(total)
+            total += len(part)
+            if len(part) < b - a:  # the file ends early: what is there
+                self.ends[len(at) - 1] = a + len(part)
+        self.buf = b"".join(parts)
+        self.at_buf = np.asarray(at, dtype=np.int64)
+
+    def at(self, off: np.ndarray) -> np.ndarray:
+        """Positions in ``buf`` of the file offsets ``off`` (each inside a range read)."""
+        k = np.searchsorted(self.starts, off, side="right") - 1
+        return off - self.starts[k] + self.at_buf[k]
+
+    def holds(self, off: np.ndarray, n: np.ndarray) -> np.ndarray:
+        """Whether ``n`` bytes from each file offset ``off`` were read."""
+        k = np.searchsorted(self.starts, off, side="right") - 1
+        return (k >= 0) & (off + n <= self.ends[np.clip(k, 0, None)])
+
+
+def _damaged_at(name: str, offsets: np.ndarray, bad: np.ndarray, why: str) -> LogError:
+    return _damaged(name, int(offsets[np.flatnonzero(bad)[0]]), why)
+
+
+def _head_ranges(chunks: list[Any]) -> tuple[np.ndarray, np.ndarray]:
+    """File ranges of the chunk headers (record opcode to the records length field)."""
+    cs = np.array([ci.chunk_start_offset for ci in chunks], dtype=np.int64)
+    clen = np.array([len(ci.compression) for ci in chunks], dtype=np.int64)
+    return cs, cs + 9 + 32 + clen + 8
+
+
+def _index_ranges(chunks: list[Any]) -> tuple[np.ndarray, np.ndarray]:
+    """File ranges of the message index records after each chunk."""
+    lo = np.array([ci.chunk_start_offset + ci.chunk_length for ci in chunks], dtype=np.int64)
+    return lo, lo + np.array([ci.message_index_length for ci in chunks], dtype=np.int64)
+
+
+def _heads(pc: _Pieces, name: str, chunks: list[Any]) -> tuple[np.ndarray, np.ndarray]:
+    """Each chunk's header (read into ``pc``) checked against its chunk index: (file offset
+    of its records, its stored CRC)."""
+    cs, hi = _head_ranges(chunks)
+    head = hi - cs
+    clen = head - 49
+    arr = np.frombuffer(pc.buf, dtype=np.uint8)
+    ok = pc.holds(cs, head)
+    if not ok.all():
+        raise _damaged_at(name, cs, ~ok, "is not a chunk record where its index says")
+    at = pc.at(cs)
+    length = np.array([ci.chunk_length for ci in chunks], dtype=np.int64)
+    usize = np.array([ci.uncompressed_size for ci in chunks], dtype=np.int64)
+    csize = np.array([ci.compressed_size for ci in chunks], dtype=np.int64)
+    bad = ((arr[at] != _OP_CHUNK) | (_gather(arr, at + 1, 8, "<u8") + 9 != length)
+           | (_gather(arr, at + 25, 8, "<u8") != usize)
+           | (_gather(arr, at + 37, 4, "<u4") != clen)
+           | (_gather(arr, at + 41 + clen, 8, "<u8") != csize) | (head + csize != length))
+    for comp in {ci.compression for ci in chunks} - {""}:
+        sel = np.flatnonzero(clen == len(comp))
+        got = arr[at[sel, None] + 41 + np.arange(len(comp))]
+        bad[sel] |= ~np.all(got == np.frombuffer(comp.encode(), np.uint8), axis=1)
+    if bad.any():
+        raise _damaged_at(name, cs, bad, "does not match its chunk index (lengths, "
+                                         "compression)")
+    return hi, _gather(arr, at + 33, 4, "<u4")
+
+
+def _index_entries(pc: _Pieces, name: str, chunks: list[Any], ids: Mapping[int, str]
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The message index entries of channels ``ids`` in ``chunks`` (their records read into
+    ``pc``), each record checked: per entry (chunk number, channel, log time, offset in the
+    chunk's records)."""
+    k_l, c_l, pos_l = [], [], []
+    for k, ci in enumerate(chunks):
+        for c, off in ci.message_index_offsets.items():
+            if c in ids:
+                k_l.append(k)
+                c_l.append(c)
+                pos_l.append(off)
+    kk, cc, pos = (np.asarray(x, dtype=np.int64) for x in (k_l, c_l, pos_l))
+    lo, hi = _index_ranges(chunks)
+    cs = np.array([ci.chunk_start_offset for ci in chunks], dtype=np.int64)
+    ok = (pos >= lo[kk]) & (pos + 15 <= hi[kk])
+    if not ok.all():
+        raise _damaged_at(name, cs[kk], ~ok, "lists a message index record outside its "
+                                             "message indexes")
+    arr = np.frombuffer(pc.buf, dtype=np.uint8)
+    at = pc.at(pos)
+    ln = _gather(arr, at + 1, 8, "<u8")
+    nb = _gather(arr, at + 11, 4, "<u4")
+    bad = ((arr[at] != _OP_MESSAGE_INDEX) | (_gather(arr, at + 9, 2, "<u2") != cc)
+           | (nb % 16 != 0) | (6 + nb > ln) | (pos + 9 + ln > hi[kk]))
+    if bad.any():
+        raise _damaged_at(name, cs[kk], bad, "has a garbled message index record")
+    n = nb // 16
+    first = np.repeat(at + 15, n)
+    j = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
+    e = first + 16 * j
+    return (np.repeat(kk, n), np.repeat(cc, n), _gather(arr, e, 8, "<u8"),
+            _gather(arr, e + 8, 8, "<u8"))
+
+
+def _records(name: str, arr: np.ndarray, at: np.ndarray, room: np.ndarray, cid: np.ndarray,
+             time: np.ndarray, chunk_off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where the payloads of the message records at positions ``at`` of ``arr`` are (start,
+    length), each record checked:
+    its opcode, a length that stays inside its chunk (``room``: bytes from the record to the
+    chunk's end), its channel and log time equal to its index entry."""
+    inside = (at >= 0) & (at + 31 <= len(arr)) & (room >= 31)
+    if not inside.all():
+        raise _damaged_at(name, chunk_off, ~inside, "has a message record cut by its end")
+    lens = _gather(arr, at + 1, 8, "<u8")
+    bad = ((arr[at] != _OP_MESSAGE) | (lens < 22) | (lens + 9 > room)
+           | (at + 9 + lens > len(arr)) | (_gather(arr, at + 9, 2, "<u2") != cid)
+           | (_gather(arr, at + 15, 8, "<u8") != time))
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise _damaged(name, int(chunk_off[k]), "has a garbled message record of channel "
+                                                f"{int(cid[k])}")
+    return at + 31, lens - 22
+
+
+def _compact(arr: np.ndarray, starts: np.ndarray, lens: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The payloads copied out of ``arr`` (a whole decompressed chunk, dropped next) into
+    one array of their own: (array, starts, lengths)."""
+    total = int(lens.sum())
+    first = np.cumsum(lens) - lens
+    idx = np.repeat(starts - first, lens) + np.arange(total)
+    return arr[idx], first, lens
+
+
+def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, Any]
+             ) -> tuple[dict[str, RawTopic], IndexRead]:
+    """The raw messages of ``topics`` of one MCAP file, read through its indexes.
+
+    Chunks that are compressed or carry a CRC are read whole, one at a time; in the others
+    only the role topics' message records are read. Headers, index records and records are
+    parsed for the whole file at once (numpy), so that the cost per chunk stays a few reads.
+
+    Raises
+    ------
+    LogError
+        A chunk of a role topic (or the summary) is damaged: names the byte offset.
+    """
+    p = Path(path)
+    ids = wanted_channels(summary, topics)
+    chunks = sorted((ci for ci in summary.chunk_indexes
+                     if any(c in ci.message_index_offsets for c in ids)),
+                    key=lambda ci: ci.chunk_start_offset)
+    size = p.stat().st_size
+    stage = f"reading {p.name}"
+    nread = 0
+    by_cid: dict[int, tuple[list[np.ndarray], list[Any]]] = {c: ([], []) for c in ids}
+    with open(p, "rb") as fh:
+        check_summary_crc(fh, size, p.name)
+        if chunks:
+            # the chunk headers and the message index records in one pass: the index
+            # records of a chunk and the header of the next are adjacent, one read each
+            h_lo, h_hi = _head_ranges(chunks)
+            i_lo, i_hi = _index_ranges(chunks)
+            pc = _Pieces(fh, np.concatenate([h_lo, i_lo]), np.concatenate([h_hi, i_hi]), 0)
+            nread += len(pc.buf)
+            base, crc = _heads(pc, p.name, chunks)
+            kk, cid, t, o = _index_entries(pc, p.name, chunks, ids)
+            del pc
+            usize = np.array([ci.uncompressed_size for ci in chunks], dtype=np.int64)
+            cs = np.array([ci.chunk_start_offset for ci in chunks], dtype=np.int64)
+            out_of = (o < 0) | (o >= usize[kk])
+            if out_of.any():
+                raise _damaged_at(p.name, cs[kk], out_of, "has message index offsets "
+                                                          "outside it")
+            whole = np.array([bool(ci.compression) for ci in chunks]) | (crc != 0)
+            # uncompressed chunks without a CRC: only the role topics' records are read
+            sel = np.flatnonzero(~whole[kk])
+            if len(sel):
+                order = sel[np.argsort(base[kk[sel]] + o[sel], kind="stable")]
+                k2, pos = kk[order], base[kk[order]] + o[order]
+                end = base[k2] + usize[k2]
+                pc = _Pieces(fh, pos, np.minimum(pos + SLACK, end), RUN_GAP)
+                arr = np.frombuffer(pc.buf, dtype=np.uint8)
+                at = pc.at(pos)
+                lens = _gather(arr, at + 1, 8, "<u8")
+                long = ~pc.holds(pos, np.minimum(9 + lens, end - pos))
+                if long.any():  # records longer than the slack: read them on their own
+                    more = _Pieces(fh, pos[long], np.minimum(pos[long] + 9 + lens[long], end[long]),
+                                   0)
+                    arr = np.concatenate([arr, np.frombuffer(more.buf, dtype=np.uint8)])
+                    at[long] = more.at(pos[long]) + len(pc.buf)
+                    nread += len(more.buf)
+                nread += len(pc.buf)
+                st, ln = _records(p.name, arr, at, end - pos, cid[order], t[order], cs[k2])
+                for c in ids:
+                    m = np.flatnonzero(cid[order] == c)
+                    by_cid[c][0].append(t[order][m])
+                    by_cid[c][1].append((arr, st[m], ln[m]))
+            # compressed chunks, or chunks with a CRC: read, decompressed and checked whole
+            for n, k in enumerate(np.flatnonzero(whole).tolist()):
+                progress.report(stage, n, int(whole.sum()))
+                ci = chunks[k]
+                data = _chunk_data(fh, p.name, ci, int(base[k]), int(crc[k]))
+                nread += ci.compressed_size
+                m = np.flatnonzero(kk == k)
+                m = m[np.argsort(o[m], kind="stable")]
+                arr = np.frombuffer(data, dtype=np.uint8)
+                st, ln = _records(p.name, arr, o[m], usize[k] - o[m], cid[m], t[m], cs[kk[m]])
+                for c in ids:
+                    mm = np.flatnonzero(cid[m] == c)
+                    by_cid[c][0].append(t[m][mm])
+                    by_cid[c][1].append(_compact(arr, st[mm], ln[mm]))
+                del arr, data
+    out: dict[str, RawTopic] = {}
+    for c, topic in ids.items():
+        times_l, parts = by_cid[c]
+        times = np.concatenate(times_l) if times_l else np.zeros(0, dtype=np.int64)
+        sch = summary.schemas.get(summary.channels[c].schema_id)
+        prev = out.get(topic)
+        if prev is not None:  # one topic on several channels: joined
+            times, parts = np.concatenate([prev.log_time, times]), [*prev.parts, *parts]
+        out[topic] = RawTopic(topic, sch.name if sch else "", times, tuple(parts))
+    return out, IndexRead(len(chunks), len(summary.chunk_indexes), nread, size)
+
+
+def _chunk_data(fh: Any, name: str, ci: Any, base: int, crc: int) -> bytes:
+    """A chunk's records, decompressed and checked against its CRC where stored."""
+    off = ci.chunk_start_offset
+    fh.seek(base)
+    raw = fh.read(ci.compressed_size)
+    try:
+        data = _decompress(ci.compression, raw, ci.uncompressed_size) if ci.compression else raw
+    except Exception as err:  # any decompressor error means garbled bytes
+        raise _damaged(name, off, f"does not decompress ({err})") from None
+    if len(data) != ci.uncompressed_size:
+        raise _damaged(name, off, f"decompresses to {len(data)} bytes, its index says "
+                                  f"{ci.uncompressed_size}")
+    if crc and zlib.crc32(data) != crc:
+        raise _damaged(name, off, "fails its CRC")
+    return data
+
+
+def typestore_for(summary: Any, topics: Mapping[str, Any]) -> Any:
+    """A rosbags typestore with the definitions of the schemas of ``topics`` (the file's own
+    ros2msg / ros2idl schema records)."""
+    key = []
+    for cid in wanted_channels(summary, topics):
+        sch = summary.schemas.get(summary.channels[cid].schema_id)
+        if sch is not None:
+            key.append((sch.name, sch.encoding, bytes(sch.data)))
+    return _typestore(tuple(sorted(set(key))))
+
+
+@functools.lru_cache(maxsize=16)
+def _typestore(schemas: tuple[tuple[str, str, bytes], ...]) -> Any:
+    """The typestore of these schema records. Cached: parsing the definitions and generating
+    the deserialisers costs tens of ms, and split files and repeated reads share them."""
+    from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
+
+    types: dict[str, Any] = {}
+    for name, encoding, data in schemas:
+        text = data.decode()
+        if encoding == "ros2msg":
+            types.update(get_types_from_msg(text, name))
+        elif encoding == "ros2idl":
+            sep = "=" * 80 + "\n"
+            parts = text.split(sep)[1:] if text.startswith(sep + "IDL: ") else ["IDL: \n" + text]
+            for part in parts:
+                types.update(get_types_from_idl(part.split("\n", 1)[1]))
+    store = get_typestore(Stores.EMPTY)
+    store.register(types)
+    return store
+
+
+def decode_raw(raw: Mapping[str, RawTopic], requests: Mapping[str, FieldRequest],
+               schemas: Mapping[str, str], store: Any) -> dict[str, TopicColumns]:
+    """CDR payloads -> TopicColumns: vectorised where a topic's byte layout is the same in
+    every message (:func:`sttlog.io.rosbag.vector.decode_rows`), else deserialised message
+    by message (rosbags)."""
+    from sttlog.io.ros.collect import MISSING, collect, get_path
+    from sttlog.io.rosbag.vector import decode_rows
+
+    out: dict[str, TopicColumns] = {}
+    slow: list[tuple[str, str, int, Any]] = []
+    for topic, rt in raw.items():
+        if not len(rt):
+            continue
+        req = requests[topic]
+        n = rt.length()
+        cols = decode_rows(store.fielddefs, rt.schema, rt.rows(n), req.arrays, False) \
+            if n is not None else None
+        if cols is None:
+            slow.extend((topic, rt.schema, int(t), store.deserialize_cdr(d, rt.schema))
+                        for t, d in zip(rt.log_time.tolist(), rt.payloads(), strict=True))
+            continue
+        a, st, ln = rt.parts[0]
+        msg0 = store.deserialize_cdr(a[st[0] : st[0] + ln[0]].tobytes(), rt.schema)
+        first = {}
+        for f in req.first:
+            v = get_path(msg0, f.split("."))
+            first[f] = None if v is MISSING else v
+        out[topic] = join_parts(topic, schemas.get(topic) or rt.schema, ENGINE + " (vectorised)",
+                                [rt.log_time], [cols], first)
+    out.update(collect(slow, {t: requests[t] for t in {s[0] for s in slow}}, schemas, ENGINE))
+    return out
+
+
+def decode(path: str | os.PathLike[str], summary: Any, requests: Mapping[str, FieldRequest],
+           schemas: Mapping[str, str]) -> tuple[dict[str, TopicColumns], IndexRead]:
+    """Decode the requested fields of the requested topics of one MCAP file by its indexes.
+
+    Topics whose definitions rosbags cannot parse are left out (for the caller to decode
+    with mcap_ros2).
+
+    Raises
+    ------
+    LogError
+        A chunk of a role topic (or the summary) is damaged.
+    """
+    raw, info = read_raw(path, summary, requests)
+    try:
+        store = typestore_for(summary, requests)
+    except Exception:  # a definition rosbags cannot parse: every topic to the fallback
+        return {}, info
+    ok = {t: r for t, r in raw.items() if r.schema in store.fielddefs}
+    return decode_raw(ok, requests, schemas, store), info
