@@ -28,7 +28,7 @@ from sttlog.io.mcap import indexed, rerun_engine, ros2_decode
 from sttlog.io.mcap.files import ends_with_magic, resolve_files
 from sttlog.io.mcap.integrity import check_mcap
 from sttlog.io.mcap.salvage import salvage_partial_chunk
-from sttlog.io.mcap.summary_records import read_summary
+from sttlog.io.mcap.summary_records import Unparsed, read_summary
 from sttlog.io.readinfo import ReadWarning, WarningKind
 from sttlog.io.summary import ChannelInfo, LogSummary
 
@@ -55,8 +55,9 @@ def _one(path: Path) -> _FileSummary:
     summary = None
     try:
         with open(path, "rb") as fh:
-            summary = read_summary(fh, path.stat().st_size)  # fast; NotImplemented: mcap's
-            if summary is NotImplemented:
+            try:
+                summary = read_summary(fh, path.stat().st_size)  # fast
+            except Unparsed:  # not what the fast parser expects: the mcap package's
                 fh.seek(0)
                 summary = make_reader(fh).get_summary()
     except (McapError, ValueError, OSError, EOFError):

@@ -5,8 +5,8 @@ Python call: about 25 us per chunk index, so 40 ms for a 2 GB bag of 1,500 chunk
 as long as decoding its flight topics. This reads the section in one piece and unpacks the
 records the readers use (Schema, Channel, Statistics, ChunkIndex) with ``struct``, into the
 same ``mcap.records`` types in an ``mcap.summary.Summary``. Anything it does not expect
-(an unknown opcode in the summary section, a record that does not parse) returns None, and
-the caller uses the ``mcap`` package's own parser.
+(an unknown opcode in the summary section, a record that does not parse) raises
+:class:`Unparsed`, and the caller uses the ``mcap`` package's own parser.
 
 MCAP format (https://mcap.dev/spec): Footer (opcode 0x02) = summary_start u64,
 summary_offset_start u64, summary_crc u32; strings are u32 length + UTF-8; maps are u32
@@ -16,7 +16,7 @@ byte length + entries.
 from __future__ import annotations
 
 import struct
-from typing import Any, BinaryIO
+from typing import BinaryIO
 
 from mcap.records import Channel, ChunkIndex, Schema, Statistics
 from mcap.summary import Summary
@@ -28,8 +28,10 @@ _SCHEMA, _CHANNEL, _CHUNK_INDEX, _STATISTICS = 0x03, 0x04, 0x08, 0x0B
 _SKIPPED = {0x0A, 0x0D, 0x0E, 0x02}
 
 
-class _Bad(Exception):
-    pass
+class Unparsed(ValueError):
+    """This parser cannot read the summary section (the ``mcap`` package's parser may)."""
+
+
 
 
 def _str(buf: bytes, p: int) -> tuple[str, int]:
@@ -46,7 +48,7 @@ def _map_str(buf: bytes, p: int) -> tuple[dict[str, str], int]:
         v, p = _str(buf, p)
         out[k] = v
     if p != end:
-        raise _Bad
+        raise Unparsed
     return out, end
 
 
@@ -58,12 +60,12 @@ def _records(buf: bytes) -> Summary:
         op, ln = unpack("<BQ", buf, p)
         c, p = p + 9, p + 9 + ln
         if p > n:
-            raise _Bad
+            raise Unparsed
         if op == _CHUNK_INDEX:
             t0, t1, start, length, mlen = unpack("<QQQQI", buf, c)
             c += 36
             if mlen % 10:
-                raise _Bad
+                raise Unparsed
             offsets = dict(struct.iter_unpack("<HQ", buf[c : c + mlen]))
             c += mlen
             mi_len, clen = unpack("<QI", buf, c)
@@ -93,38 +95,41 @@ def _records(buf: bytes) -> Summary:
             mc, sc, chc, ac, mdc, ckc, t0, t1, clen = unpack("<QHIIIIQQI", buf, c)
             c += 46
             if clen % 10:
-                raise _Bad
+                raise Unparsed
             counts = dict(struct.iter_unpack("<HQ", buf[c : c + clen]))
             s.statistics = Statistics(
                 attachment_count=ac, channel_count=chc, channel_message_counts=counts,
                 chunk_count=ckc, message_count=mc, message_end_time=t1, message_start_time=t0,
                 metadata_count=mdc, schema_count=sc)
         elif op not in _SKIPPED:
-            raise _Bad
+            raise Unparsed
     return s
 
 
-def read_summary(fh: BinaryIO, size: int) -> Summary | None | Any:
-    """The summary of the MCAP file open as ``fh`` (``size`` bytes).
+def read_summary(fh: BinaryIO, size: int) -> Summary | None:
+    """The summary of the MCAP file open as ``fh`` (``size`` bytes): attachment and
+    metadata indexes left empty; None when the file has no summary section.
 
-    Returns the Summary (attachment and metadata indexes left empty), None when the file has
-    no summary section, or :data:`NotImplemented` when this parser cannot read it (the
-    caller then uses ``mcap``'s: a footer it does not find, a record it does not expect).
+    Raises
+    ------
+    Unparsed
+        This parser cannot read it (no footer where expected, a record it does not expect):
+        use ``mcap``'s.
     """
     if size < 2 * _MAGIC_LEN + _FOOTER_LEN:
-        return NotImplemented
+        raise Unparsed("too short for a footer")
     fh.seek(size - _MAGIC_LEN - _FOOTER_LEN)
     foot = fh.read(_FOOTER_LEN)
     if len(foot) != _FOOTER_LEN or foot[0] != 0x02:
-        return NotImplemented
+        raise Unparsed("no footer")
     start, offsets, _crc = struct.unpack_from("<QQI", foot, 9)
     if start == 0:
         return None
     end = offsets if offsets else size - _MAGIC_LEN - _FOOTER_LEN
     if not (_MAGIC_LEN <= start <= end <= size):
-        return NotImplemented
+        raise Unparsed("summary offsets outside the file")
     fh.seek(start)
     try:
         return _records(fh.read(end - start))
-    except (_Bad, struct.error, UnicodeDecodeError):
-        return NotImplemented
+    except (struct.error, UnicodeDecodeError) as err:
+        raise Unparsed(str(err)) from None
