@@ -15,13 +15,13 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from sttlog.io.config import ROLES, ReadConfig, load_config
+    from sttlog.io.config import ROLES, ReadConfig, TimeWindow, load_config
     from sttlog.io.reader import LogWarning, decode_topics, read_flightlog, summarize
     from sttlog.io.readinfo import Derived, ReadInfo, ReadWarning, WarningKind
     from sttlog.io.summary import ChannelInfo, LogSummary
 
 _WHERE = {
-    "ROLES": "config", "ReadConfig": "config", "load_config": "config",
+    "ROLES": "config", "ReadConfig": "config", "TimeWindow": "config", "load_config": "config",
     "LogWarning": "reader", "decode_topics": "reader", "read_flightlog": "reader",
     "ChannelInfo": "summary", "LogSummary": "summary", "summarize": "reader",
     "Derived": "readinfo", "ReadInfo": "readinfo", "ReadWarning": "readinfo",
@@ -37,6 +37,7 @@ __all__ = [
     "ReadConfig",
     "ReadInfo",
     "ReadWarning",
+    "TimeWindow",
     "WarningKind",
     "decode_topics",
     "load_config",

@@ -119,6 +119,17 @@ class TopicColumns:
         """Whether the field was decoded (exists in this topic's schema)."""
         return path in self.arrays
 
+    def within(self, lo_ns: int, hi_ns: int) -> TopicColumns:
+        """The messages logged from ``lo_ns`` to ``hi_ns`` (both included)."""
+        keep = (self.log_time >= lo_ns) & (self.log_time <= hi_ns)
+        if keep.all():
+            return self
+        idx = np.flatnonzero(keep)
+        arrays = {k: (v.take(idx) if isinstance(v, Ragged) else v[idx])
+                  for k, v in self.arrays.items()}
+        return TopicColumns(self.topic, self.schema, self.log_time[idx], arrays, self.first,
+                            self.engine)
+
     def sorted_by_time(self) -> TopicColumns:
         """The same topic with messages sorted by log time (stable)."""
         if len(self.log_time) < 2 or np.all(np.diff(self.log_time) >= 0):

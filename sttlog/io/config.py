@@ -28,10 +28,15 @@ Example ``sttlog.toml`` (every key optional)::
     rate_hz = 50.0           # uniform table rate; default: the pose topic's median rate
     max_gap_s = 0.5          # a gap longer than this (or 2.5 sample periods) stays NaN
     clock = "auto"           # "auto": header stamps where present, else log time; "log"
+
+    [window]                 # read a part of the log only (TimeWindow)
+    start = 300.0            # s from the log's start (its first message), or a UTC time:
+    end = 2024-03-18T14:59:20Z   # TOML date-times (or strings) with Z / an offset
 """
 
 from __future__ import annotations
 
+import datetime as dt
 import math
 import os
 import tomllib
@@ -42,9 +47,171 @@ from typing import TYPE_CHECKING, Any
 from sttlog.errors import InputError
 
 if TYPE_CHECKING:
+    from sttlog.io.readinfo import WindowInfo
+    from sttlog.io.summary import LogSummary
     from sttlog.io.surface import SurfaceMapping
 
 ROLES: tuple[str, ...] = ("pose", "velocity", "wind", "rudder", "airspeed", "waypoints")
+
+#: A bound of a :class:`TimeWindow`: seconds from the log's start, or a UTC time.
+Bound = float | dt.datetime
+
+
+@dataclass(frozen=True)
+class TimeWindow:
+    """The part of a log to read: from ``start`` to ``end`` (both included).
+
+    Each bound is seconds from the log's start (its first message, the start ``sttlog
+    info`` shows) or a UTC time (a ``datetime`` with a time zone); None is the log's start
+    or end. A UTC time needs a log whose clock has a UTC reference: ROS logs are on Unix
+    time; a PX4 ULog or an ArduPilot DataFlash log needs GPS time in it. Whether the window
+    lies inside the log is checked when it is read (:func:`sttlog.io.read_flightlog`).
+    """
+
+    start: Bound | None = None
+    end: Bound | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("start", "end"):
+            v = getattr(self, name)
+            if v is None:
+                continue
+            if isinstance(v, dt.datetime):
+                if v.utcoffset() is None:
+                    raise InputError(f"window {name} {v.isoformat()} has no time zone: give "
+                                     "it in UTC, e.g. 2024-03-18T14:49:20Z")
+                continue
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise InputError(f"window {name} must be seconds from the log's start or a "
+                                 f"UTC time, got {v!r}")
+            if v < 0:
+                raise InputError(f"window {name} must be >= 0 s from the log's start, got {v}")
+            object.__setattr__(self, name, float(v))
+        if self.start is None and self.end is None:
+            raise InputError("a time window needs a start, an end or both")
+        a, b = self.start, self.end
+        if (isinstance(a, float) and isinstance(b, float)) or (
+                isinstance(a, dt.datetime) and isinstance(b, dt.datetime)):
+            if not a < b:  # type: ignore[operator]
+                raise InputError(f"window start ({self.text(a)}) must be before its end "
+                                 f"({self.text(b)})")
+
+    @staticmethod
+    def bound(value: str | float | dt.datetime | None, name: str = "bound") -> Bound | None:
+        """A bound from text (``"300"``, ``"2024-03-18T14:49:20Z"``), a number or a
+        datetime (what TOML gives); None stays None."""
+        if value is None or isinstance(value, dt.datetime | int | float):
+            return value
+        if isinstance(value, dt.date):
+            raise InputError(f"window {name} {value} is a date: give a time, e.g. "
+                             f"{value}T14:49:20Z")
+        if not isinstance(value, str):
+            raise InputError(f"window {name} must be seconds or an ISO 8601 UTC time, got "
+                             f"{value!r}")
+        text = value.strip()
+        try:
+            return float(text)
+        except ValueError:
+            pass
+        try:
+            t = dt.datetime.fromisoformat(text)
+        except ValueError:
+            raise InputError(f"window {name} {value!r} is neither seconds from the log's start "
+                             "nor an ISO 8601 UTC time such as 2024-03-18T14:49:20Z") from None
+        if t.utcoffset() is None:
+            raise InputError(f"window {name} {value!r} has no time zone: end it with Z (UTC) "
+                             "or an offset such as +01:00")
+        return t
+
+    @classmethod
+    def parse(cls, start: str | float | dt.datetime | None,
+              end: str | float | dt.datetime | None) -> TimeWindow | None:
+        """The window of two bounds given as text or values (None when both are None)."""
+        if start is None and end is None:
+            return None
+        return cls(cls.bound(start, "start"), cls.bound(end, "end"))
+
+    @staticmethod
+    def text(v: Bound | None) -> str:
+        """A bound as the user writes it."""
+        if v is None:
+            return "-"
+        if isinstance(v, dt.datetime):
+            return v.astimezone(dt.UTC).isoformat().replace("+00:00", "Z")
+        return f"{v:g} s"
+
+    def __str__(self) -> str:
+        a = self.text(self.start) if self.start is not None else "the start"
+        b = self.text(self.end) if self.end is not None else "the end"
+        return f"{a} to {b}"
+
+    def resolve(self, summary: LogSummary) -> WindowInfo:
+        """The window on the log's clock, checked to lie inside the log.
+
+        Raises
+        ------
+        LogError
+            The window is not inside the log (says the log's span), or a UTC time is given
+            for a log on a boot clock without a UTC reference.
+        """
+        from sttlog.errors import LogError
+        from sttlog.io.readinfo import WindowInfo
+
+        lo, hi = summary.start_ns, summary.end_ns
+        offset = utc_offset_ns(summary)
+        name = summary.files[0].name if summary.files else "the log"
+
+        def utc(ns: int) -> str | None:
+            if offset is None:
+                return None
+            t = dt.datetime.fromtimestamp((ns + offset) // 1000 / 1e6, tz=dt.UTC)
+            return t.isoformat(timespec="milliseconds").replace("+00:00", "Z")
+
+        span = f"0 to {(hi - lo) / 1e9:.3f} s" + (f" ({utc(lo)} to {utc(hi)})" if offset
+                                                   is not None else "")
+
+        def ns(v: Bound | None, default: int, which: str) -> int:
+            if v is None:
+                return default
+            if isinstance(v, dt.datetime):
+                if offset is None:
+                    raise LogError(
+                        f"{name}: its clock is time since boot and it has no UTC reference "
+                        f"(no GPS time in the log), so the window {which} cannot be a UTC "
+                        f"time; give it in seconds from the log's start ({span})")
+                us = (v - dt.datetime(1970, 1, 1, tzinfo=dt.UTC)) // dt.timedelta(
+                    microseconds=1)
+                return us * 1000 - offset
+            return lo + round(v * 1e9)
+
+        a, b = ns(self.start, lo, "start"), ns(self.end, hi, "end")
+        if a < lo or a >= hi or b > hi or b <= lo:
+            raise LogError(f"{name}: the window {self} is not inside the log, which spans "
+                           f"{span} from its first message")
+        if not a < b:
+            raise LogError(f"{name}: the window {self} ends before it starts")
+        return WindowInfo(asked=str(self), start_ns=a, end_ns=b, log_start_ns=lo,
+                          log_end_ns=hi, utc_start=utc(a), utc_end=utc(b))
+
+
+def utc_offset_ns(summary: LogSummary) -> int | None:
+    """Add this to a log time (ns) of ``summary``'s log to get Unix time (UTC), ns.
+
+    ROS logs (MCAP, bags) are on Unix time: 0. A PX4 ULog or ArduPilot DataFlash log is on
+    time since boot: the GPS-derived UTC reference of its summary (``extra["utc"]``, a ULog
+    ``UtcReference``; ``extra["boot"]``, a DataFlash ``BootClock``), None without one.
+    """
+    from sttlog.io.detect import DATAFLASH, ULOG
+
+    if summary.fmt not in (ULOG, DATAFLASH):
+        return 0
+    ref = summary.extra.get("utc")
+    if ref is not None and getattr(ref, "offset_us", None) is not None:
+        return int(ref.offset_us) * 1000
+    boot = summary.extra.get("boot")
+    if boot is not None and getattr(boot, "boot_unix_s", None) is not None:
+        return round(boot.boot_unix_s * 1e9)
+    return None
 
 
 @dataclass(frozen=True)
@@ -66,6 +233,8 @@ class ReadConfig:
     #: The rudder's mapping to rad as the log's own parameters give it (a PX4 ULog's PWM
     #: range): set by the source family's defaults, never from TOML (sttlog.io.surface).
     surface: SurfaceMapping | None = None
+    #: Read this part of the log only (None: all of it).
+    window: TimeWindow | None = None
 
     def __post_init__(self) -> None:
         bad = sorted(set(self.topics) - set(ROLES))
@@ -97,6 +266,8 @@ class ReadConfig:
         bad = sorted(set(self.required) - set(ROLES))
         if bad:
             raise InputError(f"unknown required role(s) {bad}; roles are {list(ROLES)}")
+        if self.window is not None and not isinstance(self.window, TimeWindow):
+            raise InputError(f"window must be a TimeWindow, got {self.window!r}")
 
     def with_topics(self, **overrides: str | None) -> ReadConfig:
         """A copy with the given role topics set (None values are ignored)."""
@@ -112,6 +283,7 @@ _SECTIONS: dict[str, dict[str, str]] = {
                "offset": "rudder_offset", "full_throw": "full_throw"},
     "frames": {"world": "world_frame"},
     "timebase": {"rate_hz": "rate_hz", "max_gap_s": "max_gap_s", "clock": "clock"},
+    "window": {"start": "start", "end": "end"},
 }
 
 
@@ -119,6 +291,7 @@ def config_from_dict(doc: dict[str, Any], origin: str = "config") -> ReadConfig:
     """Build a ReadConfig from a parsed TOML document; unknown keys are errors."""
     kwargs: dict[str, Any] = {}
     topics: dict[str, str] = {}
+    window: dict[str, Any] = {}
     for sec, body in doc.items():
         if sec not in _SECTIONS:
             raise InputError(f"{origin}: unknown section [{sec}]; known: {sorted(_SECTIONS)}")
@@ -130,8 +303,12 @@ def config_from_dict(doc: dict[str, Any], origin: str = "config") -> ReadConfig:
                                  f"{sorted(_SECTIONS[sec])}")
             if sec == "topics":
                 topics[key] = value
+            elif sec == "window":
+                window[key] = value
             else:
                 kwargs[_SECTIONS[sec][key]] = value
+    if window:
+        kwargs["window"] = TimeWindow.parse(window.get("start"), window.get("end"))
     try:
         return ReadConfig(topics=topics, **kwargs)
     except TypeError as err:

@@ -26,7 +26,7 @@ from sttlog.io.adapters.base import RoleSignal
 from sttlog.io.adapters.registry import ADAPTERS, merged_request
 from sttlog.io.build import build_table, median_period
 from sttlog.io.columns import FieldRequest, TopicColumns
-from sttlog.io.config import ReadConfig
+from sttlog.io.config import ReadConfig, TimeWindow
 from sttlog.io.detect import DATAFLASH, NAMES, ULOG, detect
 from sttlog.io.families import decoder_name, family
 from sttlog.io.readinfo import (
@@ -37,6 +37,7 @@ from sttlog.io.readinfo import (
     RoleInfo,
     TimeBase,
     WarningKind,
+    WindowInfo,
 )
 from sttlog.io.roles import RoleChoice, choose_roles
 from sttlog.io.summary import LogSummary
@@ -102,6 +103,21 @@ def _clock_offsets(sigs: dict[str, RoleSignal]) -> tuple[dict[str, np.ndarray], 
     return {r: (s.t_ns + offset if s.clock == "px4" else s.t_ns) for r, s in sigs.items()}, notes
 
 
+def _in_window(decoded: dict[str, TopicColumns], choices: dict[str, RoleChoice],
+               window: WindowInfo) -> dict[str, TopicColumns]:
+    """The messages logged inside the window; of the waypoints topic, those up to the
+    window's end (the mission flown then; all of them if it was published later)."""
+    wp = choices["waypoints"].topic if "waypoints" in choices else None
+    out = {}
+    for topic, cols in decoded.items():
+        if topic == wp:
+            early = cols.within(cols.log_time.min() if len(cols) else 0, window.end_ns)
+            out[topic] = early if len(early) else cols
+        else:
+            out[topic] = cols.within(window.start_ns, window.end_ns)
+    return out
+
+
 def read_flightlog(
     path: str | os.PathLike[str],
     *,
@@ -113,6 +129,7 @@ def read_flightlog(
     airspeed_topic: str | None = None,
     waypoints_topic: str | None = None,
     engine: str = "rerun",
+    window: TimeWindow | None = None,
 ) -> FlightLog:
     """Read a flight log into a FlightLog (paper frame, uniform time base).
 
@@ -126,9 +143,14 @@ def read_flightlog(
         Topics, deflection scaling, frames, time base (see :mod:`sttlog.io.config`).
     pose_topic, velocity_topic, wind_topic, rudder_topic, airspeed_topic, waypoints_topic
         Override the detected topic of a role (take precedence over ``config.topics``).
-    engine : {"rerun", "mcap_ros2"}
-        MCAP decoder: the Rust reader (default, falls back per topic) or the reference
-        decoder. Other formats have one decoder each (rosbags, pyulog).
+    engine : {"rerun", "index", "mcap_ros2"}
+        MCAP decoder: the Rust reader (default, falls back per topic; a big file whose role
+        topics are a small part of it is read by its indexes instead), the index read
+        (:mod:`sttlog.io.mcap.indexed`) or the reference decoder. Other formats have one
+        decoder each (rosbags, pyulog, pymavlink).
+    window : TimeWindow, optional
+        Read this part of the log only (overrides ``config.window``): legs, identification
+        and recording then cover it alone. Recorded in ``read.window``.
 
     Returns
     -------
@@ -147,6 +169,8 @@ def read_flightlog(
         pose=pose_topic, velocity=velocity_topic, wind=wind_topic, rudder=rudder_topic,
         airspeed=airspeed_topic, waypoints=waypoints_topic,
     )
+    if window is not None:
+        cfg = replace(cfg, window=window)
     summary = summarize(path)
     if summary.fmt == DATAFLASH:
         from sttlog.io.dataflash.roles import dataflash_roles
@@ -170,11 +194,14 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
           path: Path, px4: Px4Info | None,
           ardupilot: dict[str, Any] | None = None) -> FlightLog:
     warn: list[ReadWarning] = list(summary.warnings)
+    window = cfg.window.resolve(summary) if cfg.window is not None else None  # before reading
     by_topic: dict[str, list[FieldRequest]] = {}
     for role, ch in choices.items():
         by_topic.setdefault(ch.topic, []).append(ADAPTERS[(role, ch.schema)].request)
     requests = {t: merged_request(r) for t, r in by_topic.items()}
     decoded, dec_notes = decode_topics(summary, requests, engine)
+    if window is not None:
+        decoded = _in_window(decoded, choices, window)
     warn.extend(n for n in dec_notes if isinstance(n, ReadWarning))
 
     sigs: dict[str, RoleSignal] = {}
@@ -237,6 +264,7 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
         messages_decoded=int(sum(len(c) for c in decoded.values())),
         px4=px4,
         ardupilot=ardupilot,
+        window=window,
     )
     for w in warn:
         warnings.warn(w.message, LogWarning, stacklevel=3)

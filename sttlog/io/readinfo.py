@@ -110,6 +110,48 @@ class TimeBase:
 
 
 @dataclass(frozen=True)
+class WindowInfo:
+    """The part of the log that was read (a :class:`~sttlog.io.config.TimeWindow`).
+
+    ``start_ns``, ``end_ns``: the window on the log's clock (the messages' log times, ns:
+    Unix time for ROS logs, time since boot for a ULog or DataFlash log), both included;
+    ``start_s``, ``end_s``: seconds from the log's start (its first message);
+    ``log_start_ns``, ``log_end_ns``: the whole log's span; ``utc_start``, ``utc_end``: the
+    window in ISO 8601 UTC (None: the log has no UTC reference); ``asked``: as given.
+    Messages are kept by their log time; the table's ``t = 0`` is the first pose sample in
+    the window.
+    """
+
+    asked: str
+    start_ns: int
+    end_ns: int
+    log_start_ns: int
+    log_end_ns: int
+    utc_start: str | None = None
+    utc_end: str | None = None
+
+    @property
+    def start_s(self) -> float:
+        return (self.start_ns - self.log_start_ns) / 1e9
+
+    @property
+    def end_s(self) -> float:
+        return (self.end_ns - self.log_start_ns) / 1e9
+
+    def describe(self) -> str:
+        """One line: the window in seconds of the log (and UTC)."""
+        utc = f" ({self.utc_start} to {self.utc_end})" if self.utc_start else ""
+        return (f"{self.start_s:.3f} to {self.end_s:.3f} s of the log's "
+                f"{(self.log_end_ns - self.log_start_ns) / 1e9:.3f} s{utc}")
+
+    def to_json(self) -> dict[str, Any]:
+        return {"asked": self.asked, "start_s": self.start_s, "end_s": self.end_s,
+                "start_ns": self.start_ns, "end_ns": self.end_ns,
+                "log_start_ns": self.log_start_ns, "log_end_ns": self.log_end_ns,
+                "utc_start": self.utc_start, "utc_end": self.utc_end}
+
+
+@dataclass(frozen=True)
 class RudderChannel:
     """The channel of actuator_servos / actuator_outputs read as the rudder (PX4 ULog).
 
@@ -205,6 +247,8 @@ class ReadInfo:
         UTC; :func:`sttlog.io.dataflash.roles.dataflash_roles`), None for other formats.
     sim : SimInfo or None
         The simulator's truth (None for a log read from a file).
+    window : WindowInfo or None
+        The part of the log read (None: all of it).
     """
 
     source: str
@@ -224,6 +268,7 @@ class ReadInfo:
     px4: Px4Info | None = None
     ardupilot: Mapping[str, Any] | None = None
     sim: SimInfo | None = None
+    window: WindowInfo | None = None
 
     @classmethod
     def in_memory(cls) -> ReadInfo:
@@ -273,6 +318,8 @@ class ReadInfo:
             doc["px4"] = self.px4.to_json()
         if self.ardupilot is not None:
             doc["ardupilot"] = dict(self.ardupilot)
+        if self.window is not None:
+            doc["window"] = self.window.to_json()
         if self.sim is not None:
             doc["signals"] = self.sim.signals
             doc["truth"] = dict(self.sim.truth)
