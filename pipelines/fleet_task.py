@@ -139,11 +139,12 @@ def _analyse(task: LogTask, sha256: str, t0: float) -> tuple[FleetRow, list[str]
 
     from pipelines.fleet_row import row_from_analysis
     from sttlog.analysis.pipeline import analyze, write_outputs
-    from sttlog.cli.options import load_log
+    from sttlog.cli.options import load_log, required_roles
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        flight = load_log(Path(task.path), task.reader_doc, task.topics)
+        flight = load_log(Path(task.path), task.reader_doc, task.topics,
+                          required_roles(task.options))
         result = analyze(flight, task.options)
         paths = write_outputs(result, task.out_dir, recording=task.recording)
     row = row_from_analysis(task.name, task.path, sha256, result, time.perf_counter() - t0)

@@ -97,15 +97,24 @@ def _entries(d: np.ndarray, radius: float, from_row: int) -> tuple[int, int] | N
 
 
 def find_passages(
-    x: np.ndarray, y: np.ndarray, t: np.ndarray, waypoints: np.ndarray, radius: float
+    x: np.ndarray, y: np.ndarray, t: np.ndarray, waypoints: np.ndarray, radius: float,
+    from_first_reached: bool = False,
 ) -> tuple[list[Passage], list[int]]:
-    """Waypoint passages in mission order (laps allowed) and the waypoints missed."""
+    """Waypoint passages in mission order (laps allowed) and the waypoints missed.
+
+    The order starts at waypoint 0, or with ``from_first_reached`` at the waypoint the
+    flight comes within ``radius`` of first (a time window that starts mid-mission).
+    """
     n_wp = len(waypoints)
     dists = [np.hypot(x - wx, y - wy) for wx, wy in waypoints]
     passages: list[Passage] = []
     missed: list[int] = []
     row = 0
     k = 0
+    if from_first_reached:
+        firsts = [(hit[0], i) for i, d in enumerate(dists)
+                  if (hit := _entries(d, radius, 0)) is not None]
+        k = min(firsts)[1] if firsts else 0
     misses_in_a_row = 0
     while misses_in_a_row < n_wp:
         hit = _entries(dists[k], radius, row)
@@ -161,7 +170,9 @@ def cut_legs(
     t = tab["t"].to_numpy(float)
     x = tab["x"].to_numpy(float)
     y = tab["y"].to_numpy(float)
-    passages, missed = find_passages(x, y, t, wp, acceptance_radius)
+    # a time window of the log starts mid-mission: count from the first waypoint reached
+    passages, missed = find_passages(x, y, t, wp, acceptance_radius,
+                                     from_first_reached=log.read.window is not None)
     if len(passages) < 2:
         raise LogError(
             f"only {len(passages)} waypoint passage(s) within {acceptance_radius:g} m: no leg "

@@ -78,6 +78,8 @@ class Analysis:
 
     model_source says where each coefficient came from ("identified" or "given").
     timings are wall-clock seconds per stage.
+    identification_skipped: the reason when identification was not run (the coefficients
+    were given and the log has no deflection to identify from).
     """
 
     log: FlightLog
@@ -88,6 +90,8 @@ class Analysis:
     results: tuple[LegResult, ...]
     timings: dict[str, float]
     warnings: tuple[str, ...] = ()
+    #: Why identification did not run (None: it ran, or failed and said so in warnings).
+    identification_skipped: str | None = None
 
 
 def _model(log: FlightLog, ident: Identification | None, given: Coefficients
@@ -117,7 +121,13 @@ def _model(log: FlightLog, ident: Identification | None, given: Coefficients
         v = float(ident.airspeed)
         src["airspeed"] = "identified (median)"
     else:
-        v = float(np.nanmedian(log.table["airspeed"].to_numpy(float)))
+        air = log.table["airspeed"].to_numpy(float)
+        if not np.isfinite(air).any():
+            raise InputError(
+                "the log has no airspeed topic and no wind topic (airspeed = |ground velocity "
+                "- wind| needs the wind), so the airspeed is unknown: give it (the airspeed "
+                "coefficient, --airspeed V in m/s)")
+        v = float(np.nanmedian(air))
         src["airspeed"] = "median of the log"
     return VehicleModel(v, a_psi, a_beta, dmax), src
 
@@ -126,10 +136,15 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
             progress: Progress | None = None) -> Analysis:
     """Identify, cut legs and re-plan every leg of ``log``.
 
+    Identification is skipped when a_psi, a_beta and delta_max are all given and the log
+    has no deflection data (``Analysis.identification_skipped`` says so).
+
     Raises
     ------
     IdentificationError
         Coefficients neither identifiable nor given.
+    InputError
+        The airspeed is neither given nor in the log (no airspeed and no wind topic).
     LogError
         No legs (no waypoints, fewer than two passages, no wind).
     """
@@ -141,12 +156,19 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
     t0 = time.perf_counter()
     say("identify", 0, 1)
     ident: Identification | None = None
-    try:
-        ident = identify(log, delta_max=opt.coefficients.delta_max)
-    except IdentificationError as err:
-        if not opt.coefficients.complete:
-            raise
-        warnings.append(f"identification failed, using the given coefficients: {err}")
+    skipped = None
+    if opt.coefficients.complete and not np.isfinite(log.table["delta_r"].to_numpy(float)).any():
+        # nothing to identify from (no deflection topic), nothing needed: the coefficients
+        # are given
+        skipped = ("identification skipped: a_psi, a_beta and delta_max are given and the log "
+                   "has no deflection (delta_r) to identify from")
+    else:
+        try:
+            ident = identify(log, delta_max=opt.coefficients.delta_max)
+        except IdentificationError as err:
+            if not opt.coefficients.complete:
+                raise
+            warnings.append(f"identification failed, using the given coefficients: {err}")
     model, source = _model(log, ident, opt.coefficients)
     timings["identify"] = time.perf_counter() - t0
     say("identify", 1, 1)
@@ -168,7 +190,8 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
                                   rigorous=opt.rigorous, dubins=opt.dubins))
     say("replan", n, n)
     timings["replan"] = time.perf_counter() - t0
-    return Analysis(log, ident, model, source, cut, tuple(results), timings, tuple(warnings))
+    return Analysis(log, ident, model, source, cut, tuple(results), timings, tuple(warnings),
+                    skipped)
 
 
 
@@ -235,6 +258,10 @@ def coefficients_json(analysis: Analysis) -> dict[str, Any]:
     out["model_used"] = {"airspeed": m.airspeed, "a_psi": m.a_psi, "a_beta": m.a_beta,
                          "delta_max": m.delta_max, "rho": m.rho, "beta_hat": m.beta_hat,
                          "source": analysis.model_source}
+    if analysis.identification_skipped:
+        out["identification_skipped"] = analysis.identification_skipped
+    if analysis.log.read.window is not None:
+        out["window"] = analysis.log.read.window.to_json()
     return out
 
 

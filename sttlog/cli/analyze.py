@@ -69,6 +69,8 @@ def analyze_command(
         "--connect", help="Also stream to a running Rerun viewer at this URL "
         "(e.g. rerun+http://127.0.0.1:9876/proxy).")] = None,
     config: opt.Config = None,
+    start: opt.Start = None,
+    end: opt.End = None,
     pose_topic: opt.PoseTopic = None,
     velocity_topic: opt.VelocityTopic = None,
     wind_topic: opt.WindTopic = None,
@@ -80,6 +82,7 @@ def analyze_command(
     if not log.exists():
         raise InputError(f"log {log} not found")
     reader_doc, config_dmax = opt.split_config(config)
+    reader_doc = opt.with_window(reader_doc, start, end)
     topics = opt.role_topics(pose_topic, velocity_topic, wind_topic, rudder_topic,
                              airspeed_topic, waypoints_topic)
     opts = opt.analyze_options(
@@ -102,7 +105,7 @@ def analyze_command(
 
         progress("load", 0, 1)
         t0 = time.perf_counter()
-        flight = opt.load_log(log, reader_doc, topics)
+        flight = opt.load_log(log, reader_doc, topics, opt.required_roles(opts), bar=bar)
         t_load = time.perf_counter() - t0
         progress("load", 1, 1)
         result = analyze(flight, opts, progress)
@@ -121,6 +124,10 @@ def analyze_command(
         f"model: V = {m.airspeed:.2f} m/s, a_psi = {m.a_psi:.4g} 1/s, a_beta = {m.a_beta:.4g}, "
         f"delta_max = {m.delta_max:.4g} rad; {len(result.results)} legs, rigorous converged "
         f"on {n_rig}; time lost total {sum(lost):.2f} s")
+    if flight.read.window is not None:
+        out_console.print(f"window: {flight.read.window.describe()}")
+    if result.identification_skipped:
+        out_console.print(result.identification_skipped)
     for w in result.warnings:
         out_console.print(f"warning: {w}")
     for p in paths.values():

@@ -91,6 +91,8 @@ def fleet_command(
     dubins: opt.Dubins = True,
     recording: opt.Recording = True,
     config: opt.Config = None,
+    start: opt.Start = None,
+    end: opt.End = None,
     pose_topic: opt.PoseTopic = None,
     velocity_topic: opt.VelocityTopic = None,
     wind_topic: opt.WindTopic = None,
@@ -110,6 +112,7 @@ def fleet_command(
                          "set distributed.scheduler.worker-ttl on the scheduler")
     paths = expand_logs(logs)
     reader_doc, config_dmax = opt.split_config(config)
+    reader_doc = opt.with_window(reader_doc, start, end)  # seconds: from each log's start
     options = opt.analyze_options(
         a_psi=a_psi, a_beta=a_beta, delta_max=delta_max, airspeed=airspeed,
         config_delta_max=config_dmax, acceptance_radius=acceptance_radius,

@@ -93,6 +93,8 @@ def identify_command(
         typer.Option("--config", help="TOML file: the reader's options plus an optional "
                      "vehicle table with delta_max (rad)."),
     ] = None,
+    start: opt.Start = None,
+    end: opt.End = None,
     pose_topic: Annotated[str | None, _topic("pose")] = None,
     velocity_topic: Annotated[str | None, _topic("velocity")] = None,
     wind_topic: Annotated[str | None, _topic("wind")] = None,
@@ -105,6 +107,7 @@ def identify_command(
     if not log.exists():
         raise InputError(f"log {log} not found")
     reader_doc, config_dmax = split_config(config)
+    reader_doc = opt.with_window(reader_doc, start, end)
     topics = {
         "pose": pose_topic, "velocity": velocity_topic, "wind": wind_topic,
         "rudder": rudder_topic, "airspeed": airspeed_topic, "waypoints": waypoints_topic,
@@ -116,6 +119,8 @@ def identify_command(
     source = "config" if delta_max is None and config_dmax is not None else "argument"
     ident, coef, report = run_identify(flight, log, out_dir, delta_max=dmax,
                                        delta_max_source=source, lag_s=lag)
+    if flight.read.window is not None:
+        typer.echo(f"window: {flight.read.window.describe()}")
     for line in summary_lines(ident):
         typer.echo(line)
     typer.echo(f"wrote {coef}")

@@ -13,6 +13,7 @@ from typing import Annotated, Any
 
 import typer
 
+from sttlog.cli import options as opt
 from sttlog.cli._app import app, bench_app, reports_errors
 from sttlog.errors import InputError, LogError
 
@@ -35,8 +36,11 @@ def info(
     airspeed_topic: Annotated[str | None, _topic_opt("airspeed")] = None,
     waypoints_topic: Annotated[str | None, _topic_opt("waypoints")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    start: opt.Start = None,
+    end: opt.End = None,
 ) -> None:
-    """Topics, types, message counts and rates, detected roles and time span of a log."""
+    """Topics, types, message counts and rates, detected roles and time span of a log
+    (with --start/--end: the window too, checked to lie inside the log)."""
     from sttlog.io.config import ReadConfig, load_config
     from sttlog.io.detect import NAMES
     from sttlog.io.reader import summarize
@@ -46,12 +50,14 @@ def info(
     cfg = (load_config(config) if config else ReadConfig()).with_topics(
         pose=pose_topic, velocity=velocity_topic, wind=wind_topic, rudder=rudder_topic,
         airspeed=airspeed_topic, waypoints=waypoints_topic)
-    s = summarize(log)
-    if s.fmt == "mcap":  # damaged chunks: the same clear error as reading the log gives
-        from sttlog.io.mcap.integrity import check_mcap
+    if start is not None or end is not None:
+        from dataclasses import replace
 
-        for f in s.files:
-            check_mcap(f)
+        from sttlog.io.config import TimeWindow
+
+        cfg = replace(cfg, window=TimeWindow.parse(start, end))
+    s = summarize(log)
+    window = cfg.window.resolve(s) if cfg.window is not None else None
     problems: list[str] = []
     fd = format_defaults(s, cfg)
     px4 = None
@@ -69,6 +75,12 @@ def info(
         roles, problems = {}, [str(err)]
     if ardupilot.get("rudder", {}).get("problem"):
         problems.append(ardupilot["rudder"]["problem"])
+    if s.fmt == "mcap":  # damaged chunks: the same clear error as reading the log gives
+        from sttlog.cli.progressbar import read_progress
+        from sttlog.io.mcap.source import check
+
+        with read_progress():
+            check(s, [c.topic for c in roles.values()])
     for role in cfg.required:
         if role not in roles and not problems:
             problems.append(missing_role_message(role, s))
@@ -95,6 +107,8 @@ def info(
         doc["start_boot_s"] = doc.pop("start_unix_s")
         doc["start_utc"] = utc.iso(s.start_ns // 1000) if utc is not None else None
         doc["utc_source"] = utc.describe(s.start_ns // 1000) if utc is not None else None
+    if window is not None:
+        doc["window"] = window.to_json()
     if px4 is not None:
         doc["px4_rudder_channel"] = px4.to_json()
     if ardupilot:
@@ -110,6 +124,8 @@ def info(
     if boot:
         print("utc       " + (utc.describe(s.start_ns // 1000) if utc is not None else
                              "- (no GPS time_utc_usec in the log)"))
+    if window is not None:
+        print(f"window    {window.describe()} (counts below: the whole log)")
     width = max([len(c.topic) for c in s.channels] + [5])
     tw = max([len(c.schema) for c in s.channels] + [4])
     print(f"\n{'topic':<{width}}  {'type':<{tw}}  {'count':>8}  {'rate Hz':>8}")

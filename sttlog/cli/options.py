@@ -29,11 +29,13 @@ __all__ = [
     "Config",
     "DeltaMax",
     "Dubins",
+    "End",
     "LogArg",
     "PoseTopic",
     "Recording",
     "Rigorous",
     "RudderTopic",
+    "Start",
     "VelocityTopic",
     "Waypoints",
     "WaypointsTopic",
@@ -41,9 +43,11 @@ __all__ = [
     "analyze_options",
     "default_out_dir",
     "load_log",
+    "required_roles",
     "role_topics",
     "split_config",
     "topic_option",
+    "with_window",
 ]
 
 def topic_option(role: str) -> Any:
@@ -86,13 +90,52 @@ def split_config(path: Path | None) -> tuple[dict[str, Any], float | None]:
     return doc, (float(dmax) if dmax is not None else None)
 
 
-def load_log(path: Path, reader_doc: dict[str, Any], topics: dict[str, str | None]) -> FlightLog:
-    """Read the log with sttlog.io's reader, role topics overridden by ``topics``."""
+def with_window(reader_doc: dict[str, Any], start: str | None, end: str | None
+                ) -> dict[str, Any]:
+    """The reader's config with ``[window]`` set from --start/--end (they replace a window of
+    --config); checked here, so that a bad value fails before any log is read.
+
+    Raises
+    ------
+    InputError
+        A bound is neither seconds nor an ISO 8601 UTC time, or start >= end.
+    """
+    if start is None and end is None:
+        return reader_doc
+    from sttlog.io.config import TimeWindow
+
+    try:
+        TimeWindow.parse(start, end)
+    except InputError as err:
+        raise InputError(f"--start/--end: {err}") from None
+    return {**reader_doc, "window": {k: v for k, v in (("start", start), ("end", end))
+                                     if v is not None}}
+
+
+def required_roles(options: AnalyzeOptions) -> tuple[str, ...] | None:
+    """The roles a log must have for these options: the pose alone when a_psi, a_beta and
+    delta_max are given (nothing to identify, no deflection needed); None: the reader's
+    default (pose and rudder)."""
+    return ("pose",) if options.coefficients.complete else None
+
+
+def load_log(path: Path, reader_doc: dict[str, Any], topics: dict[str, str | None],
+             required: tuple[str, ...] | None = None, bar: Any = None) -> FlightLog:
+    """Read the log with sttlog.io's reader, role topics overridden by ``topics``;
+    ``required``: the roles it must have (None: the reader's default). A read longer than a
+    second shows a progress bar on a terminal (on ``bar``, a command's rich Progress, if
+    given)."""
+    from dataclasses import replace
+
+    from sttlog.cli.progressbar import read_progress
     from sttlog.io import read_flightlog
     from sttlog.io.config import config_from_dict
 
     cfg = config_from_dict(reader_doc, "config").with_topics(**topics)
-    return read_flightlog(path, config=cfg)
+    if required is not None:
+        cfg = replace(cfg, required=required)
+    with read_progress(bar):
+        return read_flightlog(path, config=cfg)
 
 
 LogArg = Annotated[Path, typer.Argument(
@@ -122,6 +165,13 @@ Recording = Annotated[bool, typer.Option(
 Config = Annotated[Path | None, typer.Option(
     "--config", help="TOML: the reader's options and an optional vehicle table with "
     "delta_max (rad).")]
+Start = Annotated[str | None, typer.Option(
+    "--start", help="Read the log from here: seconds from its start (as `sttlog info` shows "
+    "it), or an ISO 8601 UTC time such as 2024-03-18T14:49:20Z (a ULog/DataFlash log needs "
+    "GPS time for that).")]
+End = Annotated[str | None, typer.Option(
+    "--end", help="Read the log up to here: seconds from its start, or an ISO 8601 UTC "
+    "time.")]
 PoseTopic = Annotated[str | None, topic_option("pose")]
 VelocityTopic = Annotated[str | None, topic_option("velocity")]
 WindTopic = Annotated[str | None, topic_option("wind")]

@@ -134,4 +134,8 @@ def missing_role_message(role: str, summary: LogSummary) -> str:
                "actuator_servos to the bridge's dds_topics.yaml publications, or record a "
                f"deflection topic, and pass it with --rudder-topic. Topics seen: "
                f"{_listing(chans)}")
+    if role == "rudder":
+        msg += (". Without a deflection nothing can be identified; to re-plan the legs with "
+                "known coefficients instead, give a_psi, a_beta and delta_max (sttlog "
+                "analyze --a-psi --a-beta --delta-max)")
     return msg

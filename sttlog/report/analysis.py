@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import html
 import math
+from dataclasses import replace
 
 import matplotlib
 
@@ -135,6 +136,12 @@ def render_analysis_report(a: Analysis) -> str:
     """The whole report.html text."""
     if a.identification is not None:
         parts = report_sections(a.identification, a.log)
+    elif a.identification_skipped:
+        parts = failure_sections(a.log, a.identification_skipped)
+        skipped = Section("reason", "Identification skipped",
+                          f"<p>{html.escape(a.identification_skipped)}; the legs were "
+                          "re-planned with the given coefficients.</p>")
+        parts = replace(parts, title="sttlog analysis", sections=(skipped, *parts.sections[1:]))
     else:
         parts = failure_sections(a.log, "identification failed; the given coefficients "
                                  "were used: " + "; ".join(a.warnings))

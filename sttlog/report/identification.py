@@ -98,6 +98,8 @@ def _summary_rows(log: FlightLog) -> list[tuple[str, str]]:
         ("samples", f"{n}"),
         ("duration", _f(log.duration, ".1f", "s")),
     ]
+    if log.read.window is not None:  # a part of the log (--start/--end)
+        rows.append(("window", log.read.window.describe()))
     if n > 1:
         dt = float(np.median(np.diff(t)))
         rows.append(("sample rate", _f(1.0 / dt if dt > 0 else math.nan, ".1f", "Hz")))

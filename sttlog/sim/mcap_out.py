@@ -46,6 +46,7 @@ def write_mcap(
     compression: str = "zstd",
     chunk_size: int = 1 << 20,
     airspeed: bool = True,
+    rudder: bool = True,
     truth_json: bool = True,
 ) -> Path:
     """Write ``result`` to ``path`` (.mcap), atomically, and its truth JSON beside it.
@@ -62,6 +63,9 @@ def write_mcap(
         Target uncompressed chunk size, bytes.
     airspeed : bool
         Also write the ``/airspeed`` Float64 topic.
+    rudder : bool
+        Also write the ``/rudder`` Float64 topic (without it: a log to re-plan with given
+        coefficients only).
     truth_json : bool
         Also write ``<path stem>.truth.json`` (see :meth:`SimResult.truth_dict`).
 
@@ -114,7 +118,8 @@ def write_mcap(
                 },
             }
             w.write_message(tp["pose"], sch["pose"], odom, log_time=ts[i])
-            w.write_message(tp["rudder"], sch["rudder"], {"data": dr[i]}, log_time=ts[i])
+            if rudder:
+                w.write_message(tp["rudder"], sch["rudder"], {"data": dr[i]}, log_time=ts[i])
             if airspeed:
                 w.write_message(tp["airspeed"], sch["airspeed"], {"data": air[i]},
                                 log_time=ts[i])
@@ -124,8 +129,9 @@ def write_mcap(
         w.add_metadata("sttlog_truth", {"json": json.dumps(result.truth_dict())})
         w.finish()
     if truth_json:
-        write_truth(result, truth_path(out), topics={tp[r]: TOPICS[r][1] for r in TOPICS
-                                                      if airspeed or r != "airspeed"})
+        write_truth(result, truth_path(out), topics={
+            tp[r]: TOPICS[r][1] for r in TOPICS
+            if (airspeed or r != "airspeed") and (rudder or r != "rudder")})
     return out
 
 

@@ -378,6 +378,8 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
                 raise _damaged_at(p.name, cs[kk], out_of, "has message index offsets "
                                                           "outside it")
             whole = np.array([bool(ci.compression) for ci in chunks]) | (crc != 0)
+            n_whole = int(whole.sum())
+            progress.report(stage, 0, len(chunks))
             # uncompressed chunks without a CRC: only the role topics' records are read
             sel = np.flatnonzero(~whole[kk])
             if len(sel):
@@ -403,7 +405,7 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
                     by_cid[c][1].append((arr, st[m], ln[m]))
             # compressed chunks, or chunks with a CRC: read, decompressed and checked whole
             for n, k in enumerate(np.flatnonzero(whole).tolist()):
-                progress.report(stage, n, int(whole.sum()))
+                progress.report(stage, len(chunks) - n_whole + n, len(chunks))
                 ci = chunks[k]
                 data = _chunk_data(fh, p.name, ci, int(base[k]), int(crc[k]))
                 nread += ci.compressed_size
@@ -416,6 +418,7 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
                     by_cid[c][0].append(t[m][mm])
                     by_cid[c][1].append(_compact(arr, st[mm], ln[mm]))
                 del arr, data
+    progress.report(stage, len(chunks), len(chunks))
     out: dict[str, RawTopic] = {}
     for c, topic in ids.items():
         times_l, parts = by_cid[c]

@@ -21,6 +21,8 @@ import zlib
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 
+from sttlog.io import progress
+
 MAGIC = b"\x89MCAP0\r\n"
 OP_CHUNK = 0x06
 OP_FOOTER = 0x02
@@ -128,6 +130,7 @@ def _scan(path: str | os.PathLike[str], pool: ThreadPoolExecutor) -> Integrity:
     pending: list[tuple[int, Future[str | None]]] = []
     n_chunks = 0
     size = os.path.getsize(path)
+    stage = f"checking {os.path.basename(path)}"
 
     def done(**kw) -> Integrity:
         bad = tuple(BadChunk(o, r) for o, f in pending if (r := f.result()) is not None)
@@ -150,6 +153,7 @@ def _scan(path: str | os.PathLike[str], pool: ThreadPoolExecutor) -> Integrity:
             if op == OP_CHUNK:
                 n_chunks += 1
                 pending.append((off, pool.submit(_check_chunk, fh.read(ln))))
+                progress.report(stage, off, size)  # a bar on a terminal (sttlog.io.progress)
             else:
                 if op == 0 or (op > 0x0F and op < 0x80):
                     return done(end_offset=off, truncated=False,

@@ -11,7 +11,7 @@ instead, only where the role topics are (:mod:`sttlog.io.mcap.indexed`).
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +22,7 @@ from mcap.stream_reader import StreamReader
 from mcap.summary import Summary
 
 from sttlog.errors import LogError
+from sttlog.io import progress
 from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
 from sttlog.io.detect import Detected
 from sttlog.io.mcap import indexed, rerun_engine, ros2_decode
@@ -168,6 +169,26 @@ def summarize_mcap(path: str | os.PathLike[str]) -> LogSummary:
     )
 
 
+def check(summary: LogSummary, topics: Collection[str]) -> None:
+    """Check the files for damage as reading ``topics`` would (``sttlog info``): the index
+    read's checks where the reader takes that path (it reads those topics' records), else
+    the scan of every chunk.
+
+    Raises
+    ------
+    LogError
+        A damaged chunk (its byte offset and what failed).
+    """
+    index = summary.extra.get("mcap_index", ())
+    wanted = dict.fromkeys(topics)
+    for i, f in enumerate(summary.files):
+        idx = index[i] if i < len(index) else None
+        if wanted and f not in summary.truncated and indexed.worthwhile(idx, wanted):
+            indexed.read_raw(f, idx, wanted)
+        else:
+            check_mcap(f)
+
+
 def _concat_files(parts: list[TopicColumns]) -> TopicColumns:
     first = parts[0]
     return join_parts(first.topic, first.schema, " + ".join(dict.fromkeys(p.engine for p in parts)),
@@ -192,6 +213,8 @@ def decode(
     notes: list[str] = []
     index = summary.extra.get("mcap_index", ())
     for i, f in enumerate(summary.files):
+        if len(summary.files) > 1:
+            progress.report("decoding the split files", i, len(summary.files))
         expected = summary.file_counts[i] if summary.file_counts else {}
         got: dict[str, TopicColumns] = {}
         idx = index[i] if i < len(index) else None

@@ -19,6 +19,7 @@ import numpy as np
 from rosbags.highlevel import AnyReader, AnyReaderError
 
 from sttlog.errors import LogError
+from sttlog.io import progress
 from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
 from sttlog.io.detect import DB3, NAMES, ROS1, Detected
 from sttlog.io.readinfo import DecodeNote, ReadWarning, WarningKind
@@ -136,7 +137,10 @@ def _decode_open(r: AnyReader, fmt: str, requests: Mapping[str, FieldRequest],
         for con, t, raw in r.messages(connections=conns):
             yield con.topic, con.msgtype, int(t), raw
 
-    for topic, typ, t, raw in _guarded(gen(), notes, where):
+    total, stage = sum(int(c.msgcount) for c in conns), f"reading {Path(where).name}"
+    for k, (topic, typ, t, raw) in enumerate(_guarded(gen(), notes, where)):
+        if not k & 8191:  # a bar on a terminal (sttlog.io.progress)
+            progress.report(stage, k, total)
         raws[topic].append(bytes(raw))
         times[topic].append(t)
         types[topic].add(typ)
