@@ -83,7 +83,7 @@ def test_each_window_identifies_its_own_half_within_2_percent(halves):
 
 
 def test_the_table_covers_the_window_only_and_the_record_says_where(halves):
-    path, second = halves
+    path, _ = halves
     log = read_flightlog(path, window=TimeWindow(10.0, 40.0))
     w = log.read.window
     assert (w.start_s, w.end_s) == (10.0, 40.0)
@@ -155,8 +155,8 @@ def test_a_boot_clock_log_without_utc_takes_seconds_only(boot_clock_logs):
     cfg = config_from_dict({"rudder": {"full_throw": 0.35}})
     log = read_flightlog(ulg, config=cfg, window=TimeWindow(5.0, 25.0))
     assert log.duration == pytest.approx(20.0, abs=0.05)
-    with pytest.raises(LogError, match="no UTC reference .* give it in seconds from the log's "
-                                       "start"):
+    with pytest.raises(LogError, match=r"no UTC reference .* give it in seconds from the log's "
+                                       r"start"):
         read_flightlog(ulg, config=cfg, window=TimeWindow.parse("2025-10-09T08:53:30Z", None))
 
 
