@@ -54,8 +54,9 @@ ENGINE = "mcap index + rosbags CDR"
 #: message of the role topics: flight topics are 10 B (Float64) to 750 B (Odometry with
 #: covariances) a message, so a file above it is mostly other topics (images, clouds).
 INDEX_MIN_BYTES_PER_MESSAGE = 4096
-#: Wanted messages closer than this (bytes) in an uncompressed chunk are read in one piece.
-RUN_GAP = 64 * 1024
+#: Wanted messages closer than this (bytes) in an uncompressed chunk are read in one piece
+#: (reading the gap costs about what another read call does).
+RUN_GAP = 32 * 1024
 #: Bytes read past the last message of a piece before its length is known.
 SLACK = 1024
 

@@ -1,0 +1,210 @@
+"""Big bags: the index read decodes the role topics only, and reads only where they are.
+
+Bags: a simulated flight with camera (sensor_msgs/Image) and lidar (sensor_msgs/PointCloud2)
+topics interleaved as a recorder writes them (:func:`sttlog.sim.sensors_out.add_sensor_topics`),
+in each chunk layout a writer produces. References: the same file read by mcap_ros2 (the
+reference decoder, every chunk), the flight without the sensors read by the Rust reader,
+and the mcap package's own parse of the summary.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+
+import numpy as np
+import pandas as pd
+import pytest
+from mcap.reader import make_reader
+
+from sttlog.errors import LogError
+from sttlog.io import read_flightlog, summarize
+from sttlog.io.mcap import indexed
+from sttlog.io.mcap.integrity import check_mcap
+from sttlog.io.mcap.summary_records import read_summary
+from sttlog.io.progress import reporting
+from sttlog.sim import SimConfig, simulate, write_mcap
+from sttlog.sim.sensors_out import SensorSpec, add_sensor_topics
+
+ROLE_TOPICS = {"/odom", "/rudder", "/airspeed", "/wind", "/waypoints"}
+#: Frames and clouds larger than indexed.RUN_GAP, so that reading around them does not pay.
+SMALL = SensorSpec(camera_hz=5.0, width=128, height=96, lidar_hz=5.0, lidar_points=2500)
+LAYOUTS = {  # name -> add_sensor_topics keywords
+    "rosbag2": {},  # uncompressed chunks without CRC, interleaved (ros2 bag record -s mcap)
+    "zstd_crc": {"compression": "zstd", "crc": True},
+    "lz4": {"compression": "lz4"},
+    "none_crc": {"crc": True},
+    "separate": {"separate_chunks": True},
+}
+
+
+@pytest.fixture(scope="module")
+def flight(tmp_path_factory):
+    d = tmp_path_factory.mktemp("bigbag")
+    return d, write_mcap(simulate(SimConfig(seed=12, duration=20.0)), d / "flight.mcap",
+                         truth_json=False)
+
+
+@pytest.fixture(scope="module")
+def bags(flight):
+    d, src = flight
+    return {name: add_sensor_topics(src, d / f"{name}.mcap", SMALL, chunk_size=16 << 10, **kw)
+            for name, kw in LAYOUTS.items()}
+
+
+@pytest.fixture(scope="module")
+def reference(flight):
+    return read_flightlog(flight[1])
+
+
+@pytest.mark.parametrize("layout", list(LAYOUTS))
+def test_the_index_read_gives_the_flightlog_of_the_reference_decoder(bags, reference, layout):
+    got = read_flightlog(bags[layout], engine="index")
+    ref = read_flightlog(bags[layout], engine="mcap_ros2")
+    pd.testing.assert_frame_equal(got.table, ref.table, check_exact=False, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(got.waypoints, ref.waypoints)
+    # and the same table as the flight alone: the sensor topics change nothing
+    pd.testing.assert_frame_equal(got.table, reference.table, check_exact=False, rtol=0,
+                                  atol=1e-12)
+    assert got.read.role("pose").decoder == "mcap index + rosbags CDR (vectorised)"
+    assert got.read.role("waypoints").decoder == "mcap index + rosbags CDR"  # a sequence
+    assert got.read.messages_decoded == ref.read.messages_decoded
+
+
+def _chunks_with(path, topics) -> tuple[int, int]:
+    """(chunks holding any of ``topics``, all chunks), from the mcap package's summary."""
+    with open(path, "rb") as fh:
+        s = make_reader(fh).get_summary()
+    ids = {c for c, ch in s.channels.items() if ch.topic in topics}
+    return sum(bool(ids & set(ci.message_index_offsets)) for ci in s.chunk_indexes), \
+        len(s.chunk_indexes)
+
+
+def test_chunks_without_a_role_topic_are_not_read(bags):
+    s = summarize(bags["separate"])
+    raw, info = indexed.read_raw(bags["separate"], s.extra["mcap_index"][0],
+                                 dict.fromkeys(ROLE_TOPICS))
+    assert (info.chunks_read, info.chunks_total) == _chunks_with(bags["separate"], ROLE_TOPICS)
+    counts = {c.topic: c.count for c in s.channels}
+    assert info.chunks_total - info.chunks_read == (counts["/camera/image_raw"]
+                                                    + counts["/lidar/points"])
+    sensor_bytes = os.path.getsize(bags["separate"]) - os.path.getsize(
+        bags["rosbag2"].with_name("flight.mcap"))
+    assert info.bytes_read < 0.2 * sensor_bytes
+    assert {t: len(r) for t, r in raw.items()} == {
+        c.topic: c.count for c in s.channels if c.topic in ROLE_TOPICS}
+
+
+def test_in_uncompressed_chunks_only_the_role_records_are_read(bags):
+    s = summarize(bags["rosbag2"])
+    assert _chunks_with(bags["rosbag2"], ROLE_TOPICS)[0] == len(s.extra["mcap_index"][0]
+                                                               .chunk_indexes)  # interleaved
+    _, info = indexed.read_raw(bags["rosbag2"], s.extra["mcap_index"][0],
+                               dict.fromkeys(ROLE_TOPICS))
+    sizes = {c.topic: c.count for c in s.channels}
+    sensors = (sizes["/camera/image_raw"] * SMALL.width * SMALL.height * 3
+               + sizes["/lidar/points"] * SMALL.lidar_points * 16)
+    flight = os.path.getsize(bags["rosbag2"]) - sensors
+    assert info.bytes_read < flight + 0.1 * sensors
+    # compressed or CRC'd chunks are read whole to decompress and check them
+    s2 = summarize(bags["zstd_crc"])
+    _, whole = indexed.read_raw(bags["zstd_crc"], s2.extra["mcap_index"][0],
+                                dict.fromkeys(ROLE_TOPICS))
+    assert whole.bytes_read > 0.9 * sum(ci.compressed_size for ci in
+                                        s2.extra["mcap_index"][0].chunk_indexes)
+
+
+def _chunk_of(path, topic, which=3):
+    """(file offset of the chunk's records, uncompressed size, one message record offset of
+    ``topic`` in it): the ``which``-th chunk holding ``topic``."""
+    with open(path, "rb") as fh:
+        s = make_reader(fh).get_summary()
+        cid = next(c for c, ch in s.channels.items() if ch.topic == topic)
+        ci = [ci for ci in s.chunk_indexes if cid in ci.message_index_offsets][which]
+        fh.seek(ci.message_index_offsets[cid] + 9 + 2 + 4)
+        _t, off = struct.unpack("<QQ", fh.read(16))
+    base = ci.chunk_start_offset + 9 + 8 + 8 + 8 + 4 + 4 + len(ci.compression) + 8
+    return base, ci, off
+
+
+def _garbled(src, dst, at: int, n: int = 8):
+    data = bytearray(src.read_bytes())
+    for i in range(at, at + n):
+        data[i] ^= 0xA5
+    dst.write_bytes(bytes(data))
+    return dst
+
+
+def test_damage_in_a_role_record_is_refused_with_the_chunk_offset(bags, tmp_path):
+    base, ci, off = _chunk_of(bags["rosbag2"], "/odom")
+    bad = _garbled(bags["rosbag2"], tmp_path / "bad_odom.mcap", base + off + 9, 2)  # channel
+    with pytest.raises(LogError, match=rf"is damaged: the chunk at byte {ci.chunk_start_offset}"
+                                       r" has a garbled message record"):
+        read_flightlog(bad, engine="index")
+    base, ci, off = _chunk_of(bags["zstd_crc"], "/odom")
+    bad = _garbled(bags["zstd_crc"], tmp_path / "bad_zstd.mcap", base + 100, 50)
+    with pytest.raises(LogError, match=rf"the chunk at byte {ci.chunk_start_offset} (does not "
+                                       r"decompress|fails its CRC)"):
+        read_flightlog(bad, engine="index")
+
+
+def test_damage_outside_what_is_read_does_not_stop_the_read(bags, reference, tmp_path):
+    # a chunk that holds only a camera frame, its first record's framing garbled: the scan
+    # of every chunk refuses the file; the index read does not read that chunk
+    with open(bags["separate"], "rb") as fh:
+        s = make_reader(fh).get_summary()
+    cam = next(c for c, ch in s.channels.items() if ch.topic == "/camera/image_raw")
+    ci = [ci for ci in s.chunk_indexes if set(ci.message_index_offsets) == {cam}][2]
+    base = ci.chunk_start_offset + 9 + 8 + 8 + 8 + 4 + 4 + len(ci.compression) + 8
+    bad = _garbled(bags["separate"], tmp_path / "bad_camera_chunk.mcap", base, 9)
+    with pytest.raises(LogError, match=f"first at byte {ci.chunk_start_offset}"):
+        check_mcap(bad)
+    got = read_flightlog(bad, engine="index")
+    pd.testing.assert_frame_equal(got.table, reference.table, check_exact=False, rtol=0,
+                                  atol=1e-12)
+    # an image payload inside a chunk that also holds role topics (no CRC): not read
+    base, _ci, off = _chunk_of(bags["rosbag2"], "/camera/image_raw")
+    bad = _garbled(bags["rosbag2"], tmp_path / "bad_image.mcap", base + off + 200, 64)
+    got = read_flightlog(bad, engine="index")
+    pd.testing.assert_frame_equal(got.table, reference.table, check_exact=False, rtol=0,
+                                  atol=1e-12)
+
+
+def test_the_default_engine_takes_the_index_read_where_the_role_topics_are_a_small_part(
+        flight, reference):
+    d, src = flight
+    big = add_sensor_topics(src, d / "camera.mcap", SensorSpec(  # 7 kB per flight message
+        camera_hz=10.0, width=240, height=160, lidar_hz=0.0))
+    small = summarize(src).extra["mcap_index"][0]
+    assert not indexed.worthwhile(small, ROLE_TOPICS)
+    assert indexed.worthwhile(summarize(big).extra["mcap_index"][0], ROLE_TOPICS)
+    log = read_flightlog(big)
+    assert log.read.decoder == "rerun"  # the engine asked for; each role says what decoded
+    assert log.read.role("pose").decoder.startswith("mcap index")
+    assert any("read by its chunk and message indexes" in n for n in log.read.decoding)
+    pd.testing.assert_frame_equal(log.table, reference.table, check_exact=False, rtol=0,
+                                  atol=1e-12)
+    assert read_flightlog(src).read.role("pose").decoder.startswith("rerun")
+
+
+@pytest.mark.parametrize("layout", list(LAYOUTS))
+def test_the_fast_summary_parse_equals_the_mcap_packages(bags, flight, layout):
+    for path in (bags[layout], flight[1]):
+        with open(path, "rb") as fh:
+            fast = read_summary(fh, os.path.getsize(path))
+            fh.seek(0)
+            ref = make_reader(fh).get_summary()
+        assert fast.chunk_indexes == ref.chunk_indexes
+        assert fast.channels == ref.channels and fast.schemas == ref.schemas
+        assert fast.statistics == ref.statistics
+
+
+def test_the_read_reports_its_progress(bags):
+    seen = []
+    with reporting(lambda stage, done, total: seen.append((stage, done, total))):
+        read_flightlog(bags["zstd_crc"], engine="index")
+    stages = {s for s, _, _ in seen}
+    assert stages == {"reading zstd_crc.mcap"}
+    assert seen[-1][1] == seen[-1][2] > 1  # ends at done == total (chunks)
+    assert all(a[1] <= b[1] for a, b in zip(seen, seen[1:], strict=False))
+    read_flightlog(bags["zstd_crc"], engine="index")  # no reporter: nothing to call
