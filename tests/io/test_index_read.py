@@ -9,6 +9,7 @@ and the mcap package's own parse of the summary.
 
 from __future__ import annotations
 
+import itertools
 import os
 import struct
 
@@ -206,5 +207,5 @@ def test_the_read_reports_its_progress(bags):
     stages = {s for s, _, _ in seen}
     assert stages == {"reading zstd_crc.mcap"}
     assert seen[-1][1] == seen[-1][2] > 1  # ends at done == total (chunks)
-    assert all(a[1] <= b[1] for a, b in zip(seen, seen[1:], strict=False))
+    assert all(a[1] <= b[1] for a, b in itertools.pairwise(seen))
     read_flightlog(bags["zstd_crc"], engine="index")  # no reporter: nothing to call
