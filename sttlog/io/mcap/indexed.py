@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from sttlog.errors import LogError
 from sttlog.io import progress
@@ -59,6 +60,10 @@ INDEX_MIN_BYTES_PER_MESSAGE = 4096
 RUN_GAP = 32 * 1024
 #: Bytes read past the last message of a piece before its length is known.
 SLACK = 1024
+#: Bytes of an uncompressed chunk's records read with its header, before the index says
+#: where the role topics' messages are (a recorder starts a chunk with the small messages
+#: that came before the frame or cloud that filled the last one).
+HEAD_SLACK = 4096
 
 _OP_CHUNK, _OP_MESSAGE_INDEX, _OP_MESSAGE, _OP_FOOTER = 0x06, 0x07, 0x05, 0x02
 _MAGIC_LEN = 8
@@ -85,11 +90,18 @@ class RawTopic:
 
     def rows(self, length: int) -> np.ndarray:
         """The payloads as the rows of an (n, length) uint8 array."""
-        pieces = []
-        for a, s, _n in self.parts:
-            mv = memoryview(a)
-            pieces.extend(mv[i : i + length] for i in s.tolist())
-        return np.frombuffer(b"".join(pieces), dtype=np.uint8).reshape(-1, length)
+        if not length:
+            return np.zeros((len(self), 0), dtype=np.uint8)
+        return np.concatenate([sliding_window_view(a, length)[s] for a, s, _n in self.parts
+                               if len(s)])
+
+    def payload(self, i: int) -> bytes:
+        """The payload of message ``i`` (in the order of ``log_time``)."""
+        for a, s, n in self.parts:
+            if i < len(s):
+                return a[s[i] : s[i] + n[i]].tobytes()
+            i -= len(s)
+        raise IndexError(i)
 
     def payloads(self) -> list[bytes]:
         """Each payload as bytes."""
@@ -187,6 +199,20 @@ def _gather(arr: np.ndarray, pos: np.ndarray, width: int, dtype: str) -> np.ndar
     return raw.view(dtype).ravel().astype(np.int64)
 
 
+def _heads_at(arr: np.ndarray, pos: np.ndarray, width: int) -> np.ndarray:
+    """The ``width`` bytes at each position ``pos`` of ``arr``, as an (n, width) array (one
+    gather of whole rows)."""
+    if not len(pos) or len(arr) < width:
+        return np.zeros((len(pos), width), dtype=np.uint8)  # callers checked pos + width
+    return sliding_window_view(arr, width)[pos]
+
+
+def _field(rows: np.ndarray, at: int, dtype: str) -> np.ndarray:
+    """A little-endian integer field at byte ``at`` of each row (as int64)."""
+    width = np.dtype(dtype).itemsize
+    return np.ascontiguousarray(rows[:, at : at + width]).view(dtype).ravel().astype(np.int64)
+
+
 class _Pieces:
     """Byte ranges of one file, read with one ``read`` per run of ranges closer than a gap.
 
@@ -195,7 +221,7 @@ class _Pieces:
     """
 
     def __init__(self, fh: Any, lo: np.ndarray, hi: np.ndarray, gap: int) -> None:
-        self.buf = b""
+        self.buf = bytearray()
         self.starts = self.ends = self.at_buf = np.zeros(0, dtype=np.int64)
         if not len(lo):
             return
@@ -205,17 +231,18 @@ class _Pieces:
         first = np.flatnonzero(new)
         last = np.concatenate([first[1:], [len(lo_s)]]) - 1
         self.starts, self.ends = lo_s[first], hi_s[last]
-        parts, at, total = [], [], 0
-        fd, pread = fh.fileno(), os.pread
-        for a, b in zip(self.starts.tolist(), self.ends.tolist(), strict=True):
-            part = pread(fd, b - a, a)
-            parts.append(part)
-            at.append(total)
-            total += len(part)
-            if len(part) < b - a:  # the file ends early: what is there
-                self.ends[len(at) - 1] = a + len(part)
-        self.buf = b"".join(parts)
-        self.at_buf = np.asarray(at, dtype=np.int64)
+        sizes = self.ends - self.starts
+        self.at_buf = np.cumsum(sizes) - sizes
+        # read straight into one buffer (no join, no second copy)
+        buf = bytearray(int(sizes.sum()))
+        view = memoryview(buf)
+        fd, preadv = fh.fileno(), os.preadv
+        for k, (a, n, at) in enumerate(zip(self.starts.tolist(), sizes.tolist(),
+                                           self.at_buf.tolist(), strict=True)):
+            got = preadv(fd, [view[at : at + n]], a)
+            if got < n:  # the file ends early: what is there
+                self.ends[k] = a + got
+        self.buf = buf
 
     def at(self, off: np.ndarray) -> np.ndarray:
         """Positions in ``buf`` of the file offsets ``off`` (each inside a range read)."""
@@ -308,6 +335,54 @@ def _index_entries(pc: _Pieces, name: str, chunks: list[Any], ids: Mapping[int, 
             _gather(arr, e + 8, 8, "<u8"))
 
 
+def _locate(fh: Any, pos: np.ndarray, end: np.ndarray, first: _Pieces
+            ) -> tuple[list[tuple[np.ndarray, np.ndarray, np.ndarray]], int]:
+    """Get the message records at the sorted file offsets ``pos`` (``end``: the end of each
+    one's chunk): from the bytes already read (``first``), else read in runs closer than
+    :data:`RUN_GAP` with :data:`SLACK` after each run, else (records longer than that) one
+    by one. Returns, per buffer, (its bytes, the records found in it (indices into ``pos``),
+    their positions in it), and the bytes read; a record found in none (its length runs
+    past its chunk) is given in the first at position 0, for :func:`_records` to refuse."""
+    found = np.zeros(len(pos), dtype=bool)
+    layers: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+
+    def take(layer: _Pieces, idx: np.ndarray) -> None:
+        arr = np.frombuffer(layer.buf, dtype=np.uint8)
+        room = np.minimum(31, end[idx] - pos[idx])
+        i = idx[layer.holds(pos[idx], room) & (room == 31)]
+        a = layer.at(pos[i])
+        lens = _field(_heads_at(arr, a, 9), 1, "<u8") if len(i) else a
+        ok = layer.holds(pos[i], np.minimum(9 + lens, end[i] - pos[i]))
+        found[i[ok]] = True
+        layers.append((arr, i[ok], a[ok]))
+
+    take(first, np.arange(len(pos)))
+    nread = 0
+    rest = np.flatnonzero(~found)
+    if len(rest):
+        runs = _Pieces(fh, pos[rest], np.minimum(pos[rest] + SLACK, end[rest]), RUN_GAP)
+        nread += len(runs.buf)
+        take(runs, rest)
+    rest = np.flatnonzero(~found)
+    if len(rest):  # longer than the slack (or garbled: then _records says so)
+        lens = np.array([_len_at(fh, int(p)) for p in pos[rest]], dtype=np.int64)
+        one = _Pieces(fh, pos[rest], np.minimum(pos[rest] + 9 + np.maximum(lens, 22),
+                                                end[rest]), 0)
+        nread += len(one.buf)
+        take(one, rest)
+    rest = np.flatnonzero(~found)
+    if len(rest):
+        arr0 = layers[0][0]
+        layers.append((arr0, rest, np.zeros(len(rest), dtype=np.int64)))
+    return layers, nread
+
+
+def _len_at(fh: Any, off: int) -> int:
+    """The length field of the record at file offset ``off``."""
+    raw = os.pread(fh.fileno(), 9, off)
+    return struct.unpack_from("<Q", raw, 1)[0] if len(raw) == 9 else 0
+
+
 def _records(name: str, arr: np.ndarray, at: np.ndarray, room: np.ndarray, cid: np.ndarray,
              time: np.ndarray, chunk_off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Where the payloads of the message records at positions ``at`` of ``arr`` are (start,
@@ -317,10 +392,11 @@ def _records(name: str, arr: np.ndarray, at: np.ndarray, room: np.ndarray, cid: 
     inside = (at >= 0) & (at + 31 <= len(arr)) & (room >= 31)
     if not inside.all():
         raise _damaged_at(name, chunk_off, ~inside, "has a message record cut by its end")
-    lens = _gather(arr, at + 1, 8, "<u8")
-    bad = ((arr[at] != _OP_MESSAGE) | (lens < 22) | (lens + 9 > room)
-           | (at + 9 + lens > len(arr)) | (_gather(arr, at + 9, 2, "<u2") != cid)
-           | (_gather(arr, at + 15, 8, "<u8") != time))
+    head = _heads_at(arr, at, 31)  # opcode, length, channel, sequence, log time, publish time
+    lens = _field(head, 1, "<u8")
+    bad = ((head[:, 0] != _OP_MESSAGE) | (lens < 22) | (lens + 9 > room)
+           | (at + 9 + lens > len(arr)) | (_field(head, 9, "<u2") != cid)
+           | (_field(head, 15, "<u8") != time))
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
         raise _damaged(name, int(chunk_off[k]), "has a garbled message record of channel "
@@ -367,12 +443,15 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
             # records of a chunk and the header of the next are adjacent, one read each
             h_lo, h_hi = _head_ranges(chunks)
             i_lo, i_hi = _index_ranges(chunks)
+            usize = np.array([ci.uncompressed_size for ci in chunks], dtype=np.int64)
+            # and the first HEAD_SLACK bytes of an uncompressed chunk's records: where a
+            # recorder's chunk starts, with the messages that came before the big one
+            plain = np.array([not ci.compression for ci in chunks])
+            h_hi = np.where(plain, h_hi + np.minimum(HEAD_SLACK, usize), h_hi)
             pc = _Pieces(fh, np.concatenate([h_lo, i_lo]), np.concatenate([h_hi, i_hi]), 0)
             nread += len(pc.buf)
             base, crc = _heads(pc, p.name, chunks)
             kk, cid, t, o = _index_entries(pc, p.name, chunks, ids)
-            del pc
-            usize = np.array([ci.uncompressed_size for ci in chunks], dtype=np.int64)
             cs = np.array([ci.chunk_start_offset for ci in chunks], dtype=np.int64)
             out_of = (o < 0) | (o >= usize[kk])
             if out_of.any():
@@ -387,23 +466,15 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
                 order = sel[np.argsort(base[kk[sel]] + o[sel], kind="stable")]
                 k2, pos = kk[order], base[kk[order]] + o[order]
                 end = base[k2] + usize[k2]
-                pc = _Pieces(fh, pos, np.minimum(pos + SLACK, end), RUN_GAP)
-                arr = np.frombuffer(pc.buf, dtype=np.uint8)
-                at = pc.at(pos)
-                lens = _gather(arr, at + 1, 8, "<u8")
-                long = ~pc.holds(pos, np.minimum(9 + lens, end - pos))
-                if long.any():  # records longer than the slack: read them on their own
-                    more = _Pieces(fh, pos[long], np.minimum(pos[long] + 9 + lens[long], end[long]),
-                                   0)
-                    arr = np.concatenate([arr, np.frombuffer(more.buf, dtype=np.uint8)])
-                    at[long] = more.at(pos[long]) + len(pc.buf)
-                    nread += len(more.buf)
-                nread += len(pc.buf)
-                st, ln = _records(p.name, arr, at, end - pos, cid[order], t[order], cs[k2])
-                for c in ids:
-                    m = np.flatnonzero(cid[order] == c)
-                    by_cid[c][0].append(t[order][m])
-                    by_cid[c][1].append((arr, st[m], ln[m]))
+                layers, n_more = _locate(fh, pos, end, pc)
+                nread += n_more
+                c2, t2 = cid[order], t[order]
+                for arr, i, at in layers:
+                    st, ln = _records(p.name, arr, at, end[i] - pos[i], c2[i], t2[i], cs[k2[i]])
+                    for c in ids:
+                        m = np.flatnonzero(c2[i] == c)
+                        by_cid[c][0].append(t2[i][m])
+                        by_cid[c][1].append((arr, st[m], ln[m]))
             # compressed chunks, or chunks with a CRC: read, decompressed and checked whole
             for n, k in enumerate(np.flatnonzero(whole).tolist()):
                 progress.report(stage, len(chunks) - n_whole + n, len(chunks))
@@ -502,8 +573,7 @@ def decode_raw(raw: Mapping[str, RawTopic], requests: Mapping[str, FieldRequest]
             slow.extend((topic, rt.schema, int(t), store.deserialize_cdr(d, rt.schema))
                         for t, d in zip(rt.log_time.tolist(), rt.payloads(), strict=True))
             continue
-        a, st, ln = rt.parts[0]
-        msg0 = store.deserialize_cdr(a[st[0] : st[0] + ln[0]].tobytes(), rt.schema)
+        msg0 = store.deserialize_cdr(rt.payload(int(np.argmin(rt.log_time))), rt.schema)
         first = {}
         for f in req.first:
             v = get_path(msg0, f.split("."))
