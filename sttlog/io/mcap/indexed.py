@@ -37,7 +37,9 @@ import functools
 import os
 import struct
 import zlib
+from collections import deque
 from collections.abc import Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -305,14 +307,9 @@ def _index_entries(pc: _Pieces, name: str, chunks: list[Any], ids: Mapping[int, 
     """The message index entries of channels ``ids`` in ``chunks`` (their records read into
     ``pc``), each record checked: per entry (chunk number, channel, log time, offset in the
     chunk's records)."""
-    k_l, c_l, pos_l = [], [], []
-    for k, ci in enumerate(chunks):
-        for c, off in ci.message_index_offsets.items():
-            if c in ids:
-                k_l.append(k)
-                c_l.append(c)
-                pos_l.append(off)
-    kk, cc, pos = (np.asarray(x, dtype=np.int64) for x in (k_l, c_l, pos_l))
+    found = [(k, c, off) for k, ci in enumerate(chunks)
+             for c, off in ci.message_index_offsets.items() if c in ids]
+    kk, cc, pos = np.asarray(found, dtype=np.int64).reshape(-1, 3).T
     lo, hi = _index_ranges(chunks)
     cs = np.array([ci.chunk_start_offset for ci in chunks], dtype=np.int64)
     ok = (pos >= lo[kk]) & (pos + 15 <= hi[kk])
@@ -430,7 +427,7 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
     p = Path(path)
     ids = wanted_channels(summary, topics)
     chunks = sorted((ci for ci in summary.chunk_indexes
-                     if any(c in ci.message_index_offsets for c in ids)),
+                     if not ids.keys().isdisjoint(ci.message_index_offsets)),
                     key=lambda ci: ci.chunk_start_offset)
     size = p.stat().st_size
     stage = f"reading {p.name}"
@@ -475,21 +472,42 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
                         m = np.flatnonzero(c2[i] == c)
                         by_cid[c][0].append(t2[i][m])
                         by_cid[c][1].append((arr, st[m], ln[m]))
-            # compressed chunks, or chunks with a CRC: read, decompressed and checked whole
-            for n, k in enumerate(np.flatnonzero(whole).tolist()):
-                progress.report(stage, len(chunks) - n_whole + n, len(chunks))
-                ci = chunks[k]
-                data = _chunk_data(fh, p.name, ci, int(base[k]), int(crc[k]))
-                nread += ci.compressed_size
-                m = np.flatnonzero(kk == k)
-                m = m[np.argsort(o[m], kind="stable")]
-                arr = np.frombuffer(data, dtype=np.uint8)
-                st, ln = _records(p.name, arr, o[m], usize[k] - o[m], cid[m], t[m], cs[kk[m]])
-                for c in ids:
-                    mm = np.flatnonzero(cid[m] == c)
-                    by_cid[c][0].append(t[m][mm])
-                    by_cid[c][1].append(_compact(arr, st[mm], ln[mm]))
-                del arr, data
+            # compressed chunks, or chunks with a CRC: read, decompressed and checked whole,
+            # on threads (zstd, lz4 and crc32 release the GIL), a few chunks in flight
+            ks = np.flatnonzero(whole)
+            srt = np.lexsort((o, kk))  # entries by chunk, then offset
+            lo_e = np.searchsorted(kk[srt], ks, side="left")
+            hi_e = np.searchsorted(kk[srt], ks, side="right")
+            workers = max(1, min(4, os.cpu_count() or 1))
+            with ThreadPoolExecutor(workers) as pool:
+                todo = iter(range(len(ks)))
+                flight: deque[tuple[int, Future[bytes]]] = deque()
+
+                def submit() -> None:
+                    n = next(todo, None)
+                    if n is not None:
+                        k = int(ks[n])
+                        flight.append((n, pool.submit(_chunk_data, fh, p.name, chunks[k],
+                                                      int(base[k]), int(crc[k]))))
+
+                for _ in range(2 * workers):
+                    submit()
+                while flight:
+                    n, fut = flight.popleft()
+                    data = fut.result()
+                    submit()
+                    k = int(ks[n])
+                    progress.report(stage, len(chunks) - n_whole + n, len(chunks))
+                    nread += chunks[k].compressed_size
+                    m = srt[lo_e[n] : hi_e[n]]
+                    arr = np.frombuffer(data, dtype=np.uint8)
+                    st, ln = _records(p.name, arr, o[m], usize[k] - o[m], cid[m], t[m],
+                                      cs[kk[m]])
+                    for c in ids:
+                        mm = np.flatnonzero(cid[m] == c)
+                        by_cid[c][0].append(t[m][mm])
+                        by_cid[c][1].append(_compact(arr, st[mm], ln[mm]))
+                    del arr, data
     progress.report(stage, len(chunks), len(chunks))
     out: dict[str, RawTopic] = {}
     for c, topic in ids.items():
@@ -506,8 +524,7 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
 def _chunk_data(fh: Any, name: str, ci: Any, base: int, crc: int) -> bytes:
     """A chunk's records, decompressed and checked against its CRC where stored."""
     off = ci.chunk_start_offset
-    fh.seek(base)
-    raw = fh.read(ci.compressed_size)
+    raw = os.pread(fh.fileno(), ci.compressed_size, base)  # thread-safe: no file position
     try:
         data = _decompress(ci.compression, raw, ci.uncompressed_size) if ci.compression else raw
     except Exception as err:  # any decompressor error means garbled bytes
