@@ -18,7 +18,7 @@ import numpy as np
 from sttlog.analysis.legs import DEFAULT_ACCEPTANCE_RADIUS, LegCut, cut_legs
 from sttlog.analysis.replan import LegResult, replan_leg
 from sttlog.analysis.summary import LegSummary, summarize_legs
-from sttlog.errors import IdentificationError
+from sttlog.errors import IdentificationError, InputError
 from sttlog.flightlog import FlightLog
 from sttlog.identify import Identification, identify
 from sttlog.model import VehicleModel
@@ -75,6 +75,8 @@ class Analysis:
         "replan"); read-only. Writing the outputs reports its own stages
         (:class:`sttlog.analysis.outputs.WrittenOutputs`).
     warnings : what the user should know (missed waypoints, identification fallback).
+    identification_skipped : the reason when identification was not run (the coefficients
+        were given and the log has no deflection to identify from); '' when it ran.
     """
 
     log: FlightLog
@@ -86,6 +88,8 @@ class Analysis:
     leg_summary: LegSummary
     timings: Mapping[str, float]
     warnings: tuple[str, ...] = ()
+    #: Why identification did not run (None: it ran, or failed and said so in warnings).
+    identification_skipped: str | None = None
 
 
 def _model(log: FlightLog, ident: Identification | None, given: Coefficients
@@ -120,7 +124,13 @@ def _model(log: FlightLog, ident: Identification | None, given: Coefficients
                 "(|ground velocity - wind|): name an airspeed topic ([topics] airspeed in the "
                 "config) or give V with --airspeed")
     else:
-        v = float(np.nanmedian(log.table["airspeed"].to_numpy(float)))
+        air = log.table["airspeed"].to_numpy(float)
+        if not np.isfinite(air).any():
+            raise InputError(
+                "the log has no airspeed topic and no wind topic (airspeed = |ground velocity "
+                "- wind| needs the wind), so the airspeed is unknown: give it (the airspeed "
+                "coefficient, --airspeed V in m/s)")
+        v = float(np.nanmedian(air))
         src["airspeed"] = "median of the log"
     return VehicleModel(v, a_psi, a_beta, dmax), src
 
@@ -129,10 +139,15 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
             progress: Progress | None = None) -> Analysis:
     """Identify, cut legs and re-plan every leg of ``log``.
 
+    Identification is skipped when a_psi, a_beta and delta_max are all given and the log
+    has no deflection data (``Analysis.identification_skipped`` says so).
+
     Raises
     ------
     IdentificationError
         Coefficients neither identifiable nor given.
+    InputError
+        The airspeed is neither given nor in the log (no airspeed and no wind topic).
     LogError
         No legs (no waypoints, fewer than two passages, no wind).
     """
@@ -144,12 +159,19 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
     t0 = time.perf_counter()
     say("identify", 0, 1)
     ident: Identification | None = None
-    try:
-        ident = identify(log, delta_max=opt.coefficients.delta_max)
-    except IdentificationError as err:
-        if not opt.coefficients.complete:
-            raise
-        warnings.append(f"identification failed, using the given coefficients: {err}")
+    skipped = None
+    if opt.coefficients.complete and not np.isfinite(log.table["delta_r"].to_numpy(float)).any():
+        # nothing to identify from (no deflection topic), nothing needed: the coefficients
+        # are given
+        skipped = ("identification skipped: a_psi, a_beta and delta_max are given and the log "
+                   "has no deflection (delta_r) to identify from")
+    else:
+        try:
+            ident = identify(log, delta_max=opt.coefficients.delta_max)
+        except IdentificationError as err:
+            if not opt.coefficients.complete:
+                raise
+            warnings.append(f"identification failed, using the given coefficients: {err}")
     model, source = _model(log, ident, opt.coefficients)
     timings["identify"] = time.perf_counter() - t0
     say("identify", 1, 1)
@@ -172,4 +194,4 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
     say("replan", n, n)
     timings["replan"] = time.perf_counter() - t0
     return Analysis(log, ident, model, source, cut, tuple(results), summarize_legs(results),
-                    timings, tuple(warnings))
+                    timings, tuple(warnings), skipped)

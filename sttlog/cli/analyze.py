@@ -72,6 +72,8 @@ def analyze_command(
         "--connect", help="Also stream to a running Rerun viewer at this URL "
         "(e.g. rerun+http://127.0.0.1:9876/proxy).")] = None,
     config: opt.Config = None,
+    start: opt.Start = None,
+    end: opt.End = None,
     pose_topic: opt.PoseTopic = None,
     velocity_topic: opt.VelocityTopic = None,
     wind_topic: opt.WindTopic = None,
@@ -97,6 +99,7 @@ def analyze_command(
         raise InputError(f"log {log} not found")
     reader_doc, config_dmax = opt.split_config(config)
     reader_doc = opt.with_msg_paths(reader_doc, msg_path)
+    reader_doc = opt.with_window(reader_doc, start, end)
     topics = opt.role_topics(pose_topic, velocity_topic, wind_topic, rudder_topic,
                              airspeed_topic, waypoints_topic)
     opts = opt.analyze_options(
@@ -118,7 +121,7 @@ def analyze_command(
             bar.update(tasks[stage], completed=done, total=max(total, 1))
 
         progress("load", 0, 1)
-        flight = opt.load_log(log, reader_doc, topics)
+        flight = opt.load_log(log, reader_doc, topics, opt.required_roles(opts), bar=bar)
         progress("load", 1, 1)
         result = analyze(flight, opts, progress)
         written = write_outputs(result, out_dir, recording=recording, spawn=spawn,
@@ -135,6 +138,10 @@ def analyze_command(
         f"model: V = {m.airspeed:.2f} m/s, a_psi = {m.a_psi:.4g} 1/s, a_beta = {m.a_beta:.4g}, "
         f"delta_max = {m.delta_max:.4g} rad; {legs.n_legs} legs, rigorous converged "
         f"on {legs.n_rigorous_converged}; time lost total {lost}")
+    if flight.read.window is not None:
+        out_console.print(f"window: {flight.read.window.describe()}")
+    if result.identification_skipped:
+        out_console.print(result.identification_skipped)
     for w in result.warnings:
         out_console.print(f"warning: {w}")
     for p in written.paths.values():

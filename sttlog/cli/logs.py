@@ -13,6 +13,7 @@ from typing import Annotated, Any
 
 import typer
 
+from sttlog.cli import options as opt
 from sttlog.cli._app import app, bench_app, describe, reports_errors
 from sttlog.errors import InputError, LogError
 
@@ -38,8 +39,11 @@ def info(
         "--msg-path", help="Folder of .msg/.idl definitions for a bag that stores none "
         "(adds to [types] paths; repeatable).")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    start: opt.Start = None,
+    end: opt.End = None,
 ) -> None:
-    """Topics, types, message counts and rates, detected roles and time span of a log."""
+    """Topics, types, message counts and rates, detected roles and time span of a log
+    (with --start/--end: the window too, checked to lie inside the log)."""
     from dataclasses import replace
 
     from sttlog.io.config import ReadConfig, load_config
@@ -53,7 +57,12 @@ def info(
         pose=pose_topic, velocity=velocity_topic, wind=wind_topic, rudder=rudder_topic,
         airspeed=airspeed_topic, waypoints=waypoints_topic)
     cfg = replace(cfg, type_paths=cfg.type_paths + tuple(str(p) for p in msg_path or ()))
+    if start is not None or end is not None:
+        from sttlog.io.config import TimeWindow
+
+        cfg = replace(cfg, window=TimeWindow.parse(start, end))
     s = summarize(log, cfg.type_paths)
+    window = cfg.window.resolve(s) if cfg.window is not None else None
     if s.fmt == "mcap":  # damaged chunks: the same clear error as reading the log gives
         from sttlog.io.mcap.integrity import check_mcap
 
@@ -80,6 +89,12 @@ def info(
         roles, problems, rcfg = {}, [describe(err, info)], fd.cfg
     if ardupilot.get("rudder", {}).get("problem"):
         problems.append(ardupilot["rudder"]["problem"])
+    if s.fmt == "mcap":  # damaged chunks: the same clear error as reading the log gives
+        from sttlog.cli.progressbar import read_progress
+        from sttlog.io.mcap.source import check
+
+        with read_progress():
+            check(s, [c.topic for c in roles.values()])
     for role in cfg.required:
         if role not in roles and not problems:
             problems.append(describe(missing_role_error(role, s), info))
@@ -112,6 +127,8 @@ def info(
         doc["start_boot_s"] = doc.pop("start_unix_s")
         doc["start_utc"] = utc.iso(s.start_ns // 1000) if utc is not None else None
         doc["utc_source"] = utc.describe(s.start_ns // 1000) if utc is not None else None
+    if window is not None:
+        doc["window"] = window.to_json()
     if px4 is not None:
         doc["px4_rudder_channel"] = px4.to_json()
     if ardupilot:
@@ -131,6 +148,8 @@ def info(
         print(f"types     {types['how']}")
     if stack is not None:
         print(f"stack     {stack.name} ({stack.why})")
+    if window is not None:
+        print(f"window    {window.describe()} (counts below: the whole log)")
     width = max([len(c.topic) for c in s.channels] + [5])
     tw = max([len(c.schema) for c in s.channels] + [4])
     print(f"\n{'topic':<{width}}  {'type':<{tw}}  {'count':>8}  {'rate Hz':>8}")

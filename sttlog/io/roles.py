@@ -209,6 +209,10 @@ def missing_role_error(role: str, summary: LogSummary) -> LogError:
                "actuator_servos to the bridge's dds_topics.yaml publications, or record a "
                f"deflection topic, and name it with [topics] rudder in the config. Topics "
                f"seen: {_listing(chans)}")
+    if role == "rudder":
+        msg += (". Without a deflection nothing can be identified; to re-plan the legs with "
+                "known coefficients instead, give a_psi, a_beta and delta_max (sttlog "
+                "analyze --a-psi --a-beta --delta-max)")
     return LogError(msg, setting=setting(role))
 
 

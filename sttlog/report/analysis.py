@@ -7,7 +7,9 @@ north up, east right (the paper's x north on the vertical axis, y east on the ho
 
 from __future__ import annotations
 
+import html
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -19,7 +21,7 @@ from sttlog.report.identification import (
     log_source,
     report_sections,
 )
-from sttlog.report.page import render_page
+from sttlog.report.page import Section, render_page
 from sttlog.report.plotting import (
     C_FAST,
     C_FLOWN,
@@ -161,6 +163,12 @@ def render_analysis_report(a: Analysis) -> str:
     """The whole report.html text."""
     if a.identification is not None:
         parts = report_sections(a.identification, a.log)
+    elif a.identification_skipped:
+        parts = failure_sections(a.log, a.identification_skipped)
+        skipped = Section("reason", "Identification skipped",
+                          f"<p>{html.escape(a.identification_skipped)}; the legs were "
+                          "re-planned with the given coefficients.</p>")
+        parts = replace(parts, title="sttlog analysis", sections=(skipped, *parts.sections[1:]))
     else:
         parts = failure_sections(a.log, "identification failed; the given coefficients "
                                  "were used: " + "; ".join(a.warnings))

@@ -50,6 +50,7 @@ from mcap.opcode import Opcode
 from mcap.records import Chunk
 from mcap.stream_reader import CRCValidationError, StreamReader, get_chunk_data_stream
 
+from sttlog.io import progress
 from sttlog.io.mcap.files import MCAP_MAGIC
 
 MAGIC = MCAP_MAGIC
@@ -256,8 +257,10 @@ def scan_mcap(path: str | os.PathLike[str]) -> Integrity:
     with ThreadPoolExecutor(max(1, min(4, os.cpu_count() or 1))) as pool, \
             open(path, "rb") as fh:
         walk = RecordWalk(fh, size)
+        stage = f"checking {os.path.basename(path)}"
         for off, chunk in walk.chunks():
             pending.append((off, pool.submit(_check_chunk, chunk)))
+            progress.report(stage, off, size)  # a bar on a terminal (sttlog.io.progress)
         bad = tuple(BadChunk(o, r) for o, f in pending if (r := f.result()) is not None)
     return Integrity(len(pending), bad, walk.end_offset, walk.truncated, walk.framing_error)
 
