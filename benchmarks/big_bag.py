@@ -2,7 +2,7 @@
 against the same flight alone, both through `sttlog bench ingest`.
 
 Writes a simulated flight (default mission flown for ``--duration`` s at 50 Hz) twice with
-the same writer settings (:func:`sttlog.sim.sensors_out.add_sensor_topics`): once with a
+the same writer settings (:func:`sttlog.bench.sensor_bag.add_sensor_topics`): once with a
 640x480 rgb8 camera (sensor_msgs/Image) and a 30,000-point lidar (sensor_msgs/PointCloud2),
 both at 10 Hz, about 14 MB per second of flight, and once with the flight topics alone.
 Then runs ``sttlog bench ingest`` on each (medians of ``--runs``, peak RSS of the reading
@@ -34,8 +34,8 @@ LAYOUTS = {"rosbag2": {}, "zstd": {"compression": "zstd", "crc": True},
 
 def write_bags(out: Path, duration: float, layout: str) -> tuple[Path, Path]:
     """(the flight alone, the flight with camera and lidar), written once and reused."""
+    from sttlog.bench.sensor_bag import SensorSpec, add_sensor_topics
     from sttlog.sim import SimConfig, simulate, write_mcap
-    from sttlog.sim.sensors_out import SensorSpec, add_sensor_topics
 
     out.mkdir(parents=True, exist_ok=True)
     sim_path = out / f"flight_{duration:g}s.mcap"

@@ -263,7 +263,7 @@ def run_meta(spec: FleetSpec, client: Any | None = None, **extra: Any) -> dict[s
 def write_fleet_tables(rows: tuple[FleetRow, ...] | list[FleetRow], out_dir: Path,
                        meta: dict[str, Any]) -> dict[str, Path]:
     """Write DIR/fleet.csv and DIR/fleet.json, each atomically."""
-    from sttlog.io.atomic import atomic_output
+    from sttlog.atomic import atomic_output
 
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {"csv": out_dir / FILES["csv"], "json": out_dir / FILES["json"]}

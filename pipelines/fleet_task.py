@@ -122,7 +122,7 @@ def up_to_date_row(record: dict[str, Any] | None, out_dir: Path, sha256: str,
 def write_record(out_dir: Path, row: FleetRow, fingerprint: str, outputs: list[str],
                  run_id: str = "") -> Path:
     """Write DIR/<name>/fleet_task.json atomically (after the outputs it lists)."""
-    from sttlog.io.atomic import atomic_output
+    from sttlog.atomic import atomic_output
 
     doc = {"format": RECORD_FORMAT, "name": row.name, "log": row.path, "sha256": row.sha256,
            "fingerprint": fingerprint, "run_id": run_id, "status": row.status,

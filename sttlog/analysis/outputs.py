@@ -2,7 +2,7 @@
 
 :mod:`sttlog.analysis.tables` turns an :class:`~sttlog.analysis.pipeline.Analysis` into
 plain JSON / CSV; :func:`write_outputs` writes every file into a folder, each atomically
-(:mod:`sttlog.io.atomic`), and returns a :class:`WrittenOutputs` with the paths and the
+(:mod:`sttlog.atomic`), and returns a :class:`WrittenOutputs` with the paths and the
 time each stage took.
 """
 
@@ -16,8 +16,8 @@ from pathlib import Path
 
 from sttlog.analysis.pipeline import Analysis, Progress
 from sttlog.analysis.tables import coefficients_json, leg_rows, legs_csv
+from sttlog.atomic import write_text
 from sttlog.errors import InputError
-from sttlog.io.atomic import write_text
 
 #: Output file names in the analysis folder.
 FILES = {

@@ -79,4 +79,8 @@ def coefficients_json(analysis: Analysis) -> dict[str, Any]:
     out["model_used"] = {"airspeed": m.airspeed, "a_psi": m.a_psi, "a_beta": m.a_beta,
                          "delta_max": m.delta_max, "rho": m.rho, "beta_hat": m.beta_hat,
                          "source": analysis.model_source}
+    if analysis.identification_skipped:
+        out["identification_skipped"] = analysis.identification_skipped
+    if analysis.log.read.window is not None:
+        out["window"] = analysis.log.read.window.to_json()
     return out

@@ -57,8 +57,8 @@ def run_identify(
     Raises IdentificationError (after writing a report.html that says why) when the
     log is not identifiable.
     """
+    from sttlog.atomic import write_text
     from sttlog.identify import identify
-    from sttlog.io.atomic import write_text
     from sttlog.report.identification import write_failure_report, write_report
 
     if out_dir.resolve() == log_path.resolve():

@@ -50,7 +50,7 @@ def info(
     from sttlog.io.detect import NAMES
     from sttlog.io.families import summarize
     from sttlog.io.roles import choose_roles, missing_role_error, role_problems
-    from sttlog.io.stacks import stack_defaults
+    from sttlog.io.ros.stacks import stack_defaults
     from sttlog.io.ulog.roles import format_defaults, relabel, rudder_channel
 
     cfg = (load_config(config) if config else ReadConfig()).with_topics(

@@ -6,7 +6,7 @@ bags, PX4 ULogs and ArduPilot DataFlash .bin logs (format detected from the cont
 >>> log = read_flightlog("sample_logs/demo.mcap")
 
 The public names are loaded on first use, so that importing a light submodule (for example
-``sttlog.io.atomic``) does not load the MCAP decoders.
+``sttlog.atomic``) does not load the MCAP decoders.
 """
 
 from __future__ import annotations

@@ -41,7 +41,7 @@ from sttlog.io.readinfo import (
     WindowInfo,
 )
 from sttlog.io.roles import RoleChoice, choose_roles
-from sttlog.io.stacks import stack_defaults
+from sttlog.io.ros.stacks import stack_defaults
 from sttlog.io.summary import LogSummary
 from sttlog.io.ulog.roles import format_defaults, relabel, rudder_channel
 

@@ -201,7 +201,7 @@ class Px4Info:
 
 @dataclass(frozen=True)
 class StackInfo:
-    """The ROS stack recognized from the topic set (:mod:`sttlog.io.stacks`): ``name``
+    """The ROS stack recognized from the topic set (:mod:`sttlog.io.ros.stacks`): ``name``
     ("MAVROS", "px4_ros_com / uXRCE-DDS", "REP-105"), its topic ``namespace`` and ``why``."""
 
     name: str

@@ -24,7 +24,7 @@ from typing import Any
 
 import jinja2
 
-from sttlog.io.atomic import write_text
+from sttlog.atomic import write_text
 
 #: The shell every page template extends.
 BASE_TEMPLATE = "base.html.j2"

@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
+from sttlog.atomic import atomic_output
 from sttlog.frames import ned_attitude_from_euler_deg, world_to_body
 from sttlog.geodetic import ardupilot_offset
-from sttlog.io.atomic import atomic_output
 from sttlog.io.surface import ServoRange
 from sttlog.sim.dataflash_writer import MsgDef, encode, header_records, interleave
 from sttlog.sim.mcap_out import truth_path, write_truth

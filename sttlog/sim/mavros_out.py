@@ -32,10 +32,10 @@ from typing import Any
 import numpy as np
 import yaml
 
+from sttlog.atomic import atomic_output
 from sttlog.errors import InputError
 from sttlog.frames import body_to_world
 from sttlog.geodetic import ned_to_geodetic
-from sttlog.io.atomic import atomic_output
 from sttlog.io.ros.typestore import shipped
 from sttlog.io.surface import ServoRange
 from sttlog.sim.mcap_out import truth_path

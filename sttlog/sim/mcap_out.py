@@ -17,8 +17,8 @@ from typing import Any
 from mcap.writer import CompressionType
 from mcap_ros2.writer import Writer
 
+from sttlog.atomic import atomic_output
 from sttlog.errors import InputError
-from sttlog.io.atomic import atomic_output
 from sttlog.io.ros.msgdefs import schema_text
 from sttlog.sim.result import SimResult
 from sttlog.sim.ros_fields import ros_samples

@@ -21,10 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
+from sttlog.atomic import atomic_output
 from sttlog.errors import InputError
 from sttlog.frames import quaternion_from_euler, world_to_body
 from sttlog.geodetic import reproject
-from sttlog.io.atomic import atomic_output
 from sttlog.sim import ulog_writer as uw
 from sttlog.sim.mcap_out import truth_path, write_truth
 from sttlog.sim.result import SimResult

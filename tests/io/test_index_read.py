@@ -1,7 +1,7 @@
 """Big bags: the index read decodes the role topics only, and reads only where they are.
 
 Bags: a simulated flight with camera (sensor_msgs/Image) and lidar (sensor_msgs/PointCloud2)
-topics interleaved as a recorder writes them (:func:`sttlog.sim.sensors_out.add_sensor_topics`),
+topics interleaved as a recorder writes them (:func:`sttlog.bench.sensor_bag.add_sensor_topics`),
 in each chunk layout a writer produces. References: the same file read by mcap_ros2 (the
 reference decoder, every chunk), the flight without the sensors read by the Rust reader,
 and the mcap package's own parse of the summary.
@@ -18,6 +18,7 @@ import pandas as pd
 import pytest
 from mcap.reader import make_reader
 
+from sttlog.bench.sensor_bag import SensorSpec, add_sensor_topics
 from sttlog.errors import LogError
 from sttlog.io import read_flightlog, summarize
 from sttlog.io.mcap import indexed
@@ -25,7 +26,6 @@ from sttlog.io.mcap.integrity import check_mcap
 from sttlog.io.mcap.summary_records import read_summary
 from sttlog.io.progress import reporting
 from sttlog.sim import SimConfig, simulate, write_mcap
-from sttlog.sim.sensors_out import SensorSpec, add_sensor_topics
 
 ROLE_TOPICS = {"/odom", "/rudder", "/airspeed", "/wind", "/waypoints"}
 #: Frames and clouds larger than indexed.RUN_GAP, so that reading around them does not pay.

@@ -13,7 +13,7 @@ from sttlog.cli import app
 from sttlog.errors import LogError
 from sttlog.io.config import ReadConfig
 from sttlog.io.roles import choose_roles, role_problems
-from sttlog.io.stacks import recognize, stack_defaults
+from sttlog.io.ros.stacks import recognize, stack_defaults
 from sttlog.io.summary import ChannelInfo, LogSummary
 from sttlog.sim import SimConfig, simulate
 from sttlog.sim.mavros_out import TOPICS, topic_name, write_mavros_bag

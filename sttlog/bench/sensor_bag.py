@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from sttlog.atomic import atomic_output
 from sttlog.errors import InputError
-from sttlog.io.atomic import atomic_output
 
 _SEP = "=" * 80
 _HEADER = "builtin_interfaces/Time stamp\nstring frame_id\n"
@@ -216,7 +216,7 @@ def add_sensor_topics(
             raise InputError(f"{flight}: needs an MCAP with a summary (written by write_mcap)")
         st = summary.statistics
         w = Writer(fh, chunk_size=chunk_size, compression=comp, enable_crcs=crc)
-        w.start(profile="ros2", library="sttlog.sim.sensors_out")
+        w.start(profile="ros2", library="sttlog.bench.sensor_bag")
         sids = {sid: w.register_schema(s.name, s.encoding, s.data)
                 for sid, s in summary.schemas.items()}
         cids = {cid: w.register_channel(c.topic, c.message_encoding, sids.get(c.schema_id, 0),
