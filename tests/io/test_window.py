@@ -189,3 +189,21 @@ def test_cli_identify_and_info_take_start_and_end(halves, tmp_path):
     assert res.exit_code == 2 and "not inside the log" in res.output
     res = runner.invoke(app, ["info", str(path), "--start", "x"])
     assert res.exit_code == 2 and "neither seconds from the log's start" in res.output
+
+
+def test_fleet_carries_the_window_in_the_reader_config_and_its_fingerprint():
+    from pipelines.fleet_task import settings_fingerprint
+    from sttlog.analysis.pipeline import AnalyzeOptions
+    from sttlog.cli.options import with_window
+
+    doc = with_window({"rudder": {"scale": 1.0}}, "10", "2025-10-09T08:55:00Z")
+    assert doc == {"rudder": {"scale": 1.0},
+                   "window": {"start": "10", "end": "2025-10-09T08:55:00Z"}}
+    w = config_from_dict(doc).window
+    assert w.start == 10.0 and w.end == dt.datetime(2025, 10, 9, 8, 55, tzinfo=dt.UTC)
+    opts = AnalyzeOptions()
+    assert settings_fingerprint(doc, {}, opts, True) != settings_fingerprint(
+        with_window({"rudder": {"scale": 1.0}}, "20", None), {}, opts, True)
+    assert with_window(doc, None, None) is doc
+    with pytest.raises(InputError, match="--start/--end: window start"):
+        with_window({}, "later", None)
