@@ -8,10 +8,11 @@ so does the integrity scan before it. Here the file is read through its summary 
 1. The summary's chunk indexes (``message_index_offsets``) say which channels each chunk
    holds; a chunk that holds no role topic is neither read nor decompressed nor checked.
 2. In a chunk that does, the message index records after it give the log time and the
-   offset of every message of each role topic. An uncompressed chunk (what ``ros2 bag
-   record -s mcap`` writes by default) is read only where those messages are: a camera
-   frame between two odometry messages is skipped. A compressed chunk is read and
-   decompressed whole (a zstd or lz4 stream cannot be entered in the middle).
+   offset of every message of each role topic. An uncompressed chunk without a CRC (what
+   ``ros2 bag record -s mcap`` writes by default) is read only where those messages are: a
+   camera frame between two odometry messages is skipped. A compressed chunk is read and
+   decompressed whole (a zstd or lz4 stream cannot be entered in the middle), and so is a
+   chunk with a CRC (to check it).
 3. The messages are decoded from CDR with the type definitions of the file's own schema
    records (rosbags' typestore): vectorised where every message of a topic has one byte
    layout (:mod:`sttlog.io.rosbag.vector`), else message by message.
@@ -74,8 +75,9 @@ _FOOTER_LEN = 1 + 8 + 8 + 8 + 4
 
 @dataclass(frozen=True)
 class RawTopic:
-    """The raw CDR messages of one topic, in file order: log times (ns), and the payloads as
-    ``parts``: (uint8 array, start of each payload in it, its length)."""
+    """The raw CDR messages of one topic: log times (ns), and the payloads in the same order
+    as ``parts`` of (uint8 array, start of each payload in it, its length); not sorted by
+    time (the columns built from them are)."""
 
     topic: str
     schema: str
@@ -415,9 +417,10 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
              ) -> tuple[dict[str, RawTopic], IndexRead]:
     """The raw messages of ``topics`` of one MCAP file, read through its indexes.
 
-    Chunks that are compressed or carry a CRC are read whole, one at a time; in the others
-    only the role topics' message records are read. Headers, index records and records are
-    parsed for the whole file at once (numpy), so that the cost per chunk stays a few reads.
+    Chunks that are compressed or carry a CRC are read whole (a few at a time, on threads);
+    in the others only the role topics' message records are read. Headers, index records
+    and records are parsed for the whole file at once (numpy), so that the cost per chunk
+    stays a read or two.
 
     Raises
     ------
