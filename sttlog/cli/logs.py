@@ -63,11 +63,6 @@ def info(
         cfg = replace(cfg, window=TimeWindow.parse(start, end))
     s = summarize(log, cfg.type_paths)
     window = cfg.window.resolve(s) if cfg.window is not None else None
-    if s.fmt == "mcap":  # damaged chunks: the same clear error as reading the log gives
-        from sttlog.io.mcap.integrity import check_mcap
-
-        for f in s.files:
-            check_mcap(f)
     problems: list[str] = []
     fd = format_defaults(s, cfg)
     scfg, by_stack, stack = stack_defaults(s, fd.cfg)
