@@ -28,15 +28,6 @@ from .realdata import listing, real_file, real_folder
 runner = CliRunner()
 POSE_ONLY = ReadConfig(required=("pose",))
 
-#: Known gap, its own issue: rosbag2 sqlite3 bags written before ROS 2 Iron store no
-#: message definitions (no ``message_definitions`` table) and sttlog does not yet pick a
-#: typestore for them; ``sttlog info`` fails with "Bag contains no type definitions".
-PRE_IRON = pytest.mark.xfail(
-    strict=True, raises=AssertionError,
-    reason="rosbag2 sqlite3 bag without stored type definitions (recorded before Iron): "
-           "sttlog does not pick a typestore for it yet (known gap, own issue)")
-
-
 def _info(path: Path, *args: str) -> dict:
     res = runner.invoke(app, ["info", str(path), "--json", *args])
     assert res.exit_code == 0, res.output
@@ -190,12 +181,17 @@ def test_db3_info_matches_the_bags_own_tables(folder):
     _check_db3(real_folder(folder))
 
 
-@PRE_IRON
 @pytest.mark.parametrize("folder", [
     "rosbag2-c7c7954/rosbag2_py/test/resources/sqlite3/talker",  # recorded 2020 (Foxy)
-    "rosbag2/rosbag2_py/test/resources/sqlite3/wbag",  # split in 5 files, no definitions
+    pytest.param(
+        "rosbag2/rosbag2_py/test/resources/sqlite3/wbag",  # split in 5 files, no definitions
+        marks=pytest.mark.xfail(
+            strict=True, raises=AssertionError,
+            reason="opens and counts right, but its span (2.6 us, from rosbags' reading of "
+                   "metadata.yaml) differs from the database rows' (1.0 us): to be traced")),
 ])
 def test_db3_without_type_definitions_is_summarized(folder):
+    """Recorded before Iron: no stored definitions; read with the distro's typestore."""
     _check_db3(real_folder(folder))
 
 
