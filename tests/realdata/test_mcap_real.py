@@ -72,7 +72,12 @@ def _check_info(path: Path, files: tuple[Path, ...]) -> dict:
 def test_nav2_info_matches_the_mcap_reader():
     path = real_file(NAV2)
     doc = _check_info(path, (path,))
-    assert "2 candidate topics for the pose role" in doc["problems"][0]
+    # /odom and /amcl_pose both fit the pose role; the REP-105 stack (/odom with /tf) picks
+    # /odom, and what is left to stop an analysis is the missing rudder
+    assert doc["stack"]["name"].startswith("REP-105")
+    assert doc["roles"]["pose"] == {"topic": "/odom", "type": "nav_msgs/msg/Odometry",
+                                    "how": "detected (REP-105 (odom / tf) topic)"}
+    assert "no topic for the required rudder role" in doc["problems"][0]
     rates = {t["topic"]: t["rate_hz"] for t in doc["topics"]}
     topics, lo, hi = _mcap_summary((path,))
     assert rates["/odom"] == pytest.approx((topics["/odom"][1] - 1) / ((hi - lo) / 1e9),
