@@ -136,7 +136,7 @@ def info(
     print(f"format    {NAMES.get(s.fmt, s.fmt)} ({s.detected})")
     print(f"span      {s.duration:.2f} s from {'boot' if boot else 'unix'} "
           f"{s.start_ns / 1e9:.3f}, {s.message_count} messages")
-    if boot:
+    if s.fmt == "ulog":  # a DataFlash log's UTC of boot is on its own "time" line below
         print("utc       " + (utc.describe(s.start_ns // 1000) if utc is not None else
                              "- (no GPS time_utc_usec in the log)"))
     if types is not None:
