@@ -12,8 +12,10 @@ import math
 
 import numpy as np
 
+from sttlog.angles import unwrap, wrap_pi
 from sttlog.errors import IdentificationError, InputError
 from sttlog.flightlog import FlightLog
+from sttlog.identify.bands import fit_bands
 from sttlog.identify.fit import LinearFit, fit_line
 from sttlog.identify.lag import (
     LAG_MODELS,
@@ -24,12 +26,25 @@ from sttlog.identify.lag import (
     noise_gain,
 )
 from sttlog.identify.regressors import Regressors, build_regressors, segments
-from sttlog.identify.result import Coefficient, FitData, Identification, Selection
+from sttlog.identify.result import (
+    BETA_FLIGHT,
+    BETA_LOGGED,
+    WIND_PER_WINDOW,
+    Coefficient,
+    FitData,
+    FlightWind,
+    Identification,
+    Selection,
+    WindComparison,
+)
 from sttlog.identify.select import (
     DEFAULT_RATE_FRACTION,
     quasi_steady,
     white_noise_std,
 )
+from sttlog.identify.wind import compare, fit_flight_wind, logged_mean
+from sttlog.identify.windstats import WindEstimate
+from sttlog.io.readinfo import Derived
 
 #: Fewest rows a log must hold to be considered at all.
 MIN_SAMPLES = 100
@@ -59,6 +74,63 @@ def log_regressors(log: FlightLog) -> Regressors:
     ``Identification.data.regressors`` for the report and the recording.
     """
     return build_regressors(log.table, use_r=log.read.yaw_rate_measured)
+
+
+def measured_airspeed(log: FlightLog) -> np.ndarray:
+    """The log's airspeed where an airspeed topic gave it (m/s), NaN elsewhere: the table's
+    column, unless the reader derived it from the logged wind."""
+    air = log.table["airspeed"].to_numpy(dtype=float)
+    if Derived.AIRSPEED_DERIVED in log.read.derived:
+        return np.full(air.size, np.nan)
+    return air
+
+
+def _flight_wind(log: FlightLog, reg: Regressors, delta_eff: np.ndarray, sel: np.ndarray,
+                 attenuation: float) -> tuple[FlightWind | None, str]:
+    """The flight's own wind fit (:mod:`sttlog.identify.wind`), or None and why not."""
+    tab = log.table
+    air = measured_airspeed(log)
+    logged_air = air if np.isfinite(air).mean() >= 0.5 else None
+    try:
+        fw = fit_flight_wind(
+            reg.t, unwrap(tab["psi"].to_numpy(dtype=float)), tab["vx"].to_numpy(dtype=float),
+            tab["vy"].to_numpy(dtype=float), delta_eff, sel, airspeed=logged_air,
+            attenuation=attenuation)
+    except IdentificationError as err:
+        return None, str(err)
+    return fw, ""
+
+
+def flight_beta(log: FlightLog, fw: FlightWind) -> np.ndarray:
+    """beta (rad) formed with the flight's own wind: the wind of each sample's window."""
+    tab = log.table
+    t = tab["t"].to_numpy(dtype=float)
+    wx = np.full(t.size, fw.wind.north)
+    wy = np.full(t.size, fw.wind.east)
+    if fw.model == WIND_PER_WINDOW and fw.windows:
+        starts = np.array([w.t_start for w in fw.windows])
+        k = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(fw.windows) - 1)
+        wx = np.array([w.north for w in fw.windows])[k]
+        wy = np.array([w.east for w in fw.windows])[k]
+    ax = tab["vx"].to_numpy(dtype=float) - wx
+    ay = tab["vy"].to_numpy(dtype=float) - wy
+    with np.errstate(invalid="ignore"):
+        return np.asarray(wrap_pi(np.arctan2(ay, ax) - unwrap(tab["psi"].to_numpy(dtype=float))),
+                          dtype=float)
+
+
+def _logged_wind(reg: Regressors, sel: np.ndarray, fw: FlightWind | None
+                 ) -> tuple[WindEstimate | None, WindComparison | None]:
+    """Mean logged wind over the flight fit's samples (or the quasi-steady ones) and, with
+    the flight's wind, their comparison."""
+    if reg.beta is None:
+        return None, None
+    n = reg.t.size
+    rows = fw.arrays.rows[fw.arrays.fitted] if fw is not None else np.flatnonzero(sel)
+    logged = logged_mean(reg.t, reg.wx, reg.wy, rows, n)
+    if not math.isfinite(logged.north):
+        return None, None
+    return logged, (compare(fw.wind, logged) if fw is not None else None)
 
 
 def _signal_std(x: np.ndarray, noise_std: float) -> float:
@@ -254,35 +326,73 @@ def identify(
     a_psi = _coefficient(psi_fit, noise_var)
     warnings += _fit_warnings("a_psi", a_psi, psi_fit)
 
+    flight_wind, flight_note = _flight_wind(log, reg, delta_eff, sel, a_psi.attenuation)
     a_beta: Coefficient | None = None
     beta_fit: LinearFit | None = None
     beta_rows = None
-    if reg.beta is None:
+    beta, beta_source = reg.beta, BETA_LOGGED
+    if reg.beta is None and flight_wind is not None:
+        a_beta = flight_wind.a_beta
+        beta, beta_source = flight_beta(log, flight_wind), BETA_FLIGHT
+        free_v = " and the airspeed V" if flight_wind.airspeed_source == "fitted" else ""
         warnings.append(
-            "no wind in the log: beta (air-relative velocity direction minus heading) cannot be "
-            "formed, so a_beta was not identified; a_psi was fitted alone"
+            f"no wind topic in the log: the wind, a_beta{free_v} were fitted jointly from the "
+            "ground velocity, heading and deflection (the flight's own wind, eqs. 22-26)")
+    elif reg.beta is None:
+        warnings.append(
+            "no wind in the log and the flight's own wind could not be fitted "
+            f"({flight_note}): beta (air-relative velocity direction minus heading) cannot "
+            "be formed, so a_beta was not identified; a_psi was fitted alone"
         )
-    else:
-        bsel = sel & np.isfinite(reg.beta)
+    elif flight_note:
+        warnings.append(f"the flight's own wind was not fitted beside the logged one: "
+                        f"{flight_note}")
+    if beta is not None:
+        bsel = sel & np.isfinite(beta)
         if int(bsel.sum()) < MIN_FIT_SAMPLES:
             warnings.append(
                 f"only {int(bsel.sum())} quasi-steady samples have wind and velocity: a_beta "
                 "was not identified"
             )
+            a_beta = None
         else:
             beta_rows = np.flatnonzero(bsel)
-            beta_fit = fit_line(delta_eff[bsel], reg.beta[bsel])
-            a_beta = _coefficient(beta_fit, noise_var)
-            warnings += _fit_warnings("a_beta", a_beta, beta_fit)
+            beta_fit = fit_line(delta_eff[bsel], beta[bsel])
+            if beta_source == BETA_LOGGED:
+                a_beta = _coefficient(beta_fit, noise_var)
+                warnings += _fit_warnings("a_beta", a_beta, beta_fit)
+            else:
+                assert a_beta is not None
+                warnings += _fit_warnings("a_beta", a_beta, beta_fit)
+
+    logged_wind, comparison = _logged_wind(reg, sel, flight_wind)
+    if comparison is not None and not comparison.agree:
+        dn, de = comparison.difference
+        warnings.append(
+            f"the flight's own wind and the logged wind differ by ({dn:+.2f}, {de:+.2f}) m/s "
+            f"north/east (p = {comparison.p_value:.2g}): the autopilot's wind estimate (and "
+            "a_beta from it) may be biased, or its estimator lags")
+    if flight_wind is not None and not flight_wind.constancy.constant:
+        c = flight_wind.constancy
+        warnings.append(
+            f"the wind changed during the flight (one constant wind rejected, p = "
+            f"{c.p_value:.2g} over {len(c.segments)} windows of {flight_wind.window_s:g} s): "
+            "the flight's wind was fitted per window and each leg is re-planned in its own")
 
     fin_v = np.isfinite(reg.airspeed)
-    V = float(np.median(reg.airspeed[fin_v])) if fin_v.any() else math.nan
-    if not fin_v.any():
+    if fin_v.any():
+        V = float(np.median(reg.airspeed[fin_v]))
+    elif flight_wind is not None:
+        V = flight_wind.airspeed
+    else:
+        V = math.nan
         warnings.append(
             "no airspeed topic and no wind in the log (the airspeed is derived as |ground "
             "velocity - wind|): V and rho are unknown (null); name an airspeed topic ([topics] "
             "airspeed) or give V to the analysis (--airspeed)"
         )
+    bands = fit_bands(measured_airspeed(log), delta_eff, reg.psi_dot, beta, sel,
+                      attenuation=a_psi.attenuation)
     rho = V / (abs(a_psi.value) * dmax) if a_psi.value != 0.0 else math.inf
     beta_hat = -a_beta.value * dmax if a_beta is not None else None
 
@@ -302,6 +412,8 @@ def identify(
     if np.nanmin(x_sel) >= 0.0 or np.nanmax(x_sel) <= 0.0:
         warnings.append("low excitation: delta_r never changes sign; trim and slope are confounded")
     wspeed = np.hypot(reg.wx, reg.wy)
+    if not np.isfinite(wspeed).any() and flight_wind is not None:
+        wspeed = np.array([math.hypot(*flight_wind.wind.value)])
     if np.isfinite(wspeed).any() and math.isfinite(V) and V > 0:
         w = float(np.nanmedian(wspeed))
         if w >= V:
@@ -345,6 +457,7 @@ def identify(
     data = FitData(
         regressors=reg, delta_eff=delta_eff, delta_rate=rate, selected=sel,
         psi_fit=psi_fit, beta_fit=beta_fit, psi_rows=psi_rows, beta_rows=beta_rows, lag=lag,
+        beta=beta, beta_source=beta_source,
     )
     return Identification(
         a_psi=a_psi,
@@ -361,6 +474,10 @@ def identify(
         warnings=tuple(warnings),
         psi_dot_source=reg.psi_dot_source,
         deflection_noise=sigma,
+        flight_wind=flight_wind,
+        logged_wind=logged_wind,
+        wind_comparison=comparison,
+        airspeed_bands=bands,
         data=data,
     )
 

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from scipy import stats
 
 from sttlog.errors import IdentificationError
+from sttlog.identify.hac import andrews_lags
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -98,11 +99,7 @@ def hac_maxlags(residuals: FloatArray) -> tuple[int, float]:
     den = float(e @ e)
     rho = float(e[1:] @ e[:-1] / den) if den > 0.0 and n > 2 else 0.0
     rho = min(max(rho, -0.99), 0.99)
-    alpha = 4.0 * rho**2 / ((1.0 - rho) ** 2 * (1.0 + rho) ** 2)
-    andrews = 1.1447 * (alpha * n) ** (1.0 / 3.0)
-    nw = math.floor(4.0 * (n / 100.0) ** (2.0 / 9.0))
-    lags = max(nw, math.ceil(andrews))
-    return int(min(lags, max(1, n // 4))), rho
+    return andrews_lags(rho, n), rho
 
 
 def fit_line(x: FloatArray, y: FloatArray, *, maxlags: int | None = None) -> LinearFit:

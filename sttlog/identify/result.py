@@ -2,15 +2,26 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from sttlog.identify.bands import AirspeedBands
 from sttlog.identify.fit import LinearFit
 from sttlog.identify.lag import LagEstimate
 from sttlog.identify.regressors import Regressors
+from sttlog.identify.windstats import (
+    MIN_SEGMENT_FITTED,
+    SOURCE_FLIGHT,
+    ConstancyTest,
+    WindArrays,
+    WindEstimate,
+    constancy_test,
+    segment_wind,
+)
 from sttlog.jsonsafe import json_num
 
 
@@ -67,6 +78,126 @@ class Coefficient:
         }
 
 
+#: ``FitData.beta_source``: beta formed with the logged wind or the flight's own.
+BETA_LOGGED = "logged wind"
+BETA_FLIGHT = "the flight's own wind"
+
+#: ``FlightWind.model``: one wind for the whole flight, or one per window.
+WIND_CONSTANT = "constant"
+WIND_PER_WINDOW = "per-window"
+
+
+@dataclass(frozen=True)
+class FlightWind:
+    """Wind, a_beta and airspeed fitted jointly from the flight (eqs. 17, 22-26).
+
+    On the quasi-steady samples ``v = V (cos phi, sin phi) + w``, ``phi = psi + a_beta
+    delta_eff + trim``: ground velocity, heading and lag-corrected deflection give the wind
+    (one constant wind, or one per window when a constant one does not fit), a_beta and,
+    where no airspeed is logged, V (:func:`sttlog.identify.wind.fit_flight_wind`).
+
+    Attributes
+    ----------
+    wind : WindEstimate, the flight's mean wind (source "flight"), m/s, with its HAC
+        sandwich covariance.
+    a_beta : Coefficient, rad/rad, from the joint fit (``rmse`` in rad: the cross-track
+        residual over V; ``r2`` of the ground velocity).
+    airspeed : float, V, m/s: fitted, or the median of the logged airspeed.
+    airspeed_ci95 : (lo, hi) m/s, or None when V is logged (not fitted).
+    airspeed_source : "fitted" or "logged".
+    model : :data:`WIND_CONSTANT` or :data:`WIND_PER_WINDOW`.
+    window_s : float, s, length of the windows of the test and the history.
+    windows : tuple of WindEstimate, the wind of each window (the wind history).
+    constancy : ConstancyTest, the windows' winds against one constant wind (from the
+        constant fit); ``model`` is per-window when it rejects.
+    rmse : float, m/s, RMS residual of the ground velocity (per component).
+    n : int, samples fitted.
+    maxlags : int, HAC bandwidth, samples.
+    arrays : WindArrays, what segment means (legs) need; excluded from comparisons.
+    """
+
+    wind: WindEstimate
+    a_beta: Coefficient
+    airspeed: float
+    airspeed_ci95: tuple[float, float] | None
+    airspeed_source: str
+    model: str
+    window_s: float
+    windows: tuple[WindEstimate, ...]
+    constancy: ConstancyTest
+    rmse: float
+    n: int
+    maxlags: int
+    arrays: WindArrays = field(repr=False, compare=False)
+
+    def over_rows(self, row_start: int, row_end: int) -> WindEstimate:
+        """The mean wind over table rows ``row_start..row_end`` (inclusive), with its
+        covariance (segment noise and the fit's parameters, :func:`segment_wind`)."""
+        a = self.arrays
+        m = (a.rows >= row_start) & (a.rows <= row_end)
+        if (m & a.fitted).sum() >= MIN_SEGMENT_FITTED:
+            m &= a.fitted  # enough quasi-steady samples: the cleaner ones
+        t0 = float(a.t[m][0]) if m.any() else math.nan
+        t1 = float(a.t[m][-1]) if m.any() else math.nan
+        return segment_wind(a, m, source=SOURCE_FLIGHT, t_start=t0, t_end=t1)
+
+    def test_rows(self, spans: list[tuple[int, int]], *, alpha: float,
+                  over: str = "legs") -> ConstancyTest:
+        """The constancy test over table-row spans (inclusive), e.g. the legs."""
+        a = self.arrays
+        segs = []
+        for i0, i1 in spans:
+            m = (a.rows >= i0) & (a.rows <= i1)
+            if (m & a.fitted).sum() >= MIN_SEGMENT_FITTED:
+                m &= a.fitted
+            if m.any():
+                segs.append((m, float(a.t[m][0]), float(a.t[m][-1])))
+        return constancy_test(a, segs, alpha=alpha, over=over)
+
+    def to_json(self) -> dict[str, Any]:
+        """The flight fit's part of coefficients.json's ``wind_estimate``."""
+        lo_hi = (None if self.airspeed_ci95 is None
+                 else [json_num(self.airspeed_ci95[0]), json_num(self.airspeed_ci95[1])])
+        return {
+            **self.wind.to_json(),
+            "a_beta": self.a_beta.to_json(),
+            "airspeed": {"value": json_num(self.airspeed), "ci95": lo_hi,
+                         "source": self.airspeed_source},
+            "model": self.model,
+            "window_s": self.window_s,
+            "windows": [w.to_json() for w in self.windows],
+            "constancy": self.constancy.to_json(),
+            "rmse_m_s": json_num(self.rmse),
+            "n": self.n,
+            "hac_maxlags": self.maxlags,
+            "covariance": "HAC (Newey-West, Bartlett) sandwich, Andrews bandwidth",
+        }
+
+
+@dataclass(frozen=True)
+class WindComparison:
+    """The flight's wind against the logged wind over the same samples.
+
+    Attributes
+    ----------
+    difference : (north, east) m/s, flight minus logged.
+    chi2, p_value : Wald test of a zero difference (2 degrees of freedom), with the two
+        covariances added (conservative: both estimates share the gusts of the flight).
+    agree : True when p_value >= 0.05.
+    """
+
+    difference: tuple[float, float]
+    chi2: float
+    p_value: float
+    agree: bool
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain-JSON form."""
+        return {"north": json_num(self.difference[0]), "east": json_num(self.difference[1]),
+                "chi2": json_num(self.chi2), "p_value": json_num(self.p_value),
+                "agree": self.agree}
+
+
 @dataclass(frozen=True)
 class Selection:
     """Which samples entered the fits.
@@ -100,6 +231,9 @@ class FitData:
     psi_fit, beta_fit : LinearFit (beta_fit None without wind).
     psi_rows, beta_rows : (n_fit,) int, row indices (into the table) of each fit's samples.
     lag : LagEstimate
+    beta : (n,) rad or None, the sideslip the beta fit used: formed with the logged wind
+        (``regressors.beta``) or, without a wind topic, with the flight's own wind.
+    beta_source : :data:`BETA_LOGGED` or :data:`BETA_FLIGHT`.
     """
 
     regressors: Regressors
@@ -111,6 +245,8 @@ class FitData:
     psi_rows: NDArray[np.int64]
     beta_rows: NDArray[np.int64] | None
     lag: LagEstimate
+    beta: NDArray[np.float64] | None = None
+    beta_source: str = "logged wind"
 
 
 @dataclass(frozen=True)
@@ -133,6 +269,13 @@ class Identification:
     warnings : tuple of str, things a flight-test engineer must read before signing off.
     psi_dot_source : str, where psi_dot came from.
     deflection_noise : float, estimated white-noise std of delta_r, rad.
+    flight_wind : FlightWind or None, the wind, a_beta and V fitted from the flight itself
+        (None when the fit was not possible: the warnings say why).
+    logged_wind : WindEstimate or None, the mean of the log's wind topic over the same
+        samples (None without a wind topic).
+    wind_comparison : WindComparison or None, flight against logged wind (both present).
+    airspeed_bands : AirspeedBands or None, per-airspeed-band fits (airspeed varying by
+        more than 10%).
     data : FitData, arrays for the report (excluded from comparisons and repr).
     """
 
@@ -150,7 +293,41 @@ class Identification:
     warnings: tuple[str, ...]
     psi_dot_source: str
     deflection_noise: float
+    flight_wind: FlightWind | None = None
+    logged_wind: WindEstimate | None = None
+    wind_comparison: WindComparison | None = None
+    airspeed_bands: AirspeedBands | None = None
     data: FitData | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def wind_source(self) -> str | None:
+        """"flight", "logged", "both" or None: which wind estimates exist."""
+        if self.flight_wind is not None and self.logged_wind is not None:
+            return "both"
+        if self.flight_wind is not None:
+            return "flight"
+        return "logged" if self.logged_wind is not None else None
+
+    def wind_json(self) -> dict[str, Any] | None:
+        """coefficients.json ``wind_estimate``: ``{"north": {"value", "ci95"}, "east": {...},
+        "source"}`` (m/s) -- the wind the legs use (the logged one when the log has one),
+        plus ``flight``, ``logged`` and ``difference`` where they exist."""
+        src = self.wind_source
+        if src is None:
+            return None
+        used = self.logged_wind if self.logged_wind is not None else self.flight_wind.wind \
+            if self.flight_wind is not None else None
+        assert used is not None
+        base = used.to_json()
+        out: dict[str, Any] = {"north": base["north"], "east": base["east"],
+                               "cov": base["cov"], "source": src}
+        if self.flight_wind is not None:
+            out["flight"] = self.flight_wind.to_json()
+        if self.logged_wind is not None:
+            out["logged"] = self.logged_wind.to_json()
+        if self.wind_comparison is not None:
+            out["difference"] = self.wind_comparison.to_json()
+        return out
 
     def to_json(self) -> dict[str, Any]:
         """coefficients.json content (JSON-serialisable dict)."""
@@ -175,6 +352,9 @@ class Identification:
             },
             "psi_dot_source": self.psi_dot_source,
             "deflection_noise_rad": json_num(self.deflection_noise),
+            "wind_estimate": self.wind_json(),
+            "airspeed_bands": (self.airspeed_bands.to_json()
+                               if self.airspeed_bands is not None else None),
             "warnings": list(self.warnings),
             "units": {
                 "a_psi": "1/s",
@@ -184,5 +364,6 @@ class Identification:
                 "rho": "m",
                 "beta_hat": "rad",
                 "lag_s": "s",
+                "wind_estimate": "m/s (north, east); cov m^2/s^2",
             },
         }

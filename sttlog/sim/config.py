@@ -78,6 +78,12 @@ class SimConfig:
         Mission, m, flown in order from the first; at least 2.
     wind : (float, float)
         Constant wind (w_x north, w_y east), m/s; |w| + 3 gust_std must stay below V.
+    wind_step : (float, float)
+        Change of the constant wind (north, east), m/s, from ``wind_step_t`` on: the wind is
+        ``wind`` before and ``wind + wind_step`` after (a front passing); |w + step| +
+        3 gust_std must stay below V too.
+    wind_step_t : float or None
+        Time of the wind step, s from the start; None: no step.
     gust_std, gust_tau : float
         Gusts: first-order Gauss-Markov per axis, standard deviation m/s, correlation time s.
         gust_std = 0 gives constant wind.
@@ -119,6 +125,8 @@ class SimConfig:
     model: VehicleModel = DEFAULT_MODEL
     waypoints: tuple[tuple[float, float], ...] = DEFAULT_WAYPOINTS
     wind: tuple[float, float] = (3.0, -2.0)
+    wind_step: tuple[float, float] = (0.0, 0.0)
+    wind_step_t: float | None = None
     gust_std: float = 0.3
     gust_tau: float = 8.0
     lag_tau: float = 0.08
@@ -146,7 +154,13 @@ class SimConfig:
         object.__setattr__(self, "waypoints", wp)
         wx, wy = (float(v) for v in self.wind)
         object.__setattr__(self, "wind", (wx, wy))
-        w = math.hypot(wx, wy) + 3.0 * self.gust_std
+        sx, sy = (float(v) for v in self.wind_step)
+        object.__setattr__(self, "wind_step", (sx, sy))
+        if self.wind_step_t is not None and not (
+                math.isfinite(self.wind_step_t) and self.wind_step_t >= 0.0):
+            raise InputError(f"wind_step_t must be a time >= 0 s, got {self.wind_step_t!r}",
+                             setting="wind_step_t")
+        w = max(math.hypot(wx, wy), math.hypot(wx + sx, wy + sy)) + 3.0 * self.gust_std
         if not w < self.model.airspeed:
             raise InputError(
                 f"wind |w| + 3 gust_std = {w:.2f} m/s must stay below the airspeed "

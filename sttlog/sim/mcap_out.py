@@ -47,6 +47,7 @@ def write_mcap(
     chunk_size: int = 1 << 20,
     airspeed: bool = True,
     rudder: bool = True,
+    wind: bool = True,
     truth_json: bool = True,
 ) -> Path:
     """Write ``result`` to ``path`` (.mcap), atomically, and its truth JSON beside it.
@@ -66,6 +67,9 @@ def write_mcap(
     rudder : bool
         Also write the ``/rudder`` Float64 topic (without it: a log to re-plan with given
         coefficients only).
+    wind : bool
+        Also write the ``/wind`` topic (without it: a log whose autopilot estimates no wind;
+        the analysis then estimates it from the flight).
     truth_json : bool
         Also write ``<path stem>.truth.json`` (see :meth:`SimResult.truth_dict`).
 
@@ -123,7 +127,7 @@ def write_mcap(
             if airspeed:
                 w.write_message(tp["airspeed"], sch["airspeed"], {"data": air[i]},
                                 log_time=ts[i])
-            if i % every == 0:
+            if wind and i % every == 0:
                 wind = {"header": hdr, "vector": {"x": we[i], "y": wn[i], "z": 0.0}}
                 w.write_message(tp["wind"], sch["wind"], wind, log_time=ts[i])
         w.add_metadata("sttlog_truth", {"json": json.dumps(result.truth_dict())})
@@ -131,7 +135,8 @@ def write_mcap(
     if truth_json:
         write_truth(result, truth_path(out), topics={
             tp[r]: TOPICS[r][1] for r in TOPICS
-            if (airspeed or r != "airspeed") and (rudder or r != "rudder")})
+            if (airspeed or r != "airspeed") and (rudder or r != "rudder")
+            and (wind or r != "wind")})
     return out
 
 

@@ -79,15 +79,24 @@ class SimResult:
         """(N, 2) mission waypoints (x north, y east), m."""
         return np.asarray(self.config.waypoints, dtype=float).reshape(-1, 2)
 
-    def flightlog(self, truth: bool = False) -> FlightLog:
+    def flightlog(self, truth: bool = False, *, wind: bool = True,
+                  airspeed: bool = True) -> FlightLog:
         """The measured (or, with ``truth=True``, the noise-free) signals as a FlightLog.
 
         In memory, without MCAP: what reading the written log gives, up to the wind topic
         being written at ``config.wind_rate_hz`` and float rounding. Its ``read`` record
         says source "simulated", the simulation's rate and t0, no derived column (every
         signal, the yaw rate included, is simulated) and holds the truth.
+
+        ``wind=False`` leaves the wind topic out (wx, wy NaN: a log whose autopilot logs no
+        wind estimate), ``airspeed=False`` the airspeed topic (airspeed NaN).
         """
         table = (self.truth if truth else self.measured).table()
+        if not wind:
+            table["wx"] = np.nan
+            table["wy"] = np.nan
+        if not airspeed:
+            table["airspeed"] = np.nan
         c = self.config
         info = ReadInfo(
             source="simulated", format=SIMULATED, format_name="simulator (in memory)",
@@ -115,7 +124,8 @@ class SimResult:
                 "units": "airspeed m/s, a_psi 1/s, a_beta rad/rad, delta_max rad, rho m",
             },
             "wind": {"wx": c.wind[0], "wy": c.wind[1], "gust_std": c.gust_std,
-                     "gust_tau": c.gust_tau,
+                     "gust_tau": c.gust_tau, "step": list(c.wind_step),
+                     "step_t": c.wind_step_t,
                      "frame": "paper: wx north, wy east, m/s; gusts first-order Gauss-Markov"},
             "lag_tau": c.lag_tau,
             "noise": asdict(c.noise),

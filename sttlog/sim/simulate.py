@@ -34,7 +34,9 @@ def _normals(rng: np.random.Generator, block: int = 65536) -> Iterator[tuple[flo
 def _max_duration(cfg: SimConfig) -> float:
     wp = np.asarray(cfg.waypoints)
     legs = float(np.hypot(*np.diff(wp, axis=0).T).sum())
-    ground = cfg.model.airspeed - math.hypot(*cfg.wind) - 3.0 * cfg.gust_std
+    w = max(math.hypot(*cfg.wind),
+            math.hypot(cfg.wind[0] + cfg.wind_step[0], cfg.wind[1] + cfg.wind_step[1]))
+    ground = cfg.model.airspeed - w - 3.0 * cfg.gust_std
     return 3.0 * legs / max(ground, 0.1 * cfg.model.airspeed) + 60.0 * len(wp) + 60.0
 
 
@@ -76,6 +78,8 @@ def simulate(cfg: SimConfig) -> SimResult:
     g_scale = cfg.gust_std * math.sqrt(1.0 - phi * phi)
     gx, gy = (cfg.gust_std * v for v in rng_gust.standard_normal(2))
     w0x, w0y = cfg.wind
+    step_x, step_y = cfg.wind_step
+    t_step = math.inf if cfg.wind_step_t is None else cfg.wind_step_t
     k_gain = cfg.guidance_gain / a_psi
     exc_amp = cfg.excitation * dmax
     hold_lo, hold_hi = cfg.excitation_hold
@@ -98,7 +102,10 @@ def simulate(cfg: SimConfig) -> SimResult:
     delta_cmd = 0.0
     while True:
         t = step * dt
-        wx, wy = w0x + gx, w0y + gy
+        if t >= t_step:
+            wx, wy = w0x + step_x + gx, w0y + step_y + gy
+        else:
+            wx, wy = w0x + gx, w0y + gy
         # --- guidance (every step) ---
         tx, ty = wps[target]
         dx, dy = tx - x, ty - y

@@ -1,0 +1,134 @@
+"""Heteroskedasticity-and-autocorrelation-consistent (HAC) sums on a time base with gaps.
+
+The fits use only some samples of a log (the quasi-steady ones), so the samples a fit holds
+are not one contiguous series. Here every series lives on the log's full row index: a row
+the fit does not hold is a zero, so lag ``j`` pairs only samples ``j`` rows apart in time
+(never two samples that merely follow each other in the selection).
+
+Newey-West (Bartlett kernel) long-run sums::
+
+    HAC(x, y) = sum_k sum_l w(|k - l|) x_k y_l^T,   w(j) = 1 - j / (L + 1) for j <= L
+
+computed as ``x^T smooth(y)`` with ``smooth`` a convolution by the kernel (FFT), so that a
+one-hour log at 50 Hz with a bandwidth of hundreds of samples stays cheap. The bandwidth
+``L`` follows Andrews' (1991) AR(1) plug-in rule for the Bartlett kernel, never below the
+Newey-West rule of thumb (the rule :func:`sttlog.identify.fit.hac_maxlags` applies to the
+line fits).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.signal import fftconvolve
+
+FloatArray = NDArray[np.float64]
+
+
+def andrews_lags(rho: float, n: int) -> int:
+    """Bartlett-kernel bandwidth (samples) for ``n`` samples whose lag-1 autocorrelation is
+    ``rho``: ``max(floor(4 (n/100)^(2/9)), ceil(1.1447 (alpha n)^(1/3)))`` with
+    ``alpha = 4 rho^2 / ((1 - rho)^2 (1 + rho)^2)``, rho clipped to [-0.99, 0.99], the
+    result at most n/4."""
+    rho = min(max(float(rho), -0.99), 0.99)
+    alpha = 4.0 * rho**2 / ((1.0 - rho) ** 2 * (1.0 + rho) ** 2)
+    andrews = 1.1447 * (alpha * n) ** (1.0 / 3.0)
+    nw = math.floor(4.0 * (n / 100.0) ** (2.0 / 9.0))
+    lags = max(nw, math.ceil(andrews))
+    return int(min(lags, max(1, n // 4)))
+
+
+def lag1_autocorr(full: FloatArray, present: NDArray[np.bool_]) -> float:
+    """Lag-1 autocorrelation of a series on the full row index, over the pairs of adjacent
+    rows that are both ``present`` (the series is demeaned over the present rows)."""
+    x = np.asarray(full, dtype=float)
+    ok = np.asarray(present, dtype=bool) & np.isfinite(x)
+    if ok.sum() < 3:
+        return 0.0
+    d = np.where(ok, x - x[ok].mean(), 0.0)
+    pair = ok[1:] & ok[:-1]
+    den = float(d[ok] @ d[ok])
+    if den <= 0.0 or not pair.any():
+        return 0.0
+    # scale the pair sum to the number of samples, as if no pair were missing
+    num = float(d[1:][pair] @ d[:-1][pair]) * (ok.sum() - 1) / pair.sum()
+    return num / den
+
+
+def bartlett_weights(lags: int) -> FloatArray:
+    """Kernel weights w(j), j = -L..L (length 2L + 1)."""
+    j = np.arange(-lags, lags + 1, dtype=float)
+    return 1.0 - np.abs(j) / (lags + 1.0)
+
+
+def smooth(full: FloatArray, lags: int) -> FloatArray:
+    """``H_k = sum_{|j| <= L} w(j) X_{k+j}`` for each column of ``full`` ((N,) or (N, m))."""
+    x = np.asarray(full, dtype=float)
+    flat = x.ndim == 1
+    x2 = x[:, None] if flat else x
+    if lags <= 0:
+        return x.copy()
+    ker = bartlett_weights(lags)[:, None]
+    out = fftconvolve(x2, ker, mode="same", axes=0)
+    return out[:, 0] if flat else out
+
+
+def scatter_rows(values: FloatArray, rows: NDArray[np.int64], n_rows: int) -> FloatArray:
+    """(n, ...) values at table ``rows`` -> (n_rows, ...) with zeros elsewhere."""
+    v = np.asarray(values, dtype=float)
+    out = np.zeros((n_rows, *v.shape[1:]))
+    out[rows] = v
+    return out
+
+
+def long_run_sum(values: FloatArray, rows: NDArray[np.int64], n_rows: int,
+                 lags: int) -> FloatArray:
+    """``HAC(x, x)`` (m, m) of the (n, m) series ``values`` held at table ``rows``
+    (the sums run over the rows' span only)."""
+    rows = np.asarray(rows, dtype=np.int64)
+    if rows.size == 0:
+        v = np.asarray(values, dtype=float)
+        return np.zeros((v.shape[1], v.shape[1]))
+    lo = int(rows.min())
+    full = scatter_rows(values, rows - lo, int(rows.max()) - lo + 1)
+    h = smooth(full, lags)
+    out = full.T @ h
+    return 0.5 * (out + out.T)
+
+
+#: :func:`acf_lags`: the autocorrelation below which the residuals count as decorrelated.
+ACF_THRESHOLD = 0.05
+
+
+def acf_lags(values: FloatArray, rows: NDArray[np.int64], n_rows: int, *,
+             threshold: float = ACF_THRESHOLD) -> int:
+    """Bandwidth (samples) from the residuals' autocorrelation function: the first lag at
+    which the pooled autocorrelation of the columns of ``values`` (held at table ``rows``,
+    time lags on the full row index) falls below ``threshold``, at most n/4.
+
+    Andrews' AR(1) rule reads only the lag-1 correlation: residuals made of white sensor
+    noise plus a slowly varying part (gusts, which live for seconds) have a small lag-1
+    correlation and a long tail, and that rule then picks a bandwidth far shorter than the
+    tail. The first crossing of a small threshold follows the tail.
+    """
+    v = np.asarray(values, dtype=float)
+    v = v[:, None] if v.ndim == 1 else v
+    n = int(rows.size)
+    if n < 8:
+        return 1
+    full = scatter_rows(v - v.mean(axis=0), rows, n_rows)
+    present = scatter_rows(np.ones(n), rows, n_rows)
+    size = 1 << int(math.ceil(math.log2(2 * n_rows)))
+    fp = np.fft.rfft(present, size)
+    pairs = np.fft.irfft(fp * np.conj(fp), size)[:n_rows]
+    acov = np.zeros(n_rows)
+    for c in range(full.shape[1]):
+        f = np.fft.rfft(full[:, c], size)
+        acov += np.fft.irfft(f * np.conj(f), size)[:n_rows]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        acf = (acov / np.maximum(pairs, 1.0)) / (acov[0] / max(pairs[0], 1.0))
+    cap = max(1, n // 4)
+    below = np.flatnonzero((acf[1:cap + 1] < threshold) & (pairs[1:cap + 1] > 0.5 * n))
+    return int(below[0] + 1) if below.size else cap

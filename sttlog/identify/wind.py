@@ -1,0 +1,403 @@
+"""Wind from the flight itself: wind, a_beta and the airspeed fitted jointly (eqs. 17, 22-26).
+
+On the quasi-steady samples k (assumption 4) the ground velocity obeys eqs. (22)-(25) with
+eq. (18) and a trim offset::
+
+    v_k = V_k (cos phi_k, sin phi_k) + w_s(k),    phi_k = psi_k + a_beta delta_k + c_beta
+
+with v the ground velocity (north, east), psi the heading, delta the lag-corrected
+deflection, V_k the logged airspeed or, where none is logged, one fitted V, and w_s the wind
+of the sample's window s (one window: a constant wind). As the heading swings through the
+turns, the constant wind and the rotating air velocity separate.
+
+Fit: nonlinear least squares (``scipy.optimize.least_squares``, analytic Jacobian) over
+theta = (a_beta, c_beta[, V]) with the winds profiled out: for a given theta the best wind
+of a window is the window's mean of ``e_k = v_k - V_k u(phi_k)`` (variable projection), so
+a one-hour log with a hundred windows is still a 2- or 3-parameter problem. The start is
+closed-form: to first order in the sideslip, ``v = V u(psi) + (V a_beta delta + V c_beta)
+u_perp(psi) + w`` is linear in (V, V a_beta, V c_beta, w), solved by linear least squares.
+
+Intervals: HAC (Newey-West, Bartlett kernel) sandwich covariance ``A^-1 Omega A^-1`` of
+theta, with A = J^T J of the projected residuals and Omega the long-run sum of the scores
+on the log's row index (gaps stay gaps, :mod:`sttlog.identify.hac`), bandwidth by Andrews'
+AR(1) rule on the residuals. Why a sandwich rather than a block bootstrap: it costs one fit
+(a bootstrap costs hundreds of nonlinear refits of a long log), it is deterministic, it is
+the same estimator as the a_psi / a_beta line fits' intervals, and its one tuning constant
+(the bandwidth) is chosen from the data, where a block bootstrap's block length is just as
+much a choice. The winds' covariances follow by the delta method, with the segment's own
+long-run variance and its cross-covariance with theta (:func:`sttlog.identify.windstats.
+segment_wind`).
+
+Wind that changes: the windows' winds (:data:`WINDOW_S`) of the constant fit are tested
+against the flight's mean (:func:`sttlog.identify.windstats.constancy_test`); if one
+constant wind does not fit (p < :data:`CONSTANT_ALPHA`) the fit is redone with one wind
+per window.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import stats
+from scipy.optimize import least_squares
+
+from sttlog.errors import IdentificationError
+from sttlog.identify.hac import acf_lags, andrews_lags, lag1_autocorr, long_run_sum, scatter_rows, smooth
+from sttlog.identify.result import (
+    WIND_CONSTANT,
+    WIND_PER_WINDOW,
+    Coefficient,
+    FlightWind,
+    WindComparison,
+)
+from sttlog.identify.windstats import (
+    MIN_SEGMENT_FITTED,
+    NAN_COV,
+    SOURCE_LOGGED,
+    Z95,
+    WindArrays,
+    WindEstimate,
+    as_cov2,
+    constancy_test,
+    segment_wind,
+)
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+#: Length of the windows of the constancy test and of the wind history, s.
+WINDOW_S = 10.0
+#: Level of the test "one constant wind fits the whole flight".
+CONSTANT_ALPHA = 0.01
+#: Fewest fitted samples of a window (shorter ones are merged into a neighbour).
+MIN_WINDOW_SAMPLES = MIN_SEGMENT_FITTED
+#: Fewest samples of the fit.
+MIN_SAMPLES = 50
+#: The heading must swing: 1 - |mean of the heading unit vectors| at least this.
+MIN_HEADING_SPREAD = 0.05
+#: Robust check: Huber threshold and outlier limit, in robust scale units.
+HUBER_T = 1.345
+OUTLIER_Z = 4.0
+
+
+def window_spans(t: FloatArray, fitted: BoolArray, window_s: float) -> list[tuple[float, float]]:
+    """Time windows ``[t0, t1)`` of about ``window_s`` covering ``t``, each holding at least
+    :data:`MIN_WINDOW_SAMPLES` fitted samples (short ones merged into the previous)."""
+    t = np.asarray(t, dtype=float)
+    if t.size == 0:
+        return []
+    t0, t1 = float(t[0]), float(t[-1])
+    k = max(1, math.floor((t1 - t0) / window_s + 0.5))
+    edges = list(np.linspace(t0, t1, k + 1))
+    edges[-1] = math.inf
+    tf = t[np.asarray(fitted, dtype=bool)]
+    spans: list[list[float]] = []
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        n = int(((tf >= a) & (tf < b)).sum())
+        if spans and (n < MIN_WINDOW_SAMPLES or _count(tf, *spans[-1]) < MIN_WINDOW_SAMPLES):
+            spans[-1][1] = b
+        else:
+            spans.append([a, b])
+    if len(spans) > 1 and _count(tf, *spans[-1]) < MIN_WINDOW_SAMPLES:
+        last = spans.pop()
+        spans[-1][1] = last[1]
+    return [(a, b) for a, b in spans]
+
+
+def _count(tf: FloatArray, a: float, b: float) -> int:
+    return int(((tf >= a) & (tf < b)).sum())
+
+
+def _labels(t: FloatArray, spans: list[tuple[float, float]]) -> NDArray[np.int64]:
+    starts = np.array([a for a, _ in spans])
+    return np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(spans) - 1)
+
+
+def _demean(x: FloatArray, labels: NDArray[np.int64], k: int) -> FloatArray:
+    """``x`` (n, ...) minus its mean over each label group."""
+    if k == 1:
+        return x - x.mean(axis=0)
+    flat = x.reshape(x.shape[0], -1)
+    cnt = np.bincount(labels, minlength=k).astype(float)
+    means = np.stack([np.bincount(labels, weights=flat[:, j], minlength=k)
+                      for j in range(flat.shape[1])], axis=1) / np.maximum(cnt, 1.0)[:, None]
+    return (flat - means[labels]).reshape(x.shape)
+
+
+class _Data:
+    """The signals of the fit on some rows: heading, deflection, ground velocity, V."""
+
+    def __init__(self, psi: FloatArray, d: FloatArray, vx: FloatArray, vy: FloatArray,
+                 v_air: FloatArray | None) -> None:
+        self.psi, self.d, self.v_air = psi, d, v_air
+        self.v = np.column_stack([vx, vy])
+
+    def sub(self, m: BoolArray) -> _Data:
+        return _Data(self.psi[m], self.d[m], self.v[m, 0], self.v[m, 1],
+                     None if self.v_air is None else self.v_air[m])
+
+    def _u(self, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
+        vv = np.full(self.d.size, float(theta[2])) if self.v_air is None else self.v_air
+        phi = self.psi + float(theta[0]) * self.d + float(theta[1])
+        return vv, np.column_stack([np.cos(phi), np.sin(phi)])
+
+    def e_only(self, theta: FloatArray) -> FloatArray:
+        """Instantaneous wind e = v - V u(phi), (n, 2) m/s."""
+        vv, u = self._u(theta)
+        return self.v - vv[:, None] * u
+
+    def e(self, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Instantaneous wind e = v - V u(phi) (n, 2) and de/dtheta (n, 2, p)."""
+        fit_v = self.v_air is None
+        vv, u = self._u(theta)
+        up = np.column_stack([-u[:, 1], u[:, 0]])
+        e = self.v - vv[:, None] * u
+        de = np.empty((self.d.size, 2, 3 if fit_v else 2))
+        de[:, :, 0] = -(vv * self.d)[:, None] * up
+        de[:, :, 1] = -vv[:, None] * up
+        if fit_v:
+            de[:, :, 2] = -u
+        return e, de
+
+
+def _start(data: _Data, labels: NDArray[np.int64], k: int) -> FloatArray:
+    """Closed-form start: to first order in the sideslip the model is linear."""
+    u = np.column_stack([np.cos(data.psi), np.sin(data.psi)])
+    up = np.column_stack([-u[:, 1], u[:, 0]])
+    if data.v_air is None:
+        cols = [u, data.d[:, None] * up, up]  # V, V a_beta, V c_beta
+        y = data.v
+    else:
+        va = data.v_air[:, None]
+        cols = [va * data.d[:, None] * up, va * up]  # a_beta, c_beta
+        y = data.v - va * u
+    X = np.stack([_demean(cl, labels, k).ravel() for cl in cols], axis=1)
+    sol, *_ = np.linalg.lstsq(X, _demean(y, labels, k).ravel(), rcond=None)
+    if data.v_air is None:
+        V = float(sol[0])
+        if not (math.isfinite(V) and V > 0.0):
+            raise IdentificationError(
+                "the flight's wind could not be separated from the airspeed (the linearised "
+                f"fit gives V = {V:.3g} m/s): the heading must swing through turns")
+        return np.array([sol[1] / V, sol[2] / V, V])
+    return np.asarray(sol, dtype=float)
+
+
+def _solve(data: _Data, labels: NDArray[np.int64], k: int, theta0: FloatArray,
+           loss: str = "linear", f_scale: float = 1.0) -> FloatArray:
+    def fun(th: FloatArray) -> FloatArray:
+        e = data.e_only(th)
+        return _demean(e, labels, k).ravel()
+
+    def jac(th: FloatArray) -> FloatArray:
+        _, de = data.e(th)
+        return _demean(de, labels, k).reshape(-1, th.size)
+
+    method = "lm" if loss == "linear" else "trf"
+    res = least_squares(fun, theta0, jac=jac, x_scale="jac", loss=loss, f_scale=f_scale,
+                        method=method)
+    if not res.success:
+        raise IdentificationError(f"the flight's wind fit did not converge: {res.message}")
+    return np.asarray(res.x, dtype=float)
+
+
+def _covariance(data: _Data, rows: NDArray[np.int64], n_rows: int, labels: NDArray[np.int64],
+                k: int, theta: FloatArray, min_lags: int = 0
+                ) -> tuple[FloatArray, FloatArray, FloatArray, int]:
+    """Residuals (n, 2), influence of theta (n, p), HAC sandwich cov (p, p), bandwidth."""
+    e, de = data.e(theta)
+    r = _demean(e, labels, k)
+    jr = _demean(de, labels, k)
+    p = theta.size
+    a = np.einsum("nci,ncj->ij", jr, jr)
+    g = np.einsum("nci,nc->ni", jr, r)
+    ainv = np.linalg.inv(a)
+    infl = -g @ ainv  # theta_hat - theta ~ sum_k infl_k
+    present = np.zeros(n_rows, dtype=bool)
+    present[rows] = True
+    rho = max(lag1_autocorr(scatter_rows(r[:, c], rows, n_rows), present) for c in (0, 1))
+    lags = max(andrews_lags(rho, rows.size), acf_lags(r, rows, n_rows), min_lags)
+    lags = min(lags, max(1, rows.size // 2))
+    full = scatter_rows(infl, rows, n_rows)
+    h = smooth(full, lags)
+    cov = full.T @ h
+    n = rows.size
+    cov = 0.5 * (cov + cov.T) * (2 * n) / max(2 * n - p - 2 * k, 1)
+    return r, h, cov, lags
+
+
+def fit_flight_wind(
+    t: FloatArray, psi: FloatArray, vx: FloatArray, vy: FloatArray, delta_eff: FloatArray,
+    fitted: BoolArray, *, airspeed: FloatArray | None = None, attenuation: float = 1.0,
+    window_s: float = WINDOW_S, alpha: float = CONSTANT_ALPHA,
+) -> FlightWind:
+    """Fit the wind, a_beta and (without ``airspeed``) V from one flight.
+
+    Parameters
+    ----------
+    t : (N,) s, the FlightLog's time base.
+    psi : (N,) rad, heading clockwise from north, unwrapped.
+    vx, vy : (N,) m/s, ground velocity north / east.
+    delta_eff : (N,) rad, lag-corrected deflection.
+    fitted : (N,) bool, the quasi-steady samples to fit.
+    airspeed : (N,) m/s, the *logged* airspeed, or None to fit one V.
+    attenuation : errors-in-variables factor a_beta is divided by (as in the line fits).
+    window_s : s, windows of the constancy test and the wind history.
+    alpha : level of the constancy test.
+
+    Raises
+    ------
+    IdentificationError
+        Too few samples, a heading that does not swing, or no convergence.
+    """
+    n_rows = int(np.asarray(t).size)
+    v_air = None if airspeed is None else np.asarray(airspeed, dtype=float)
+    valid = np.isfinite(psi) & np.isfinite(vx) & np.isfinite(vy) & np.isfinite(delta_eff)
+    if v_air is not None:
+        valid &= np.isfinite(v_air) & (v_air > 0.0)
+    fit_mask = valid & np.asarray(fitted, dtype=bool)
+    if fit_mask.sum() < MIN_SAMPLES:
+        raise IdentificationError(
+            f"only {int(fit_mask.sum())} quasi-steady samples have ground velocity, heading "
+            f"and deflection{' and airspeed' if v_air is not None else ''}: the flight's wind "
+            f"needs at least {MIN_SAMPLES}")
+    spread = 1.0 - float(np.abs(np.mean(np.exp(1j * np.asarray(psi)[fit_mask]))))
+    if spread < MIN_HEADING_SPREAD:
+        raise IdentificationError(
+            "the heading hardly changes over the quasi-steady samples (1 - |mean heading "
+            f"vector| = {spread:.3f} < {MIN_HEADING_SPREAD}): the wind cannot be separated "
+            "from the airspeed and the trim; fly turns (a circle, or legs in several "
+            "directions)")
+    rows_valid = np.flatnonzero(valid)
+    rows_fit = np.flatnonzero(fit_mask)
+    all_data = _Data(np.asarray(psi, float), np.asarray(delta_eff, float), np.asarray(vx, float),
+                     np.asarray(vy, float), v_air)
+    data = all_data.sub(fit_mask)
+    tt = np.asarray(t, dtype=float)
+
+    spans = window_spans(tt[rows_valid], fit_mask[rows_valid], window_s)
+    one = np.zeros(rows_fit.size, dtype=np.int64)
+    theta = _solve(data, one, 1, _start(data, one, 1))
+    r, h, cov, lags = _covariance(data, rows_fit, n_rows, one, 1, theta)
+    arrays = _arrays(all_data, rows_valid, fit_mask, tt, n_rows, theta, rows_fit, h, cov, lags)
+    test = constancy_test(arrays, _span_masks(arrays, spans, fitted_only=True), alpha=alpha,
+                          over="windows")
+    model, labels, k = WIND_CONSTANT, one, 1
+    if not test.constant:
+        labels = _labels(tt[rows_fit], spans)
+        k = len(spans)
+        theta = _solve(data, labels, k, _start(data, labels, k))
+        win = round(window_s / float(np.median(np.diff(tt)))) if tt.size > 1 else 0
+        r, h, cov, lags = _covariance(data, rows_fit, n_rows, labels, k, theta, min_lags=win)
+        arrays = _arrays(all_data, rows_valid, fit_mask, tt, n_rows, theta, rows_fit, h, cov,
+                         lags)
+        model = WIND_PER_WINDOW
+    wind = segment_wind(arrays, arrays.fitted, t_start=float(tt[rows_fit[0]]),
+                        t_end=float(tt[rows_fit[-1]]))
+    windows = tuple(segment_wind(arrays, m, t_start=a, t_end=b)
+                    for m, a, b in _span_masks(arrays, spans, fitted_only=False))
+
+    a_beta = _a_beta(data, labels, k, theta, r, cov, lags, attenuation)
+    fit_v = v_air is None
+    if fit_v:
+        V = float(theta[2])
+        half = Z95 * math.sqrt(max(cov[2, 2], 0.0))
+        v_ci: tuple[float, float] | None = (V - half, V + half)
+    else:
+        assert v_air is not None
+        V = float(np.median(v_air[fit_mask]))
+        v_ci = None
+    return FlightWind(
+        wind=wind, a_beta=a_beta, airspeed=V, airspeed_ci95=v_ci,
+        airspeed_source="fitted" if fit_v else "logged", model=model, window_s=window_s,
+        windows=windows, constancy=test, rmse=float(np.sqrt(np.mean(r**2))),
+        n=int(rows_fit.size), maxlags=lags, arrays=arrays,
+    )
+
+
+def _arrays(all_data: _Data, rows_valid: NDArray[np.int64], fit_mask: BoolArray, t: FloatArray,
+            n_rows: int, theta: FloatArray, rows_fit: NDArray[np.int64], h_fit_full: FloatArray,
+            cov: FloatArray, lags: int) -> WindArrays:
+    sub = all_data.sub(np.isin(np.arange(n_rows), rows_valid))
+    e, de = sub.e(theta)
+    return WindArrays(rows=rows_valid, t=t[rows_valid], n_rows=n_rows, e=e, de=de,
+                      h_theta=h_fit_full[rows_valid], cov_theta=cov, lags=lags,
+                      fitted=fit_mask[rows_valid])
+
+
+def _span_masks(arr: WindArrays, spans: list[tuple[float, float]], *, fitted_only: bool
+                ) -> list[tuple[BoolArray, float, float]]:
+    out = []
+    for a, b in spans:
+        m = (arr.t >= a) & (arr.t < b)
+        if fitted_only:
+            m &= arr.fitted
+        elif (m & arr.fitted).sum() >= MIN_SEGMENT_FITTED:
+            m &= arr.fitted  # enough quasi-steady samples: the cleaner ones
+        if m.any():
+            out.append((m, float(arr.t[m][0]), float(arr.t[m][-1])))
+    return out
+
+
+def _a_beta(data: _Data, labels: NDArray[np.int64], k: int, theta: FloatArray, r: FloatArray,
+            cov: FloatArray, lags: int, lam: float) -> Coefficient:
+    """a_beta of the joint fit as a Coefficient (EIV-corrected like the line fits)."""
+    e, _ = data.e(theta)
+    vv = np.full(data.d.size, float(theta[2])) if data.v_air is None else data.v_air
+    phi = data.psi + theta[0] * data.d + theta[1]
+    cross = (-np.sin(phi) * r[:, 0] + np.cos(phi) * r[:, 1]) / vv  # rad
+    sst = float(np.sum((data.v - data.v.mean(axis=0)) ** 2))
+    r2 = 1.0 - float(np.sum(r**2)) / sst if sst > 0 else math.nan
+    scale = 1.4826 * float(np.median(np.abs(r - np.median(r, axis=0))))
+    robust = theta
+    n_out = 0
+    if scale > 0.0:
+        try:
+            robust = _solve(data, labels, k, theta, loss="huber", f_scale=HUBER_T * scale)
+        except IdentificationError:
+            robust = theta
+        er, _ = data.e(robust)
+        rr = _demean(er, labels, k)
+        n_out = int(np.sum(np.any(np.abs(rr) > OUTLIER_Z * scale, axis=1)))
+    se = math.sqrt(max(cov[0, 0], 0.0))
+    se_c = math.sqrt(max(cov[1, 1], 0.0))
+    value = float(theta[0]) / lam
+    return Coefficient(
+        value=value, ci95=(value - Z95 * se / lam, value + Z95 * se / lam), stderr=se / lam,
+        r2=r2, rmse=float(np.sqrt(np.mean(cross**2))), n=int(data.d.size),
+        trim=float(theta[1]), trim_ci95=(float(theta[1]) - Z95 * se_c,
+                                         float(theta[1]) + Z95 * se_c),
+        maxlags=lags, robust_value=float(robust[0]) / lam, n_outliers=n_out, attenuation=lam,
+    )
+
+
+def logged_mean(t: FloatArray, wx: FloatArray, wy: FloatArray, rows: NDArray[np.int64],
+                n_rows: int) -> WindEstimate:
+    """Mean of the logged wind over table ``rows`` with the HAC variance of that mean."""
+    w = np.column_stack([np.asarray(wx, float)[rows], np.asarray(wy, float)[rows]])
+    ok = np.all(np.isfinite(w), axis=1)
+    rows, w = rows[ok], w[ok]
+    n = int(rows.size)
+    if n < 2:
+        return WindEstimate(math.nan, math.nan, NAN_COV, SOURCE_LOGGED, n)
+    mean = w.mean(axis=0)
+    r = w - mean
+    present = np.zeros(n_rows, dtype=bool)
+    present[rows] = True
+    rho = max(lag1_autocorr(scatter_rows(r[:, c], rows, n_rows), present) for c in (0, 1))
+    lags = andrews_lags(rho, n)
+    cov = long_run_sum(r, rows, n_rows, lags) / n**2
+    tt = np.asarray(t, dtype=float)
+    return WindEstimate(float(mean[0]), float(mean[1]), as_cov2(cov), SOURCE_LOGGED, n,
+                        float(tt[rows[0]]), float(tt[rows[-1]]))
+
+
+def compare(flight: WindEstimate, logged: WindEstimate) -> WindComparison:
+    """Wald test of flight minus logged wind (the covariances added)."""
+    d = np.array([flight.north - logged.north, flight.east - logged.east])
+    cov = flight.cov_matrix + logged.cov_matrix
+    chi2 = float(d @ np.linalg.pinv(cov) @ d) if np.all(np.isfinite(cov)) else math.nan
+    p = float(stats.chi2.sf(chi2, 2)) if math.isfinite(chi2) else math.nan
+    return WindComparison((float(d[0]), float(d[1])), chi2, p, bool(p >= 0.05))

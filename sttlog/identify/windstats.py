@@ -1,0 +1,278 @@
+"""Wind estimates with their covariance: records, segment means and the constancy test.
+
+A :class:`WindEstimate` is the typed record every stage passes on (identification, legs,
+reports, Monte-Carlo studies): the wind (north, east) in m/s and its 2x2 covariance in
+m^2/s^2, with where it came from. Frame: the paper's, x north, y east.
+
+The flight's fit (:mod:`sttlog.identify.wind`) leaves, for every valid row k, the
+*instantaneous wind* ``e_k = v_k - V_k (cos phi_k, sin phi_k)`` at the fitted parameters
+theta = (a_beta, c_beta[, V]) (eqs. 22-25), its sensitivity ``de_k/dtheta`` and the
+parameters' influence; :func:`segment_wind` averages e over a segment (a leg, a window) and
+propagates both the segment's own noise (HAC long-run variance) and the parameters'
+uncertainty (delta method, with their cross-covariance), :func:`constancy_test` asks
+whether the segments' winds differ from the flight's mean wind more than their intervals
+allow.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import stats
+
+from sttlog.identify.hac import long_run_sum
+from sttlog.jsonsafe import json_num
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+#: Two-sided 95% normal quantile.
+Z95 = 1.959963984540054
+#: Covariance of a wind estimate, ((nn, ne), (en, ee)), m^2/s^2.
+Cov2 = tuple[tuple[float, float], tuple[float, float]]
+NAN_COV: Cov2 = ((math.nan, math.nan), (math.nan, math.nan))
+
+#: A segment (leg, window) with at least this many fitted (quasi-steady) samples is
+#: averaged over those only; with fewer, over all its valid samples.
+MIN_SEGMENT_FITTED = 50
+#: ``WindEstimate.source`` values.
+SOURCE_LOGGED = "logged"
+SOURCE_FLIGHT = "flight"
+
+
+def as_cov2(m: FloatArray) -> Cov2:
+    """A 2x2 array as the nested-tuple covariance of the records."""
+    a = np.asarray(m, dtype=float).reshape(2, 2)
+    return ((float(a[0, 0]), float(a[0, 1])), (float(a[1, 0]), float(a[1, 1])))
+
+
+def _psd(m: FloatArray) -> FloatArray:
+    """Symmetric part of ``m`` with negative eigenvalues clipped to 0."""
+    s = 0.5 * (m + m.T)
+    if not np.all(np.isfinite(s)):
+        return s
+    w, v = np.linalg.eigh(s)
+    return (v * np.maximum(w, 0.0)) @ v.T
+
+
+@dataclass(frozen=True)
+class WindEstimate:
+    """A wind (m/s, north and east) with its covariance.
+
+    Attributes
+    ----------
+    north, east : float
+        Wind, m/s (the air mass's velocity over the ground, paper frame).
+    cov : ((c_nn, c_ne), (c_en, c_ee))
+        Covariance of (north, east), m^2/s^2: the uncertainty of this *estimate* of the
+        mean wind over its span (not the gusts' spread). NaN where unknown.
+    source : str
+        "logged" (mean of the log's wind topic; its covariance is the HAC variance of that
+        mean, the autopilot's own estimation error is not in the log) or "flight" (fitted
+        from ground velocity, heading and deflection, :mod:`sttlog.identify.wind`).
+    n : int
+        Samples averaged.
+    t_start, t_end : float
+        Span, s of the FlightLog (NaN: not tied to a span).
+    """
+
+    north: float
+    east: float
+    cov: Cov2
+    source: str
+    n: int = 0
+    t_start: float = math.nan
+    t_end: float = math.nan
+
+    @property
+    def value(self) -> tuple[float, float]:
+        """(north, east), m/s."""
+        return (self.north, self.east)
+
+    @property
+    def cov_matrix(self) -> FloatArray:
+        """The covariance as a (2, 2) array, m^2/s^2."""
+        return np.array(self.cov, dtype=float)
+
+    @property
+    def std(self) -> tuple[float, float]:
+        """Standard errors of north and east, m/s."""
+        return (math.sqrt(max(self.cov[0][0], 0.0)) if math.isfinite(self.cov[0][0])
+                else math.nan,
+                math.sqrt(max(self.cov[1][1], 0.0)) if math.isfinite(self.cov[1][1])
+                else math.nan)
+
+    @property
+    def ci95(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """95% intervals ((lo, hi) north, (lo, hi) east), m/s (normal quantiles)."""
+        sn, se = self.std
+        return ((self.north - Z95 * sn, self.north + Z95 * sn),
+                (self.east - Z95 * se, self.east + Z95 * se))
+
+    def to_json(self) -> dict[str, Any]:
+        """``{"north": {"value", "ci95"}, "east": {...}, "cov", "source", "n", ...}``."""
+        (nlo, nhi), (elo, ehi) = self.ci95
+        out: dict[str, Any] = {
+            "north": {"value": json_num(self.north), "ci95": [json_num(nlo), json_num(nhi)]},
+            "east": {"value": json_num(self.east), "ci95": [json_num(elo), json_num(ehi)]},
+            "cov": [[json_num(v) for v in row] for row in self.cov],
+            "source": self.source,
+            "n": int(self.n),
+        }
+        if math.isfinite(self.t_start):
+            out["t_start"] = json_num(self.t_start)
+            out["t_end"] = json_num(self.t_end)
+        return out
+
+
+@dataclass(frozen=True)
+class WindArrays:
+    """What segment means of the flight's wind need, on the rows where it is defined.
+
+    Attributes
+    ----------
+    rows : (m,) int, table rows with a valid instantaneous wind (finite v, psi, delta, V).
+    t : (m,) s.
+    n_rows : int, rows of the table (the HAC sums run on the full row index).
+    e : (m, 2) m/s, instantaneous wind ``v - V (cos phi, sin phi)`` at the fitted theta.
+    de : (m, 2, p), its derivative by theta = (a_beta, c_beta[, V]).
+    h_theta : (m, p), Bartlett-smoothed influence of theta (``sum_l w(|k-l|) psi_l``, the
+        fit's influence psi_l being zero off the fitted rows): gives the cross-covariance
+        of a segment's noise with theta.
+    cov_theta : (p, p), HAC sandwich covariance of theta.
+    lags : int, HAC bandwidth, samples.
+    fitted : (m,) bool, rows that entered the fit (quasi-steady).
+    """
+
+    rows: NDArray[np.int64]
+    t: FloatArray
+    n_rows: int
+    e: FloatArray
+    de: FloatArray
+    h_theta: FloatArray
+    cov_theta: FloatArray
+    lags: int
+    fitted: BoolArray
+
+
+def segment_wind(arr: WindArrays, mask: BoolArray, *, source: str = SOURCE_FLIGHT,
+                 t_start: float = math.nan, t_end: float = math.nan) -> WindEstimate:
+    """Mean instantaneous wind over the rows ``mask`` (of ``arr.rows``) and its covariance.
+
+    cov = LRV / n^2 + G S G^T + C G^T + G C^T, with LRV the HAC long-run sum of the
+    segment's demeaned e, G the mean of de/dtheta, S = cov(theta) and C the segment's
+    cross-covariance with theta. NaN when the segment holds fewer than 2 rows.
+    """
+    k = np.asarray(mask, dtype=bool)
+    n = int(k.sum())
+    if n < 2:
+        return WindEstimate(math.nan, math.nan, NAN_COV, source, n, t_start, t_end)
+    es = arr.e[k]
+    mean = es.mean(axis=0)
+    r = es - mean
+    lags = max(0, min(arr.lags, n // 2))
+    lrv = long_run_sum(r, arr.rows[k], arr.n_rows, lags) / n**2
+    g = arr.de[k].mean(axis=0)  # (2, p)
+    c = r.T @ arr.h_theta[k] / n  # (2, p)
+    cov = lrv + g @ arr.cov_theta @ g.T + c @ g.T + g @ c.T
+    return WindEstimate(float(mean[0]), float(mean[1]), as_cov2(_psd(cov)), source, n,
+                        t_start, t_end)
+
+
+@dataclass(frozen=True)
+class SegmentTest:
+    """One segment of the constancy test.
+
+    Attributes
+    ----------
+    t_start, t_end : s.
+    n : rows averaged.
+    deviation : (north, east) m/s, segment wind minus the flight's mean wind.
+    chi2 : its squared Mahalanobis length (2 degrees of freedom).
+    p_value : chi^2(2) tail probability.
+    """
+
+    t_start: float
+    t_end: float
+    n: int
+    deviation: tuple[float, float]
+    chi2: float
+    p_value: float
+
+
+@dataclass(frozen=True)
+class ConstancyTest:
+    """Does one constant wind fit the whole flight? (a test on the segments' residuals)
+
+    Attributes
+    ----------
+    segments : tuple of SegmentTest (windows or legs).
+    chi2 : sum of the segments' chi2.
+    dof : 2 (K - 1) for K segments.
+    p_value : chi^2(dof) tail probability (1 with fewer than 2 segments).
+    alpha : level of the test.
+    constant : True when p_value >= alpha (no evidence that the wind changed).
+    over : "windows" or "legs": what the segments are.
+    """
+
+    segments: tuple[SegmentTest, ...]
+    chi2: float
+    dof: int
+    p_value: float
+    alpha: float
+    constant: bool
+    over: str
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain-JSON form."""
+        return {
+            "over": self.over, "chi2": json_num(self.chi2), "dof": self.dof,
+            "p_value": json_num(self.p_value), "alpha": self.alpha, "constant": self.constant,
+            "segments": [{"t_start": json_num(s.t_start), "t_end": json_num(s.t_end),
+                          "n": s.n, "deviation": [json_num(v) for v in s.deviation],
+                          "chi2": json_num(s.chi2), "p_value": json_num(s.p_value)}
+                         for s in self.segments],
+        }
+
+
+def constancy_test(arr: WindArrays, segments: Sequence[tuple[BoolArray, float, float]], *,
+                   alpha: float, over: str) -> ConstancyTest:
+    """Test the segments' mean winds against the flight's mean over their union.
+
+    Each segment's deviation d_s = w_s - w_all has covariance ~ LRV_s / n_s^2 (1 - n_s / N)
+    + (G_s - G) S (G_s - G)^T; the chi2 of the deviations add up to chi^2(2 (K - 1)) when
+    the wind is constant. Segments with fewer than 2 rows are left out.
+    """
+    segs = [(np.asarray(m, dtype=bool), a, b) for m, a, b in segments]
+    segs = [s for s in segs if s[0].sum() >= 2]
+    if len(segs) < 2:
+        return ConstancyTest((), 0.0, 0, 1.0, alpha, True, over)
+    union = np.zeros(len(arr.rows), dtype=bool)
+    for m, _, _ in segs:
+        union |= m
+    n_all = int(union.sum())
+    w_all = arr.e[union].mean(axis=0)
+    g_all = arr.de[union].mean(axis=0)
+    out = []
+    total = 0.0
+    for m, a, b in segs:
+        n = int(m.sum())
+        es = arr.e[m]
+        mean = es.mean(axis=0)
+        r = es - mean
+        lags = max(0, min(arr.lags, n // 2))
+        lrv = long_run_sum(r, arr.rows[m], arr.n_rows, lags) / n**2
+        dg = arr.de[m].mean(axis=0) - g_all
+        cov = _psd(lrv * (1.0 - n / n_all) + dg @ arr.cov_theta @ dg.T)
+        d = mean - w_all
+        chi2 = float(d @ np.linalg.pinv(cov) @ d) if np.all(np.isfinite(cov)) else math.nan
+        total += chi2
+        out.append(SegmentTest(float(a), float(b), n, (float(d[0]), float(d[1])), chi2,
+                               float(stats.chi2.sf(chi2, 2))))
+    dof = 2 * (len(segs) - 1)
+    p = float(stats.chi2.sf(total, dof))
+    return ConstancyTest(tuple(out), float(total), dof, p, alpha, bool(p >= alpha), over)
