@@ -22,6 +22,15 @@ from sttlog.analysis import DEFAULT_ACCEPTANCE_RADIUS
 from sttlog.angles import wrap_pi
 from sttlog.errors import LogError
 from sttlog.flightlog import FlightLog
+from sttlog.identify.result import WIND_PER_WINDOW, FlightWind
+from sttlog.identify.wind import CONSTANT_ALPHA, logged_mean
+from sttlog.identify.windstats import NAN_COV, ConstancyTest, Cov2, WindEstimate
+
+#: ``Leg.wind_source``: the mean of the log's wind topic over the leg; the flight's own
+#: wind fitted over this leg; the flight's one constant wind (no evidence it changed).
+WIND_LOGGED = "logged"
+WIND_FLIGHT_LEG = "flight: this leg"
+WIND_FLIGHT_CONSTANT = "flight: one constant wind"
 
 
 @dataclass(frozen=True)
@@ -44,9 +53,19 @@ class Leg:
     waypoint_from, waypoint_to : mission indices of the waypoints it joins.
     t_start, t_end : passage times, s.
     start, end : flown states (x, y, psi) at the passages, m and rad (psi in [-pi, pi)).
-    wind : mean wind over the leg (w_x, w_y), m/s.
-    wind_std : standard deviation of each wind component over the leg, m/s.
+    wind : the leg's wind (w_x north, w_y east), m/s, the one it is re-planned in: the
+        mean of the logged wind over the leg, or the flight's own wind (``wind_source``).
+    wind_std : standard deviation of each wind component over the leg, m/s (of the logged
+        wind; of the flight's instantaneous wind v - V u(phi), sensor noise included).
     row_start, row_end : FlightLog rows of the passages (inclusive).
+    wind_cov : ((c_nn, c_ne), (c_en, c_ee)), m^2/s^2, covariance of ``wind`` as an
+        estimate of the leg's mean wind (the uncertainty to sample in Monte-Carlo studies;
+        not the gusts' spread, which is ``wind_std``). For a logged wind it is the HAC
+        variance of the mean of the logged series (the autopilot's own error is not in the
+        log); for the flight's wind it holds the fit's parameters' uncertainty too. NaN
+        where unknown (a Leg built by hand).
+    wind_source : :data:`WIND_LOGGED`, :data:`WIND_FLIGHT_LEG` or
+        :data:`WIND_FLIGHT_CONSTANT`.
     """
 
     index: int
@@ -60,11 +79,21 @@ class Leg:
     wind_std: tuple[float, float]
     row_start: int
     row_end: int
+    wind_cov: Cov2 = NAN_COV
+    wind_source: str = WIND_LOGGED
 
     @property
     def flown_time_s(self) -> float:
         """Passage-time difference, s."""
         return self.t_end - self.t_start
+
+    @property
+    def wind_estimate(self) -> WindEstimate:
+        """``wind`` and ``wind_cov`` as a :class:`~sttlog.identify.windstats.WindEstimate`
+        (its ``ci95`` gives the 95% intervals)."""
+        src = "logged" if self.wind_source == WIND_LOGGED else "flight"
+        return WindEstimate(self.wind[0], self.wind[1], self.wind_cov, src, 0,
+                            self.t_start, self.t_end)
 
 
 @dataclass(frozen=True)
@@ -76,6 +105,8 @@ class LegCut:
     missed: tuple[int, ...]
     acceptance_radius: float
     waypoints: np.ndarray  # (N, 2) the mission used, x north / y east, m
+    #: the legs' flight winds tested against one constant wind (None: logged winds used)
+    wind_test: ConstancyTest | None = None
 
 
 _EXIT_FACTOR = 1.5  # hysteresis: a visit ends when the distance exceeds 1.5 x the radius
@@ -142,19 +173,27 @@ def cut_legs(
     log: FlightLog,
     waypoints: np.ndarray | None = None,
     acceptance_radius: float = DEFAULT_ACCEPTANCE_RADIUS,
+    flight_wind: FlightWind | None = None,
 ) -> LegCut:
-    """Cut ``log`` into legs between consecutive waypoint passages.
+    """Cut ``log`` into legs between consecutive waypoint passages, each with its wind.
+
+    A leg over which the log has a wind topic gets the mean of it; otherwise the flight's
+    own wind (``flight_wind``, from :func:`sttlog.identify.identify`): one constant wind
+    when neither the identification's windows nor the legs (a test on the residuals per
+    leg) show that it changed, else the leg's own wind, each with its covariance.
 
     Parameters
     ----------
     log : the flight.
     waypoints : (N, 2) x north, y east, m; default: ``log.waypoints``.
     acceptance_radius : m; a waypoint counts as passed only within it.
+    flight_wind : the flight's own wind fit, for legs without a logged wind.
 
     Raises
     ------
     LogError
-        No waypoints, fewer than two passages, or no wind over a leg.
+        No waypoints, fewer than two passages, or no wind over a leg (neither logged nor
+        fitted from the flight).
     """
     wp = np.asarray(log.waypoints if waypoints is None else waypoints, dtype=float)
     wp = wp.reshape(-1, 2)
@@ -184,13 +223,30 @@ def cut_legs(
     psi = tab["psi"].to_numpy(float)
     wx = tab["wx"].to_numpy(float)
     wy = tab["wy"].to_numpy(float)
+    spans = [(a.row, b.row) for a, b in itertools.pairwise(passages)]
+    wind_test = None
+    own = False
+    if flight_wind is not None:
+        wind_test = flight_wind.test_rows(spans, alpha=CONSTANT_ALPHA, over="legs")
+        own = flight_wind.model == WIND_PER_WINDOW or not wind_test.constant
     legs = []
     for i, (a, b) in enumerate(itertools.pairwise(passages)):
         sl = slice(a.row, b.row + 1)
-        if not (np.isfinite(wx[sl]).any() and np.isfinite(wy[sl]).any()):
+        if np.isfinite(wx[sl]).any() and np.isfinite(wy[sl]).any():
+            est = logged_mean(t, wx, wy, np.arange(a.row, b.row + 1), len(t))
+            source, std = WIND_LOGGED, (float(np.nanstd(wx[sl])), float(np.nanstd(wy[sl])))
+        elif flight_wind is not None:
+            est, source = flight_wind.wind, WIND_FLIGHT_CONSTANT
+            if own:
+                leg_est = flight_wind.over_rows(a.row, b.row)
+                if np.isfinite(leg_est.north):
+                    est, source = leg_est, WIND_FLIGHT_LEG
+            std = _flight_spread(flight_wind, a.row, b.row)
+        else:
             raise LogError(
-                f"no wind estimate over leg {i} (t = {a.t:.1f} to {b.t:.1f} s): the "
-                "replanning needs the wind; record a wind topic and name it with [topics] "
+                f"no wind estimate over leg {i} (t = {a.t:.1f} to {b.t:.1f} s): the log "
+                "has no wind topic and the flight's own wind could not be fitted (see the "
+                "identification's warnings); record a wind topic and name it with [topics] "
                 "wind in the config", setting="topics.wind",
             )
         legs.append(
@@ -202,10 +258,23 @@ def cut_legs(
                 t_end=b.t,
                 start=(float(x[a.row]), float(y[a.row]), float(wrap_pi(psi[a.row]))),
                 end=(float(x[b.row]), float(y[b.row]), float(wrap_pi(psi[b.row]))),
-                wind=(float(np.nanmean(wx[sl])), float(np.nanmean(wy[sl]))),
-                wind_std=(float(np.nanstd(wx[sl])), float(np.nanstd(wy[sl]))),
+                wind=est.value,
+                wind_std=std,
                 row_start=a.row,
                 row_end=b.row,
+                wind_cov=est.cov,
+                wind_source=source,
             )
         )
-    return LegCut(tuple(legs), tuple(passages), tuple(missed), float(acceptance_radius), wp)
+    return LegCut(tuple(legs), tuple(passages), tuple(missed), float(acceptance_radius), wp,
+                  wind_test)
+
+
+def _flight_spread(fw: FlightWind, row_start: int, row_end: int) -> tuple[float, float]:
+    """Standard deviation of the flight's instantaneous wind over the rows, m/s."""
+    a = fw.arrays
+    m = (a.rows >= row_start) & (a.rows <= row_end)
+    if m.sum() < 2:
+        return (float("nan"), float("nan"))
+    sd = a.e[m].std(axis=0)
+    return (float(sd[0]), float(sd[1]))

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sttlog.analysis.legs import DEFAULT_ACCEPTANCE_RADIUS, LegCut, cut_legs
+from sttlog.analysis.legs import DEFAULT_ACCEPTANCE_RADIUS, WIND_FLIGHT_LEG, LegCut, cut_legs
 from sttlog.analysis.replan import LegResult, replan_leg
 from sttlog.analysis.summary import LegSummary, summarize_legs
 from sttlog.errors import IdentificationError, InputError
@@ -149,7 +149,8 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
     InputError
         The airspeed is neither given nor in the log (no airspeed and no wind topic).
     LogError
-        No legs (no waypoints, fewer than two passages, no wind).
+        No legs (no waypoints, fewer than two passages, no wind: neither a wind topic nor
+        the flight's own wind fit).
     """
     opt = options or AnalyzeOptions()
     timings: dict[str, float] = {}
@@ -177,7 +178,14 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
     say("identify", 1, 1)
 
     t0 = time.perf_counter()
-    cut = cut_legs(log, opt.waypoints, opt.acceptance_radius)
+    cut = cut_legs(log, opt.waypoints, opt.acceptance_radius,
+                   flight_wind=ident.flight_wind if ident is not None else None)
+    if cut.wind_test is not None and any(lg.wind_source == WIND_FLIGHT_LEG for lg in cut.legs):
+        why = ("the legs' winds differ" if not cut.wind_test.constant
+               else "the identification's windows show the wind changed")
+        warnings.append(f"no wind topic, and one constant wind does not fit the flight ({why}; "
+                        f"legs test p = {cut.wind_test.p_value:.2g}): each leg is re-planned "
+                        "in its own wind fitted from the flight")
     if cut.missed:
         warnings.append(f"waypoint(s) {', '.join(map(str, cut.missed))} not passed within "
                         f"{cut.acceptance_radius:g} m: skipped")

@@ -36,6 +36,15 @@ def summary_lines(ident: Identification) -> list[str]:
                    f"R2 {b.r2:.4f}  n {b.n}")
     else:
         out.append("a_beta = not identified (no wind in the log)")
+    fw = ident.flight_wind
+    if fw is not None:
+        (nlo, nhi), (elo, ehi) = fw.wind.ci95
+        out.append(f"wind (flight's own) = ({fw.wind.north:.2f}, {fw.wind.east:.2f}) m/s "
+                   f"north/east, 95% [{nlo:.2f}, {nhi:.2f}] / [{elo:.2f}, {ehi:.2f}] "
+                   f"({fw.model})")
+    if ident.logged_wind is not None:
+        lw = ident.logged_wind
+        out.append(f"wind (logged) = ({lw.north:.2f}, {lw.east:.2f}) m/s north/east")
     out.append(f"V = {ident.airspeed:.3f} m/s, delta_max = {ident.delta_max:.4g} rad "
                f"({ident.delta_max_source}), rho = {ident.rho:.1f} m, "
                f"lag = {ident.lag_s:.3f} s ({ident.lag_model})")

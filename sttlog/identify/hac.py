@@ -120,7 +120,7 @@ def acf_lags(values: FloatArray, rows: NDArray[np.int64], n_rows: int, *,
         return 1
     full = scatter_rows(v - v.mean(axis=0), rows, n_rows)
     present = scatter_rows(np.ones(n), rows, n_rows)
-    size = 1 << int(math.ceil(math.log2(2 * n_rows)))
+    size = 1 << math.ceil(math.log2(2 * n_rows))
     fp = np.fft.rfft(present, size)
     pairs = np.fft.irfft(fp * np.conj(fp), size)[:n_rows]
     acov = np.zeros(n_rows)

@@ -36,6 +36,7 @@ per window.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -44,7 +45,14 @@ from scipy import stats
 from scipy.optimize import least_squares
 
 from sttlog.errors import IdentificationError
-from sttlog.identify.hac import acf_lags, andrews_lags, lag1_autocorr, long_run_sum, scatter_rows, smooth
+from sttlog.identify.hac import (
+    acf_lags,
+    andrews_lags,
+    lag1_autocorr,
+    long_run_sum,
+    scatter_rows,
+    smooth,
+)
 from sttlog.identify.result import (
     WIND_CONSTANT,
     WIND_PER_WINDOW,
@@ -94,7 +102,7 @@ def window_spans(t: FloatArray, fitted: BoolArray, window_s: float) -> list[tupl
     edges[-1] = math.inf
     tf = t[np.asarray(fitted, dtype=bool)]
     spans: list[list[float]] = []
-    for a, b in zip(edges[:-1], edges[1:], strict=True):
+    for a, b in itertools.pairwise(edges):
         n = int(((tf >= a) & (tf < b)).sum())
         if spans and (n < MIN_WINDOW_SAMPLES or _count(tf, *spans[-1]) < MIN_WINDOW_SAMPLES):
             spans[-1][1] = b
@@ -344,7 +352,6 @@ def _span_masks(arr: WindArrays, spans: list[tuple[float, float]], *, fitted_onl
 def _a_beta(data: _Data, labels: NDArray[np.int64], k: int, theta: FloatArray, r: FloatArray,
             cov: FloatArray, lags: int, lam: float) -> Coefficient:
     """a_beta of the joint fit as a Coefficient (EIV-corrected like the line fits)."""
-    e, _ = data.e(theta)
     vv = np.full(data.d.size, float(theta[2])) if data.v_air is None else data.v_air
     phi = data.psi + theta[0] * data.d + theta[1]
     cross = (-np.sin(phi) * r[:, 0] + np.cos(phi) * r[:, 1]) / vv  # rad

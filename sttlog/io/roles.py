@@ -252,8 +252,9 @@ def role_problems(summary: LogSummary, choices: dict[str, RoleChoice], cfg: Read
     if "rudder" in choices and (p := mapping_problem(choices["rudder"], cfg)):
         out.append(f"identify, analyze: {p}")
     if "wind" not in choices:
-        out.append("analyze: no wind topic: a_beta cannot be identified and the legs cannot be "
-                   "re-planned (both need the wind); name one with [topics] wind")
+        out.append("analyze: no wind topic: the wind is fitted from the flight itself (with "
+                   "a_beta, from ground velocity, heading and deflection; the heading must "
+                   "swing through turns); name one with [topics] wind to use the autopilot's")
         if "airspeed" not in choices:
             out.append(airspeed_problem())
     if "waypoints" not in choices:

@@ -20,6 +20,7 @@ from sttlog.errors import SttlogError
 from sttlog.flightlog import FlightLog
 from sttlog.identify.core import identify, log_regressors
 from sttlog.identify.result import Identification
+from sttlog.identify.windstats import Z95, WindEstimate
 from sttlog.report import identification_figures as figures
 from sttlog.report.page import Section, macros, render_page, report_css, write_page
 
@@ -179,13 +180,15 @@ def report_sections(ident: Identification, log: FlightLog) -> ReportSections:
         "Yaw rate against lag-corrected deflection (eq. 17): least-squares line and its "
         "95% band (HAC; narrower than the line when the data are good)."
     )
-    if ident.a_beta is not None and data.beta_fit is not None and reg.beta is not None:
+    beta = data.beta if data.beta is not None else reg.beta
+    if ident.a_beta is not None and data.beta_fit is not None and beta is not None:
         figs["beta_scatter"] = figures.scatter_fit(
-            data.beta_fit, data.delta_eff, reg.beta, value=ident.a_beta.value,
+            data.beta_fit, data.delta_eff, beta, value=ident.a_beta.value,
             trim=ident.a_beta.trim, ci95=ident.a_beta.ci95, ylabel="beta (rad)",
             name="a_beta", unit="",
         )
-        cap["beta_scatter"] = "Sideslip against lag-corrected deflection (eq. 18), fit and band."
+        cap["beta_scatter"] = (f"Sideslip (formed with {data.beta_source}) against "
+                               "lag-corrected deflection (eq. 18), fit and band.")
     res_series = [("psi_dot", reg.t[data.psi_rows], data.psi_fit.residuals, "rad/s")]
     if data.beta_fit is not None and data.beta_rows is not None:
         res_series.append(("beta", reg.t[data.beta_rows], data.beta_fit.residuals, "rad"))
@@ -198,13 +201,21 @@ def report_sections(ident: Identification, log: FlightLog) -> ReportSections:
     cap["psi_dot_time"] = "Measured and predicted yaw rate; deflection with the fitted samples."
     figs["wind_airspeed"] = figures.wind_and_airspeed(reg.t, reg.wx, reg.wy, reg.airspeed)
     cap["wind_airspeed"] = "Wind and airspeed over time (m/s)."
+    fw = ident.flight_wind
+    if fw is not None:
+        hist = [(w.t_start, w.t_end, w.north, w.east, Z95 * w.std[0], Z95 * w.std[1])
+                for w in fw.windows]
+        figs["wind_history"] = figures.wind_history(reg.t, reg.wx, reg.wy, hist)
+        cap["wind_history"] = (
+            f"Wind history: the flight's own wind per {fw.window_s:g} s window with its 95% "
+            "interval (red), and the logged wind (grey) where the log has one.")
     if data.lag.curves:
         figs["lag_scan"] = figures.lag_scan(
             data.lag.grid_s, data.lag.curves, ident.lag_s, ident.lag_model
         )
         cap["lag_scan"] = "Fit quality against actuator lag; the maximum is the applied lag."
 
-    wide = {"psi_dot_time", "residuals", "wind_airspeed"}
+    wide = {"psi_dot_time", "residuals", "wind_airspeed", "wind_history"}
 
     def items(*names: str) -> list[dict[str, Any]]:
         return [
@@ -219,6 +230,8 @@ def report_sections(ident: Identification, log: FlightLog) -> ReportSections:
         Section("coefficients", "Coefficients", m.coefficients(rows, derived)),
         Section("fits", "Fits", m.figures(items("psi_dot_scatter", "beta_scatter"))),
         Section("time", "Over time", m.figures(items("psi_dot_time", "residuals"))),
+        Section("wind", "Wind: the flight's own estimate and the logged one",
+                wind_html(ident, m) + str(m.figures(items("wind_history")))),
         Section("conditions", "Wind, airspeed and actuator lag",
                 m.figures(items("wind_airspeed", "lag_scan"))),
         Section("signoff", "Sign-off", m.signoff()),
@@ -229,6 +242,73 @@ def report_sections(ident: Identification, log: FlightLog) -> ReportSections:
         figures=figs,
         css=report_css(),
     )
+
+
+def _ci(est: WindEstimate | None, comp: int) -> str:
+    if est is None or not math.isfinite(est.value[comp]):
+        return "n/a"
+    lo, hi = est.ci95[comp]
+    return f"{est.value[comp]:.3f} [{lo:.3f}, {hi:.3f}]"
+
+
+def wind_rows(ident: Identification) -> list[list[str]]:
+    """Rows of the side-by-side wind table: quantity, flight's own, logged."""
+    fw, lw = ident.flight_wind, ident.logged_wind
+    fwind = fw.wind if fw is not None else None
+    rows = [["wind north (m/s), 95% interval", _ci(fwind, 0), _ci(lw, 0)],
+            ["wind east (m/s), 95% interval", _ci(fwind, 1), _ci(lw, 1)]]
+    logged_ab = ident.a_beta if lw is not None else None
+    rows.append(["a_beta (rad/rad), 95% interval",
+                 f"{fw.a_beta.value:.4g} [{fw.a_beta.ci95[0]:.4g}, {fw.a_beta.ci95[1]:.4g}]"
+                 if fw is not None else "n/a",
+                 f"{logged_ab.value:.4g} [{logged_ab.ci95[0]:.4g}, {logged_ab.ci95[1]:.4g}]"
+                 if logged_ab is not None else "n/a"])
+    if fw is not None:
+        v = (f"{fw.airspeed:.3f} [{fw.airspeed_ci95[0]:.3f}, {fw.airspeed_ci95[1]:.3f}] "
+             "(fitted)" if fw.airspeed_ci95 is not None else f"{fw.airspeed:.3f} (logged)")
+    else:
+        v = "n/a"
+    rows.append(["airspeed V (m/s)", v, "" if lw is None else "(from the airspeed topic or "
+                 "|ground velocity - wind|)"])
+    return rows
+
+
+def wind_html(ident: Identification, m: Any) -> str:
+    """The wind section's table and sentences (flight's own and logged, side by side)."""
+    fw = ident.flight_wind
+    parts = [str(m.table(["", "flight's own (fitted)", "logged (autopilot)"],
+                         wind_rows(ident), "coef"))]
+    kv: list[tuple[str, str]] = [("wind source of the legs", {
+        "flight": "the flight's own (no wind topic)",
+        "logged": "logged (the flight's own could not be fitted)",
+        "both": "logged; the flight's own is shown beside it"}.get(ident.wind_source or "",
+                                                                 "none"))]
+    if fw is not None:
+        c = fw.constancy
+        kv.append(("one constant wind?", (
+            f"{'yes' if c.constant else 'no'}: chi2 = {c.chi2:.1f} on {c.dof} dof over "
+            f"{len(c.segments)} windows of {fw.window_s:g} s, p = {c.p_value:.2g} (level "
+            f"{c.alpha}); model: {fw.model}")))
+        kv.append(("intervals", "HAC (Newey-West, Bartlett) sandwich of the joint "
+                                f"least-squares fit, bandwidth {fw.maxlags} samples; "
+                                f"n = {fw.n}, RMS residual {fw.rmse:.3f} m/s"))
+    if ident.wind_comparison is not None:
+        d = ident.wind_comparison
+        kv.append(("flight minus logged", (
+            f"({d.difference[0]:+.3f}, {d.difference[1]:+.3f}) m/s north/east, chi2 = "
+            f"{d.chi2:.2f} (2 dof), p = {d.p_value:.2g}: "
+            f"{'they agree' if d.agree else 'they differ'} within their intervals")))
+    if ident.airspeed_bands is not None:
+        b = ident.airspeed_bands
+        kv.append(("airspeed bands", b.verdict))
+        for band in b.bands:
+            ab = ("" if band.a_beta is None else
+                  f", a_beta {band.a_beta[0]:.4g} [{band.a_beta[1]:.4g}, {band.a_beta[2]:.4g}]")
+            kv.append((f"  V {band.v_lo:.1f}-{band.v_hi:.1f} m/s (n = {band.n})",
+                       f"a_psi {band.a_psi[0]:.4g} [{band.a_psi[1]:.4g}, {band.a_psi[2]:.4g}] "
+                       f"1/s{ab}"))
+    parts.append(str(m.summary(kv)))
+    return "\n".join(parts)
 
 
 def failure_sections(log: FlightLog, reason: str) -> ReportSections:

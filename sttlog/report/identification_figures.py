@@ -185,3 +185,32 @@ def signals_overview(t: FloatArray, delta_r: FloatArray, psi_dot: FloatArray) ->
         a2.set_xlabel("t (s)")
         a2.grid(True)
     return png_base64(fig)
+
+
+def wind_history(t: FloatArray, wx: FloatArray, wy: FloatArray,
+                 windows: list[tuple[float, float, float, float, float, float]]) -> str:
+    """The wind over time: the flight's own estimate per window with its 95% interval
+    (bars), and the logged wind where the log has one (lines), north and east, m/s.
+
+    ``windows``: (t_start, t_end, north, east, half95_north, half95_east) per window.
+    """
+    k = thin(t.size)
+    t, wx, wy = t[k], wx[k], wy[k]
+    with figure(WIDTH_IN, 3.4) as fig:
+        axes = fig.subplots(1, 2, sharex=True)
+        for ax, logged, col, name in ((axes[0], wx, 2, "north w_x"),
+                                      (axes[1], wy, 3, "east w_y")):
+            if np.isfinite(logged).any():
+                ax.plot(t, logged, color=C_OTHER, lw=0.6, label="logged (autopilot)")
+            for i, w in enumerate(windows):
+                a, b, val, half = w[0], w[1], w[col], w[col + 2]
+                mid = 0.5 * (a + b)
+                ax.hlines(val, a, b, color=C_FIT, lw=1.6,
+                          label="flight's own (per window)" if i == 0 else None)
+                if math.isfinite(half):
+                    ax.errorbar([mid], [val], yerr=[half], color=C_FIT, capsize=2, lw=0.8)
+            ax.set_title(f"wind {name} (m/s)")
+            ax.set_xlabel("t (s)")
+            ax.grid(True)
+            ax.legend(loc="best", fontsize=7)
+    return png_base64(fig)

@@ -13,6 +13,9 @@ Entities (timeline ``flight_time``, seconds of the FlightLog):
   identification used: ``measured`` where the log's r is a gyro, ``derived`` where it is the
   derivative of psi, ``mixed`` where gaps of r are filled so), ``signals/psi_dot/predicted``,
   ``signals/beta/{measured,predicted}`` time series (sent as columns);
+* ``signals/wind/{north,east}/{logged,flight,flight_lo95,flight_hi95,leg}`` the wind
+  history, m/s: the logged wind, the flight's own estimate per window (steps) with its 95%
+  band, and the wind each leg was re-planned in;
 * ``description`` a text explaining the frame and the colours.
 
 Map coordinates: the 2D view's x axis points right and its y axis down, so a point of the
@@ -40,6 +43,7 @@ from sttlog.identify.regressors import (
     PSI_DOT_MIXED,
     Regressors,
 )
+from sttlog.identify.windstats import Z95
 
 TIMELINE = "flight_time"
 COLORS = {
@@ -88,7 +92,9 @@ instant. Time lost = flown time - optimal time (legs.json).
 **Plots.** `delta_r`: side-force surface deflection (rad). `psi_dot`: the yaw rate the fit
 used (measured by a gyro, or derived from the heading where the log has no yaw rate) vs
 a_psi * delta_r (rad/s, eq. 17). `beta`: sideslip from the air-relative velocity vs
-a_beta * delta_r (rad, eq. 18).
+a_beta * delta_r (rad, eq. 18). `wind`: north and east wind (m/s): grey the logged wind
+(autopilot), green the flight's own estimate per window with its 95% band (dashed), blue
+the wind each leg was re-planned in.
 """
 
 
@@ -101,6 +107,7 @@ def blueprint() -> rrb.Blueprint:
                 rrb.TimeSeriesView(origin="signals/delta_r", name="delta_r (rad)"),
                 rrb.TimeSeriesView(origin="signals/psi_dot", name="psi_dot (rad/s)"),
                 rrb.TimeSeriesView(origin="signals/beta", name="beta (rad)"),
+                rrb.TimeSeriesView(origin="signals/wind", name="wind north / east (m/s)"),
                 rrb.TextDocumentView(origin="description", name="What you see"),
             ),
             column_shares=[3, 2],
@@ -232,18 +239,54 @@ def _log_signals(rec: rr.RecordingStream, log: FlightLog, ident) -> None:
         delta_eff = ident.data.delta_eff
     entity, name = psi_dot_series(reg)
     _series(rec, f"signals/psi_dot/{entity}", reg.t, reg.psi_dot, name, COLORS["flown"])
-    if reg.beta is not None:
-        _series(rec, "signals/beta/measured", reg.t, reg.beta, "measured", COLORS["flown"])
+    beta = reg.beta
+    beta_name = "measured"
+    if ident is not None and ident.data is not None and ident.data.beta is not None:
+        beta = ident.data.beta
+        if reg.beta is None:
+            beta_name = "with the flight's own wind"
+    if beta is not None:
+        _series(rec, "signals/beta/measured", reg.t, beta, beta_name, COLORS["flown"])
     if ident is None:
         return
     trim = ident.trim or {}
     _series(rec, "signals/psi_dot/predicted", reg.t,
             ident.a_psi.value * delta_eff + (trim.get("psi_dot") or 0.0),
             "a_psi * delta_r", COLORS["optimal"])
-    if ident.a_beta is not None and reg.beta is not None:
+    if ident.a_beta is not None and beta is not None:
         _series(rec, "signals/beta/predicted", reg.t,
                 ident.a_beta.value * delta_eff + (trim.get("beta") or 0.0),
                 "a_beta * delta_r", COLORS["optimal"])
+
+
+def _steps(spans: Sequence[tuple[float, float, float]]) -> tuple[np.ndarray, np.ndarray]:
+    """(t_start, t_end, value) spans -> a step series (two points per span)."""
+    t = np.array([v for a, b, _ in spans for v in (a, b)], dtype=float)
+    y = np.array([v for _, _, val in spans for v in (val, val)], dtype=float)
+    return t, y
+
+
+def _log_wind(rec: rr.RecordingStream, log: FlightLog, results: Sequence[LegResult],
+              ident) -> None:
+    """The wind history: logged, the flight's own per window (95% band), per leg."""
+    tab = log.table
+    t = tab["t"].to_numpy(float)
+    fw = getattr(ident, "flight_wind", None) if ident is not None else None
+    for comp, col, name in ((0, "wx", "north"), (1, "wy", "east")):
+        base = f"signals/wind/{name}"
+        _series(rec, f"{base}/logged", t, tab[col].to_numpy(float), f"{name}: logged",
+                COLORS["flown"])
+        if fw is not None and fw.windows:
+            ws = [w for w in fw.windows if np.isfinite(w.value[comp])]
+            for key, off, label in (("flight", 0.0, "flight's own"),
+                                    ("flight_lo95", -1.0, "flight's own, 95% low"),
+                                    ("flight_hi95", 1.0, "flight's own, 95% high")):
+                ts, ys = _steps([(w.t_start, w.t_end, w.value[comp] + off * Z95 * w.std[comp])
+                                 for w in ws])
+                _series(rec, f"{base}/{key}", ts, ys, f"{name}: {label}", COLORS["optimal"])
+        if results:
+            ts, ys = _steps([(r.leg.t_start, r.leg.t_end, r.leg.wind[comp]) for r in results])
+            _series(rec, f"{base}/leg", ts, ys, f"{name}: leg (re-planned in)", COLORS["wind"])
 
 
 def _fill(rec: rr.RecordingStream, log: FlightLog, results: Sequence[LegResult], ident,
@@ -253,6 +296,7 @@ def _fill(rec: rr.RecordingStream, log: FlightLog, results: Sequence[LegResult],
     _log_flown(rec, log)
     _log_legs(rec, results, plan_rate_hz)
     _log_signals(rec, log, ident)
+    _log_wind(rec, log, results, ident)
     return rec
 
 

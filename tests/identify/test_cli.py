@@ -80,7 +80,7 @@ def test_not_identifiable_exits_2_with_the_reason_and_a_report(fake_log):
     assert "Not identifiable" in html and "delta_r is constant" in html
 
 
-def test_no_wind_fits_a_psi_alone_and_says_so(fake_log):
+def test_no_wind_topic_fits_the_flights_own_wind_and_says_so(fake_log):
     path, logs, _ = fake_log
     log = logs["log"]
     table = log.table.copy()
@@ -89,7 +89,26 @@ def test_no_wind_fits_a_psi_alone_and_says_so(fake_log):
     result = runner.invoke(app, ["identify", str(path)])
     assert result.exit_code == 0, result.output
     js = json.loads((path.parent / "flight_sttlog" / "coefficients.json").read_text())
-    assert js["a_beta"] is None and js["beta_hat"] is None
+    assert js["a_beta"]["value"] == pytest.approx(-0.8, rel=0.05)
+    w = js["wind_estimate"]
+    assert w["source"] == "flight"
+    for comp, truth in (("north", 3.0), ("east", -2.0)):  # the simulated wind, 0.3 m/s gusts
+        lo, hi = w[comp]["ci95"]
+        assert lo < w[comp]["value"] < hi and abs(w[comp]["value"] - truth) < 0.4
+    assert any("no wind topic in the log" in m for m in js["warnings"])
+    assert "wind (flight's own)" in result.output
+
+
+def test_no_wind_and_no_ground_velocity_fits_a_psi_alone_and_says_so(fake_log):
+    path, logs, _ = fake_log
+    log = logs["log"]
+    table = log.table.copy()
+    table[["wx", "wy", "vx", "vy"]] = np.nan
+    logs["log"] = type(log)(table, log.waypoints, log.read)
+    result = runner.invoke(app, ["identify", str(path)])
+    assert result.exit_code == 0, result.output
+    js = json.loads((path.parent / "flight_sttlog" / "coefficients.json").read_text())
+    assert js["a_beta"] is None and js["beta_hat"] is None and js["wind_estimate"] is None
     assert any("no wind" in w for w in js["warnings"])
     assert "a_beta = not identified (no wind in the log)" in result.output
 

@@ -34,9 +34,11 @@ def test_no_quasi_steady_samples_is_refused_and_names_the_threshold():
         identify(sim(0).flightlog(), quasi_steady_rate=1e-6)
 
 
-def test_without_wind_a_psi_is_fitted_alone_and_the_warning_says_why():
+def test_without_wind_and_ground_velocity_a_psi_is_fitted_alone_and_the_warning_says_why():
+    # no wind topic and no ground velocity: neither beta nor the flight's own wind exists
     res = sim(4)
-    ident = identify(with_columns(res.flightlog(), wx=np.nan, wy=np.nan))
+    ident = identify(with_columns(res.flightlog(), wx=np.nan, wy=np.nan, vx=np.nan, vy=np.nan))
+    assert ident.flight_wind is None and ident.wind_source is None
     assert ident.a_beta is None
     assert ident.beta_hat is None
     assert ident.a_psi.value == pytest.approx(res.config.model.a_psi, rel=0.02)

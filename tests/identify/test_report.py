@@ -68,7 +68,8 @@ def test_report_states_the_numbers_of_the_identification(flight):
 
 
 def test_report_without_wind_has_no_beta_plot_and_says_why():
-    log = with_columns(sim(4).flightlog(), wx=np.nan, wy=np.nan)
+    # no wind topic and no ground velocity: no beta, not even from the flight's own wind
+    log = with_columns(sim(4).flightlog(), wx=np.nan, wy=np.nan, vx=np.nan, vy=np.nan)
     parts = report_sections(identify(log), log)
     assert "beta_scatter" not in parts.figures
     html = "".join(s.html for s in parts.sections)
