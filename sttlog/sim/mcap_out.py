@@ -128,8 +128,8 @@ def write_mcap(
                 w.write_message(tp["airspeed"], sch["airspeed"], {"data": air[i]},
                                 log_time=ts[i])
             if wind and i % every == 0:
-                wind = {"header": hdr, "vector": {"x": we[i], "y": wn[i], "z": 0.0}}
-                w.write_message(tp["wind"], sch["wind"], wind, log_time=ts[i])
+                wmsg = {"header": hdr, "vector": {"x": we[i], "y": wn[i], "z": 0.0}}
+                w.write_message(tp["wind"], sch["wind"], wmsg, log_time=ts[i])
         w.add_metadata("sttlog_truth", {"json": json.dumps(result.truth_dict())})
         w.finish()
     if truth_json:

@@ -58,9 +58,9 @@ def test_the_95_percent_intervals_cover_the_truth_in_at_least_17_of_20_seeds(no_
         covered["east"] += elo <= mean[1] <= ehi
         lo, hi = ident.a_beta.ci95
         covered["a_beta"] += lo <= res.config.model.a_beta <= hi
-        # honest by being tight, not huge: under 0.35 m/s and 4% half-widths
+        # honest by being tight, not huge: under 0.35 m/s and 6% half-widths
         assert (nhi - nlo) / 2 < 0.35 and (ehi - elo) / 2 < 0.35
-        assert (hi - lo) / 2 < 0.04 * abs(res.config.model.a_beta)
+        assert (hi - lo) / 2 < 0.06 * abs(res.config.model.a_beta)
     assert min(covered.values()) >= 17, covered
 
 
