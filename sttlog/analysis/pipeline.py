@@ -122,14 +122,15 @@ def _model(log: FlightLog, ident: Identification | None, given: Coefficients
             raise IdentificationError(
                 "no airspeed topic and no wind in the log, so the airspeed V cannot be derived "
                 "(|ground velocity - wind|): name an airspeed topic ([topics] airspeed in the "
-                "config) or give V with --airspeed")
+                "config) or give V (the airspeed coefficient)",
+                setting=("topics.airspeed", "airspeed"))
     else:
         air = log.table["airspeed"].to_numpy(float)
         if not np.isfinite(air).any():
             raise InputError(
                 "the log has no airspeed topic and no wind topic (airspeed = |ground velocity "
                 "- wind| needs the wind), so the airspeed is unknown: give it (the airspeed "
-                "coefficient, --airspeed V in m/s)")
+                "coefficient V, m/s)", setting=("topics.airspeed", "airspeed"))
         v = float(np.nanmedian(air))
         src["airspeed"] = "median of the log"
     return VehicleModel(v, a_psi, a_beta, dmax), src

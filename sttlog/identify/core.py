@@ -281,7 +281,7 @@ def identify(
         warnings.append(
             "no airspeed topic and no wind in the log (the airspeed is derived as |ground "
             "velocity - wind|): V and rho are unknown (null); name an airspeed topic ([topics] "
-            "airspeed) or give V to the analysis (--airspeed)"
+            "airspeed) or give V to the analysis (its airspeed coefficient)"
         )
     rho = V / (abs(a_psi.value) * dmax) if a_psi.value != 0.0 else math.inf
     beta_hat = -a_beta.value * dmax if a_beta is not None else None

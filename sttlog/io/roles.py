@@ -83,6 +83,25 @@ def _fits(role: str, ch: ChannelInfo) -> bool:
     return typ not in GENERIC or bool(re.search(HINTS[role], ch.topic, re.IGNORECASE))
 
 
+def _override(role: str, cfg: ReadConfig, by_topic: dict[str, ChannelInfo],
+              chans: list[ChannelInfo]) -> RoleChoice | None:
+    """The topic the config's ``[topics] <role>`` names, checked (None: none named).
+
+    Raises LogError when the topic is absent or of a type the role cannot read.
+    """
+    want = cfg.topics.get(role)
+    if want is None:
+        return None
+    ch = by_topic.get(want)
+    if ch is None:
+        raise LogError(f"[topics] {role} = \"{want}\": no such topic in the log; "
+                       f"topics: {_listing(chans)}", setting=setting(role))
+    typ = normalize_type(ch.schema)
+    if typ not in supported_types(role):
+        raise LogError(unsupported_message(role, want, ch.schema), setting=setting(role))
+    return RoleChoice(role, want, typ, "flag/config")
+
+
 def choose_roles(summary: LogSummary, cfg: ReadConfig) -> dict[str, RoleChoice]:
     """Assign a topic to every role that can be filled.
 
@@ -97,17 +116,8 @@ def choose_roles(summary: LogSummary, cfg: ReadConfig) -> dict[str, RoleChoice]:
     by_topic = {c.topic: c for c in chans}
     out: dict[str, RoleChoice] = {}
     for role in ROLES:
-        want = cfg.topics.get(role)
-        if want is not None:
-            ch = by_topic.get(want)
-            if ch is None:
-                raise LogError(f"[topics] {role} = \"{want}\": no such topic in the log; "
-                               f"topics: {_listing(chans)}", setting=setting(role))
-            typ = normalize_type(ch.schema)
-            if typ not in supported_types(role):
-                raise LogError(unsupported_message(role, want, ch.schema),
-                               setting=setting(role))
-            out[role] = RoleChoice(role, want, typ, "flag/config")
+        if (chosen := _override(role, cfg, by_topic, chans)) is not None:
+            out[role] = chosen
             continue
         if role == "velocity" and "pose" in out and out["pose"].schema in (ODOM, PX4ODOM):
             p = out["pose"]
@@ -155,15 +165,8 @@ def _aux_roles(chans: list[ChannelInfo], cfg: ReadConfig, out: dict[str, RoleCho
     by_topic = {c.topic: c for c in chans}
     got: dict[str, RoleChoice] = {}
     for role in AUX_ROLES:
-        want = cfg.topics.get(role)
-        if want is not None:
-            ch = by_topic.get(want)
-            if ch is None:
-                raise LogError(f"[topics] {role} = {want!r}: no such topic in the log; topics: "
-                               f"{_listing(chans)}")
-            if normalize_type(ch.schema) not in supported_types(role):
-                raise LogError(unsupported_message(role, want, ch.schema, "[topics] " + role))
-            got[role] = RoleChoice(role, want, normalize_type(ch.schema), "flag/config")
+        if (chosen := _override(role, cfg, by_topic, chans)) is not None:
+            got[role] = chosen
             continue
         if not _aux_wanted(role, {**out, **got}):
             continue
@@ -211,8 +214,8 @@ def missing_role_error(role: str, summary: LogSummary) -> LogError:
                f"seen: {_listing(chans)}")
     if role == "rudder":
         msg += (". Without a deflection nothing can be identified; to re-plan the legs with "
-                "known coefficients instead, give a_psi, a_beta and delta_max (sttlog "
-                "analyze --a-psi --a-beta --delta-max)")
+                "known coefficients instead, give a_psi, a_beta and delta_max")
+        return LogError(msg, setting=(setting(role), "a_psi", "a_beta", "delta_max"))
     return LogError(msg, setting=setting(role))
 
 
@@ -271,5 +274,4 @@ def airspeed_problem() -> str:
     """The message for a log with neither an airspeed topic nor a wind topic."""
     return ("no airspeed topic and no wind topic: the airspeed V cannot be derived "
             "(|ground velocity - wind| needs the wind); name an airspeed topic with [topics] "
-            "airspeed, or give V (m/s) as the analysis' airspeed coefficient (sttlog "
-            "analyze --airspeed)")
+            "airspeed, or give V (m/s) as the analysis' airspeed coefficient")

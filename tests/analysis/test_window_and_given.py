@@ -93,7 +93,7 @@ def test_without_rudder_and_without_coefficients_the_error_names_the_fix(flight,
     res = runner.invoke(app, ["analyze", str(without), "--out", str(tmp_path / "x"), *FAST])
     assert res.exit_code == 2
     assert "no topic for the required rudder role" in res.stderr
-    assert "--a-psi --a-beta --delta-max" in res.stderr
+    assert "--rudder-topic, --a-psi, --a-beta, --delta-max" in res.stderr  # the CLI's flags
     # two of three given: identification is still needed, so is the rudder
     res = runner.invoke(app, ["analyze", str(without), "--out", str(tmp_path / "x"),
                               "--a-psi", "1.2", "--a-beta", "-0.8", *FAST])
@@ -112,5 +112,7 @@ def test_no_airspeed_and_no_wind_asks_for_the_airspeed(flight):
     sim, _, _ = flight
     opts = AnalyzeOptions(coefficients=Coefficients(1.2, -0.8, 0.35), rigorous=False,
                           dubins=False)
-    with pytest.raises(InputError, match=r"no airspeed topic and no wind topic.*--airspeed"):
+    with pytest.raises(InputError, match=r"no airspeed topic and no wind topic.*airspeed "
+                       r"coefficient") as err:
         analyze(_no_air_no_wind(sim), opts)
+    assert "airspeed" in err.value.settings and "--" not in str(err.value)

@@ -107,7 +107,8 @@ def test_problems_before_reading():
     text = "\n".join(probs)
     assert "set [rudder] full_throw" in text  # a normalized command without its mapping
     assert "no wind topic" in text and "[topics] wind" in text
-    assert "no airspeed topic and no wind topic" in text and "--airspeed" in text
+    assert "no airspeed topic and no wind topic" in text and "airspeed coefficient" in text
+    assert "--" not in text  # the library names settings, not the command line's flags
     assert "no waypoints topic" in text
     assert role_problems(s, roles, ReadConfig(servo_index=2, full_throw=0.4))[0].startswith(
         "analyze: no wind")

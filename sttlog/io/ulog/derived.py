@@ -107,7 +107,8 @@ def _project(u_path: str, data: Mapping[str, Fields], lat: np.ndarray, lon: np.n
     lp = data.get("vehicle_local_position")
     if lp is None or "ref_lat" not in lp or len(lp["ref_lat"]) == 0:
         raise LogError(f"{u_path}: {topic} without vehicle_local_position ref_lat/ref_lon: "
-                       "the waypoints cannot be placed; pass --waypoints")
+                       "the waypoints cannot be placed; give the waypoints as a file",
+                       setting="waypoints")
     ref_lat, ref_lon = float(lp["ref_lat"][-1]), float(lp["ref_lon"][-1])
     north, east = project(lat, lon, ref_lat, ref_lon)
     return north, east, f"projected about ref ({ref_lat:.7f}, {ref_lon:.7f}) deg"
