@@ -96,8 +96,15 @@ class RawTopic:
         """The payloads as the rows of an (n, length) uint8 array."""
         if not length:
             return np.zeros((len(self), 0), dtype=np.uint8)
-        return np.concatenate([sliding_window_view(a, length)[s] for a, s, _n in self.parts
-                               if len(s)])
+        blocks = []
+        for a, s, _n in self.parts:
+            if not len(s):
+                continue
+            if a.size == len(s) * length and s[0] == 0 and np.all(np.diff(s) == length):
+                blocks.append(a.reshape(len(s), length))  # compacted rows: a view
+            else:
+                blocks.append(sliding_window_view(a, length)[s])
+        return blocks[0] if len(blocks) == 1 else np.concatenate(blocks)
 
     def payload(self, i: int) -> bytes:
         """The payload of message ``i`` (in the order of ``log_time``)."""
@@ -407,6 +414,14 @@ def _compact(arr: np.ndarray, starts: np.ndarray, lens: np.ndarray
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The payloads copied out of ``arr`` (a whole decompressed chunk, dropped next) into
     one array of their own: (array, starts, lengths)."""
+    if len(lens) and np.all(lens == lens[0]):
+        # one length (a fixed-layout topic, the usual case): the rows in one gather,
+        # without a per-byte index array (8 bytes of index per payload byte otherwise)
+        k = int(lens[0])
+        if k == 0:
+            return np.zeros(0, dtype=np.uint8), np.zeros(len(lens), dtype=np.int64), lens
+        rows = sliding_window_view(arr, k)[starts]
+        return rows.reshape(-1), np.arange(len(lens), dtype=np.int64) * k, lens
     total = int(lens.sum())
     first = np.cumsum(lens) - lens
     idx = np.repeat(starts - first, lens) + np.arange(total)
