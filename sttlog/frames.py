@@ -38,12 +38,14 @@ def ned_to_paper(north: ArrayLike, east: ArrayLike) -> tuple[F, F]:
 
 def yaw_enu_to_psi(yaw_enu: ArrayLike) -> F:
     """ENU yaw (counter-clockwise from east) -> psi (clockwise from north): pi/2 - yaw."""
-    return HALF_PI - np.asarray(yaw_enu, dtype=float)
+    out: F = HALF_PI - np.asarray(yaw_enu, dtype=float)  # typed: numpy's stubs say Any
+    return out
 
 
 def psi_to_yaw_enu(psi: ArrayLike) -> F:
     """psi (clockwise from north) -> ENU yaw (counter-clockwise from east): pi/2 - psi."""
-    return HALF_PI - np.asarray(psi, dtype=float)
+    out: F = HALF_PI - np.asarray(psi, dtype=float)  # typed: numpy's stubs say Any
+    return out
 
 
 def yaw_ned_to_psi(yaw_ned: ArrayLike) -> F:

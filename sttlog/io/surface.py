@@ -97,10 +97,12 @@ class SurfaceMapping:
         r = np.asarray(raw, dtype=float)
         if self.kind == "scaled":
             assert self.scale is not None
-            return r * self.scale + self.offset
+            scaled: np.ndarray = r * self.scale + self.offset  # typed: numpy's stubs say Any
+            return scaled
         assert self.full_throw is not None
         n = pwm_to_normalized(r, self.servo) if self.kind == "pwm" and self.servo else r
-        return n * self.full_throw
+        rad: np.ndarray = n * self.full_throw
+        return rad
 
     def describe(self) -> str:
         """One line for ``sttlog info`` and the reports."""

@@ -92,18 +92,26 @@ class RawTopic:
         lens = np.concatenate([n for _a, _s, n in self.parts]) if self.parts else np.zeros(0)
         return int(lens[0]) if len(lens) and np.all(lens == lens[0]) else None
 
-    def rows(self, length: int) -> np.ndarray:
-        """The payloads as the rows of an (n, length) uint8 array."""
-        if not length:
-            return np.zeros((len(self), 0), dtype=np.uint8)
+    def row_blocks(self, length: int) -> list[np.ndarray]:
+        """The payloads as (k, length) uint8 blocks, one per part, in the order of
+        ``log_time``: views of the compacted parts where they can be (no copy)."""
         blocks = []
         for a, s, _n in self.parts:
             if not len(s):
                 continue
-            if a.size == len(s) * length and s[0] == 0 and np.all(np.diff(s) == length):
+            if not length:
+                blocks.append(np.zeros((len(s), 0), dtype=np.uint8))
+            elif a.size == len(s) * length and s[0] == 0 and np.all(np.diff(s) == length):
                 blocks.append(a.reshape(len(s), length))  # compacted rows: a view
             else:
                 blocks.append(sliding_window_view(a, length)[s])
+        return blocks
+
+    def rows(self, length: int) -> np.ndarray:
+        """The payloads as the rows of an (n, length) uint8 array."""
+        blocks = self.row_blocks(length)
+        if not blocks:
+            return np.zeros((0, length), dtype=np.uint8)
         return blocks[0] if len(blocks) == 1 else np.concatenate(blocks)
 
     def payload(self, i: int) -> bytes:
@@ -587,13 +595,36 @@ def _typestore(schemas: tuple[tuple[str, str, bytes], ...]) -> Any:
     return store
 
 
+def _decode_blocks(fielddefs: Mapping[str, Any], schema: str, blocks: list[np.ndarray],
+                   paths: Any) -> dict[str, np.ndarray] | None:
+    """:func:`sttlog.io.rosbag.vector.decode_rows` over row blocks of one length, block by
+    block (no copy of all the payloads into one array), the columns joined.
+
+    ``decode_rows`` checks that every row of a block has the layout of the block's first
+    row; the first rows of all blocks, decoded together, check that the blocks share it.
+    """
+    from sttlog.io.rosbag.vector import decode_rows
+
+    if not blocks:
+        return None
+    heads = np.stack([b[0] for b in blocks])
+    if decode_rows(fielddefs, schema, heads, paths, False) is None:
+        return None
+    pieces: list[dict[str, np.ndarray]] = []
+    for b in blocks:
+        got = decode_rows(fielddefs, schema, b, paths, False)
+        if got is None:
+            return None
+        pieces.append(got)
+    return {k: np.concatenate([p[k] for p in pieces]) for k in pieces[0]}
+
+
 def decode_raw(raw: Mapping[str, RawTopic], requests: Mapping[str, FieldRequest],
                schemas: Mapping[str, str], store: Any) -> dict[str, TopicColumns]:
     """CDR payloads -> TopicColumns: vectorised where a topic's byte layout is the same in
     every message (:func:`sttlog.io.rosbag.vector.decode_rows`), else deserialised message
     by message (rosbags)."""
     from sttlog.io.ros.collect import MISSING, collect, get_path
-    from sttlog.io.rosbag.vector import decode_rows
 
     out: dict[str, TopicColumns] = {}
     slow: list[tuple[str, str, int, Any]] = []
@@ -602,7 +633,7 @@ def decode_raw(raw: Mapping[str, RawTopic], requests: Mapping[str, FieldRequest]
             continue
         req = requests[topic]
         n = rt.length()
-        cols = decode_rows(store.fielddefs, rt.schema, rt.rows(n), req.arrays, False) \
+        cols = _decode_blocks(store.fielddefs, rt.schema, rt.row_blocks(n), req.arrays) \
             if n is not None else None
         if cols is None:
             slow.extend((topic, rt.schema, int(t), store.deserialize_cdr(d, rt.schema))
