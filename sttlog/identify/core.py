@@ -389,7 +389,7 @@ def identify(
         warnings.append(
             "no airspeed topic and no wind in the log (the airspeed is derived as |ground "
             "velocity - wind|): V and rho are unknown (null); name an airspeed topic ([topics] "
-            "airspeed) or give V to the analysis (--airspeed)"
+            "airspeed) or give V to the analysis (its airspeed coefficient)"
         )
     bands = fit_bands(measured_airspeed(log), delta_eff, reg.psi_dot, beta, sel,
                       attenuation=a_psi.attenuation)
