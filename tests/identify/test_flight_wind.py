@@ -50,6 +50,7 @@ def test_without_a_wind_topic_the_coefficients_and_the_wind_are_recovered(no_win
 @pytest.mark.slow
 def test_the_95_percent_intervals_cover_the_truth_in_at_least_17_of_20_seeds(no_wind_topic):
     covered = {"north": 0, "east": 0, "a_beta": 0}
+    half_wind, half_beta = [], []
     for res, ident in no_wind_topic:
         fw = ident.flight_wind
         mean = _flight_mean(res, fw)
@@ -58,14 +59,16 @@ def test_the_95_percent_intervals_cover_the_truth_in_at_least_17_of_20_seeds(no_
         covered["east"] += elo <= mean[1] <= ehi
         lo, hi = ident.a_beta.ci95
         covered["a_beta"] += lo <= res.config.model.a_beta <= hi
-        # honest by being tight, not huge: under 0.35 m/s and 6% half-widths
-        assert (nhi - nlo) / 2 < 0.35 and (ehi - elo) / 2 < 0.35
-        assert (hi - lo) / 2 < 0.06 * abs(res.config.model.a_beta)
+        half_wind += [(nhi - nlo) / 2, (ehi - elo) / 2]
+        half_beta.append((hi - lo) / 2 / abs(res.config.model.a_beta))
     assert min(covered.values()) >= 17, covered
+    # honest by being tight, not huge: median half-widths under 0.25 m/s and 4%
+    assert np.median(half_wind) < 0.25 and np.median(half_beta) < 0.04
+    assert max(half_wind) < 0.5 and max(half_beta) < 0.1
 
 
 def test_coefficients_json_carries_the_wind_estimate_with_its_intervals(no_wind_topic):
-    res, ident = no_wind_topic[0]
+    _, ident = no_wind_topic[0]
     js = ident.to_json()["wind_estimate"]
     assert js["source"] == "flight"
     for comp, v in (("north", ident.flight_wind.wind.north),
