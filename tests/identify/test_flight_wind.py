@@ -95,6 +95,7 @@ def test_without_airspeed_either_the_airspeed_is_fitted_too():
         assert ident.rho == pytest.approx(fw.airspeed / (ident.a_psi.value * ident.delta_max))
 
 
+@pytest.mark.slow
 def test_with_both_the_flight_and_the_logged_wind_agree_and_the_report_shows_both():
     agree = 0
     for seed in (3, 4, 5, 6):
