@@ -182,7 +182,7 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
     cut = cut_legs(log, opt.waypoints, opt.acceptance_radius,
                    flight_wind=ident.flight_wind if ident is not None else None)
     if cut.wind_test is not None and any(lg.wind_source == WIND_FLIGHT_LEG for lg in cut.legs):
-        why = ("the legs' winds differ" if not cut.wind_test.constant
+        why = ("the winds of the legs differ" if not cut.wind_test.constant
                else "the identification's windows show the wind changed")
         warnings.append(f"no wind topic, and one constant wind does not fit the flight ({why}; "
                         f"legs test p = {cut.wind_test.p_value:.2g}): each leg is re-planned "

@@ -337,15 +337,15 @@ def identify(
         free_v = " and the airspeed V" if flight_wind.airspeed_source == "fitted" else ""
         warnings.append(
             f"no wind topic in the log: the wind, a_beta{free_v} were fitted jointly from the "
-            "ground velocity, heading and deflection (the flight's own wind, eqs. 22-26)")
+            "ground velocity, heading and deflection (the wind of the flight itself, eqs. 22-26)")
     elif reg.beta is None:
         warnings.append(
-            "no wind in the log and the flight's own wind could not be fitted "
+            "no wind in the log and the wind could not be fitted from the flight "
             f"({flight_note}): beta (air-relative velocity direction minus heading) cannot "
             "be formed, so a_beta was not identified; a_psi was fitted alone"
         )
     elif flight_note:
-        warnings.append(f"the flight's own wind was not fitted beside the logged one: "
+        warnings.append(f"the wind was not fitted from the flight beside the logged one: "
                         f"{flight_note}")
     if beta is not None:
         bsel = sel & np.isfinite(beta)
@@ -369,7 +369,7 @@ def identify(
     if comparison is not None and not comparison.agree:
         dn, de = comparison.difference
         warnings.append(
-            f"the flight's own wind and the logged wind differ by ({dn:+.2f}, {de:+.2f}) m/s "
+            f"the wind fitted from the flight and the logged wind differ by ({dn:+.2f}, {de:+.2f}) m/s "
             f"north/east (p = {comparison.p_value:.2g}): the autopilot's wind estimate (and "
             "a_beta from it) may be biased, or its estimator lags")
     if flight_wind is not None and not flight_wind.constancy.constant:
@@ -377,7 +377,8 @@ def identify(
         warnings.append(
             f"the wind changed during the flight (one constant wind rejected, p = "
             f"{c.p_value:.2g} over {len(c.segments)} windows of {flight_wind.window_s:g} s): "
-            "the flight's wind was fitted per window and each leg is re-planned in its own")
+            "the wind was fitted per window"
+            + (", and each leg is re-planned in its own" if reg.beta is None else ""))
 
     fin_v = np.isfinite(reg.airspeed)
     if fin_v.any():

@@ -42,8 +42,9 @@ def test_report_is_one_self_contained_file_with_embedded_pngs(flight, tmp_path):
     assert not re.search(r"""(src|href)\s*=\s*["']?\s*(https?:)?//""", html, re.I)
     assert "<link" not in html and "<script" not in html
     images = _images(html)
-    # psi_dot and beta scatter, measured vs predicted, residuals, wind/airspeed, lag scan
-    assert len(images) == 6
+    # psi_dot and beta scatter, measured vs predicted, residuals, wind/airspeed, the flight's
+    # own wind history, lag scan
+    assert len(images) == 7
     assert all(img.startswith(PNG_MAGIC) and len(img) > 5000 for img in images)
     assert [p.name for p in tmp_path.iterdir()] == ["report.html"]  # no temp file left
 
@@ -62,7 +63,7 @@ def test_report_states_the_numbers_of_the_identification(flight):
     assert {s.id for s in parts.sections} >= {"summary", "warnings", "coefficients", "fits"}
     assert set(parts.figures) == {
         "psi_dot_scatter", "beta_scatter", "residuals", "psi_dot_time", "wind_airspeed",
-        "lag_scan",
+        "wind_history", "lag_scan",
     }
     assert ".figrow" in parts.css
 
