@@ -369,9 +369,9 @@ def identify(
     if comparison is not None and not comparison.agree:
         dn, de = comparison.difference
         warnings.append(
-            f"the wind fitted from the flight and the logged wind differ by ({dn:+.2f}, {de:+.2f}) m/s "
-            f"north/east (p = {comparison.p_value:.2g}): the autopilot's wind estimate (and "
-            "a_beta from it) may be biased, or its estimator lags")
+            f"the wind fitted from the flight and the logged wind differ by ({dn:+.2f}, "
+            f"{de:+.2f}) m/s north/east (p = {comparison.p_value:.2g}): the wind estimate of "
+            "the autopilot (and a_beta from it) may be biased, or its estimator lags")
     if flight_wind is not None and not flight_wind.constancy.constant:
         c = flight_wind.constancy
         warnings.append(
