@@ -1,4 +1,5 @@
-"""The files of an analysis: coefficients.json, legs.json, legs.csv, report.html, recording.rrd.
+"""The files of an analysis: coefficients.json, legs.json, legs.csv, mission.json, report.html,
+recording.rrd.
 
 :mod:`sttlog.analysis.tables` turns an :class:`~sttlog.analysis.pipeline.Analysis` into
 plain JSON / CSV; :func:`write_outputs` writes every file into a folder, each atomically
@@ -15,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sttlog.analysis.pipeline import Analysis, Progress
-from sttlog.analysis.tables import coefficients_json, leg_rows, legs_csv
+from sttlog.analysis.tables import coefficients_json, leg_rows, legs_csv, mission_json
 from sttlog.atomic import write_text
 from sttlog.errors import InputError
 
@@ -24,6 +25,7 @@ FILES = {
     "coefficients": "coefficients.json",
     "legs_json": "legs.json",
     "legs_csv": "legs.csv",
+    "mission": "mission.json",
     "report": "report.html",
     "recording": "recording.rrd",
 }
@@ -88,6 +90,9 @@ def write_outputs(
     paths["legs_json"] = write_text(out / FILES["legs_json"],
                                      json.dumps(rows, indent=2, allow_nan=False) + "\n")
     paths["legs_csv"] = write_text(out / FILES["legs_csv"], legs_csv(rows))
+    paths["mission"] = write_text(out / FILES["mission"],
+                                  json.dumps(mission_json(analysis), indent=2,
+                                             allow_nan=False) + "\n")
     t0 = time.perf_counter()
     say("report", 0, 1)
     paths["report"] = write_text(out / FILES["report"], render_analysis_report(analysis))
@@ -100,6 +105,7 @@ def write_outputs(
         paths["recording"] = save_recording(out / FILES["recording"], analysis.log,
                                             analysis.results, analysis.identification,
                                             spawn=spawn, connect=connect,
-                                            waypoints=analysis.cut.waypoints)
+                                            waypoints=analysis.cut.waypoints,
+                                            mission=analysis.mission)
         timings["rerun"] = time.perf_counter() - t0
     return WrittenOutputs(paths, timings)

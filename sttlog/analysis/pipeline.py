@@ -2,7 +2,8 @@
 
 :func:`analyze` is pure (no files): identify the coefficients (or take them as given),
 cut the legs, re-plan each with the fast and the rigorous planner (and the a_beta = 0
-model), summarise the legs and time each stage; it returns a frozen :class:`Analysis`.
+model), plan the mission optimum through the legs' end points (headings free), summarise
+the legs and time each stage; it returns a frozen :class:`Analysis`.
 :func:`sttlog.analysis.outputs.write_outputs` writes it into a folder.
 """
 
@@ -15,13 +16,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sttlog.analysis.legs import DEFAULT_ACCEPTANCE_RADIUS, LegCut, cut_legs
+from sttlog.analysis.legs import DEFAULT_ACCEPTANCE_RADIUS, Leg, LegCut, cut_legs
 from sttlog.analysis.replan import LegResult, replan_leg
 from sttlog.analysis.summary import LegSummary, summarize_legs
-from sttlog.errors import IdentificationError, InputError
+from sttlog.errors import IdentificationError, InputError, SttlogError
 from sttlog.flightlog import FlightLog
 from sttlog.identify import Identification, identify
 from sttlog.model import VehicleModel
+from sttlog.planning.mission import MissionPlan, plan_mission
 
 Progress = Callable[[str, int, int], None]  # (stage, done, total)
 
@@ -72,11 +74,13 @@ class Analysis:
     results : one re-planned leg per leg of ``cut``.
     leg_summary : time lost and rigorous convergence over ``results``.
     timings : wall-clock seconds of the stages of :func:`analyze` ("identify", "legs",
-        "replan"); read-only. Writing the outputs reports its own stages
+        "replan", "mission"); read-only. Writing the outputs reports its own stages
         (:class:`sttlog.analysis.outputs.WrittenOutputs`).
     warnings : what the user should know (missed waypoints, identification fallback).
     identification_skipped : the reason when identification was not run (the coefficients
         were given and the log has no deflection to identify from); '' when it ran.
+    mission : the mission optimum (:func:`mission_of_legs`), or None when it could not be
+        planned (``warnings`` says why).
     """
 
     log: FlightLog
@@ -90,6 +94,28 @@ class Analysis:
     warnings: tuple[str, ...] = ()
     #: Why identification did not run (None: it ran, or failed and said so in warnings).
     identification_skipped: str | None = None
+    mission: MissionPlan | None = None
+
+
+def mission_of_legs(legs: tuple[Leg, ...], model: VehicleModel) -> MissionPlan:
+    """The mission optimum of a flight (fast planner per leg, docs/mission.md).
+
+    It starts at the flown state at the first leg's start and passes the end point of
+    every leg in order (the flown positions at the waypoint passages, so that the legs
+    re-planned with the flown headings are one of its choices), each leg in its own mean
+    wind; the heading at every passage, the last one included, is free. The flown
+    headings are seeds of the search, so its total is never above the sum of the legs'
+    fast times.
+
+    Raises
+    ------
+    InputError
+        No legs, or what :func:`sttlog.planning.mission.plan_mission` rejects.
+    """
+    if not legs:
+        raise InputError("no legs to plan a mission through")
+    return plan_mission(legs[0].start, [lg.end[:2] for lg in legs], [lg.wind for lg in legs],
+                        model, seed_headings=[lg.end[2] for lg in legs])
 
 
 def _model(log: FlightLog, ident: Identification | None, given: Coefficients
@@ -193,5 +219,15 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
                                   rigorous=opt.rigorous, dubins=opt.dubins))
     say("replan", n, n)
     timings["replan"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    say("mission", 0, 1)
+    mission = None
+    try:
+        mission = mission_of_legs(cut.legs, model)
+    except SttlogError as err:
+        warnings.append(f"mission optimum not planned: {err}")
+    say("mission", 1, 1)
+    timings["mission"] = time.perf_counter() - t0
     return Analysis(log, ident, model, source, cut, tuple(results), summarize_legs(results),
-                    timings, tuple(warnings), skipped)
+                    timings, tuple(warnings), skipped, mission)

@@ -1,6 +1,6 @@
 """The contents of an analysis' data files, as plain JSON and CSV: legs.json rows
-(:func:`leg_rows`), legs.csv (:func:`legs_csv`) and coefficients.json
-(:func:`coefficients_json`).
+(:func:`leg_rows`), legs.csv (:func:`legs_csv`), coefficients.json
+(:func:`coefficients_json`) and mission.json (:func:`mission_json`).
 
 Below both :mod:`sttlog.report` (the pages show these rows) and
 :mod:`sttlog.analysis.outputs` (which writes them), so that neither imports the other.
@@ -84,3 +84,34 @@ def coefficients_json(analysis: Analysis) -> dict[str, Any]:
     if analysis.log.read.window is not None:
         out["window"] = analysis.log.read.window.to_json()
     return out
+
+
+def mission_totals(analysis: Analysis) -> tuple[float, float | None, float | None]:
+    """(flown, legs optimal, mission optimal) totals, s.
+
+    flown: the sum of the legs' flown times; legs optimal: the sum of their fast times
+    with the flown headings (None if a leg has none); mission optimal: the mission
+    optimum's total with the headings free (None when it was not planned). Both optima
+    are the fast planner's, so they compare like for like.
+    """
+    flown = float(sum(r.leg.flown_time_s for r in analysis.results))
+    fast = [r.fast for r in analysis.results]
+    legs = float(sum(p.time_s for p in fast)) if fast and all(p.converged for p in fast) \
+        else None
+    mission = analysis.mission.time_s if analysis.mission is not None else None
+    return flown, legs, mission
+
+
+def mission_json(analysis: Analysis) -> dict[str, Any]:
+    """mission.json: the model, the three totals and the mission optimum's legs."""
+    m = analysis.model
+    flown, legs, mission = mission_totals(analysis)
+    return {
+        "model": {"airspeed": m.airspeed, "a_psi": m.a_psi, "a_beta": m.a_beta,
+                  "delta_max": m.delta_max},
+        "planner": "fast",
+        "flown_total_s": json_num(flown),
+        "legs_optimal_total_s": json_num(legs),
+        "mission_optimal_total_s": json_num(mission),
+        "legs": analysis.mission.legs_json() if analysis.mission is not None else [],
+    }

@@ -3,7 +3,8 @@
 The frame must be stated, so a file cannot be read in the wrong one:
 
 * CSV with a header naming the axes: ``north,east`` (the paper's and NED's x north,
-  y east) or ``east,north`` (ENU, REP-103); ``x_north,y_east`` is accepted for the first.
+  y east) or ``east,north`` (ENU, REP-103); ``x_north,y_east`` and ``x,y`` (sttlog's own
+  x north, y east, as in every other sttlog table) are accepted for the first.
 * TOML: ``frame = "ned"`` or ``"enu"`` and ``points = [[a, b], ...]`` in that frame's
   (x, y) order: (north, east) for ned, (east, north) for enu.
 
@@ -22,7 +23,7 @@ import numpy as np
 from sttlog.errors import InputError
 from sttlog.frames import enu_to_paper, ned_to_paper
 
-_NED = (("north", "east"), ("x_north", "y_east"))
+_NED = (("north", "east"), ("x_north", "y_east"), ("x", "y"))
 _ENU = (("east", "north"), ("x_east", "y_north"))
 
 
@@ -76,8 +77,8 @@ def read_waypoints(path: str | Path) -> np.ndarray:
     elif head in _ENU:
         frame = "enu"
     else:
-        raise InputError(f"{p}: the header must state the frame: 'north,east' (x north, "
-                         f"y east) or 'east,north' (ENU); got {','.join(rows[0])!r}")
+        raise InputError(f"{p}: the header must state the frame: 'north,east' or 'x,y' "
+                         f"(x north, y east) or 'east,north' (ENU); got {','.join(rows[0])!r}")
     try:
         vals = np.array([[float(r[0]), float(r[1])] for r in rows[1:] if r], dtype=float)
     except (ValueError, IndexError):

@@ -1,8 +1,9 @@
 """`sttlog analyze LOG`: the main job.
 
 Reads the log, identifies the coefficients (or takes them), cuts the legs, re-plans every
-leg with the fast and the rigorous planner, and writes coefficients.json, legs.json,
-legs.csv, report.html and recording.rrd into ``--out`` (default ``<log stem>_sttlog/``
+leg with the fast and the rigorous planner, plans the mission optimum (headings at the
+waypoints free), and writes coefficients.json, legs.json, legs.csv, mission.json,
+report.html and recording.rrd into ``--out`` (default ``<log stem>_sttlog/``
 beside the log). The log is only read; every output is written atomically.
 """
 
@@ -26,7 +27,8 @@ if TYPE_CHECKING:
     from sttlog.analysis.pipeline import Analysis
 
 STAGES = {"load": "reading the log", "identify": "identifying a_psi, a_beta",
-          "replan": "re-planning legs", "report": "writing report.html",
+          "replan": "re-planning legs", "mission": "planning the mission optimum",
+          "report": "writing report.html",
           "rerun": "writing the Rerun recording"}
 
 
@@ -50,6 +52,19 @@ def _summary_table(a: Analysis) -> Table:
             "—" if rig is None else ("converged" if rig.converged else "failed"),
         )
     return tab
+
+
+def _mission_line(a: Analysis) -> str:
+    """The three totals of mission.json, one line."""
+    from sttlog.analysis.tables import mission_totals
+
+    flown, legs, mission = mission_totals(a)
+
+    def f(v: float | None) -> str:
+        return "n/a" if v is None else f"{v:.2f} s"
+
+    return (f"mission: flown {f(flown)}, legs optimal (flown headings) {f(legs)}, "
+            f"mission optimal (headings free) {f(mission)}")
 
 
 @app.command("analyze")
@@ -138,6 +153,7 @@ def analyze_command(
         f"model: V = {m.airspeed:.2f} m/s, a_psi = {m.a_psi:.4g} 1/s, a_beta = {m.a_beta:.4g}, "
         f"delta_max = {m.delta_max:.4g} rad; {legs.n_legs} legs, rigorous converged "
         f"on {legs.n_rigorous_converged}; time lost total {lost}")
+    out_console.print(_mission_line(result))
     if flight.read.window is not None:
         out_console.print(f"window: {flight.read.window.describe()}")
     if result.identification_skipped:

@@ -1,4 +1,5 @@
-"""`sttlog plan` and `sttlog plan-batch`: the planners from the command line.
+"""`sttlog plan`, `sttlog plan-batch` and `sttlog plan-mission`: the planners from the
+command line.
 
 Frame of every number: x north, y east (m), psi clockwise from north (rad), wind (m/s)
 north and east.
@@ -191,3 +192,56 @@ def plan_batch(
         print(f"sttlog: {failed} row(s) could not be planned (see their \"error\")",
               file=sys.stderr)
         raise typer.Exit(1)
+
+
+def plan_mission_file(path: Path, start: Floats, wind: Floats,
+                      model: VehicleModel) -> dict[str, Any]:
+    """The `sttlog plan-mission --json` object for the waypoints file ``path``.
+
+    The mission starts at ``start`` and passes the file's waypoints in order; a first
+    waypoint at the start position (within 1 mm) is the start itself and is not a leg.
+    """
+    from sttlog.analysis.waypoints import read_waypoints
+    from sttlog.planning.mission import plan_mission
+
+    wp = read_waypoints(path)
+    if math.hypot(wp[0, 0] - start[0], wp[0, 1] - start[1]) < 1e-3:
+        wp = wp[1:]
+    return plan_mission(start, wp, wind, model).to_json()
+
+
+def _mission_summary(obj: dict[str, Any]) -> str:
+    m = obj["model"]
+    lines = [f"V = {m['airspeed']} m/s, a_psi = {m['a_psi']} 1/s, a_beta = {m['a_beta']}, "
+             f"delta_max = {m['delta_max']} rad; {len(obj['legs'])} legs, fast planner"]
+    for lg in obj["legs"]:
+        x, y, psi = lg["end"]
+        lines.append(f"  leg {lg['index']:>3}: to ({x:.1f}, {y:.1f}) m, heading "
+                     f"{math.degrees(psi):7.2f} deg, {lg['path_type'] or '-':<3} "
+                     f"{lg['time_s']:8.3f} s")
+    lines.append(f"mission optimal total {obj['mission_optimal_total_s']:.3f} s "
+                 "(headings at the waypoints free)")
+    return "\n".join(lines)
+
+
+@app.command("plan-mission")
+@reports_errors
+def plan_mission_command(
+    waypoints: Annotated[Path, typer.Argument(
+        help="CSV of the waypoints in order, header x,y (m north, m east; or north,east, "
+        "or east,north for ENU).")],
+    start: Annotated[str, typer.Option(help="Start X,Y,PSI (m north, m east, rad).")],
+    airspeed: Annotated[float, typer.Option(help="Airspeed V, m/s.")],
+    a_psi: Annotated[float, typer.Option(help="a_psi, 1/s (eq. 17).")],
+    a_beta: Annotated[float, typer.Option(help="a_beta (eq. 18); 0 = bank-to-turn.")],
+    delta_max: Annotated[float, typer.Option(help="delta_r_max, rad (eq. 26).")],
+    wind: Annotated[str, typer.Option(help="Wind WX,WY, m/s north and east.")] = "0,0",
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Plan the fastest path through waypoints in order, the heading at each one free."""
+    from sttlog.model import VehicleModel
+
+    model = VehicleModel(airspeed, a_psi, a_beta, delta_max)
+    obj = plan_mission_file(waypoints, parse_floats(start, 3, "start"),
+                            parse_floats(wind, 2, "wind"), model)
+    print(json.dumps(obj, allow_nan=False) if as_json else _mission_summary(obj))

@@ -9,6 +9,8 @@ Entities (timeline ``flight_time``, seconds of the FlightLog):
 * ``world/legs/<i>/fast`` and ``world/legs/<i>/optimal`` (i as in legs.json) the re-planned
   paths, with ``.../vehicle`` their planned position over the leg's time span;
   ``world/legs/<i>/dubins`` the a_beta = 0 plan when computed;
+* ``world/mission`` the mission optimum (mission.json: the headings at the waypoints
+  free), with ``world/mission/vehicle`` its position from the first leg's start on;
 * ``signals/delta_r``, ``signals/psi_dot/{measured,derived,mixed}`` (the yaw rate the
   identification used: ``measured`` where the log's r is a gyro, ``derived`` where it is the
   derivative of psi, ``mixed`` where gaps of r are filled so), ``signals/psi_dot/predicted``,
@@ -33,6 +35,7 @@ import rerun.blueprint as rrb
 from sttlog.analysis.legs import Leg
 from sttlog.analysis.replan import LegResult
 from sttlog.flightlog import FlightLog
+from sttlog.planning.mission import MissionPlan
 from sttlog.identify.core import log_regressors
 from sttlog.identify.regressors import (
     PSI_DOT_DERIVED,
@@ -47,12 +50,14 @@ COLORS = {
     "fast": (255, 160, 40),
     "optimal": (40, 200, 120),
     "dubins": (170, 110, 255),
+    "mission": (255, 90, 170),
     "waypoints": (255, 220, 0),
     "wind": (90, 170, 255),
     "vehicle": (255, 255, 255),
 }
-# Drawn bottom to top: flown, Dubins, fast, optimal, then the points and arrows.
-DRAW_ORDER = {"flown": 10.0, "dubins": 20.0, "fast": 30.0, "optimal": 40.0, "points": 50.0}
+# Drawn bottom to top: flown, Dubins, fast, mission, optimal, then the points and arrows.
+DRAW_ORDER = {"flown": 10.0, "dubins": 20.0, "fast": 30.0, "mission": 35.0, "optimal": 40.0,
+              "points": 50.0}
 _WIND_ARROW_S = 10.0  # a wind arrow is the drift over this many seconds, m
 # Negative radii are UI points (constant on screen at any zoom), positive ones metres.
 
@@ -79,6 +84,7 @@ right**, metres from the log's origin. Headings are clockwise from north.
 | orange | the **fast** planner's path of each leg (bang-bang surface) |
 | green | the **optimal** path (rigorous; the fast one where it failed) |
 | purple | the **Dubins** path (a_beta = 0, as if banking to turn) |
+| pink | the **mission optimum**: the fastest path through the same passages with the headings at the waypoints free (mission.json); its dot starts at the first leg's start |
 | blue | **wind**: leg mean at its midpoint; measured at the vehicle (10 s drift) |
 
 Each leg's planned paths start at the flown state at the waypoint passage; their dots
@@ -191,6 +197,27 @@ def _log_legs(rec: rr.RecordingStream, results: Sequence[LegResult], rate_hz: fl
                       f"leg {i} Dubins {r.dubins.time_s:.2f} s", rate_hz)
 
 
+def _log_mission(rec: rr.RecordingStream, mission: MissionPlan | None, t0: float,
+                 rate_hz: float) -> None:
+    """The mission optimum as one line, and its vehicle from ``t0`` (s of the log) on."""
+    if mission is None:
+        return
+    parts = [p.sample(rate_hz=rate_hz) for p in mission.legs if p.converged]
+    if not parts:
+        return
+    offsets = np.cumsum([0.0] + [p.time_s for p in mission.legs if p.converged][:-1])
+    t = np.concatenate([s["t"].to_numpy() + o for s, o in zip(parts, offsets, strict=True)])
+    xy = np.concatenate([to_view(s["x"].to_numpy(), s["y"].to_numpy()) for s in parts])
+    label = f"mission optimum {mission.time_s:.2f} s (headings free)"
+    rec.log("world/mission", rr.LineStrips2D([xy], colors=COLORS["mission"], radii=-1.5,
+                                             labels=[label], show_labels=False,
+                                             draw_order=DRAW_ORDER["mission"]), static=True)
+    rec.log("world/mission/vehicle", rr.Points2D.from_fields(
+        colors=COLORS["mission"], radii=-4.0, draw_order=DRAW_ORDER["points"]), static=True)
+    rec.send_columns("world/mission/vehicle", indexes=_times(t0 + t),
+                     columns=rr.Points2D.columns(positions=xy))
+
+
 def _series(rec: rr.RecordingStream, path: str, t: np.ndarray, v: np.ndarray, name: str,
             color) -> None:
     ok = np.isfinite(v) & np.isfinite(t)
@@ -247,11 +274,13 @@ def _log_signals(rec: rr.RecordingStream, log: FlightLog, ident) -> None:
 
 
 def _fill(rec: rr.RecordingStream, log: FlightLog, results: Sequence[LegResult], ident,
-          plan_rate_hz: float, waypoints: np.ndarray | None = None) -> rr.RecordingStream:
+          plan_rate_hz: float, waypoints: np.ndarray | None = None,
+          mission: MissionPlan | None = None) -> rr.RecordingStream:
     _log_static(rec, log.waypoints if waypoints is None else waypoints,
                 [r.leg for r in results])
     _log_flown(rec, log)
     _log_legs(rec, results, plan_rate_hz)
+    _log_mission(rec, mission, results[0].leg.t_start if results else 0.0, plan_rate_hz)
     _log_signals(rec, log, ident)
     return rec
 
@@ -266,11 +295,14 @@ def save_recording(
     spawn: bool = False,
     connect: str | None = None,
     waypoints: np.ndarray | None = None,
+    mission: MissionPlan | None = None,
 ) -> Path:
     """Write the analysis to an .rrd file atomically (temporary file, then rename).
 
     With ``spawn`` a viewer is started as well, with ``connect`` (a Rerun gRPC URL such as
     rerun+http://127.0.0.1:9876/proxy) the data also streams to a running viewer.
+    ``mission``: the mission optimum to show (world/mission), timed from the first leg's
+    start.
     """
     target = Path(path)
     tmp = target.with_name(f".{target.name}.tmp")
@@ -283,7 +315,7 @@ def save_recording(
         sinks.append(rr.GrpcSink(connect))
     rec.set_sinks(*sinks, default_blueprint=blueprint())
     try:
-        _fill(rec, log, results, ident, 10.0, waypoints)
+        _fill(rec, log, results, ident, 10.0, waypoints, mission)
         rec.flush()
         rec.disconnect()
         os.replace(tmp, target)
