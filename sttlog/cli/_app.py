@@ -34,7 +34,8 @@ app = typer.Typer(
 #: `sttlog bench ...`: benchmarks (never run by the test suite). The planner benchmark is
 #: the group's own callback (`sttlog bench --runs N`); other benchmarks are subcommands.
 bench_app = typer.Typer(
-    help="Benchmarks: planner latency (default), `ingest LOG`, `analyze LOG`, `startup`.",
+    help="Benchmarks: planner latency (default), `ingest LOG`, `analyze LOG`, `startup`, "
+    "`mission`.",
     invoke_without_command=True,
     add_completion=False,
     rich_markup_mode=None,

@@ -1,4 +1,5 @@
-"""`sttlog bench`: the planner benchmarks (Table 2 of the paper and the rigorous solver)."""
+"""`sttlog bench`: the planner benchmarks (Table 2 of the paper, the rigorous solver, the
+mission optimum)."""
 
 from __future__ import annotations
 
@@ -73,3 +74,20 @@ def bench_startup(
 
     result = run_startup_bench(runs, log, cold=cold)
     print(json.dumps(result) if as_json else format_startup_bench(result))
+
+
+@bench_app.command("mission")
+@reports_errors
+def bench_mission(
+    waypoints: Annotated[int, typer.Option(help="Waypoints of the random mission.")] = 100,
+    runs: Annotated[int, typer.Option(help="Timed runs; the median is shown.")] = 5,
+    seed: Annotated[int, typer.Option(help="Random seed of the mission.")] = 1,
+    process: Annotated[bool, typer.Option(
+        "--process/--no-process", help="Also time the command in a new process.")] = True,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Time `sttlog plan-mission` on a random mission, in process and as a new process."""
+    from sttlog.bench.mission import format_mission_bench, run_mission_bench
+
+    result = run_mission_bench(waypoints, runs, seed, process=process)
+    print(json.dumps(result) if as_json else format_mission_bench(result))

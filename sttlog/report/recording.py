@@ -35,7 +35,6 @@ import rerun.blueprint as rrb
 from sttlog.analysis.legs import Leg
 from sttlog.analysis.replan import LegResult
 from sttlog.flightlog import FlightLog
-from sttlog.planning.mission import MissionPlan
 from sttlog.identify.core import log_regressors
 from sttlog.identify.regressors import (
     PSI_DOT_DERIVED,
@@ -43,6 +42,7 @@ from sttlog.identify.regressors import (
     PSI_DOT_MIXED,
     Regressors,
 )
+from sttlog.planning.mission import MissionPlan
 
 TIMELINE = "flight_time"
 COLORS = {
@@ -84,12 +84,13 @@ right**, metres from the log's origin. Headings are clockwise from north.
 | orange | the **fast** planner's path of each leg (bang-bang surface) |
 | green | the **optimal** path (rigorous; the fast one where it failed) |
 | purple | the **Dubins** path (a_beta = 0, as if banking to turn) |
-| pink | the **mission optimum**: the fastest path through the same passages with the headings at the waypoints free (mission.json); its dot starts at the first leg's start |
+| pink | the **mission optimum**: through the same passages, headings free (mission.json) |
 | blue | **wind**: leg mean at its midpoint; measured at the vehicle (10 s drift) |
 
 Each leg's planned paths start at the flown state at the waypoint passage; their dots
 move over the leg's time so that flown and planned positions can be compared at the same
-instant. Time lost = flown time - optimal time (legs.json).
+instant. Time lost = flown time - optimal time (legs.json). The mission optimum's dot
+starts at the first leg's start and runs through the whole mission.
 
 **Plots.** `delta_r`: side-force surface deflection (rad). `psi_dot`: the yaw rate the fit
 used (measured by a gyro, or derived from the heading where the log has no yaw rate) vs
@@ -205,7 +206,7 @@ def _log_mission(rec: rr.RecordingStream, mission: MissionPlan | None, t0: float
     parts = [p.sample(rate_hz=rate_hz) for p in mission.legs if p.converged]
     if not parts:
         return
-    offsets = np.cumsum([0.0] + [p.time_s for p in mission.legs if p.converged][:-1])
+    offsets = np.cumsum([0.0, *[p.time_s for p in mission.legs if p.converged][:-1]])
     t = np.concatenate([s["t"].to_numpy() + o for s, o in zip(parts, offsets, strict=True)])
     xy = np.concatenate([to_view(s["x"].to_numpy(), s["y"].to_numpy()) for s in parts])
     label = f"mission optimum {mission.time_s:.2f} s (headings free)"

@@ -77,6 +77,16 @@ def test_the_summary_line_and_the_report_state_the_legs_totals(analyzed):
     assert f"Time lost: total {total:.2f} s, median {median:.2f} s per leg." in html
 
 
+def test_the_summary_prints_the_three_mission_totals_of_mission_json(analyzed):
+    _, out, res = analyzed
+    obj = json.loads((out / "mission.json").read_text())
+    line = " ".join(res.stdout.split())
+    assert (f"mission: flown {obj['flown_total_s']:.2f} s, legs optimal (flown headings) "
+            f"{obj['legs_optimal_total_s']:.2f} s, mission optimal (headings free) "
+            f"{obj['mission_optimal_total_s']:.2f} s") in line
+    assert obj["mission_optimal_total_s"] <= obj["legs_optimal_total_s"]
+
+
 @pytest.mark.skipif(RERUN is None, reason="the rerun CLI ships with rerun-sdk; not on PATH")
 def test_recording_verifies_and_holds_the_documented_entities(analyzed):
     sim, out, _ = analyzed

@@ -13,6 +13,7 @@ import pytest
 
 from sttlog.analysis.outputs import write_outputs
 from sttlog.analysis.pipeline import AnalyzeOptions, analyze
+from sttlog.planning.kinematics import integrate_schedule
 from sttlog.sim import SimConfig, simulate
 
 # 3 legs of 250-280 m: identification and both planners in a few seconds
@@ -74,7 +75,7 @@ def test_both_planners_ran_and_the_time_lost_is_flown_minus_optimal(analysis):
     true = CONFIG.model
     assert a.model.a_psi == pytest.approx(true.a_psi, rel=0.05)
     assert a.model.a_beta == pytest.approx(true.a_beta, rel=0.05)
-    assert set(a.timings) >= {"identify", "legs", "replan"}
+    assert set(a.timings) >= {"identify", "legs", "replan", "mission"}
     assert all(v >= 0 for v in a.timings.values())
     assert ("replan", 3, 3) in stages and stages[0] == ("identify", 0, 1)
 
@@ -87,7 +88,7 @@ def test_legs_json_holds_the_analysis(analysis, written):
     a, _ = analysis
     out, paths = written
     assert {p.name for p in out.iterdir()} == {"coefficients.json", "legs.json", "legs.csv",
-                                              "report.html"}
+                                              "mission.json", "report.html"}
     assert {k: p.name for k, p in paths.paths.items()}["legs_json"] == "legs.json"
     rows = json.loads((out / "legs.json").read_text())
     assert len(rows) == len(a.results)
@@ -126,3 +127,31 @@ def test_legs_csv_and_coefficients_json_agree(analysis, written):
         a.model.airspeed, a.model.a_psi, a.model.a_beta, a.model.delta_max)
     assert used["source"] == a.model_source
     assert coef["a_psi"]["value"] == a.model.a_psi
+
+
+def test_mission_json_is_never_slower_than_the_legs_and_its_legs_join_the_passages(
+        analysis, written):
+    a, stages = analysis
+    out, _ = written
+    obj = json.loads((out / "mission.json").read_text())
+    m = a.model
+    assert obj["model"] == {"airspeed": m.airspeed, "a_psi": m.a_psi, "a_beta": m.a_beta,
+                            "delta_max": m.delta_max}
+    assert obj["flown_total_s"] == pytest.approx(sum(r.leg.flown_time_s for r in a.results))
+    assert obj["legs_optimal_total_s"] == pytest.approx(sum(r.fast.time_s for r in a.results))
+    # the flown headings are one choice of the mission optimum, which frees them
+    assert obj["mission_optimal_total_s"] <= obj["legs_optimal_total_s"]
+    assert obj["mission_optimal_total_s"] == pytest.approx(sum(lg["time_s"] for lg in obj["legs"]))
+    assert ("mission", 1, 1) in stages
+    assert [lg["index"] for lg in obj["legs"]] == [r.leg.index for r in a.results]
+    prev = list(a.results[0].leg.start)
+    for lg, r in zip(obj["legs"], a.results, strict=True):
+        assert lg["start"] == prev
+        assert lg["end"][:2] == list(r.leg.end[:2])  # the next passage
+        assert lg["wind"] == list(r.leg.wind)
+        end = integrate_schedule(tuple(lg["start"]),
+                                 [(s["delta_r"], s["duration_s"]) for s in lg["segments"]],
+                                 m, tuple(lg["wind"]))
+        assert math.hypot(end[0] - lg["end"][0], end[1] - lg["end"][1]) < 0.01
+        assert abs(math.remainder(end[2] - lg["end"][2], 2 * math.pi)) < 1e-4
+        prev = lg["end"]

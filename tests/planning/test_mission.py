@@ -4,6 +4,7 @@ controls, joins its start to its end, the next waypoint."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 
@@ -79,13 +80,13 @@ def test_never_slower_than_the_legs_with_the_seed_headings(seed, n, model, legs_
     rng = np.random.default_rng(seed + 100)
     seeds = rng.uniform(-math.pi, math.pi, n)
     pts = [start, *((float(x), float(y), float(s)) for (x, y), s in zip(wp, seeds, strict=True))]
-    fixed = sum(plan_fast(a, b, wind, m).time_s for a, b in zip(pts[:-1], pts[1:], strict=True))
+    fixed = sum(plan_fast(a, b, wind, m).time_s for a, b in itertools.pairwise(pts))
     got = plan_mission(start, wp, wind, m, seed_headings=seeds)
     assert got.time_s <= fixed
     # nor slower than the headings along the chords into the waypoints (candidates too)
     chords = np.arctan2(*np.diff(np.vstack([start[:2], wp]), axis=0).T[::-1])
     pts = [start, *((float(x), float(y), float(c)) for (x, y), c in zip(wp, chords, strict=True))]
-    along = sum(plan_fast(a, b, wind, m).time_s for a, b in zip(pts[:-1], pts[1:], strict=True))
+    along = sum(plan_fast(a, b, wind, m).time_s for a, b in itertools.pairwise(pts))
     assert got.time_s <= along + 1e-9
 
 

@@ -26,7 +26,8 @@ def recorded(tmp_path_factory):
     log = simulate(CONFIG).flightlog()
     a = analyze(log, AnalyzeOptions(acceptance_radius=15.0, rigorous=False))
     path = tmp_path_factory.mktemp("rec") / "recording.rrd"
-    got = save_recording(path, log, a.results, a.identification, waypoints=a.cut.waypoints)
+    got = save_recording(path, log, a.results, a.identification, waypoints=a.cut.waypoints,
+                         mission=a.mission)
     assert got == path and path.is_file()
     assert not list(path.parent.glob(".*.tmp"))  # written atomically, nothing left over
     from rerun.chunk import RrdReader
@@ -58,7 +59,7 @@ def test_the_documented_entities_are_there(recorded):
     want = {"/world/flown", "/world/flown/vehicle", "/world/flown/heading", "/world/flown/wind",
             "/world/waypoints", "/world/wind", "/signals/delta_r", "/signals/psi_dot/measured",
             "/signals/psi_dot/predicted", "/signals/beta/measured", "/signals/beta/predicted",
-            "/description"}
+            "/description", "/world/mission", "/world/mission/vehicle"}
     for r in a.results:
         for kind in ("fast", "optimal", "dubins"):
             want |= {f"/world/legs/{r.leg.index}/{kind}",
@@ -103,6 +104,24 @@ def test_waypoints_and_planned_paths_sit_where_the_legs_are(recorded):
         secs = np.array([v.total_seconds() for v in t])
         assert secs.min() == pytest.approx(lg.t_start, abs=1e-6)
         assert secs.max() == pytest.approx(lg.t_start + r.fast.time_s, abs=1e-6)
+
+
+def test_the_mission_path_joins_the_passages_on_the_timeline_of_the_flight(recorded):
+    a, _, static, temporal = recorded
+    (strip,) = _col(static["/world/mission"], "LineStrips2D:strips")[0:1]
+    pts = np.array(strip[0])
+    legs = [r.leg for r in a.results]
+    np.testing.assert_allclose(pts[0], _view([legs[0].start[0]], [legs[0].start[1]])[0],
+                               atol=0.01)
+    np.testing.assert_allclose(pts[-1], _view([legs[-1].end[0]], [legs[-1].end[1]])[0],
+                               atol=0.01)
+    for lg in legs[:-1]:  # it passes every waypoint passage on the way
+        d = np.hypot(*(pts - _view([lg.end[0]], [lg.end[1]])[0]).T)
+        assert d.min() < 0.01
+    t = _col(temporal["/world/mission/vehicle"], "flight_time")
+    secs = np.array([v.total_seconds() for v in t])
+    assert secs.min() == pytest.approx(legs[0].t_start, abs=1e-6)
+    assert secs.max() == pytest.approx(legs[0].t_start + a.mission.time_s, abs=1e-6)
 
 
 @pytest.mark.skipif(RERUN is None, reason="the rerun CLI ships with rerun-sdk; not on PATH")

@@ -31,9 +31,10 @@ print(json.dumps(loaded))
 """
 
 HELPS = [["--help"], *([c, "--help"] for c in ("analyze", "identify", "fleet", "info",
-                                                "simulate", "plan", "plan-batch", "bench")),
+                                                "simulate", "plan", "plan-batch", "plan-mission",
+                                                "bench")),
          ["bench", "ingest", "--help"], ["bench", "analyze", "--help"],
-         ["bench", "startup", "--help"]]
+         ["bench", "startup", "--help"], ["bench", "mission", "--help"]]
 
 
 def _probe() -> dict[str, list[str]]:
