@@ -45,7 +45,7 @@ from sttlog.io.ros.stacks import stack_defaults
 from sttlog.io.summary import LogSummary
 from sttlog.io.ulog.roles import format_defaults, relabel, rudder_channel
 
-ENGINES = ("rerun", "index", "mcap_ros2")
+ENGINES = ("auto", "rerun", "index", "mcap_ros2")
 
 
 class LogWarning(UserWarning):
@@ -53,7 +53,7 @@ class LogWarning(UserWarning):
 
 
 def decode_topics(
-    summary: LogSummary, requests: dict[str, FieldRequest], engine: str = "rerun"
+    summary: LogSummary, requests: dict[str, FieldRequest], engine: str = "auto"
 ) -> tuple[dict[str, TopicColumns], list[DecodeNote]]:
     """Decode ``requests`` (topic -> fields) from every file of the log, with its family's
     decoder (:mod:`sttlog.io.families`).
@@ -61,9 +61,11 @@ def decode_topics(
     The notes are text, or a :class:`~sttlog.io.readinfo.ReadWarning` where the decoder
     stopped early (the messages before are kept).
 
-    For MCAP, ``engine="rerun"`` uses the Rust reader, and any file or topic it cannot decode
-    is decoded with mcap_ros2 instead (said in the returned notes); ``"mcap_ros2"`` uses
-    the reference decoder only. Other formats have one decoder each (rosbags, pyulog).
+    For MCAP, ``engine="auto"`` reads a file by its indexes with numpy where it can and
+    uses the Rust reader for the rest, ``"rerun"`` uses the Rust reader, and any file or topic
+    these cannot decode is decoded with mcap_ros2 instead (said in the returned notes);
+    ``"mcap_ros2"`` uses the reference decoder only. Other formats have one decoder each
+    (rosbags, pyulog).
     """
     if engine not in ENGINES:
         raise LogError(f"engine must be one of {ENGINES}, got {engine!r}")
@@ -110,7 +112,7 @@ def read_flightlog(
     rudder_topic: str | None = None,
     airspeed_topic: str | None = None,
     waypoints_topic: str | None = None,
-    engine: str = "rerun",
+    engine: str = "auto",
     window: TimeWindow | None = None,
 ) -> FlightLog:
     """Read a flight log into a FlightLog (paper frame, uniform time base).
@@ -125,10 +127,13 @@ def read_flightlog(
         Topics, deflection scaling, frames, time base (see :mod:`sttlog.io.config`).
     pose_topic, velocity_topic, wind_topic, rudder_topic, airspeed_topic, waypoints_topic
         Override the detected topic of a role (take precedence over ``config.topics``).
-    engine : {"rerun", "index", "mcap_ros2"}
-        MCAP decoder: the Rust reader (default, falls back per topic; a big file whose role
-        topics are a small part of it is read by its indexes instead), the index read
-        (:mod:`sttlog.io.mcap.indexed`) or the reference decoder. Other formats have one
+    engine : {"auto", "rerun", "index", "mcap_ros2"}
+        MCAP decoder. "auto" (default): the index read (:mod:`sttlog.io.mcap.indexed`,
+        numpy over whole chunks) where the file has its indexes, the Rust reader for the
+        topics it cannot vectorise and for files without indexes. "rerun": the Rust reader
+        (a big file whose role topics are a small part of it is read by its indexes
+        instead); "index": the index read wherever it can; "mcap_ros2": the reference
+        decoder. Every engine falls back per topic to mcap_ros2. Other formats have one
         decoder each (rosbags, pyulog, pymavlink).
     window : TimeWindow, optional
         Read this part of the log only (overrides ``config.window``): legs, identification

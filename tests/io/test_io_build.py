@@ -95,7 +95,7 @@ def bag(tmp_path):
 
 
 def test_topic_the_rust_reader_returns_short_is_decoded_with_mcap_ros2(bag, monkeypatch):
-    ref = read_flightlog(bag)
+    ref = read_flightlog(bag, engine="rerun")
     real = rerun_mcap.decode
 
     def drops_rudder(path, requests, schemas):
@@ -104,7 +104,7 @@ def test_topic_the_rust_reader_returns_short_is_decoded_with_mcap_ros2(bag, monk
         return out
 
     monkeypatch.setattr(rerun_mcap, "decode", drops_rudder)
-    log = read_flightlog(bag)
+    log = read_flightlog(bag, engine="rerun")
     pd.testing.assert_frame_equal(log.table, ref.table)
     assert log.read.role("rudder").decoder == "mcap_ros2"
     assert log.read.role("pose").decoder.startswith("rerun")
@@ -113,13 +113,13 @@ def test_topic_the_rust_reader_returns_short_is_decoded_with_mcap_ros2(bag, monk
 
 
 def test_file_the_rust_reader_cannot_open_is_decoded_with_mcap_ros2(bag, monkeypatch):
-    ref = read_flightlog(bag)
+    ref = read_flightlog(bag, engine="rerun")
 
     def fails(path, requests, schemas):
         raise rerun_mcap.EngineError("unsupported")
 
     monkeypatch.setattr(rerun_mcap, "decode", fails)
-    log = read_flightlog(bag)
+    log = read_flightlog(bag, engine="rerun")
     pd.testing.assert_frame_equal(log.table, ref.table)
     assert any("the Rust reader failed (unsupported); decoded with mcap_ros2" in n
                for n in log.read.decoding)

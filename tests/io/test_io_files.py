@@ -137,11 +137,14 @@ def test_topic_names_without_slash_or_with_spaces_use_the_fast_reader(tmp_path):
     p = write_bag(tmp_path / "names.mcap", {
         "odom": ("nav_msgs/msg/Odometry", odometry(TS[:50])),
         "/a b/rudder-x.1": ("std_msgs/msg/Float64", rudder(TS[:50]))})
-    log = read_flightlog(p, rudder_topic="/a b/rudder-x.1")
+    log = read_flightlog(p, rudder_topic="/a b/rudder-x.1", engine="rerun")
     assert log.read.decoding == ()
     assert log.read.role("rudder").decoder.startswith("rerun")
     assert log.read.role("pose").decoder.startswith("rerun")
     np.testing.assert_allclose(log.table["delta_r"], 0.1 * np.sin(log.table["t"]), atol=1e-12)
+    auto = read_flightlog(p, rudder_topic="/a b/rudder-x.1")  # the default: by the indexes
+    assert auto.read.role("rudder").decoder.startswith("mcap index")
+    np.testing.assert_array_equal(auto.table["delta_r"], log.table["delta_r"])
 
 
 def test_parallel_time_slices_give_the_same_table(whole, monkeypatch):

@@ -66,7 +66,10 @@ def test_both_engines_give_the_same_flightlog(flight, log):
     pd.testing.assert_frame_equal(log.table, ref.table, check_exact=False, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(log.waypoints, ref.waypoints)
     assert ref.read.role("pose").decoder == "mcap_ros2"
-    assert log.read.role("pose").decoder.startswith("rerun")
+    assert log.read.role("pose").decoder.startswith("mcap index")  # the default, "auto"
+    rust = read_flightlog(flight[1], engine="rerun")
+    assert rust.read.role("pose").decoder.startswith("rerun")
+    pd.testing.assert_frame_equal(log.table, rust.table, check_exact=True)
 
 
 @pytest.mark.parametrize("compression", ["lz4", "none"])

@@ -620,10 +620,12 @@ def _decode_blocks(fielddefs: Mapping[str, Any], schema: str, blocks: list[np.nd
 
 
 def decode_raw(raw: Mapping[str, RawTopic], requests: Mapping[str, FieldRequest],
-               schemas: Mapping[str, str], store: Any) -> dict[str, TopicColumns]:
+               schemas: Mapping[str, str], store: Any,
+               per_message_max: int | None = None) -> dict[str, TopicColumns]:
     """CDR payloads -> TopicColumns: vectorised where a topic's byte layout is the same in
     every message (:func:`sttlog.io.rosbag.vector.decode_rows`), else deserialised message
-    by message (rosbags)."""
+    by message (rosbags); a topic of the latter kind with more than ``per_message_max``
+    messages is left out (for a faster decoder)."""
     from sttlog.io.ros.collect import MISSING, collect, get_path
 
     out: dict[str, TopicColumns] = {}
@@ -636,6 +638,8 @@ def decode_raw(raw: Mapping[str, RawTopic], requests: Mapping[str, FieldRequest]
         cols = _decode_blocks(store.fielddefs, rt.schema, rt.row_blocks(n), req.arrays) \
             if n is not None else None
         if cols is None:
+            if per_message_max is not None and len(rt) > per_message_max:
+                continue
             slow.extend((topic, rt.schema, int(t), store.deserialize_cdr(d, rt.schema))
                         for t, d in zip(rt.log_time.tolist(), rt.payloads(), strict=True))
             continue
@@ -651,11 +655,13 @@ def decode_raw(raw: Mapping[str, RawTopic], requests: Mapping[str, FieldRequest]
 
 
 def decode(path: str | os.PathLike[str], summary: Any, requests: Mapping[str, FieldRequest],
-           schemas: Mapping[str, str]) -> tuple[dict[str, TopicColumns], IndexRead]:
+           schemas: Mapping[str, str], per_message_max: int | None = None
+           ) -> tuple[dict[str, TopicColumns], IndexRead]:
     """Decode the requested fields of the requested topics of one MCAP file by its indexes.
 
     Topics whose definitions rosbags cannot parse are left out (for the caller to decode
-    with mcap_ros2).
+    with mcap_ros2), and so are topics that cannot be vectorised with more than
+    ``per_message_max`` messages (None: no limit).
 
     Raises
     ------
@@ -668,4 +674,4 @@ def decode(path: str | os.PathLike[str], summary: Any, requests: Mapping[str, Fi
     except Exception:  # a definition rosbags cannot parse: every topic to the fallback
         return {}, info
     ok = {t: r for t, r in raw.items() if r.schema in store.fielddefs}
-    return decode_raw(ok, requests, schemas, store), info
+    return decode_raw(ok, requests, schemas, store, per_message_max), info

@@ -2,10 +2,12 @@
 
 Summary: the ``mcap`` package's summary section where there is one; a file without (cut
 short, or written without a summary) is scanned record by record, and the summary says so.
-Decoding: the Rust reader (rerun), with mcap_ros2 for what it cannot decode; damaged
-chunks are refused first (:mod:`sttlog.io.mcap.integrity`). A big file whose role topics are
-a small part of its bytes (camera, lidar) is read through its chunk and message indexes
-instead, only where the role topics are (:mod:`sttlog.io.mcap.indexed`).
+Decoding (``engine="auto"``, the default): a file with chunk and message indexes is read
+through them, only where the role topics are, and decoded from CDR with numpy, a whole
+chunk's messages of a topic at once (:mod:`sttlog.io.mcap.indexed`); a topic whose layout
+changes from message to message, and a file without indexes, go to the Rust reader (rerun),
+with mcap_ros2 for what it cannot decode; damaged chunks are refused first
+(:mod:`sttlog.io.mcap.integrity`).
 """
 
 from __future__ import annotations
@@ -32,7 +34,11 @@ from sttlog.io.mcap.summary_records import Unparsed, read_summary
 from sttlog.io.readinfo import ReadWarning, WarningKind
 from sttlog.io.summary import ChannelInfo, LogSummary
 
-ENGINES = ("rerun", "index", "mcap_ros2")
+ENGINES = ("auto", "rerun", "index", "mcap_ros2")
+#: In the index read of ``engine="auto"``, a topic whose messages do not share one byte
+#: layout is left to the Rust reader when it has more messages than this (rosbags'
+#: message-by-message decoding is ~20x slower than the Rust reader's).
+PER_MESSAGE_MAX = 2000
 
 
 def summarize(det: Detected, type_paths: Sequence[str | os.PathLike[str]] = ()
@@ -172,8 +178,8 @@ def summarize_mcap(path: str | os.PathLike[str]) -> LogSummary:
 
 def check(summary: LogSummary, topics: Collection[str]) -> None:
     """Check the files for damage as reading ``topics`` would (``sttlog info``): the index
-    read's checks where the reader takes that path (it reads those topics' records), else
-    the scan of every chunk.
+    read's checks where the default reader takes that path (a file with its indexes: it
+    reads those topics' records), else the scan of every chunk.
 
     Raises
     ------
@@ -186,7 +192,7 @@ def check(summary: LogSummary, topics: Collection[str]) -> None:
     wanted = dict.fromkeys(topics)
     for i, f in enumerate(summary.files):
         idx = index[i] if i < len(index) else None
-        if wanted and f not in summary.truncated and indexed.worthwhile(idx, wanted):
+        if wanted and f not in summary.truncated and indexed.usable(idx):
             indexed.read_raw(f, idx, wanted)
         else:
             check_mcap(f)
@@ -201,14 +207,17 @@ def _concat_files(parts: list[TopicColumns]) -> TopicColumns:
 
 def decode(
     summary: LogSummary, requests: Mapping[str, FieldRequest], schemas: Mapping[str, str],
-    engine: str = "rerun",
+    engine: str = "auto",
 ) -> tuple[dict[str, TopicColumns], list[str]]:
     """Decode ``requests`` (topic -> fields) from every file of the log.
 
-    ``engine="rerun"``: the Rust reader, or the index read (:mod:`sttlog.io.mcap.indexed`)
-    for a file whose role topics are a small part of its bytes; ``"index"``: the index read
-    wherever the file has its indexes; ``"mcap_ros2"``: the reference decoder only. Any file
-    or topic the first two cannot decode is decoded with mcap_ros2 (said in the notes).
+    ``engine="auto"``: the index read (:mod:`sttlog.io.mcap.indexed`) wherever the file has
+    its indexes, with the Rust reader for the topics it cannot vectorise (more than
+    :data:`PER_MESSAGE_MAX` messages of changing layout) and for files without indexes;
+    ``"rerun"``: the Rust reader, or the index read for a file whose role topics are a small
+    part of its bytes; ``"index"``: the index read wherever the file has its indexes;
+    ``"mcap_ros2"``: the reference decoder only. Any file or topic the others cannot decode
+    is decoded with mcap_ros2 (said in the notes).
     """
     # the decoders load rerun, pyarrow and mcap_ros2: here, so that summarize() needs none
     from sttlog.io.mcap import indexed, rerun_engine, ros2_decode
@@ -225,15 +234,28 @@ def decode(
         got: dict[str, TopicColumns] = {}
         idx = index[i] if i < len(index) else None
         by_index = engine != "mcap_ros2" and (
-            indexed.usable(idx) if engine == "index" else indexed.worthwhile(idx, requests))
+            indexed.usable(idx) if engine in ("index", "auto")
+            else indexed.worthwhile(idx, requests))
         if engine == "index" and not by_index:
             notes.append(f"{f.name}: no chunk and message indexes to read by; decoded with "
                          "the Rust reader")
         if by_index:
             # the index read checks what it reads (indexed module docstring); the full scan
             # would read every chunk, which is what this path avoids
-            got, info = indexed.decode(f, idx, requests, schemas)
+            got, info = indexed.decode(f, idx, requests, schemas,
+                                       PER_MESSAGE_MAX if engine == "auto" else None)
             notes.append(info.note(f.name))
+            rest = {t: r for t, r in requests.items()
+                    if (len(got[t]) if t in got else 0) < expected.get(t, 0)}
+            if engine == "auto" and rest:
+                # topics of changing layout: the Rust reader, after the scan of every chunk
+                # (it reads them all)
+                check_mcap(f)
+                try:
+                    got.update(rerun_engine.decode(f, rest, schemas))
+                except rerun_engine.EngineError as err:
+                    notes.append(f"{f.name}: the Rust reader failed ({err}); decoded with "
+                                 "mcap_ros2")
         else:
             # refuse damaged chunks before any decoder sees them: the Rust reader can spin
             # forever on a garbled chunk, and either engine can return garbage from one. It

@@ -171,7 +171,7 @@ def test_damage_outside_what_is_read_does_not_stop_the_read(bags, reference, tmp
                                   atol=1e-12)
 
 
-def test_the_default_engine_takes_the_index_read_where_the_role_topics_are_a_small_part(
+def test_the_rerun_engine_takes_the_index_read_where_the_role_topics_are_a_small_part(
         flight, reference):
     d, src = flight
     big = add_sensor_topics(src, d / "camera.mcap", SensorSpec(  # 7 kB per flight message
@@ -179,13 +179,40 @@ def test_the_default_engine_takes_the_index_read_where_the_role_topics_are_a_sma
     small = summarize(src).extra["mcap_index"][0]
     assert not indexed.worthwhile(small, ROLE_TOPICS)
     assert indexed.worthwhile(summarize(big).extra["mcap_index"][0], ROLE_TOPICS)
-    log = read_flightlog(big)
+    log = read_flightlog(big, engine="rerun")
     assert log.read.decoder == "rerun"  # the engine asked for; each role says what decoded
     assert log.read.role("pose").decoder.startswith("mcap index")
     assert any("read by its chunk and message indexes" in n for n in log.read.decoding)
     pd.testing.assert_frame_equal(log.table, reference.table, check_exact=False, rtol=0,
                                   atol=1e-12)
-    assert read_flightlog(src).read.role("pose").decoder.startswith("rerun")
+    assert read_flightlog(src, engine="rerun").read.role("pose").decoder.startswith("rerun")
+
+
+def test_the_default_engine_reads_by_the_indexes_and_equals_the_rust_reader(flight):
+    _d, src = flight
+    auto = read_flightlog(src)
+    rust = read_flightlog(src, engine="rerun")
+    assert auto.read.decoder == "auto"
+    assert auto.read.role("pose").decoder == "mcap index + rosbags CDR (vectorised)"
+    assert auto.read.role("rudder").decoder == "mcap index + rosbags CDR (vectorised)"
+    assert rust.read.role("pose").decoder.startswith("rerun")
+    pd.testing.assert_frame_equal(auto.table, rust.table, check_exact=True)
+
+
+def test_a_topic_of_changing_layout_goes_to_the_rust_reader(flight, monkeypatch):
+    # a topic that cannot be vectorised and has more than PER_MESSAGE_MAX messages is left
+    # to the Rust reader (rosbags' message-by-message decoding is far slower)
+    from sttlog.io.mcap import source
+
+    _d, src = flight
+    monkeypatch.setattr(indexed, "_decode_blocks", lambda *a, **k: None)
+    monkeypatch.setattr(source, "PER_MESSAGE_MAX", 10)
+    log = read_flightlog(src)
+    assert log.read.role("pose").decoder.startswith("rerun")
+    monkeypatch.setattr(source, "PER_MESSAGE_MAX", 10**9)  # else rosbags, message by message
+    assert read_flightlog(src).read.role("pose").decoder == "mcap index + rosbags CDR"
+    pd.testing.assert_frame_equal(log.table, read_flightlog(src, engine="rerun").table,
+                                  check_exact=True)
 
 
 @pytest.mark.parametrize("layout", list(LAYOUTS))

@@ -62,7 +62,9 @@ def test_a_garbled_chunk_is_a_clear_error_naming_it(log, tmp_path):
     res = scan_mcap(bad)
     assert [b.offset for b in res.bad_chunks] == [off]
     with pytest.raises(LogError, match=rf"damaged: 1 of {res.n_chunks} chunks .* byte {off}"):
-        read_flightlog(bad)
+        read_flightlog(bad, engine="rerun")  # the scan of every chunk
+    with pytest.raises(LogError, match=rf"damaged: the chunk at byte {off} "):
+        read_flightlog(bad)  # the index read checks the chunks it reads
     with pytest.raises(LogError, match="damaged"):
         read_flightlog(bad, engine="mcap_ros2")
 
@@ -171,6 +173,8 @@ def test_garbled_data_in_the_middle_chunk_is_named_and_no_decoder_sees_it(
     monkeypatch.setattr(ros2_decode, "decode", lambda *a, **k: calls.append("mcap_ros2"))
     with pytest.raises(LogError, match=rf"damaged: 1 of 3 chunks .*\(first at byte "
                                        rf"{mid.chunk_start_offset}: "):
+        read_flightlog(bad, engine="rerun")
+    with pytest.raises(LogError, match=rf"damaged: the chunk at byte {mid.chunk_start_offset} "):
         read_flightlog(bad)
     assert calls == []  # the Rust reader never saw the chunk, so it cannot hang on it
 
