@@ -3,8 +3,9 @@
 The frame must be stated, so a file cannot be read in the wrong one:
 
 * CSV with a header naming the axes: ``north,east`` (the paper's and NED's x north,
-  y east) or ``east,north`` (ENU, REP-103); ``x_north,y_east`` and ``x,y`` (sttlog's own
-  x north, y east, as in every other sttlog table) are accepted for the first.
+  y east) or ``east,north`` (ENU, REP-103); ``x_north,y_east`` is accepted for the first,
+  and with ``xy_north_east=True`` also ``x,y`` (a mission file of `sttlog plan-mission`,
+  where x, y are sttlog's x north, y east; a log's ``x,y`` may be ENU, so not by default).
 * TOML: ``frame = "ned"`` or ``"enu"`` and ``points = [[a, b], ...]`` in that frame's
   (x, y) order: (north, east) for ned, (east, north) for enu.
 
@@ -23,7 +24,7 @@ import numpy as np
 from sttlog.errors import InputError
 from sttlog.frames import enu_to_paper, ned_to_paper
 
-_NED = (("north", "east"), ("x_north", "y_east"), ("x", "y"))
+_NED = (("north", "east"), ("x_north", "y_east"))
 _ENU = (("east", "north"), ("x_east", "y_north"))
 
 
@@ -40,8 +41,10 @@ def _check(points: np.ndarray, path: Path) -> np.ndarray:
     return points
 
 
-def read_waypoints(path: str | Path) -> np.ndarray:
+def read_waypoints(path: str | Path, *, xy_north_east: bool = False) -> np.ndarray:
     """(N, 2) waypoints in the paper's frame (x north, y east), m.
+
+    ``xy_north_east``: a CSV header ``x,y`` states x north, y east.
 
     Raises
     ------
@@ -72,13 +75,14 @@ def read_waypoints(path: str | Path) -> np.ndarray:
     if not rows:
         raise InputError(f"{p}: empty file")
     head = tuple(h.strip().lower() for h in rows[0][:2])
-    if head in _NED:
+    if head in _NED or (xy_north_east and head == ("x", "y")):
         frame = "ned"
     elif head in _ENU:
         frame = "enu"
     else:
-        raise InputError(f"{p}: the header must state the frame: 'north,east' or 'x,y' "
-                         f"(x north, y east) or 'east,north' (ENU); got {','.join(rows[0])!r}")
+        ned = "'x,y' or 'north,east'" if xy_north_east else "'north,east'"
+        raise InputError(f"{p}: the header must state the frame: {ned} (x north, "
+                         f"y east) or 'east,north' (ENU); got {','.join(rows[0])!r}")
     try:
         vals = np.array([[float(r[0]), float(r[1])] for r in rows[1:] if r], dtype=float)
     except (ValueError, IndexError):

@@ -204,7 +204,7 @@ def plan_mission_file(path: Path, start: Floats, wind: Floats,
     from sttlog.analysis.waypoints import read_waypoints
     from sttlog.planning.mission import plan_mission
 
-    wp = read_waypoints(path)
+    wp = read_waypoints(path, xy_north_east=True)
     if math.hypot(wp[0, 0] - start[0], wp[0, 1] - start[1]) < 1e-3:
         wp = wp[1:]
     return plan_mission(start, wp, wind, model).to_json()

@@ -40,7 +40,9 @@ How it is solved
 J is continuous but not smooth (it has kinks where a leg's best path word changes), and
 it can have several local minima; the coarse grid picks the basin, so a finer ``grid``
 trades time for safety. With ``grid=None`` the grid is as fine as a budget of about
-:data:`COARSE_PLAN_BUDGET` plans allows (between 12 and 72 headings).
+:data:`COARSE_PLAN_BUDGET` plans allows (between 12 and 72 headings), and at least
+:data:`GRID_SHORT` next to a leg shorter than :data:`SHORT_LEG_RHO` turn radii, where J
+has narrow valleys (docs/mission.md says how often the grid misses there).
 """
 
 from __future__ import annotations
@@ -85,7 +87,7 @@ class MissionPlan:
     headings : the heading chosen at each waypoint, rad in [-pi, pi).
     legs : the fast planner's path of each leg; leg k goes from ``legs[k].start`` to
         ``legs[k].goal`` = (waypoints[k], headings[k]).
-    grid : uniform headings per waypoint of the coarse DP.
+    grid : uniform headings of the coarse DP at the waypoint that had the most.
     n_plans : fast plans evaluated in all.
     """
 
@@ -203,7 +205,6 @@ class _Chain:
 
     def __init__(self, start: State, wp: Array, wind: Array, model: VehicleModel) -> None:
         self.pts = np.vstack([np.array(start[:2]), wp])  # (N + 1, 2): P_0 ... P_N
-        self.psi0 = start[2]
         self.wind = wind
         self.model = model
         self.n_plans = 0
@@ -218,11 +219,9 @@ class _Chain:
         cases[:, 5] = psi_b
         cases[:, 6:8] = self.wind[leg]
         m = self.model
-        out = solve_batch(cases, m.airspeed, m.turn_rate, m.kink)
+        out: Array = solve_batch(cases, m.airspeed, m.turn_rate, m.kink)  # numba: untyped
         self.n_plans += leg.size
-        t = out[:, 1].copy()
-        t[out[:, 0] < 0] = math.inf
-        return t
+        return np.where(out[:, 0] < 0, math.inf, out[:, 1])
 
     def dp(self, cand: Array, count: NDArray[np.int64]) -> tuple[NDArray[np.int64], float]:
         """Exact minimum of the mission time over the candidates.
@@ -313,7 +312,8 @@ def plan_mission(
     wind : (w_x, w_y) for every leg, or (N, 2) one per leg (leg k ends at waypoint k),
         m/s; slower than the airspeed (Assumption 1).
     model : the vehicle model.
-    grid : uniform headings per waypoint of the coarse DP (>= 4); None: :func:`auto_grid`.
+    grid : uniform headings per waypoint of the coarse DP (>= 4); None: automatic
+        (:func:`waypoint_grids`).
     seed_headings : (N,) headings (rad) added to each waypoint's candidates, e.g. the
         flown ones; the result is then never slower than the legs between them.
     tol : rad, > 0: the refinement's final step.

@@ -20,6 +20,15 @@ def test_csv_in_enu_order_is_swapped_into_the_paper_frame(tmp_path):
     assert read_waypoints(f) == pytest.approx(np.array([[0, 0], [600, 150]]))
 
 
+def test_a_mission_file_may_say_x_y_for_north_east_when_asked(tmp_path):
+    f = tmp_path / "wp.csv"
+    f.write_text("x,y\n0,0\n600,150\n")
+    assert read_waypoints(f, xy_north_east=True) == pytest.approx(np.array([[0, 0], [600, 150]]))
+    with pytest.raises(InputError, match="'x,y' or 'north,east'"):
+        f.write_text("a,b\n0,0\n600,150\n")
+        read_waypoints(f, xy_north_east=True)
+
+
 def test_toml_states_its_frame(tmp_path):
     f = tmp_path / "wp.toml"
     f.write_text('frame = "enu"\npoints = [[0, 0], [150, 600], [-10, 5]]\n')
