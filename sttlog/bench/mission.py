@@ -72,7 +72,7 @@ def _in_process(csv_path: Path) -> dict[str, float]:
     total, cpu = time.perf_counter() - t0, time.process_time() - c0
     # the stages, timed apart
     t0 = time.perf_counter()
-    wp = read_waypoints(csv_path)
+    wp = read_waypoints(csv_path, xy_north_east=True)
     t_read = time.perf_counter() - t0
     t0 = time.perf_counter()
     plan = plan_mission(START, wp, WIND, MODEL)
