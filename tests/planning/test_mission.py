@@ -13,13 +13,15 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from sttlog.errors import InputError
+from sttlog.model import VehicleModel
 from sttlog.planning.fast import plan_fast, solve_batch
 from sttlog.planning.kinematics import integrate_schedule
 from sttlog.planning.mission import MissionPlan, auto_grid, plan_mission
 from sttlog.planning.random_cases import PAPER_MODEL
 from sttlog.sim.config import DEFAULT_MODEL
 
-MODELS = {"paper": PAPER_MODEL, "demo": DEFAULT_MODEL}
+MODELS = {"paper": PAPER_MODEL, "demo": DEFAULT_MODEL,
+          "signs": VehicleModel(airspeed=15.0, a_psi=-0.9, a_beta=0.5, delta_max=0.3)}
 
 
 def _mission(seed: int, n: int, model, legs_rho=(3.0, 9.0), wind_frac=0.4):
@@ -107,7 +109,8 @@ def _numeric_end(start, segments, model, wind):
 
 
 @pytest.mark.parametrize("seed, n, model, per_leg_wind", [
-    (20, 6, "demo", False), (21, 4, "paper", True), (22, 30, "demo", True)])
+    (20, 6, "demo", False), (21, 4, "paper", True), (22, 30, "demo", True),
+    (23, 5, "signs", True)])
 def test_every_leg_integrated_from_its_segments_joins_its_start_to_the_next_waypoint(
         seed, n, model, per_leg_wind):
     m = MODELS[model]
