@@ -100,6 +100,7 @@ def write_outputs(
         paths["recording"] = save_recording(out / FILES["recording"], analysis.log,
                                             analysis.results, analysis.identification,
                                             spawn=spawn, connect=connect,
-                                            waypoints=analysis.cut.waypoints)
+                                            waypoints=analysis.cut.waypoints,
+                                            uncertainty=analysis.uncertainty)
         timings["rerun"] = time.perf_counter() - t0
     return WrittenOutputs(paths, timings)

@@ -18,6 +18,7 @@ import numpy as np
 from sttlog.analysis.legs import DEFAULT_ACCEPTANCE_RADIUS, LegCut, cut_legs
 from sttlog.analysis.replan import LegResult, replan_leg
 from sttlog.analysis.summary import LegSummary, summarize_legs
+from sttlog.analysis.uncertainty import DEFAULT_DRAWS, Uncertainty, flight_uncertainty
 from sttlog.errors import IdentificationError, InputError
 from sttlog.flightlog import FlightLog
 from sttlog.identify import Identification, identify
@@ -47,7 +48,9 @@ class AnalyzeOptions:
 
     acceptance_radius : m; waypoints : (N, 2) x north / y east, m, or None for the log's;
     rigorous, dubins : also run the rigorous planner and the a_beta = 0 model;
-    coefficients : given coefficients (any not given are identified).
+    coefficients : given coefficients (any not given are identified);
+    uncertainty_draws : Monte Carlo draws of the legs' 95 % intervals
+    (:mod:`sttlog.analysis.uncertainty`); 0: no intervals.
     """
 
     acceptance_radius: float = DEFAULT_ACCEPTANCE_RADIUS
@@ -55,6 +58,7 @@ class AnalyzeOptions:
     rigorous: bool = True
     dubins: bool = True
     coefficients: Coefficients = field(default_factory=Coefficients)
+    uncertainty_draws: int = DEFAULT_DRAWS
 
 
 @dataclass(frozen=True)
@@ -72,11 +76,12 @@ class Analysis:
     results : one re-planned leg per leg of ``cut``.
     leg_summary : time lost and rigorous convergence over ``results``.
     timings : wall-clock seconds of the stages of :func:`analyze` ("identify", "legs",
-        "replan"); read-only. Writing the outputs reports its own stages
+        "replan", "uncertainty"); read-only. Writing the outputs reports its own stages
         (:class:`sttlog.analysis.outputs.WrittenOutputs`).
     warnings : what the user should know (missed waypoints, identification fallback).
     identification_skipped : the reason when identification was not run (the coefficients
         were given and the log has no deflection to identify from); '' when it ran.
+    uncertainty : the legs' 95 % intervals (None with ``uncertainty_draws = 0``).
     """
 
     log: FlightLog
@@ -90,6 +95,7 @@ class Analysis:
     warnings: tuple[str, ...] = ()
     #: Why identification did not run (None: it ran, or failed and said so in warnings).
     identification_skipped: str | None = None
+    uncertainty: Uncertainty | None = None
 
 
 def _model(log: FlightLog, ident: Identification | None, given: Coefficients
@@ -193,5 +199,15 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
                                   rigorous=opt.rigorous, dubins=opt.dubins))
     say("replan", n, n)
     timings["replan"] = time.perf_counter() - t0
+
+    unc = None
+    if opt.uncertainty_draws > 0 and results:
+        t0 = time.perf_counter()
+        say("uncertainty", 0, 1)
+        unc = flight_uncertainty(results, model, source, ident,
+                                 log.table[["wx", "wy"]].to_numpy(float),
+                                 opt.uncertainty_draws)
+        say("uncertainty", 1, 1)
+        timings["uncertainty"] = time.perf_counter() - t0
     return Analysis(log, ident, model, source, cut, tuple(results), summarize_legs(results),
-                    timings, tuple(warnings), skipped)
+                    timings, tuple(warnings), skipped, unc)

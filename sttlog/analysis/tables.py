@@ -16,10 +16,21 @@ from sttlog.analysis.pipeline import Analysis
 from sttlog.jsonsafe import json_num
 
 
+def _pair(v: tuple[float, float] | None) -> list[float | None] | None:
+    return None if v is None else [json_num(v[0]), json_num(v[1])]
+
+
 def leg_rows(analysis: Analysis) -> list[dict[str, Any]]:
-    """legs.json rows (plain JSON types; null where a value does not exist)."""
+    """legs.json rows (plain JSON types; null where a value does not exist).
+
+    ``optimal_time_ci95`` and ``time_lost_ci95`` are the Monte Carlo 95 % intervals of
+    :mod:`sttlog.analysis.uncertainty` (null without them).
+    """
+    unc = analysis.uncertainty
+    intervals = {li.index: li for li in unc.legs} if unc is not None else {}
     rows = []
     for r in analysis.results:
+        li = intervals.get(r.leg.index)
         lg = r.leg
         rig = r.rigorous
         rows.append({
@@ -43,6 +54,8 @@ def leg_rows(analysis: Analysis) -> list[dict[str, Any]]:
             "dubins_time_s": json_num(r.dubins.time_s) if r.dubins is not None
             and r.dubins.converged else None,
             "time_lost_s": json_num(r.time_lost_s),
+            "optimal_time_ci95": _pair(li.optimal_time_ci95) if li else None,
+            "time_lost_ci95": _pair(li.time_lost_ci95) if li else None,
             "optimal_source": r.optimal_source,
             "deviation_mean_m": json_num(r.deviation_mean_m),
             "deviation_max_m": json_num(r.deviation_max_m),
@@ -54,7 +67,8 @@ CSV_FIELDS = ("index", "waypoint_from", "waypoint_to", "t_start", "t_end", "star
               "start_y", "start_psi", "end_x", "end_y", "end_psi", "wind_x", "wind_y",
               "flown_time_s", "fast_time_s", "fast_path_type", "rigorous_time_s",
               "rigorous_converged", "dubins_time_s", "time_lost_s", "optimal_source",
-              "deviation_mean_m", "deviation_max_m")
+              "deviation_mean_m", "deviation_max_m", "optimal_time_ci95_lo",
+              "optimal_time_ci95_hi", "time_lost_ci95_lo", "time_lost_ci95_hi")
 
 
 def legs_csv(rows: list[dict[str, Any]]) -> str:
@@ -66,8 +80,11 @@ def legs_csv(rows: list[dict[str, Any]]) -> str:
         flat = dict(r)
         for key, names in (("start", ("start_x", "start_y", "start_psi")),
                            ("end", ("end_x", "end_y", "end_psi")),
-                           ("wind", ("wind_x", "wind_y"))):
-            flat.update(zip(names, r[key], strict=True))
+                           ("wind", ("wind_x", "wind_y")),
+                           ("optimal_time_ci95", ("optimal_time_ci95_lo",
+                                                  "optimal_time_ci95_hi")),
+                           ("time_lost_ci95", ("time_lost_ci95_lo", "time_lost_ci95_hi"))):
+            flat.update(zip(names, r[key] or (None,) * len(names), strict=True))
         w.writerow({k: ("" if flat.get(k) is None else flat[k]) for k in CSV_FIELDS})
     return buf.getvalue()
 
@@ -79,6 +96,14 @@ def coefficients_json(analysis: Analysis) -> dict[str, Any]:
     out["model_used"] = {"airspeed": m.airspeed, "a_psi": m.a_psi, "a_beta": m.a_beta,
                          "delta_max": m.delta_max, "rho": m.rho, "beta_hat": m.beta_hat,
                          "source": analysis.model_source}
+    unc = analysis.uncertainty
+    if unc is not None:
+        out["uncertainty"] = {
+            "method": "Monte Carlo through the fast planner (sttlog.analysis.uncertainty)",
+            "draws": unc.n_draws, "seed": unc.seed, "varied": list(unc.varied),
+            "coefficients": unc.coefficients.to_json() if unc.coefficients else None,
+            "time_lost_total_ci95": _pair(unc.time_lost_total_ci95),
+        }
     if analysis.identification_skipped:
         out["identification_skipped"] = analysis.identification_skipped
     if analysis.log.read.window is not None:

@@ -26,7 +26,8 @@ if TYPE_CHECKING:
     from sttlog.analysis.pipeline import Analysis
 
 STAGES = {"load": "reading the log", "identify": "identifying a_psi, a_beta",
-          "replan": "re-planning legs", "report": "writing report.html",
+          "replan": "re-planning legs", "uncertainty": "95 % intervals (Monte Carlo)",
+          "report": "writing report.html",
           "rerun": "writing the Rerun recording"}
 
 
@@ -134,6 +135,10 @@ def analyze_command(
     legs = result.leg_summary
     m = result.model
     lost = "n/a" if legs.time_lost_total_s is None else f"{legs.time_lost_total_s:.2f} s"
+    unc = result.uncertainty
+    if legs.time_lost_total_s is not None and unc is not None and unc.time_lost_total_ci95:
+        lo, hi = unc.time_lost_total_ci95
+        lost += f" (95 %: {lo:.2f} to {hi:.2f} s)"
     out_console.print(
         f"model: V = {m.airspeed:.2f} m/s, a_psi = {m.a_psi:.4g} 1/s, a_beta = {m.a_beta:.4g}, "
         f"delta_max = {m.delta_max:.4g} rad; {legs.n_legs} legs, rigorous converged "

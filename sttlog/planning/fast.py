@@ -445,6 +445,41 @@ def solve_batch(cases: np.ndarray, v: float, omega: float, kappa: float) -> np.n
     return out
 
 
+@njit(cache=True)
+def solve_batch_models(cases: np.ndarray) -> np.ndarray:
+    """Plan many cases at once, each with its own model (compiled loop): the Monte Carlo
+    of :mod:`sttlog.analysis.uncertainty` draws a model and a wind per case.
+
+    Parameters
+    ----------
+    cases : (n, 11) array of x0, y0, psi0, xf, yf, psif, wx, wy (m, rad, m/s), then the
+        airspeed V (m/s), max turn rate omega = |a_psi| delta_max (rad/s) and kink angle
+        kappa of VehicleModel.kink (rad) of each case. A case with |w| >= V, V <= 0 or
+        omega <= 0 is not planned (candidate -1, time inf).
+
+    Returns
+    -------
+    (n, 5) array as :func:`solve_batch`.
+    """
+    out = np.empty((cases.shape[0], 5))
+    for i in range(cases.shape[0]):
+        c = cases[i]
+        if not (c[8] > 0.0 and c[9] > 0.0 and c[6] * c[6] + c[7] * c[7] < c[8] * c[8]):
+            out[i, 0] = -1.0
+            out[i, 1] = math.inf
+            out[i, 2] = 0.0
+            out[i, 3] = 0.0
+            out[i, 4] = 0.0
+            continue
+        r = _solve(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10])
+        out[i, 0] = r[0]
+        out[i, 1] = r[1]
+        out[i, 2] = r[2]
+        out[i, 3] = r[3]
+        out[i, 4] = r[4]
+    return out
+
+
 def _check_inputs(start: Sequence[float], goal: Sequence[float], wind: Sequence[float],
                   model: VehicleModel
                   ) -> tuple[tuple[float, float, float], tuple[float, float, float],

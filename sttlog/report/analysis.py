@@ -37,7 +37,8 @@ TEMPLATE = "analysis.html.j2"
 
 #: Columns of the legs table.
 LEGS_HEAD = ("leg", "WP", "t start (s)", "flown (s)", "fast (s)", "type", "optimal (s)",
-             "time lost (s)", "Dubins (s)", "max dev. (m)", "wind (m/s)", "note")
+             "optimal 95 % (s)", "time lost (s)", "time lost 95 % (s)", "Dubins (s)",
+             "max dev. (m)", "wind (m/s)", "note")
 
 
 def _map_png(a: Analysis) -> str:
@@ -88,9 +89,18 @@ def _map_png(a: Analysis) -> str:
 def _time_lost_png(rows: list[dict]) -> str:
     idx = [r["index"] for r in rows]
     lost = [r["time_lost_s"] if r["time_lost_s"] is not None else math.nan for r in rows]
+    err = np.zeros((2, len(rows)))
+    for k, (r, v) in enumerate(zip(rows, lost, strict=True)):
+        ci = r.get("time_lost_ci95")
+        if ci is not None and None not in ci and math.isfinite(v):
+            err[:, k] = (max(v - ci[0], 0.0), max(ci[1] - v, 0.0))
     with figure(10.0, 3.2) as fig:
         ax = fig.subplots()
         ax.bar(idx, lost, color=C_OPT)
+        if err.any():
+            ax.errorbar(idx, lost, yerr=err, fmt="none", ecolor="k", capsize=3, lw=1.0,
+                        label="95 % interval (Monte Carlo)")
+            ax.legend(loc="best")
         from matplotlib.ticker import MaxNLocator
 
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # legs are whole numbers
@@ -101,8 +111,50 @@ def _time_lost_png(rows: list[dict]) -> str:
     return png_base64(fig)
 
 
+def speeds_png(a: Analysis) -> str:
+    """PNG (base64): airspeed, ground speed and wind speed over time (m/s), each leg's mean
+    wind speed, and the wind direction (from, deg clockwise from north)."""
+    tab = a.log.table
+    k = thin(len(tab))
+    t = tab["t"].to_numpy(float)[k]
+    air = tab["airspeed"].to_numpy(float)[k]
+    ground = np.hypot(tab["vx"].to_numpy(float), tab["vy"].to_numpy(float))[k]
+    wx, wy = tab["wx"].to_numpy(float)[k], tab["wy"].to_numpy(float)[k]
+    wind = np.hypot(wx, wy)
+    with figure(10.0, 5.0) as fig:
+        ax, ax2 = fig.subplots(2, 1, sharex=True, height_ratios=(2.0, 1.0))
+        ax.plot(t, air, color="k", lw=0.8, label="airspeed")
+        ax.plot(t, ground, color=C_FLOWN, lw=0.8, label="ground speed")
+        ax.plot(t, wind, color=C_WIND, lw=0.8, label="wind speed")
+        for j, r in enumerate(a.results):
+            lg = r.leg
+            ax.axvspan(lg.t_start, lg.t_end, color=C_WIND, alpha=0.06 if j % 2 else 0.12,
+                       lw=0)
+            ax.hlines(math.hypot(*lg.wind), lg.t_start, lg.t_end, color="#0b2a6b", lw=2.5,
+                      label="leg mean wind" if j == 0 else None)
+        ax.set_ylabel("m/s")
+        ax.set_ylim(bottom=0.0)
+        ax.grid(True)
+        ax.legend(loc="best", ncol=4)
+        ax.set_title("Wind beside airspeed and ground speed")
+        frm = np.degrees(np.arctan2(-wy, -wx)) % 360.0  # where the air comes from
+        ax2.plot(t, np.where(wind > 0.0, frm, np.nan), ".", ms=1.5, color=C_WIND)
+        ax2.set_ylim(0.0, 360.0)
+        ax2.set_yticks([0, 90, 180, 270, 360], ["N", "E", "S", "W", "N"])
+        ax2.set_ylabel("wind from")
+        ax2.set_xlabel("t (s)")
+        ax2.grid(True)
+    return png_base64(fig)
+
+
 def _fmt(v: Any, spec: str = ".2f") -> str:
     return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+
+
+def _ci(v: list[float | None] | None) -> str:
+    if v is None or None in v:
+        return "—"
+    return f"{_fmt(v[0])} to {_fmt(v[1])}"
 
 
 def _legs_table(rows: list[dict[str, Any]]) -> list[tuple[str, ...]]:
@@ -114,7 +166,8 @@ def _legs_table(rows: list[dict[str, Any]]) -> list[tuple[str, ...]]:
         out.append((
             str(r["index"]), f"{r['waypoint_from']}→{r['waypoint_to']}",
             _fmt(r["t_start"], ".1f"), _fmt(r["flown_time_s"]), _fmt(r["fast_time_s"]),
-            r["fast_variant"] or "—", _fmt(opt), _fmt(r["time_lost_s"]),
+            r["fast_variant"] or "—", _fmt(opt), _ci(r.get("optimal_time_ci95")),
+            _fmt(r["time_lost_s"]), _ci(r.get("time_lost_ci95")),
             _fmt(r["dubins_time_s"]), _fmt(r["deviation_max_m"], ".1f"),
             f"({_fmt(r['wind'][0], '.1f')}, {_fmt(r['wind'][1], '.1f')})", note))
     return out
@@ -138,6 +191,24 @@ def legs_summary_text(a: Analysis) -> str:
     if s.time_lost_total_s is not None and s.time_lost_median_s is not None:
         text += (f" Time lost: total {s.time_lost_total_s:.2f} s, median "
                  f"{s.time_lost_median_s:.2f} s per leg.")
+    return text + uncertainty_text(a)
+
+
+def uncertainty_text(a: Analysis) -> str:
+    """The sentence on the 95 % intervals: what was drawn, how often, the total's interval."""
+    u = a.uncertainty
+    if u is None:
+        return ""
+    varied = ", ".join(u.varied) if u.varied else "nothing (every input exact)"
+    text = (f" 95 % intervals: {u.n_draws} Monte Carlo draws of {varied} through the fast "
+            "planner (the coefficients jointly, with the correlation of a_psi and a_beta")
+    c = u.coefficients
+    if c is not None and c.corr_psi_beta is not None:
+        text += f" = {c.corr_psi_beta:+.2f}"
+    text += "; each leg's mean wind with its covariance)."
+    if u.time_lost_total_ci95 is not None:
+        lo, hi = u.time_lost_total_ci95
+        text += f" Total time lost 95 %: {lo:.2f} to {hi:.2f} s."
     return text
 
 
@@ -154,7 +225,12 @@ def legs_context(a: Analysis) -> dict[str, Any]:
              "caption": "Map, north up: the flown path, the fast and the optimal re-planned "
                         "paths, the waypoints and each leg's mean wind."},
             {"b64": _time_lost_png(rows), "alt": "time lost", "wide": True,
-             "caption": "Time lost per leg: flown time minus the optimal time."},
+             "caption": "Time lost per leg: flown time minus the optimal time, with its "
+                        "95 % interval."},
+            {"b64": speeds_png(a), "alt": "wind, airspeed and ground speed", "wide": True,
+             "caption": "Wind beside airspeed and ground speed over the flight (legs "
+                        "shaded, with each leg's mean wind speed) and the direction the "
+                        "wind blows from."},
         ],
     }
 

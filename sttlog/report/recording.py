@@ -8,11 +8,14 @@ Entities (timeline ``flight_time``, seconds of the FlightLog):
   its midpoint, and ``world/flown/wind`` the measured wind at the vehicle;
 * ``world/legs/<i>/fast`` and ``world/legs/<i>/optimal`` (i as in legs.json) the re-planned
   paths, with ``.../vehicle`` their planned position over the leg's time span;
-  ``world/legs/<i>/dubins`` the a_beta = 0 plan when computed;
+  ``world/legs/<i>/dubins`` the a_beta = 0 plan when computed; ``world/legs/<i>/band``
+  a band of Monte Carlo paths (drawn coefficients and wind, :mod:`sttlog.analysis.uncertainty`)
+  around the optimal one, its label giving the 95 % interval of the optimal time;
 * ``signals/delta_r``, ``signals/psi_dot/{measured,derived,mixed}`` (the yaw rate the
   identification used: ``measured`` where the log's r is a gyro, ``derived`` where it is the
   derivative of psi, ``mixed`` where gaps of r are filled so), ``signals/psi_dot/predicted``,
-  ``signals/beta/{measured,predicted}`` time series (sent as columns);
+  ``signals/beta/{measured,predicted}``, and ``signals/speed/{airspeed,ground,wind}``
+  (m/s: wind speed beside airspeed and ground speed) time series (sent as columns);
 * ``description`` a text explaining the frame and the colours.
 
 Map coordinates: the 2D view's x axis points right and its y axis down, so a point of the
@@ -32,6 +35,7 @@ import rerun.blueprint as rrb
 
 from sttlog.analysis.legs import Leg
 from sttlog.analysis.replan import LegResult
+from sttlog.analysis.uncertainty import Uncertainty
 from sttlog.flightlog import FlightLog
 from sttlog.identify.core import log_regressors
 from sttlog.identify.regressors import (
@@ -40,6 +44,7 @@ from sttlog.identify.regressors import (
     PSI_DOT_MIXED,
     Regressors,
 )
+from sttlog.planning.plan import Plan
 
 TIMELINE = "flight_time"
 COLORS = {
@@ -50,9 +55,11 @@ COLORS = {
     "waypoints": (255, 220, 0),
     "wind": (90, 170, 255),
     "vehicle": (255, 255, 255),
+    "band": (40, 200, 120, 70),
 }
-# Drawn bottom to top: flown, Dubins, fast, optimal, then the points and arrows.
-DRAW_ORDER = {"flown": 10.0, "dubins": 20.0, "fast": 30.0, "optimal": 40.0, "points": 50.0}
+# Drawn bottom to top: flown, band, Dubins, fast, optimal, then the points and arrows.
+DRAW_ORDER = {"flown": 10.0, "band": 15.0, "dubins": 20.0, "fast": 30.0, "optimal": 40.0,
+              "points": 50.0}
 _WIND_ARROW_S = 10.0  # a wind arrow is the drift over this many seconds, m
 # Negative radii are UI points (constant on screen at any zoom), positive ones metres.
 
@@ -79,21 +86,23 @@ right**, metres from the log's origin. Headings are clockwise from north.
 | orange | the **fast** planner's path of each leg (bang-bang surface) |
 | green | the **optimal** path (rigorous; the fast one where it failed) |
 | purple | the **Dubins** path (a_beta = 0, as if banking to turn) |
+| faint green | a **band** of Monte Carlo paths: the optimal path with drawn coefficients and wind |
 | blue | **wind**: leg mean at its midpoint; measured at the vehicle (10 s drift) |
 
 Each leg's planned paths start at the flown state at the waypoint passage; their dots
 move over the leg's time so that flown and planned positions can be compared at the same
-instant. Time lost = flown time - optimal time (legs.json).
+instant. Time lost = flown time - optimal time (legs.json); hover a path for its 95 %
+interval.
 
 **Plots.** `delta_r`: side-force surface deflection (rad). `psi_dot`: the yaw rate the fit
 used (measured by a gyro, or derived from the heading where the log has no yaw rate) vs
 a_psi * delta_r (rad/s, eq. 17). `beta`: sideslip from the air-relative velocity vs
-a_beta * delta_r (rad, eq. 18).
+a_beta * delta_r (rad, eq. 18). `speeds`: wind speed beside airspeed and ground speed (m/s).
 """
 
 
 def blueprint() -> rrb.Blueprint:
-    """Map on the left; the three signal plots and the description on the right."""
+    """Map on the left; the four signal plots and the description on the right."""
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial2DView(origin="world", name="Map (north up, east right)"),
@@ -101,6 +110,8 @@ def blueprint() -> rrb.Blueprint:
                 rrb.TimeSeriesView(origin="signals/delta_r", name="delta_r (rad)"),
                 rrb.TimeSeriesView(origin="signals/psi_dot", name="psi_dot (rad/s)"),
                 rrb.TimeSeriesView(origin="signals/beta", name="beta (rad)"),
+                rrb.TimeSeriesView(origin="signals/speed",
+                                   name="wind, airspeed, ground speed (m/s)"),
                 rrb.TextDocumentView(origin="description", name="What you see"),
             ),
             column_shares=[3, 2],
@@ -178,14 +189,37 @@ def _log_plan(rec: rr.RecordingStream, path: str, plan, t0: float, kind: str, la
                      columns=rr.Points2D.columns(positions=xy))
 
 
-def _log_legs(rec: rr.RecordingStream, results: Sequence[LegResult], rate_hz: float) -> None:
-    for r in results:
+def _log_band(rec: rr.RecordingStream, path: str, plans: Sequence[Plan], label: str,
+              rate_hz: float) -> None:
+    strips = []
+    for p in plans:
+        if p.converged and p.time_s > 0.0:
+            s = p.sample(rate_hz=rate_hz)
+            strips.append(to_view(s["x"].to_numpy(), s["y"].to_numpy()))
+    if strips:
+        rec.log(path, rr.LineStrips2D(strips, colors=COLORS["band"], radii=-0.75,
+                                      labels=[label] * len(strips), show_labels=False,
+                                      draw_order=DRAW_ORDER["band"]), static=True)
+
+
+def _log_legs(rec: rr.RecordingStream, results: Sequence[LegResult], rate_hz: float,
+              uncertainty: Uncertainty | None = None) -> None:
+    intervals = {li.index: li for li in uncertainty.legs} if uncertainty is not None else {}
+    for k, r in enumerate(results):
         i, t0 = r.leg.index, r.leg.t_start
         _log_plan(rec, f"world/legs/{i}/fast", r.fast, t0, "fast",
                   f"leg {i} fast {r.fast.path_type} {r.fast.time_s:.2f} s", rate_hz)
         opt = r.optimal
+        li = intervals.get(i)
+        ci = "" if li is None or li.optimal_time_ci95 is None else (
+            " (95 %: {:.2f} to {:.2f} s)".format(*li.optimal_time_ci95))
         _log_plan(rec, f"world/legs/{i}/optimal", opt, t0, "optimal",
-                  f"leg {i} optimal ({r.optimal_source}) {opt.time_s:.2f} s", rate_hz)
+                  f"leg {i} optimal ({r.optimal_source}) {opt.time_s:.2f} s{ci}", rate_hz)
+        if uncertainty is not None and li is not None and li.optimal_time_ci95 is not None:
+            band = uncertainty.band(k)
+            _log_band(rec, f"world/legs/{i}/band", band,
+                      f"leg {i}: {len(band)} of {uncertainty.n_draws} Monte Carlo paths; "
+                      f"optimal time{ci}", rate_hz)
         if r.dubins is not None:
             _log_plan(rec, f"world/legs/{i}/dubins", r.dubins, t0, "dubins",
                       f"leg {i} Dubins {r.dubins.time_s:.2f} s", rate_hz)
@@ -246,13 +280,27 @@ def _log_signals(rec: rr.RecordingStream, log: FlightLog, ident) -> None:
                 "a_beta * delta_r", COLORS["optimal"])
 
 
+def _log_speeds(rec: rr.RecordingStream, log: FlightLog) -> None:
+    """Wind speed beside airspeed and ground speed, m/s."""
+    tab = log.table
+    t = tab["t"].to_numpy(float)
+    ground = np.hypot(tab["vx"].to_numpy(float), tab["vy"].to_numpy(float))
+    wind = np.hypot(tab["wx"].to_numpy(float), tab["wy"].to_numpy(float))
+    _series(rec, "signals/speed/airspeed", t, tab["airspeed"].to_numpy(float), "airspeed",
+            COLORS["vehicle"])
+    _series(rec, "signals/speed/ground", t, ground, "ground speed", COLORS["flown"])
+    _series(rec, "signals/speed/wind", t, wind, "wind speed", COLORS["wind"])
+
+
 def _fill(rec: rr.RecordingStream, log: FlightLog, results: Sequence[LegResult], ident,
-          plan_rate_hz: float, waypoints: np.ndarray | None = None) -> rr.RecordingStream:
+          plan_rate_hz: float, waypoints: np.ndarray | None = None,
+          uncertainty: Uncertainty | None = None) -> rr.RecordingStream:
     _log_static(rec, log.waypoints if waypoints is None else waypoints,
                 [r.leg for r in results])
     _log_flown(rec, log)
-    _log_legs(rec, results, plan_rate_hz)
+    _log_legs(rec, results, plan_rate_hz, uncertainty)
     _log_signals(rec, log, ident)
+    _log_speeds(rec, log)
     return rec
 
 
@@ -266,8 +314,11 @@ def save_recording(
     spawn: bool = False,
     connect: str | None = None,
     waypoints: np.ndarray | None = None,
+    uncertainty: Uncertainty | None = None,
 ) -> Path:
     """Write the analysis to an .rrd file atomically (temporary file, then rename).
+
+    ``uncertainty`` (the analysis' Monte Carlo) adds each leg's band of drawn paths.
 
     With ``spawn`` a viewer is started as well, with ``connect`` (a Rerun gRPC URL such as
     rerun+http://127.0.0.1:9876/proxy) the data also streams to a running viewer.
@@ -283,7 +334,7 @@ def save_recording(
         sinks.append(rr.GrpcSink(connect))
     rec.set_sinks(*sinks, default_blueprint=blueprint())
     try:
-        _fill(rec, log, results, ident, 10.0, waypoints)
+        _fill(rec, log, results, ident, 10.0, waypoints, uncertainty)
         rec.flush()
         rec.disconnect()
         os.replace(tmp, target)

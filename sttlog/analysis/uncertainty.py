@@ -1,0 +1,290 @@
+"""How sure is the time lost: Monte Carlo of the optimal time of every leg.
+
+What is propagated
+------------------
+* the identified coefficients, jointly: (a_psi, a_beta, delta_max) ~ normal with the
+  covariance of :func:`sttlog.identify.joint.joint_coefficients` (the HAC variances of the
+  two fits, their stacked-HAC correlation, delta_max's standard error where it is the
+  observed percentile). A given coefficient (``--a-psi`` etc.) is exact;
+* each leg's wind: the leg's mean wind (w_x north, w_y east, m/s) ~ normal with a 2 x 2
+  covariance (:class:`WindEstimate`). From the logged wind it is the covariance of the
+  leg's mean, :func:`mean_wind_covariance`: the samples' covariance (``Leg.wind_std`` on
+  its diagonal) over their effective number, which a Bartlett HAC long-run covariance
+  gives (gusts make neighbouring samples alike: a leg of 30 s in gusts correlated over
+  8 s holds only a few independent wind values).
+
+The airspeed V (a median of many samples) and the flown start and end states are taken
+as exact, and so is the flown time (passage times).
+
+How
+---
+``n_draws`` models are drawn once and shared by all legs (the same airframe flew them, so
+the legs' errors are correlated, and the total's interval accounts for it); each leg draws
+its own winds. All legs x draws are planned in one compiled loop
+(:func:`sttlog.planning.fast.solve_batch_models`, ~10 us a plan). The fast planner's
+times are shifted by the leg's (optimal - fast) gap at the point estimate, so that the
+interval is that of the optimal time the leg reports (rigorous where it converged). The
+95 % intervals are the 2.5th and 97.5th percentiles of the draws that could be planned;
+the time lost's is flown time minus the optimal time's. The draws use a fixed seed: the
+same analysis gives the same intervals.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sttlog.analysis.legs import Leg
+from sttlog.analysis.replan import LegResult
+from sttlog.identify.fit import hac_maxlags
+from sttlog.identify.joint import JointCoefficients, joint_coefficients
+from sttlog.identify.result import Identification
+from sttlog.model import VehicleModel
+from sttlog.planning.fast import plan_from_solution, solve_batch_models
+from sttlog.planning.plan import Plan
+
+FloatArray = NDArray[np.float64]
+
+#: Monte Carlo draws per leg.
+DEFAULT_DRAWS = 1000
+#: Seed of the draws (fixed: the same analysis gives the same intervals).
+SEED = 20260315
+#: Draws of each leg kept as paths for the recording's band.
+BAND_PATHS = 20
+
+
+@dataclass(frozen=True)
+class WindEstimate:
+    """A leg's wind and how well it is known.
+
+    Attributes
+    ----------
+    mean : (w_x, w_y), m/s, north and east.
+    cov : 2 x 2 covariance of ``mean``, (m/s)^2.
+    source : how ``cov`` was formed.
+    """
+
+    mean: tuple[float, float]
+    cov: tuple[tuple[float, float], tuple[float, float]]
+    source: str = "HAC covariance of the leg's mean logged wind"
+
+
+@dataclass(frozen=True)
+class LegInterval:
+    """One leg's intervals.
+
+    Attributes
+    ----------
+    index : leg number (as legs.json).
+    optimal_time_ci95, time_lost_ci95 : (lo, hi), s; None when the leg has no optimum.
+    n_planned : draws the fast planner could plan (the others: wind at or above V, ...).
+    shift_s : optimal minus fast time at the point estimate, added to every draw, s.
+    """
+
+    index: int
+    optimal_time_ci95: tuple[float, float] | None
+    time_lost_ci95: tuple[float, float] | None
+    n_planned: int
+    shift_s: float
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """The Monte Carlo of a flight's legs.
+
+    Attributes
+    ----------
+    legs : one :class:`LegInterval` per leg, in leg order.
+    time_lost_total_ci95 : (lo, hi) of the sum of the time lost over the legs that have
+        one, s (the legs' draws summed draw by draw).
+    coefficients : the joint distribution of the identified coefficients, or None when
+        none was identified.
+    varied : which inputs were drawn ("a_psi", "a_beta", "delta_max", "wind").
+    winds : each leg's :class:`WindEstimate`.
+    n_draws, seed : the draws.
+    models : (n_draws, 4) drawn V, a_psi, a_beta, delta_max.
+    wind_draws : (n_legs, n_draws, 2) drawn winds, m/s.
+    solutions : (n_legs, n_draws, 5) fast-planner solutions (candidate, time, phi1,
+        middle, phi3; see :func:`sttlog.planning.fast.solve_batch`).
+    states : each leg's (start, end) flown states, for :meth:`band`.
+    """
+
+    legs: tuple[LegInterval, ...]
+    time_lost_total_ci95: tuple[float, float] | None
+    coefficients: JointCoefficients | None
+    varied: tuple[str, ...]
+    winds: tuple[WindEstimate, ...]
+    n_draws: int
+    seed: int
+    models: FloatArray
+    wind_draws: FloatArray
+    solutions: FloatArray
+
+    states: tuple[tuple[tuple[float, float, float], tuple[float, float, float]], ...] = ()
+
+    def band(self, leg: int, k: int = BAND_PATHS) -> list[Plan]:
+        """Up to ``k`` drawn plans of leg ``leg`` (position in ``legs``), for drawing."""
+        start, end = self.states[leg]
+        out = []
+        for j in range(min(k, self.n_draws)):
+            ci, t, p1, pm, p3 = self.solutions[leg, j]
+            if ci < 0 or not math.isfinite(t):
+                continue
+            v, a_psi, a_beta, dmax = (float(x) for x in self.models[j])
+            w = self.wind_draws[leg, j]
+            out.append(plan_from_solution(start, end, (float(w[0]), float(w[1])),
+                                          VehicleModel(v, a_psi, a_beta, dmax), int(ci),
+                                          float(t), float(p1), float(pm), float(p3)))
+        return out
+
+
+def mean_wind_covariance(wx: FloatArray, wy: FloatArray) -> FloatArray:
+    """2 x 2 covariance of the mean of the wind samples (w_x, w_y), (m/s)^2.
+
+    The Bartlett HAC long-run covariance over the sample count (bandwidth: Andrews' rule
+    of :func:`sttlog.identify.fit.hac_maxlags`, the larger of the two components'):
+    ``wind_std^2 / n_eff`` on the diagonal, n_eff the effective number of independent
+    samples. NaN samples are left out; fewer than 3 give an infinite covariance.
+    """
+    w = np.column_stack([np.asarray(wx, float), np.asarray(wy, float)])
+    w = w[np.isfinite(w).all(axis=1)]
+    n = len(w)
+    if n < 3:
+        return np.full((2, 2), math.inf)
+    e = w - w.mean(axis=0)
+    lags = max(hac_maxlags(e[:, 0])[0], hac_maxlags(e[:, 1])[0])
+    omega = e.T @ e
+    for k in range(1, min(lags, n - 1) + 1):
+        g = e[k:].T @ e[:-k]
+        omega += (1.0 - k / (lags + 1.0)) * (g + g.T)
+    return np.asarray(omega / n / n, dtype=float)
+
+
+def leg_wind_estimate(leg: Leg, wx: FloatArray, wy: FloatArray) -> WindEstimate:
+    """The :class:`WindEstimate` of ``leg`` from the wind samples over it (table rows
+    ``row_start`` to ``row_end``)."""
+    c = mean_wind_covariance(wx, wy)
+    return WindEstimate(leg.wind, ((float(c[0, 0]), float(c[0, 1])),
+                                   (float(c[1, 0]), float(c[1, 1]))))
+
+
+def _draw_models(model: VehicleModel, coef_cov: FloatArray, n: int,
+                 rng: np.random.Generator) -> FloatArray:
+    mean = np.array([model.a_psi, model.a_beta, model.delta_max])
+    if np.any(coef_cov):
+        d = rng.multivariate_normal(mean, coef_cov, size=n, method="eigh")
+    else:
+        d = np.tile(mean, (n, 1))
+    d[:, 2] = np.maximum(d[:, 2], 1e-6)  # a drawn delta_max stays a limit > 0
+    return np.column_stack([np.full(n, model.airspeed), d])
+
+
+def _draw_winds(w: WindEstimate, n: int, rng: np.random.Generator) -> FloatArray:
+    cov = np.asarray(w.cov, dtype=float)
+    mean = np.asarray(w.mean, dtype=float)
+    if not np.all(np.isfinite(cov)) or not np.any(cov):
+        return np.tile(mean, (n, 1))
+    return rng.multivariate_normal(mean, cov, size=n, method="eigh")
+
+
+def _interval(v: FloatArray) -> tuple[float, float] | None:
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return None
+    lo, hi = np.percentile(v, [2.5, 97.5])
+    return float(lo), float(hi)
+
+
+def propagate(
+    results: Sequence[LegResult],
+    model: VehicleModel,
+    coef_cov: FloatArray,
+    winds: Sequence[WindEstimate],
+    *,
+    coefficients: JointCoefficients | None = None,
+    n_draws: int = DEFAULT_DRAWS,
+    seed: int = SEED,
+) -> Uncertainty:
+    """Monte Carlo intervals of every leg's optimal time and time lost (module docstring).
+
+    Parameters
+    ----------
+    results : the re-planned legs.
+    model : the model they were planned with (the mean of the draws).
+    coef_cov : (3, 3) covariance of (a_psi, a_beta, delta_max) (zeros: exact).
+    winds : one :class:`WindEstimate` per leg.
+    coefficients : the identification's joint distribution, kept on the result.
+    n_draws, seed : the draws.
+    """
+    coef_cov = np.asarray(coef_cov, dtype=float)
+    rng = np.random.default_rng(seed)
+    n_legs = len(results)
+    models = _draw_models(model, np.asarray(coef_cov, float), n_draws, rng)
+    kink = models[:, 2] * models[:, 3] * np.sign(models[:, 1])  # VehicleModel.kink
+    omega = np.abs(models[:, 1]) * models[:, 3]  # VehicleModel.turn_rate
+    wind_draws = np.empty((n_legs, n_draws, 2))
+    cases = np.empty((n_legs, n_draws, 11))
+    for i, (r, w) in enumerate(zip(results, winds, strict=True)):
+        wind_draws[i] = _draw_winds(w, n_draws, rng)
+        cases[i, :, 0:3] = r.leg.start
+        cases[i, :, 3:6] = r.leg.end
+        cases[i, :, 6:8] = wind_draws[i]
+        cases[i, :, 8] = models[:, 0]
+        cases[i, :, 9] = omega
+        cases[i, :, 10] = kink
+    sol = solve_batch_models(cases.reshape(-1, 11)).reshape(n_legs, n_draws, 5)
+    times = np.where(sol[:, :, 0] >= 0, sol[:, :, 1], np.nan)
+    legs = []
+    lost_draws = []
+    for i, r in enumerate(results):
+        opt = r.optimal
+        if not (opt.converged and r.fast.converged and math.isfinite(r.time_lost_s)):
+            legs.append(LegInterval(r.leg.index, None, None, 0, math.nan))
+            continue
+        shift = opt.time_s - r.fast.time_s
+        t_opt = times[i] + shift
+        ci = _interval(t_opt)
+        flown = r.leg.flown_time_s
+        lost = None if ci is None else (flown - ci[1], flown - ci[0])
+        legs.append(LegInterval(r.leg.index, ci, lost, int(np.isfinite(t_opt).sum()), shift))
+        lost_draws.append(flown - t_opt)
+    total = _interval(np.sum(lost_draws, axis=0)) if lost_draws else None
+    varied = tuple(name for name, k in (("a_psi", 0), ("a_beta", 1), ("delta_max", 2))
+                   if coef_cov[k, k] > 0)
+    if any(np.any(np.asarray(w.cov, float)) for w in winds):
+        varied += ("wind",)
+    return Uncertainty(tuple(legs), total, coefficients, varied, tuple(winds), n_draws,
+                       seed, models, wind_draws, sol,
+                       tuple((r.leg.start, r.leg.end) for r in results))
+
+
+def coefficient_covariance(ident: Identification | None, model_source: dict[str, str]
+                           ) -> tuple[FloatArray, JointCoefficients | None]:
+    """(3, 3) covariance of the model's (a_psi, a_beta, delta_max) and the identification's
+    joint distribution: rows and columns of a coefficient that was given (not identified)
+    are zero."""
+    if ident is None:
+        return np.zeros((3, 3)), None
+    joint = joint_coefficients(ident)
+    keep = np.array([model_source.get(k) == "identified"
+                     for k in ("a_psi", "a_beta", "delta_max")])
+    cov = np.where(np.outer(keep, keep), joint.cov, 0.0)
+    return np.nan_to_num(cov, nan=0.0, posinf=0.0), joint
+
+
+def flight_uncertainty(results: Sequence[LegResult], model: VehicleModel,
+                       model_source: dict[str, str], ident: Identification | None,
+                       wind_samples: FloatArray, n_draws: int = DEFAULT_DRAWS
+                       ) -> Uncertainty:
+    """:func:`propagate` for an analysis: the coefficients' covariance from ``ident``
+    (:func:`coefficient_covariance`) and each leg's wind from ``wind_samples`` ((n, 2)
+    table columns wx, wy; :func:`leg_wind_estimate`)."""
+    cov, joint = coefficient_covariance(ident, model_source)
+    winds = [leg_wind_estimate(r.leg, wind_samples[r.leg.row_start : r.leg.row_end + 1, 0],
+                               wind_samples[r.leg.row_start : r.leg.row_end + 1, 1])
+             for r in results]
+    return propagate(results, model, cov, winds, coefficients=joint, n_draws=n_draws)

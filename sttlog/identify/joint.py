@@ -1,0 +1,158 @@
+"""The joint distribution of the identified coefficients: a_psi, a_beta and delta_max.
+
+a_psi and a_beta come from two regressions on the same deflection (eqs. 17-18,
+:func:`sttlog.identify.core.identify`). Their errors are correlated: the deflection noise
+and the lag correction enter both fits, and a heading error enters both the yaw rate
+(where it is derived from psi) and the sideslip. Their covariance is the off-diagonal
+block of the stacked sandwich (HAC) estimator over the samples the two fits share::
+
+    g_t = [e1_t, x_t e1_t, e2_t, x_t e2_t]           (e1, e2: the OLS residuals)
+    Omega = G(0) + sum_{k=1}^{L} (1 - k/(L+1)) (G(k) + G(k)')   (Bartlett, G(k) = sum g_t g_{t-k}')
+    cov = B Omega B',   B = blockdiag((X'X)^-1, (X'X)^-1)
+
+with L the larger of the two fits' HAC bandwidths. Only the correlation of the slopes is
+taken from it; the variances stay those of each fit's own interval, so the joint
+distribution agrees with the intervals of coefficients.json.
+
+delta_max, when it is the observed 99.5th percentile of |delta_r| (no configured value),
+is uncertain too: its standard error combines a moving-block bootstrap of the percentile
+(blocks of 0.1 s) with the deflection noise (the percentile of a noisy deflection at its
+limit lies a few noise standard deviations from the limit, a bias the bootstrap does not
+see), ``se = sqrt(se_boot^2 + sigma_noise^2)``. A configured delta_max is exact.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sttlog.identify.core import DELTA_MAX_OBSERVED, DELTA_MAX_PERCENTILE
+from sttlog.identify.result import Identification
+from sttlog.jsonsafe import json_num
+
+FloatArray = NDArray[np.float64]
+
+#: Block length of the delta_max bootstrap, s.
+BOOT_BLOCK_S = 0.1
+#: Bootstrap replications of the delta_max percentile.
+BOOT_REPS = 200
+
+
+@dataclass(frozen=True)
+class JointCoefficients:
+    """Mean and covariance of (a_psi, a_beta, delta_max) as identified.
+
+    Attributes
+    ----------
+    mean : (3,) a_psi (1/s), a_beta (rad/rad), delta_max (rad).
+    cov : (3, 3) covariance; a row and column of zeros for a value without uncertainty
+        (a_beta not identified, delta_max configured).
+    corr_psi_beta : float or None, correlation of the a_psi and a_beta estimates (stacked
+        HAC); None when a_beta was not identified.
+    n_common : int, samples both fits share (0 without a_beta).
+    delta_max_stderr : float, standard error of delta_max, rad (0 when configured).
+    """
+
+    mean: FloatArray
+    cov: FloatArray
+    corr_psi_beta: float | None
+    n_common: int
+    delta_max_stderr: float
+
+    def to_json(self) -> dict[str, object]:
+        """The record of the joint distribution (plain JSON types)."""
+        sd = np.sqrt(np.maximum(np.diag(self.cov), 0.0))
+        return {
+            "order": ["a_psi", "a_beta", "delta_max"],
+            "mean": [json_num(float(v)) for v in self.mean],
+            "stderr": [json_num(float(v)) for v in sd],
+            "cov": [[json_num(float(v)) for v in row] for row in self.cov],
+            "corr_a_psi_a_beta": json_num(self.corr_psi_beta),
+            "n_common_samples": self.n_common,
+        }
+
+
+def _bartlett_lrv(g: FloatArray, lags: int) -> FloatArray:
+    """Long-run covariance sum of g_t g_{t-k}' with Bartlett weights (not divided by n)."""
+    omega = g.T @ g
+    for k in range(1, min(lags, len(g) - 1) + 1):
+        gk = g[k:].T @ g[:-k]
+        omega += (1.0 - k / (lags + 1.0)) * (gk + gk.T)
+    return omega
+
+
+def slope_correlation(x: FloatArray, y1: FloatArray, y2: FloatArray, lags: int) -> float:
+    """Correlation of the OLS slopes of y1 on x and y2 on x (same samples, time order),
+    from the stacked Bartlett HAC sandwich (module docstring)."""
+    x = np.asarray(x, float)
+    X = np.column_stack([np.ones_like(x), x])
+    xtx_inv = np.linalg.inv(X.T @ X)
+    e1 = y1 - X @ (xtx_inv @ (X.T @ y1))
+    e2 = y2 - X @ (xtx_inv @ (X.T @ y2))
+    g = np.column_stack([e1, x * e1, e2, x * e2])
+    omega = _bartlett_lrv(g, lags)
+    B = np.zeros((4, 4))
+    B[:2, :2] = xtx_inv
+    B[2:, 2:] = xtx_inv
+    cov = B @ omega @ B.T
+    den = math.sqrt(cov[1, 1] * cov[3, 3])
+    return float(np.clip(cov[1, 3] / den, -1.0, 1.0)) if den > 0 else 0.0
+
+
+def delta_max_stderr(delta_r: FloatArray, dt: float, noise_std: float,
+                     seed: int = 0) -> float:
+    """Standard error (rad) of the observed 99.5th percentile of |delta_r|: moving-block
+    bootstrap (blocks of :data:`BOOT_BLOCK_S`) and the deflection noise in quadrature."""
+    a = np.abs(np.asarray(delta_r, float))
+    a = a[np.isfinite(a)]
+    n = a.size
+    if n < 20:
+        return math.inf
+    block = max(1, min(n, round(BOOT_BLOCK_S / dt))) if dt > 0 else 1
+    n_blocks = math.ceil(n / block)
+    rng = np.random.default_rng(seed)
+    starts = rng.integers(0, n - block + 1, size=(BOOT_REPS, n_blocks))
+    idx = (starts[:, :, None] + np.arange(block)[None, None, :]).reshape(BOOT_REPS, -1)[:, :n]
+    reps = np.percentile(a[idx], DELTA_MAX_PERCENTILE, axis=1)
+    return float(math.sqrt(float(np.var(reps, ddof=1)) + noise_std**2))
+
+
+def joint_coefficients(ident: Identification) -> JointCoefficients:
+    """The joint distribution of ``ident``'s a_psi, a_beta and delta_max.
+
+    Needs ``ident.data`` (kept by :func:`~sttlog.identify.core.identify`) for the
+    correlation and the delta_max bootstrap; without it the coefficients are taken as
+    independent and a configured-or-not delta_max as exact.
+    """
+    sd_psi = ident.a_psi.stderr
+    b = ident.a_beta
+    sd_beta = b.stderr if b is not None else 0.0
+    mean = np.array([ident.a_psi.value, b.value if b is not None else math.nan,
+                     ident.delta_max])
+    corr: float | None = None
+    n_common = 0
+    sd_d = 0.0
+    d = ident.data
+    if d is not None and b is not None and d.beta_rows is not None and d.beta_fit is not None:
+        rows = np.intersect1d(d.psi_rows, d.beta_rows)
+        reg = d.regressors
+        assert reg.beta is not None
+        x, y1, y2 = d.delta_eff[rows], reg.psi_dot[rows], reg.beta[rows]
+        ok = np.isfinite(x) & np.isfinite(y1) & np.isfinite(y2)
+        n_common = int(ok.sum())
+        if n_common >= 10 and float(np.ptp(x[ok])) > 0:
+            lags = max(d.psi_fit.maxlags, d.beta_fit.maxlags)
+            corr = slope_correlation(x[ok], y1[ok], y2[ok], lags)
+    elif b is not None:
+        corr = 0.0
+    if d is not None and ident.delta_max_source == DELTA_MAX_OBSERVED:
+        sd_d = delta_max_stderr(d.regressors.delta_r, d.regressors.dt, ident.deflection_noise)
+    cov = np.zeros((3, 3))
+    cov[0, 0] = sd_psi**2
+    cov[1, 1] = sd_beta**2
+    cov[0, 1] = cov[1, 0] = (corr or 0.0) * sd_psi * sd_beta
+    cov[2, 2] = sd_d**2
+    return JointCoefficients(mean, cov, corr, n_common, sd_d)
