@@ -158,3 +158,23 @@ def test_the_stacked_hac_correlation_of_two_slopes_matches_a_monte_carlo():
     empirical = np.corrcoef(s1, s2)[0, 1]
     assert empirical == pytest.approx(rho, abs=0.1)
     assert np.mean(est) == pytest.approx(empirical, abs=0.1)
+
+
+def test_the_report_shows_the_intervals_and_the_wind_beside_the_speeds(analysed):
+    import base64
+
+    from sttlog.report.analysis import LEGS_HEAD, _legs_table, speeds_png, uncertainty_text
+
+    _, a = analysed
+    rows = leg_rows(a)
+    cells = _legs_table(rows)
+    i_opt, i_lost = LEGS_HEAD.index("optimal 95 % (s)"), LEGS_HEAD.index("time lost 95 % (s)")
+    for row, line in zip(rows, cells, strict=True):
+        assert line[i_opt] == "{:.2f} to {:.2f}".format(*row["optimal_time_ci95"])
+        assert line[i_lost] == "{:.2f} to {:.2f}".format(*row["time_lost_ci95"])
+    u = a.uncertainty
+    text = uncertainty_text(a)
+    assert f"{u.n_draws} Monte Carlo draws of a_psi, a_beta, delta_max, wind" in text
+    assert f"= {u.coefficients.corr_psi_beta:+.2f}" in text
+    assert "Total time lost 95 %: {:.2f} to {:.2f} s.".format(*u.time_lost_total_ci95) in text
+    assert base64.b64decode(speeds_png(a)).startswith(b"\x89PNG")

@@ -26,7 +26,8 @@ def recorded(tmp_path_factory):
     log = simulate(CONFIG).flightlog()
     a = analyze(log, AnalyzeOptions(acceptance_radius=15.0, rigorous=False))
     path = tmp_path_factory.mktemp("rec") / "recording.rrd"
-    got = save_recording(path, log, a.results, a.identification, waypoints=a.cut.waypoints)
+    got = save_recording(path, log, a.results, a.identification, waypoints=a.cut.waypoints,
+                         uncertainty=a.uncertainty)
     assert got == path and path.is_file()
     assert not list(path.parent.glob(".*.tmp"))  # written atomically, nothing left over
     from rerun.chunk import RrdReader
@@ -58,11 +59,13 @@ def test_the_documented_entities_are_there(recorded):
     want = {"/world/flown", "/world/flown/vehicle", "/world/flown/heading", "/world/flown/wind",
             "/world/waypoints", "/world/wind", "/signals/delta_r", "/signals/psi_dot/measured",
             "/signals/psi_dot/predicted", "/signals/beta/measured", "/signals/beta/predicted",
+            "/signals/speed/airspeed", "/signals/speed/ground", "/signals/speed/wind",
             "/description"}
     for r in a.results:
         for kind in ("fast", "optimal", "dubins"):
             want |= {f"/world/legs/{r.leg.index}/{kind}",
                      f"/world/legs/{r.leg.index}/{kind}/vehicle"}
+        want.add(f"/world/legs/{r.leg.index}/band")
     assert want <= paths, sorted(want - paths)
     assert not {p for p in paths if p.startswith("/world/legs/")
                 and int(p.split("/")[3]) >= len(a.results)}
@@ -109,3 +112,29 @@ def test_waypoints_and_planned_paths_sit_where_the_legs_are(recorded):
 def test_rerun_verifies_the_file(recorded):
     _, path, _, _ = recorded
     subprocess.run([RERUN, "rrd", "verify", str(path)], check=True, capture_output=True)
+
+
+def test_each_band_holds_20_drawn_paths_labelled_with_the_interval(recorded):
+    a, _, static, _ = recorded
+    for r, li in zip(a.results, a.uncertainty.legs, strict=True):
+        batches = static[f"/world/legs/{r.leg.index}/band"]
+        (strips,) = _col(batches, "LineStrips2D:strips")  # one row of 20 strips
+        assert len(strips) == 20
+        lo, hi = li.optimal_time_ci95
+        (labels,) = _col(batches, "LineStrips2D:labels")
+        label = labels[0]
+        assert f"95 %: {lo:.2f} to {hi:.2f} s" in label
+        # each drawn path ends at the leg's end state (view mapping)
+        end = _view([r.leg.end[0]], [r.leg.end[1]])[0]
+        for s in strips:
+            assert np.hypot(*(np.array(s[-1]) - end)) < 0.05
+
+
+def test_wind_speed_is_beside_airspeed_and_ground_speed(recorded):
+    a, _, _, temporal = recorded
+    tab = a.log.table
+    wind = np.hypot(tab["wx"], tab["wy"]).to_numpy()
+    got = np.array(_col(temporal["/signals/speed/wind"], "Scalars:scalars"), float).ravel()
+    np.testing.assert_allclose(np.sort(got), np.sort(wind[np.isfinite(wind)]), rtol=1e-6)
+    ground = _col(temporal["/signals/speed/ground"], "Scalars:scalars")
+    assert len(ground) == np.isfinite(np.hypot(tab["vx"], tab["vy"])).sum()
