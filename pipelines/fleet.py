@@ -28,6 +28,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from pipelines.fleet_airframes import airframes_json
 from pipelines.fleet_inputs import content_hash, expand_logs, output_names
 from pipelines.fleet_row import FleetRow, failed_row, fleet_csv, fleet_json
 from pipelines.fleet_task import (
@@ -81,6 +82,9 @@ class FleetSpec:
     options : sttlog.analysis.pipeline.AnalyzeOptions
     recording : bool, write each log's recording.rrd.
     force : bool, re-analyse logs whose outputs are up to date.
+    airframe : str or None, ``[vehicle] airframe`` of --config: the airframe of every log
+        (None: each log's own vehicle id, else its folder; :mod:`pipelines.fleet_airframes`).
+        Not part of the fingerprint: it groups the rows, it does not change an analysis.
     """
 
     out_dir: Path
@@ -89,6 +93,7 @@ class FleetSpec:
     options: Any = None
     recording: bool = True
     force: bool = False
+    airframe: str | None = None
 
     def fingerprint(self) -> str:
         """The settings' fingerprint (see :func:`pipelines.fleet_task.settings_fingerprint`)."""
@@ -248,6 +253,7 @@ def run_meta(spec: FleetSpec, client: Any | None = None, **extra: Any) -> dict[s
             "waypoints_file": o is not None and o.waypoints is not None,
             "recording": spec.recording,
             "force": spec.force,
+            "airframe": spec.airframe,
         },
     }
     if client is not None:
@@ -262,7 +268,8 @@ def run_meta(spec: FleetSpec, client: Any | None = None, **extra: Any) -> dict[s
 
 def write_fleet_tables(rows: tuple[FleetRow, ...] | list[FleetRow], out_dir: Path,
                        meta: dict[str, Any]) -> dict[str, Path]:
-    """Write DIR/fleet.csv and DIR/fleet.json, each atomically."""
+    """Write DIR/fleet.csv and DIR/fleet.json (with the airframes' histories of the rows,
+    grouped as :func:`pipelines.fleet_airframes.airframe_of` says), each atomically."""
     from sttlog.atomic import atomic_output
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -270,7 +277,9 @@ def write_fleet_tables(rows: tuple[FleetRow, ...] | list[FleetRow], out_dir: Pat
     with atomic_output(paths["csv"], "w") as fh:
         fh.write(fleet_csv(rows))
     with atomic_output(paths["json"], "w") as fh:
-        fh.write(json.dumps(fleet_json(rows, meta), indent=2, allow_nan=False) + "\n")
+        airframes = airframes_json(rows, (meta.get("settings") or {}).get("airframe"))
+        fh.write(json.dumps(fleet_json(rows, meta, airframes), indent=2, allow_nan=False)
+                 + "\n")
     return paths
 
 

@@ -38,6 +38,11 @@ class FleetRow:
     rigorous_converged : int or None, legs on which the rigorous planner converged.
     wall_time_s : float or None, wall-clock time of the analysis of this log, s.
     log_start_unix_s : float or None, time of the log's first sample (orders the flights).
+    a_psi_stderr, a_beta_stderr : float or None, HAC standard errors of the identified
+        coefficients (None when given); a_psi_a_beta_corr : float or None, the correlation
+        of the two estimates (stacked HAC, :mod:`sttlog.identify.joint`).
+    vehicle_id : str or None, the log's own vehicle identity where its format has one
+        (:attr:`sttlog.io.readinfo.ReadInfo.vehicle_id`); groups the flights by airframe.
     time_lost_legs_s : tuple of float, per-leg time lost, s (fleet.json and the report only).
     warnings : tuple of str, the analysis' warnings (fleet.json only).
     """
@@ -62,6 +67,10 @@ class FleetRow:
     rigorous_converged: int | None = None
     wall_time_s: float | None = None
     log_start_unix_s: float | None = None
+    a_psi_stderr: float | None = None
+    a_beta_stderr: float | None = None
+    a_psi_a_beta_corr: float | None = None
+    vehicle_id: str | None = None
     time_lost_legs_s: tuple[float, ...] = ()
     warnings: tuple[str, ...] = ()
 
@@ -114,11 +123,29 @@ def row_from_analysis(name: str, path: str, sha256: str, analysis: Any,
     m = analysis.model
     ident = analysis.identification
 
-    def interval(coef_name: str) -> tuple[float | None, float | None]:
+    def identified(coef_name: str) -> Any:
         coef = getattr(ident, coef_name, None) if ident is not None else None
-        if coef is None or analysis.model_source.get(coef_name) != "identified":
+        return coef if analysis.model_source.get(coef_name) == "identified" else None
+
+    def interval(coef_name: str) -> tuple[float | None, float | None]:
+        coef = identified(coef_name)
+        if coef is None:
             return None, None
         return json_num(coef.ci95[0]), json_num(coef.ci95[1])
+
+    def stderr(coef_name: str) -> float | None:
+        coef = identified(coef_name)
+        return None if coef is None else json_num(coef.stderr)
+
+    corr = None
+    if identified("a_psi") is not None and identified("a_beta") is not None:
+        unc = getattr(analysis, "uncertainty", None)
+        joint = unc.coefficients if unc is not None else None
+        if joint is None:
+            from sttlog.identify.joint import joint_coefficients
+
+            joint = joint_coefficients(ident)
+        corr = json_num(joint.corr_psi_beta)
 
     legs = analysis.leg_summary
     tb = analysis.log.read.time_base
@@ -136,6 +163,8 @@ def row_from_analysis(name: str, path: str, sha256: str, analysis: Any,
         rigorous_converged=legs.n_rigorous_converged,
         wall_time_s=float(wall_time_s),
         log_start_unix_s=float(t0) / 1e9 if t0 is not None else None,
+        a_psi_stderr=stderr("a_psi"), a_beta_stderr=stderr("a_beta"), a_psi_a_beta_corr=corr,
+        vehicle_id=analysis.log.read.vehicle_id,
         time_lost_legs_s=legs.time_lost_s,
         warnings=tuple(str(w) for w in analysis.warnings),
     )
@@ -163,7 +192,9 @@ def summary_counts(rows: tuple[FleetRow, ...] | list[FleetRow]) -> dict[str, int
             "failed": sum(not r.ok for r in rows), "skipped": sum(r.skipped for r in rows)}
 
 
-def fleet_json(rows: tuple[FleetRow, ...] | list[FleetRow], meta: dict[str, Any]
-               ) -> dict[str, Any]:
-    """fleet.json content: ``meta`` (run settings), the counts and one record per log."""
-    return {**meta, "counts": summary_counts(rows), "logs": [r.to_json() for r in rows]}
+def fleet_json(rows: tuple[FleetRow, ...] | list[FleetRow], meta: dict[str, Any],
+               airframes: dict[str, Any]) -> dict[str, Any]:
+    """fleet.json content: ``meta`` (run settings), the counts, one record per log and the
+    airframes' histories (``airframes``: :func:`pipelines.fleet_airframes.airframes_json`)."""
+    return {**meta, "counts": summary_counts(rows), "logs": [r.to_json() for r in rows],
+            "airframes": airframes}

@@ -126,7 +126,7 @@ def fleet_command(
     topics = opt.role_topics(pose_topic, velocity_topic, wind_topic, rudder_topic,
                              airspeed_topic, waypoints_topic)
     spec = FleetSpec(out_dir=out, reader_doc=reader_doc, topics=topics, options=options,
-                     recording=recording, force=force)
+                     recording=recording, force=force, airframe=opt.config_airframe(config))
     tasks = plan_tasks(paths, spec)
     err = Console(stderr=True, highlight=False)
     t0 = time.perf_counter()

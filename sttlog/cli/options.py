@@ -46,6 +46,7 @@ __all__ = [
     "WaypointsTopic",
     "WindTopic",
     "analyze_options",
+    "config_airframe",
     "default_out_dir",
     "load_log",
     "required_roles",
@@ -78,22 +79,47 @@ def split_config(path: Path | None) -> tuple[dict[str, Any], float | None]:
 
         [vehicle]
         delta_max = 0.35     # rad, the side-force surface limit delta_r_max (eq. 26)
+        airframe = "AF-07"   # sttlog fleet: the airframe these logs were flown by
+
+    (``airframe`` is read by :func:`config_airframe`.)
     """
     if path is None:
         return {}, None
     from sttlog.io.config import read_toml, relative_to
 
     doc = relative_to(read_toml(path), path.parent)
-    vehicle = doc.pop("vehicle", {}) or {}
-    if not isinstance(vehicle, dict):
-        raise InputError(f"{path}: [vehicle] must be a table")
-    unknown = sorted(set(vehicle) - {"delta_max"})
-    if unknown:
-        raise InputError(f"{path}: unknown key(s) {unknown} in [vehicle]; known: ['delta_max']")
+    vehicle = _vehicle_table(doc.pop("vehicle", {}) or {}, path)
     dmax = vehicle.get("delta_max")
     if dmax is not None and not isinstance(dmax, int | float):
         raise InputError(f"{path}: [vehicle] delta_max must be a number (rad), got {dmax!r}")
     return doc, (float(dmax) if dmax is not None else None)
+
+
+_VEHICLE_KEYS = ("airframe", "delta_max")
+
+
+def _vehicle_table(vehicle: Any, path: Path) -> dict[str, Any]:
+    if not isinstance(vehicle, dict):
+        raise InputError(f"{path}: [vehicle] must be a table")
+    unknown = sorted(set(vehicle) - set(_VEHICLE_KEYS))
+    if unknown:
+        raise InputError(f"{path}: unknown key(s) {unknown} in [vehicle]; known: "
+                         f"{list(_VEHICLE_KEYS)}")
+    return vehicle
+
+
+def config_airframe(path: Path | None) -> str | None:
+    """``[vehicle] airframe`` of a --config TOML (None: not given): the airframe every log
+    of a ``sttlog fleet`` run belongs to."""
+    if path is None:
+        return None
+    from sttlog.io.config import read_toml
+
+    vehicle = _vehicle_table(read_toml(path).get("vehicle", {}) or {}, path)
+    name = vehicle.get("airframe")
+    if name is not None and not (isinstance(name, str) and name.strip()):
+        raise InputError(f"{path}: [vehicle] airframe must be a non-empty name, got {name!r}")
+    return name.strip() if name is not None else None
 
 
 def with_msg_paths(reader_doc: dict[str, Any], msg_paths: list[Path] | None) -> dict[str, Any]:

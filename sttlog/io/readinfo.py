@@ -305,6 +305,16 @@ class ReadInfo:
         """False when the table's ``r`` is the reader's derivative of psi, not a gyro."""
         return Derived.YAW_RATE_DERIVED not in self.derived
 
+    @property
+    def vehicle_id(self) -> str | None:
+        """The log's own vehicle identity, where its format has one: a PX4 ULog's
+        ``sys_uuid`` info ("px4 <uuid>"), an ArduPilot log's BRD_SERIAL_NUM parameter when
+        set ("ardupilot serial <n>"); None for other formats (ROS logs carry none)."""
+        if self.px4 is not None and self.px4.info.get("sys_uuid"):
+            return f"px4 {self.px4.info['sys_uuid']}"
+        serial = (self.ardupilot or {}).get("serial_number")
+        return f"ardupilot serial {serial}" if serial else None
+
     def role(self, name: str) -> RoleInfo | None:
         """The record of role ``name`` (None: the log has no such role)."""
         return next((r for r in self.roles if r.role == name), None)

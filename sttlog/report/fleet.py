@@ -1,8 +1,10 @@
 """fleet_report.html: one self-contained page in the shared report shell.
 
-Coefficient estimates over the flights with their 95 % intervals, the distribution of the
-time lost per leg, and the fleet table with every failure's reason (template
-``fleet.html.j2``, figures from :mod:`sttlog.report.plotting`).
+Coefficient estimates over the flights with their 95 % intervals, each airframe's history
+(its coefficients over its flights in date order, the pooled baseline, drifted flights
+marked; :mod:`pipelines.fleet_airframes`), the distribution of the time lost per leg, and
+the fleet table with every failure's reason (template ``fleet.html.j2``, figures from
+:mod:`sttlog.report.plotting`).
 """
 
 from __future__ import annotations
@@ -13,9 +15,11 @@ import statistics
 from pathlib import Path
 from typing import Any
 
+from pipelines.fleet_airframes import airframes_json
+from pipelines.fleet_airframes import flight_order as flight_order
 from pipelines.fleet_row import FleetRow, summary_counts
 from sttlog.report.page import render_page, write_page
-from sttlog.report.plotting import C_DATA, C_GREEN, C_OUT, figure, png_base64
+from sttlog.report.plotting import C_DATA, C_FIT, C_GREEN, C_OUT, figure, png_base64
 
 TEMPLATE = "fleet.html.j2"
 
@@ -23,13 +27,6 @@ TEMPLATE = "fleet.html.j2"
 TABLE_HEAD = ("log", "status", "a_psi (1/s)", "95 %", "a_beta", "95 %", "V (m/s)",
               "δmax (rad)", "legs", "lost median (s)", "lost total (s)", "rigorous ok",
               "wall (s)", "reason")
-
-
-def flight_order(rows: tuple[FleetRow, ...] | list[FleetRow]) -> list[FleetRow]:
-    """Ok rows in flight order: by the log's start time, then by name."""
-    ok = [r for r in rows if r.ok]
-    return sorted(ok, key=lambda r: (r.log_start_unix_s is None, r.log_start_unix_s or 0.0,
-                                     r.name))
 
 
 def coefficients_figure(rows: list[FleetRow]) -> str:
@@ -59,6 +56,73 @@ def coefficients_figure(rows: list[FleetRow]) -> str:
         axes[1].set_xlabel("flight (in order of the log's start time)")
         fig.suptitle("Identified coefficients over the flights")
     return png_base64(fig)
+
+
+#: At most this many airframes are drawn (all are in the table and in fleet.json).
+MAX_AIRFRAMES_DRAWN = 12
+
+#: Columns of the airframes table.
+AIRFRAMES_HEAD = ("airframe", "grouped by", "flights", "pooled a_psi (1/s)", "95 %",
+                  "pooled a_beta", "95 %", "baseline flights", "drifted flights")
+
+
+def airframes_figure(airframes: dict[str, Any]) -> str:
+    """PNG (base64): per airframe (one row each), a_psi and a_beta over its flights in
+    date order with their 95 % intervals, the pooled baseline and its interval as a band,
+    drifted flights marked with a red cross."""
+    names = list(airframes)[:MAX_AIRFRAMES_DRAWN]
+    n_max = max(len(airframes[n]["flights"]) for n in names)
+    with figure(max(8.0, 0.45 * n_max + 5.0), 2.6 * len(names) + 0.8) as fig:
+        axes = fig.subplots(len(names), 2, squeeze=False)
+        for row, name in zip(axes, names, strict=True):
+            hist = airframes[name]
+            flights = hist["flights"]
+            x = list(range(len(flights)))
+            for ax, coef, unit, color in ((row[0], "a_psi", "1/s", C_DATA),
+                                          (row[1], "a_beta", "rad/rad", C_OUT)):
+                ys, err = [], [[], []]
+                for f in flights:
+                    c = f[coef]
+                    v = math.nan if c is None else c["value"]
+                    lo, hi = (None, None) if c is None else c["ci95"]
+                    ys.append(v)
+                    err[0].append(0.0 if lo is None else v - lo)
+                    err[1].append(0.0 if hi is None else hi - v)
+                ax.errorbar(x, ys, yerr=err, fmt="o", ms=4, capsize=3, color=color,
+                            label="flight, 95 % interval")
+                drift = [i for i, f in enumerate(flights) if f["drift"]]
+                if drift:
+                    ax.scatter(drift, [ys[i] for i in drift], marker="x", s=80, color=C_FIT,
+                               zorder=5, label="drift")
+                pool = (hist["pooled"] or {}).get(coef)
+                if pool is not None:
+                    ax.axhspan(*pool["ci95"], color="0.5", alpha=0.25, lw=0)
+                    ax.axhline(pool["value"], color="0.4", lw=0.8, ls="--",
+                               label=f"pooled baseline {pool['value']:.4g}")
+                ax.set_title(f"{name}: {coef}", fontsize=10)
+                ax.set_ylabel(f"{coef} ({unit})")
+                ax.set_xticks(x, [f"{f['log']}\n{(f['start_utc'] or '')[:10]}"
+                                  for f in flights], rotation=45, ha="right", fontsize=7)
+                ax.grid(True)
+                ax.legend(loc="best", fontsize=7)
+        fig.suptitle("Airframe history: coefficients over the flights in date order")
+    return png_base64(fig)
+
+
+def airframes_table(airframes: dict[str, Any]) -> list[tuple[str, ...]]:
+    """The cells of the airframes table, one tuple per airframe, as :data:`AIRFRAMES_HEAD`."""
+    def value(pool: dict[str, Any], coef: str) -> tuple[str, str]:
+        c = pool.get(coef)
+        return ("—", "—") if c is None else (_cell(c["value"]), _ci(*c["ci95"]))
+
+    out = []
+    for name, h in airframes.items():
+        pool = h["pooled"] or {}
+        drifted = [f["log"] for f in h["flights"] if f["drift"]]
+        out.append((name, h["source"], str(len(h["flights"])), *value(pool, "a_psi"),
+                    *value(pool, "a_beta"), _cell(pool.get("flights")),
+                    ", ".join(drifted) if drifted else "none"))
+    return out
 
 
 def time_lost_figure(rows: list[FleetRow]) -> str:
@@ -127,7 +191,14 @@ def _context(rows: tuple[FleetRow, ...] | list[FleetRow], meta: dict[str, Any]
             {"b64": time_lost_figure(flights), "alt": "time lost", "wide": True,
              "caption": "Time lost per leg over the fleet (left) and per flight (right)."},
         ]
+    airframes = airframes_json(rows, (meta.get("settings") or {}).get("airframe"))
     return {
+        "airframes": {
+            "figure": airframes_figure(airframes) if airframes else None,
+            "head": AIRFRAMES_HEAD, "rows": airframes_table(airframes),
+            "alpha": f"{100 * airframes[next(iter(airframes))]['alpha']:g} %"
+            if airframes else "",
+        },
         "title": "Fleet analysis",
         "subtitle": f"Output folder: {meta.get('out', '')}" if meta.get("out") else "",
         "source": _source(rows),

@@ -25,7 +25,7 @@ MISSION = ((0.0, 0.0), (300.0, 100.0), (350.0, 420.0))
 
 
 def _short(seed: int) -> SimConfig:
-    return SimConfig(seed=seed, waypoints=MISSION, rate_hz=25.0, sim_hz=25.0,
+    return SimConfig(seed=seed, waypoints=MISSION, rate_hz=25.0, sim_hz=100.0,
                      wind_rate_hz=5.0)
 
 

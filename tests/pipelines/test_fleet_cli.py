@@ -93,11 +93,32 @@ def test_fleet_json_holds_the_same_rows_and_the_counts(fleet_run):
         assert len(by_name[name]["time_lost_legs_s"]) == 3
 
 
-def test_fleet_report_is_self_contained_with_two_figures_and_the_table(fleet_run):
+def test_the_logs_of_one_folder_are_one_airframe_whose_changes_are_drift(fleet_run, fleet_logs):
+    _, out, rows = fleet_run
+    doc = json.loads((out / "fleet.json").read_text())
+    (name,) = doc["airframes"]  # no [vehicle] airframe, no vehicle id in MCAP: the folder
+    assert name == fleet_logs.folder.name
+    hist = doc["airframes"][name]
+    assert hist["source"] == "folder"
+    # same start time: by name; a_psi 1.2, then 1.0 and 1.4 (three airframes in one folder)
+    assert [f["log"] for f in hist["flights"]] == sorted(FLIGHTS)
+    assert [f["drift"] for f in hist["flights"]] == [False, True, True]
+    assert hist["pooled"]["flights"] == 1
+    assert hist["pooled"]["a_psi"]["value"] == pytest.approx(float(rows["sortie_a"]["a_psi"]))
+    for f in hist["flights"]:
+        r = rows[f["log"]]
+        assert f["a_psi"]["ci95"] == [pytest.approx(float(r["a_psi_ci95_lo"])),
+                                      pytest.approx(float(r["a_psi_ci95_hi"]))]
+        assert float(r["a_psi_stderr"]) > 0 and -1 < float(r["a_psi_a_beta_corr"]) < 1
+    html = html_unescape((out / "fleet_report.html").read_text())
+    assert '<section id="airframes">' in html and "sortie_b, sortie_c" in html
+
+
+def test_fleet_report_is_self_contained_with_three_figures_and_the_table(fleet_run):
     _, out, rows = fleet_run
     html = (out / "fleet_report.html").read_text()
     pngs = re.findall(r"src=[\"']data:image/png;base64,([A-Za-z0-9+/=]+)[\"']", html)
-    assert len(pngs) == 2
+    assert len(pngs) == 3  # coefficients, airframes, time lost
     assert all(base64.b64decode(p)[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)
     assert not re.search(r"(src|href)=['\"]https?:", html)
     assert html.count("<tr class=\"ok\">") == 3 and html.count("<tr class=\"failed\">") == 1

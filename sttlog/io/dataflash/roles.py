@@ -67,6 +67,16 @@ def _rudder_record(summary: LogSummary, choices: dict[str, RoleChoice], cfg: Rea
     return rec
 
 
+def _serial_number(params: dict[str, Any]) -> int | None:
+    """BRD_SERIAL_NUM, the user's serial number of the vehicle (None: unset, 0)."""
+    v = params.get("BRD_SERIAL_NUM")
+    try:
+        n = int(v) if v is not None else 0
+    except (TypeError, ValueError):
+        return None
+    return n or None
+
+
 def dataflash_roles(summary: LogSummary, cfg: ReadConfig
                     ) -> tuple[dict[str, RoleChoice], dict[str, Any]]:
     """The role choices of a DataFlash log and the record for ``ReadInfo.ardupilot``.
@@ -105,5 +115,6 @@ def dataflash_roles(summary: LogSummary, cfg: ReadConfig
         "units": ex.get("units"),
         "params": len(ex.get("params", {})),
         "rudder": _rudder_record(summary, choices, cfg),
+        "serial_number": _serial_number(ex.get("params", {})),
     }
     return choices, record
