@@ -12,7 +12,7 @@ from sttlog.analysis.outputs import write_outputs
 from sttlog.analysis.pipeline import AnalyzeOptions, analyze
 from sttlog.errors import InputError
 
-STAGES = ("load", "identify", "legs", "replan", "report", "rerun")
+STAGES = ("load", "identify", "legs", "replan", "uncertainty", "report", "rerun")
 
 
 def run_analyze_bench(log: str | Path, repeats: int = 3,
@@ -46,7 +46,7 @@ def format_analyze_bench(r: dict[str, Any]) -> str:
     m = r["median_s"]
     lines = [f"sttlog analyze {r['log']}: {r['rows']} samples, {r['legs']} legs, "
              f"median of {r['repeats']} run(s)"]
-    lines += [f"  {k:<9} {m[k]:7.2f} s" for k in STAGES]
-    lines.append(f"  {'total':<9} {m['total']:7.2f} s   (runs: "
+    lines += [f"  {k:<11} {m[k]:7.2f} s" for k in STAGES]
+    lines.append(f"  {'total':<11} {m['total']:7.2f} s   (runs: "
                  + ", ".join(f"{x['total']:.2f}" for x in r["runs_s"]) + ")")
     return "\n".join(lines)

@@ -207,7 +207,7 @@ Recording = Annotated[bool, typer.Option(
     "--recording/--no-recording", help="Write recording.rrd.")]
 Config = Annotated[Path | None, typer.Option(
     "--config", help="TOML: the reader's options and an optional vehicle table with "
-    "delta_max (rad).")]
+    "delta_max (rad) and airframe (fleet).")]
 MsgPath = Annotated[list[Path] | None, typer.Option(
     "--msg-path", help="Folder of .msg/.idl definitions for a bag that stores none (adds to "
     "[types] paths of --config; repeatable).")]

@@ -72,7 +72,8 @@ def airframes_figure(airframes: dict[str, Any]) -> str:
     drifted flights marked with a red cross."""
     names = list(airframes)[:MAX_AIRFRAMES_DRAWN]
     n_max = max(len(airframes[n]["flights"]) for n in names)
-    with figure(max(8.0, 0.45 * n_max + 5.0), 2.6 * len(names) + 0.8) as fig:
+    with figure(max(9.0, 0.5 * n_max + 5.0), 3.4 * len(names) + 0.8) as fig:
+        fig.set_layout_engine("constrained")
         axes = fig.subplots(len(names), 2, squeeze=False)
         for row, name in zip(axes, names, strict=True):
             hist = airframes[name]
@@ -80,7 +81,8 @@ def airframes_figure(airframes: dict[str, Any]) -> str:
             x = list(range(len(flights)))
             for ax, coef, unit, color in ((row[0], "a_psi", "1/s", C_DATA),
                                           (row[1], "a_beta", "rad/rad", C_OUT)):
-                ys, err = [], [[], []]
+                ys: list[float] = []
+                err: list[list[float]] = [[], []]
                 for f in flights:
                     c = f[coef]
                     v = math.nan if c is None else c["value"]
@@ -115,7 +117,7 @@ def airframes_table(airframes: dict[str, Any]) -> list[tuple[str, ...]]:
         c = pool.get(coef)
         return ("—", "—") if c is None else (_cell(c["value"]), _ci(*c["ci95"]))
 
-    out = []
+    out: list[tuple[str, ...]] = []
     for name, h in airframes.items():
         pool = h["pooled"] or {}
         drifted = [f["log"] for f in h["flights"] if f["drift"]]

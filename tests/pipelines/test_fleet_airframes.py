@@ -138,3 +138,21 @@ def test_the_airframe_is_the_config_then_the_vehicle_id_then_the_folder(tmp_path
     ided = replace(row, vehicle_id="px4 0001000000003533")
     assert airframe_of(ided) == ("px4 0001000000003533", "log")
     assert airframe_of(ided, "AF-07") == ("AF-07", "config")
+
+
+def test_vehicle_airframe_of_the_config_names_every_log(tmp_path):
+    from sttlog.cli.options import config_airframe, split_config
+    from sttlog.errors import InputError
+
+    cfg = tmp_path / "sttlog.toml"
+    cfg.write_text('[vehicle]\nairframe = "AF-07"\ndelta_max = 0.3\n')
+    assert config_airframe(cfg) == "AF-07"
+    assert split_config(cfg) == ({}, 0.3)  # the reader never sees [vehicle]
+    rows = [FleetRow(name=n, path=f"/{n}/x.mcap", sha256=None, status=STATUS_OK, a_psi=1.0,
+                     a_psi_stderr=0.01, vehicle_id="px4 1" if n == "a" else None)
+            for n in ("a", "b")]
+    assert list(airframes_json(rows, config_airframe(cfg))) == ["AF-07"]
+    assert sorted(airframes_json(rows)) == ["b", "px4 1"]
+    cfg.write_text('[vehicle]\nairframes = "AF-07"\n')
+    with pytest.raises(InputError, match=r"unknown key\(s\) \['airframes'\].*'airframe'"):
+        config_airframe(cfg)
