@@ -5,7 +5,7 @@ What is propagated
 * the identified coefficients, jointly: (a_psi, a_beta, delta_max) ~ normal with the
   covariance of :func:`sttlog.identify.joint.joint_coefficients` (the HAC variances of the
   two fits, their stacked-HAC correlation, delta_max's standard error where it is the
-  observed percentile). A given coefficient (``--a-psi`` etc.) is exact;
+  observed percentile). A given coefficient (``Coefficients``, not identified) is exact;
 * each leg's wind: the leg's mean wind (w_x north, w_y east, m/s) ~ normal with a 2 x 2
   covariance (:class:`WindEstimate`). From the logged wind it is the covariance of the
   leg's mean, :func:`mean_wind_covariance`: the samples' covariance (``Leg.wind_std`` on
