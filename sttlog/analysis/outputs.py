@@ -106,6 +106,7 @@ def write_outputs(
                                             analysis.results, analysis.identification,
                                             spawn=spawn, connect=connect,
                                             waypoints=analysis.cut.waypoints,
+                                            uncertainty=analysis.uncertainty,
                                             mission=analysis.mission)
         timings["rerun"] = time.perf_counter() - t0
     return WrittenOutputs(paths, timings)
