@@ -139,8 +139,10 @@ def joint_coefficients(ident: Identification) -> JointCoefficients:
     if d is not None and b is not None and d.beta_rows is not None and d.beta_fit is not None:
         rows = np.intersect1d(d.psi_rows, d.beta_rows)
         reg = d.regressors
-        assert reg.beta is not None
-        x, y1, y2 = d.delta_eff[rows], reg.psi_dot[rows], reg.beta[rows]
+        # the beta the fit used: from the logged wind, or from the flight's own wind
+        beta = d.beta if d.beta is not None else reg.beta
+        assert beta is not None
+        x, y1, y2 = d.delta_eff[rows], reg.psi_dot[rows], beta[rows]
         ok = np.isfinite(x) & np.isfinite(y1) & np.isfinite(y2)
         n_common = int(ok.sum())
         if n_common >= 10 and float(np.ptp(x[ok])) > 0:
