@@ -8,6 +8,7 @@ periods, whichever is longer), or outside the signal's span, stays NaN.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
@@ -20,6 +21,11 @@ from sttlog.flightlog import COLUMNS
 from sttlog.io.adapters.base import RoleSignal
 from sttlog.io.config import ReadConfig
 from sttlog.io.readinfo import Derived
+
+
+#: Table rows allowed per pose sample (plus 10,000): a span far longer than its samples
+#: is a damaged timestamp, not a request for memory.
+MAX_ROWS_PER_SAMPLE = 50
 
 
 @dataclass(frozen=True)
@@ -120,9 +126,22 @@ def build_table(signals: dict[str, RoleSignal], t_rel: dict[str, np.ndarray],
         raise LogError(f"pose topic {pose.topic} has {len(tp)} message(s): too few to "
                        "build a flight table")
     # the pose period to the nearest ns (log clocks tick in ns)
-    period = 1.0 / cfg.rate_hz if cfg.rate_hz else round(median_period(tp) * 1e9) / 1e9
+    mp = median_period(tp)
+    if not cfg.rate_hz and not (math.isfinite(mp) and mp > 0):
+        raise LogError(f"pose topic {pose.topic}: its {len(tp)} samples carry no two distinct "
+                       "times; no time base can be built from them")
+    period = 1.0 / cfg.rate_hz if cfg.rate_hz else max(round(mp * 1e9), 1) / 1e9
     t_end = float(np.max(tp))
-    n = int(np.floor(t_end / period + 1e-6)) + 1
+    rows = t_end / period + 1e-6 if period > 0 else math.inf
+    if not math.isfinite(rows) or rows + 1 > MAX_ROWS_PER_SAMPLE * len(tp) + 10_000:
+        # rows follow the samples, not the span: a span this much longer than the samples
+        # is a wild timestamp (damaged bytes) or a rate far above the topic's
+        raise LogError(
+            f"pose topic {pose.topic}: a time base at {1 / period:.6g} Hz over its "
+            f"{t_end:.6g} s would need {rows:.3g} rows for {len(tp)} samples (more than "
+            f"{MAX_ROWS_PER_SAMPLE} per sample): a damaged timestamp, or [timebase] rate_hz "
+            "far above the topic's rate", setting="timebase.rate_hz")
+    n = int(math.floor(rows)) + 1
     grid = np.arange(n) * period
     derived: list[Derived] = []
     table: dict[str, np.ndarray] = {"t": grid}

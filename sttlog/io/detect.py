@@ -12,9 +12,8 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
-
 from sttlog.errors import LogError
+from sttlog.io.damage import file_kind, rosbag2_metadata
 
 MCAP, ROS1, DB3, ULOG = "mcap", "ros1", "db3", "ulog"
 DATAFLASH = "dataflash"
@@ -66,23 +65,18 @@ def sniff(path: Path) -> str | None:
 
 def _folder(p: Path) -> Detected:
     meta = p / "metadata.yaml"
-    if meta.is_file():
-        try:
-            doc = yaml.safe_load(meta.read_text())
-            storage = doc["rosbag2_bagfile_information"].get("storage_identifier", "mcap")
-        except (yaml.YAMLError, KeyError, TypeError, AttributeError, UnicodeDecodeError) as err:
-            raise LogError(f"{meta}: not a rosbag2 metadata file ({err})") from err
-        if storage == "sqlite3":
-            info = doc["rosbag2_bagfile_information"]
-            rel = info.get("relative_file_paths") or [f["path"] for f in info.get("files", [])]
-            missing = [r for r in rel if not (p / r).is_file()]
-            if missing or not rel:
+    if os.path.lexists(meta):
+        info = rosbag2_metadata(p)  # checked: types, keys, no aliases, regular files
+        if info.storage == "sqlite3":
+            missing = [r for r in info.files if not (p / r).exists()]
+            if missing or not info.files:
                 raise LogError(f"{p}: rosbag2 storage 'sqlite3' is not supported without its "
-                               f"database files: metadata.yaml lists {rel}, missing {missing}")
+                               f"database files: metadata.yaml lists {list(info.files)}, "
+                               f"missing {missing}")
             return Detected(DB3, p, "rosbag2 metadata.yaml storage_identifier sqlite3")
-        if storage == "mcap":
+        if info.storage == "mcap":
             return Detected(MCAP, p, "rosbag2 metadata.yaml storage_identifier mcap")
-        raise LogError(f"{p}: rosbag2 storage {storage!r} is not supported; expected "
+        raise LogError(f"{p}: rosbag2 storage {info.storage!r:.60} is not supported; expected "
                        "'mcap' or 'sqlite3'")
     if any(p.glob("*.mcap")):
         return Detected(MCAP, p, "folder of .mcap files")
@@ -103,10 +97,11 @@ def detect(path: str | os.PathLike[str]) -> Detected:
         what was expected and how the file starts).
     """
     p = Path(path)
-    if not p.exists():
-        raise LogError(f"{p}: no such file or folder")
-    if p.is_dir():
+    kind = file_kind(p)  # os.stat before any open: a FIFO would block the open forever
+    if kind == "a folder":
         return _folder(p)
+    if kind is not None:
+        raise LogError(f"{p}: is {kind}, not a log file; expected {EXPECTED}")
     try:
         fmt = sniff(p)
     except OSError as err:

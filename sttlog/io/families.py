@@ -19,6 +19,7 @@ from typing import Protocol, cast
 
 from sttlog.errors import LogError
 from sttlog.io.columns import FieldRequest, TopicColumns
+from sttlog.io.damage import boundary
 from sttlog.io.detect import DATAFLASH, DB3, MCAP, ROS1, ULOG, Detected, detect
 from sttlog.io.readinfo import DecodeNote
 from sttlog.io.summary import LogSummary
@@ -78,7 +79,8 @@ def summarize(path: str | os.PathLike[str],
         Unsupported or unreadable format (names what was expected), damaged file.
     """
     det = detect(path)
-    s = family(det.fmt).summarize(det, tuple(type_paths))
+    with boundary(det.path, det.name, det.fmt, "reading its summary"):
+        s = family(det.fmt).summarize(det, tuple(type_paths))
     if s.message_count == 0 and s.truncated:
         raise LogError(f"{path}: a {det.name} with no complete message (damaged or cut short "
                        f"near its start); notes: {'; '.join(s.notes) or 'none'}")

@@ -27,6 +27,7 @@ from sttlog.io.adapters.registry import ADAPTERS, merged_request
 from sttlog.io.build import build_table, median_period
 from sttlog.io.columns import FieldRequest, TopicColumns
 from sttlog.io.config import ReadConfig, TimeWindow
+from sttlog.io.damage import boundary, screen
 from sttlog.io.detect import DATAFLASH, NAMES, ULOG
 from sttlog.io.families import decoder_name, family, summarize
 from sttlog.io.readinfo import (
@@ -68,7 +69,10 @@ def decode_topics(
     if engine not in ENGINES:
         raise LogError(f"engine must be one of {ENGINES}, got {engine!r}")
     schemas = {t: summary.schema_of(t) for t in requests}
-    out, notes = family(summary.fmt).decode(summary, requests, schemas, engine)
+    src = summary.extra.get("source") or (summary.files[0] if summary.files else "log")
+    with boundary(src, NAMES.get(summary.fmt, summary.fmt), summary.fmt,
+                  "decoding the messages"):
+        out, notes = family(summary.fmt).decode(summary, requests, schemas, engine)
     return out, list(notes)
 
 
@@ -219,6 +223,10 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
 
         wp_sig = georeference(wp_sig, geo.get("home"), geo.get("global"), sigs["pose"])
     t_abs, clock_notes = _clock_offsets(sigs)
+    if "pose" in sigs:
+        scr = screen(sigs, t_abs)
+        sigs, t_abs = scr.signals, scr.t_abs
+        warn.extend(ReadWarning(WarningKind.IMPLAUSIBLE, m) for m in scr.messages())
     t0 = int(np.min(t_abs["pose"])) if len(t_abs["pose"]) else 0
     t_rel = {r: (t - t0) / 1e9 for r, t in t_abs.items()}
     table, built = build_table(sigs, t_rel, cfg)

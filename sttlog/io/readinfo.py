@@ -36,6 +36,7 @@ class WarningKind(Enum):
     DAMAGED = "damaged"  # damaged bytes skipped: messages in them are missing
     DECODE_STOPPED = "decode stopped"  # the decoder stopped early: the messages before kept
     EMPTY_ROLE = "empty role"  # an optional role's topic has no messages: ignored
+    IMPLAUSIBLE = "implausible"  # values no aircraft flies (damaged bytes): left out
 
 
 @dataclass(frozen=True)

@@ -5,9 +5,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import yaml
-
 from sttlog.errors import LogError
+from sttlog.io.damage import file_kind, rosbag2_metadata
 from sttlog.io.detect import MAGIC, MCAP
 
 MCAP_MAGIC = MAGIC[MCAP]
@@ -29,9 +28,8 @@ def resolve_files(path: str | os.PathLike[str]) -> tuple[Path, ...]:
         If the path does not exist, is not MCAP, or the folder holds no .mcap file.
     """
     p = Path(path)
-    if not p.exists():
-        raise LogError(f"{p}: no such file or folder")
-    if p.is_file():
+    kind = file_kind(p)
+    if kind is None:
         with open(p, "rb") as fh:
             head = fh.read(len(MCAP_MAGIC))
         if head != MCAP_MAGIC:
@@ -39,26 +37,21 @@ def resolve_files(path: str | os.PathLike[str]) -> tuple[Path, ...]:
                 if p.suffix in (".bag", ".db3") else ""
             raise LogError(f"{p}: not an MCAP file{hint}")
         return (p,)
-    meta = p / "metadata.yaml"
-    if meta.is_file():
-        try:
-            doc = yaml.safe_load(meta.read_text())
-            info = doc["rosbag2_bagfile_information"]
-            storage = info.get("storage_identifier", "mcap")
-            rel = info.get("relative_file_paths") or [f["path"] for f in info.get("files", [])]
-        except (yaml.YAMLError, KeyError, TypeError, AttributeError) as err:
-            raise LogError(f"{meta}: not a rosbag2 metadata file ({err})") from err
-        if storage != "mcap":
-            raise LogError(f"{p}: rosbag2 storage {storage!r} is not supported; record with "
-                           "'ros2 bag record -s mcap' or convert the bag to MCAP")
-        files = [p / r for r in rel]
-        missing = [str(f) for f in files if not f.is_file()]
+    if kind != "a folder":
+        raise LogError(f"{p}: is {kind}, not an MCAP file or a rosbag2 folder")
+    if os.path.lexists(p / "metadata.yaml"):
+        info = rosbag2_metadata(p)  # checked: types, keys, no aliases, regular files
+        if info.storage != "mcap":
+            raise LogError(f"{p}: rosbag2 storage {info.storage!r:.60} is not supported; "
+                           "record with 'ros2 bag record -s mcap' or convert the bag to MCAP")
+        files = [p / r for r in info.files]
+        missing = [str(f) for f in files if not f.exists()]
         if missing:
             raise LogError(f"{p}: metadata.yaml lists files that are missing: {missing}")
         if not files:
-            raise LogError(f"{meta}: lists no files")
+            raise LogError(f"{p / 'metadata.yaml'}: lists no files")
         return tuple(files)
-    files = sorted(p.glob("*.mcap"))
+    files = sorted(f for f in p.glob("*.mcap") if file_kind(f) is None)
     if not files:
         raise LogError(f"{p}: folder holds no .mcap file and no rosbag2 metadata.yaml")
     return tuple(files)

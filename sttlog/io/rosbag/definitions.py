@@ -15,8 +15,8 @@ import sqlite3
 from collections.abc import Sequence
 from pathlib import Path
 
-import yaml
-
+from sttlog.errors import LogError
+from sttlog.io.damage import rosbag2_metadata
 from sttlog.io.detect import ROS1
 from sttlog.io.ros.typestore import TypeResolution, resolve, stored
 
@@ -25,11 +25,10 @@ def recorded_distro(path: Path) -> tuple[str | None, str]:
     """(ROS distro that recorded the bag, where that was read), or (None, "")."""
     folder = path if path.is_dir() else None
     meta = folder / "metadata.yaml" if folder is not None else None
-    if meta is not None and meta.is_file() and "ros_distro" in (text := meta.read_text()):
+    if meta is not None and meta.is_file() and folder is not None:
         try:
-            info = yaml.safe_load(text)["rosbag2_bagfile_information"]
-            distro = str(info.get("ros_distro") or "")
-        except (yaml.YAMLError, KeyError, TypeError, AttributeError):
+            distro = rosbag2_metadata(folder).distro or ""
+        except LogError:
             distro = ""
         if distro:
             return distro, "metadata.yaml"
