@@ -18,8 +18,13 @@ reserves 1 GiB of address space up front) and single-threaded BLAS. By default t
 are forked from a warm server (the imports and the numba cache loaded once; each command
 still runs ``sttlog.cli.main`` in a process of its own); ``--cold`` starts
 ``python -m sttlog.cli`` per command instead (subprocess with ``preexec_fn`` setting the
-limit). ``analyze`` runs where ``identify`` exited 0 (it reads the log with the same reader
-first; ``--analyze-all`` runs it always).
+limit). Besides the three commands, every log input gets the ``read`` probe: what
+``identify`` does without its report (``read_flightlog`` and ``identify``, coefficients
+compared as for identify), in a forked child as well; ``--identify-every N`` runs the full
+``sttlog identify`` (report included, 5x the time) on every N-th input only.
+``analyze`` runs where ``identify`` exited 0 (it reads the log with the same reader
+first), on every ``--analyze-every``-th input of a form (default 1: all; ``--analyze-all``
+runs it whatever identify did).
 
 Exit classes: ``error`` (exit 2, one line ``sttlog: error: ...``), ``error_lines`` (exit 2,
 more than one line), ``warned`` (exit 0 with a warning the intact input does not give),
@@ -52,7 +57,8 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-FORMS = ("mcap", "mcapraw", "bag", "db3", "ulg", "bin", "yaml", "special", "config", "waypoints", "plan")
+FORMS = ("mcap", "mcapraw", "bag", "db3", "ulg", "bin", "yaml", "special", "config",
+         "waypoints", "plan")
 LOG_FORMS = ("mcap", "mcapraw", "bag", "db3", "ulg", "bin")
 SUFFIX = {"mcap": ".mcap", "mcapraw": ".mcap", "bag": ".bag", "ulg": ".ulg", "bin": ".bin"}
 #: Config each form is read with (the ULog stores the servo control, DataFlash PWM).
@@ -96,7 +102,8 @@ def write_clean(d: Path) -> dict[str, Path]:
 
     d.mkdir(parents=True, exist_ok=True)
     done = d / "done"
-    paths = {"mcap": d / "f.mcap", "mcapraw": d / "raw.mcap", "bag": d / "f.bag", "db3": d / "f_db3",
+    paths = {"mcap": d / "f.mcap", "mcapraw": d / "raw.mcap", "bag": d / "f.bag",
+             "db3": d / "f_db3",
              "ulg": d / "f.ulg", "bin": d / "f.bin"}
     if not done.exists():
         f = simulate(SimConfig(seed=11, duration=40.0))
@@ -303,6 +310,7 @@ def build_case(form: str, i: int, seed: int, clean: dict[str, Path], case: Path
         c.write_text(FORM_CONFIG[form])
         cfg_args = ["--config", str(c)]
     cmds = [("info", ["info", str(log), *cfg_args[:0]]),
+            ("read", ["read", str(log), "--out", str(out / "read"), *cfg_args]),
             ("identify", ["identify", str(log), "--out", str(out / "identify"), *cfg_args]),
             ("analyze", ["analyze", str(log), "--out", str(out / "analyze"), *cfg_args])]
     return cmds, [log], what
@@ -364,8 +372,11 @@ def _run_forked(argv: list[str], cwd: Path, timeout: float, mem_gb: float
             from sttlog.cli import app
 
             try:
-                app(args=argv, prog_name="sttlog")
-                code = 0
+                if argv[0] == "read":
+                    code = _probe(argv[1:])
+                else:
+                    app(args=argv, prog_name="sttlog")
+                    code = 0
             except SystemExit as e:
                 code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
             except BaseException:
@@ -408,6 +419,36 @@ def _run_forked(argv: list[str], cwd: Path, timeout: float, mem_gb: float
     if os.WIFSIGNALED(status):
         return None, os.WTERMSIG(status), out, err, dt
     return os.WEXITSTATUS(status), None, out, err, dt
+
+
+def _probe(argv: list[str]) -> int:
+    """``read LOG [--config C] --out D``: what ``identify`` does without its report:
+    read_flightlog (warnings printed as ``warning: ...``) and identify, coefficients.json
+    written into D. Exit 2 with one ``sttlog: error:`` line on a domain error."""
+    import warnings
+
+    from sttlog.cli.options import split_config
+    from sttlog.errors import SttlogError
+    from sttlog.identify import identify
+    from sttlog.io import read_flightlog
+    from sttlog.io.config import config_from_dict
+
+    log, out = Path(argv[0]), Path(argv[argv.index("--out") + 1])
+    cfg_path = Path(argv[argv.index("--config") + 1]) if "--config" in argv else None
+    try:
+        with warnings.catch_warnings(record=True) as got:
+            warnings.simplefilter("always")
+            doc, delta_max = split_config(cfg_path)
+            flight = read_flightlog(log, config=config_from_dict(doc, "config"))
+            ident = identify(flight, delta_max=delta_max)
+        for w in got:
+            print(f"warning: {w.message}", file=sys.stderr)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "coefficients.json").write_text(json.dumps(ident.to_json(), allow_nan=False))
+        return 0
+    except SttlogError as err:
+        print(f"sttlog: error: {err}", file=sys.stderr)
+        return 2
 
 
 def _run_cold(argv: list[str], cwd: Path, timeout: float, mem_gb: float
@@ -514,16 +555,17 @@ def _warm() -> None:
     import matplotlib
 
     matplotlib.use("Agg")
-    import sttlog.analysis.pipeline  # noqa: F401
-    import sttlog.cli  # noqa: F401
-    import sttlog.cli.analyze  # noqa: F401
-    import sttlog.cli.identify  # noqa: F401
-    import sttlog.cli.logs  # noqa: F401
-    import sttlog.cli.plan  # noqa: F401
-    import sttlog.identify  # noqa: F401
-    import sttlog.io  # noqa: F401
-    import sttlog.report.identification  # noqa: F401
     import typer.main
+
+    import sttlog.analysis.pipeline
+    import sttlog.cli
+    import sttlog.cli.analyze
+    import sttlog.cli.identify
+    import sttlog.cli.logs
+    import sttlog.cli.plan
+    import sttlog.identify
+    import sttlog.io
+    import sttlog.report.identification  # noqa: F401
     from sttlog.cli import app
 
     typer.main.get_command(app)  # the click command built once: typer's lazy imports done
@@ -544,8 +586,10 @@ def run_case(job: dict[str, Any]) -> list[dict[str, Any]]:
     recs: list[dict[str, Any]] = []
     ident_ok = True
     for label, argv in cmds:
-        if label == "analyze" and form not in ("waypoints",) and not ident_ok \
-                and not job["analyze_all"]:
+        if label == "analyze" and form != "waypoints" and not job["analyze_all"] and (
+                not ident_ok or i % job["analyze_every"]):
+            continue
+        if label == "identify" and form != "config" and i % job["identify_every"]:
             continue
         before = _listing(case)
         digest = _digest(inputs)
@@ -555,12 +599,12 @@ def run_case(job: dict[str, Any]) -> list[dict[str, Any]]:
         cls = classify(code, sig, out, err, None if base is None else set(base["warn"]))
         rec: dict[str, Any] = {"form": form, "i": i, "seed": seed, "cmd": label, "cls": cls,
                                "code": code, "sig": sig, "s": round(dt, 2), "what": what}
-        if label in ("identify", "analyze") and code == 0 and base and base.get("coef"):
+        if label in ("read", "identify", "analyze") and code == 0 and base and base.get("coef"):
             coef = _coefficients(case / "out" / label)
             rec["coef"] = coef
             if cls == "ok" and not _within(coef, base["coef"]):
                 rec["cls"] = cls = "ok_differs"
-        if label == "identify":
+        if label in ("read", "identify"):
             ident_ok = code == 0
         if _digest(inputs) != digest:
             rec["modified"] = True
@@ -601,6 +645,8 @@ def baselines(clean: dict[str, Path], root: Path, cold: bool, timeout: float, me
             (case / "read.toml").write_text(FORM_CONFIG[form])
             cfg = ["--config", str(case / "read.toml")]
         for label, argv in (("info", ["info", str(log)]),
+                            ("read", ["read", str(log), "--out", str(case / "out" / "read"),
+                                      *cfg]),
                             ("identify", ["identify", str(log), "--out",
                                           str(case / "out" / "identify"), *cfg]),
                             ("analyze", ["analyze", str(log), "--out",
@@ -615,12 +661,12 @@ def baselines(clean: dict[str, Path], root: Path, cold: bool, timeout: float, me
                   flush=True)
     # the side inputs are read with the intact mcap log: its warnings are their baseline
     for form, label in (("config", "identify"), ("waypoints", "analyze"), ("yaml", "info"),
-                        ("yaml", "identify"), ("yaml", "analyze")):
+                        ("yaml", "read"), ("yaml", "identify"), ("yaml", "analyze")):
         src = "db3" if form == "yaml" else "mcap"
         out[f"{form}:{label}"] = dict(out[f"{src}:{label}"])
         if form != "yaml":
             out[f"{form}:{label}"]["coef"] = None  # another config: other coefficients
-    for label in ("info", "identify", "analyze"):
+    for label in ("info", "read", "identify", "analyze"):
         out[f"special:{label}"] = {"warn": [], "coef": None}
     return out
 
@@ -663,12 +709,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--forms", default=",".join(FORMS))
-    ap.add_argument("--weights", default="mcap=2,mcapraw=2,bag=3,db3=3,ulg=3,bin=3,yaml=1,special=1,"
+    ap.add_argument("--weights", default="mcap=2,mcapraw=2,bag=3,db3=3,ulg=3,bin=3,yaml=1,"
+                    "special=1,"
                     "config=1,waypoints=1,plan=1", help="share of the inputs per form")
     ap.add_argument("--timeout", type=float, default=60.0)
     ap.add_argument("--mem-gb", type=float, default=3.0)
     ap.add_argument("--cold", action="store_true", help="python -m sttlog.cli per command")
-    ap.add_argument("--analyze-all", action="store_true")
+    ap.add_argument("--analyze-all", action="store_true", help="analyze every input")
+    ap.add_argument("--identify-every", type=int, default=1,
+                    help="run `sttlog identify` on every n-th input of a form (the `read` "
+                         "probe runs on all)")
+    ap.add_argument("--analyze-every", type=int, default=1,
+                    help="analyze every n-th input of a form (where identify exited 0)")
     ap.add_argument("--only", default="", help="form:i[,form:i...]: replay these cases")
     a = ap.parse_args(argv)
     forms = [f for f in a.forms.split(",") if f]
@@ -687,7 +739,7 @@ def main(argv: list[str] | None = None) -> int:
         pairs = [(p.split(":")[0], int(p.split(":")[1])) for p in a.only.split(",")]
     else:
         r = random.Random(a.seed)
-        pool = [f for f in forms for _ in range(max(1, int(round(w.get(f, 1.0) * 10))))]
+        pool = [f for f in forms for _ in range(max(1, round(w.get(f, 1.0) * 10)))]
         counts: collections.Counter[str] = collections.Counter()
         pairs = []
         for _ in range(a.inputs):
@@ -699,6 +751,8 @@ def main(argv: list[str] | None = None) -> int:
                      "root": str(a.out / "work"), "failed": str(a.out / "failed"),
                      "clean": {k: str(v) for k, v in clean.items()}, "cold": a.cold,
                      "timeout": a.timeout, "mem_gb": a.mem_gb, "analyze_all": a.analyze_all,
+                     "analyze_every": max(1, a.analyze_every),
+                     "identify_every": max(1, a.identify_every),
                      "baseline": base})
     import multiprocessing as mp
 

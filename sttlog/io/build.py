@@ -22,7 +22,6 @@ from sttlog.io.adapters.base import RoleSignal
 from sttlog.io.config import ReadConfig
 from sttlog.io.readinfo import Derived
 
-
 #: Table rows allowed per pose sample (plus 10,000): a span far longer than its samples
 #: is a damaged timestamp, not a request for memory.
 MAX_ROWS_PER_SAMPLE = 50
@@ -141,7 +140,7 @@ def build_table(signals: dict[str, RoleSignal], t_rel: dict[str, np.ndarray],
             f"{t_end:.6g} s would need {rows:.3g} rows for {len(tp)} samples (more than "
             f"{MAX_ROWS_PER_SAMPLE} per sample): a damaged timestamp, or [timebase] rate_hz "
             "far above the topic's rate", setting="timebase.rate_hz")
-    n = int(math.floor(rows)) + 1
+    n = math.floor(rows) + 1
     grid = np.arange(n) * period
     derived: list[Derived] = []
     table: dict[str, np.ndarray] = {"t": grid}

@@ -7,8 +7,9 @@ Three guards, each used by the reader before the data reaches a later stage:
   and folders; a FIFO, a device or a folder where a file belongs is a one-line
   :class:`~sttlog.errors.LogError` before any read (``os.stat`` first: opening a FIFO would
   wait for a writer forever). A rosbag2 ``metadata.yaml`` is parsed with its aliases'
-  expansion bounded (no alias bombs, no self-references), checked against the keys and types sttlog reads, and
-  every file it lists must be inside the folder, listed once, and a regular file.
+  expansion bounded (no alias bombs, no self-references), checked against the keys and
+  types sttlog reads, and every file it lists must be inside the folder, listed once, and
+  a regular file.
 - **One error boundary per reader** (:func:`boundary`): whatever a decoding library raises
   on bad bytes (``AssertionError``, ``struct.error``, ``KeyError``, ``IndexError``,
   ``MemoryError`` and numpy's allocation error, ``UnicodeDecodeError``, sqlite3 errors,
@@ -31,6 +32,7 @@ import os
 import sqlite3
 import stat
 import struct
+import warnings
 import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
@@ -153,7 +155,8 @@ def rosbag2_metadata(folder: Path) -> Rosbag2Metadata:
     """Read and check ``folder/metadata.yaml`` (:class:`Rosbag2Metadata`).
 
     Checked before use: a regular file, UTF-8, at most :data:`MAX_METADATA_BYTES`, YAML
-    whose aliases expand to at most :data:`MAX_YAML_NODES` nodes and never into themselves; ``rosbag2_bagfile_information`` a mapping; ``storage_identifier`` a
+    whose aliases expand to at most :data:`MAX_YAML_NODES` nodes and never into
+    themselves; ``rosbag2_bagfile_information`` a mapping; ``storage_identifier`` a
     string; ``relative_file_paths`` a list of names, else ``files`` a list of mappings with a
     ``path`` string; every file listed once, inside the folder, and a regular file.
 
@@ -186,14 +189,15 @@ def rosbag2_metadata(folder: Path) -> Rosbag2Metadata:
     if not isinstance(storage, str):
         raise LogError(f"{meta}: storage_identifier must be a string, got {storage!r:.60}")
     rel = _str_list(meta, info.get("relative_file_paths"), "relative_file_paths")
-    if not rel:
-        files = info.get("files") or []
+    files = info.get("files")
+    if files is not None:
         if not isinstance(files, list) or not all(isinstance(f, dict) for f in files):
             raise LogError(f"{meta}: files must be a list of mappings with a path")
         for f in files:
             if "path" not in f:
                 raise LogError(f"{meta}: an entry of files has no path")
-        rel = _str_list(meta, [f["path"] for f in files], "files[].path")
+        paths = _str_list(meta, [f["path"] for f in files], "files[].path")
+        rel = rel or paths
     twice = sorted({r for r in rel if rel.count(r) > 1})
     if twice:
         raise LogError(f"{meta}: lists {', '.join(twice)} more than once; every split file "
@@ -229,11 +233,17 @@ ADVICE = {
 }
 
 
+def one_line(text: str) -> str:
+    """``text`` with whitespace runs as one space and other control characters escaped."""
+    text = " ".join(text.split())
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 def describe_failure(path: Path | str, fmt_name: str, fmt: str, err: BaseException,
                      stage: str) -> str:
     """One line: the file, the format, what failed and what to try."""
     what = type(err).__name__
-    text = " ".join(str(err).split())[:200]
+    text = one_line(str(err))[:200]
     if isinstance(err, MemoryError):
         text = "it claims more memory than the file holds (a damaged size field)"
     elif isinstance(err, RecursionError):
@@ -253,8 +263,12 @@ def boundary(path: Path | str, fmt_name: str, fmt: str, stage: str) -> Iterator[
     """
     try:
         yield
-    except SttlogError:
-        raise
+    except SttlogError as err:
+        text = str(err)
+        if text.isprintable():
+            raise
+        # a message quoting the library's words may quote the damaged bytes: one line
+        raise type(err)(one_line(text), setting=err.settings) from err
     except LIBRARY_ERRORS as err:
         raise LogError(describe_failure(path, fmt_name, fmt, err, stage)) from err
 
@@ -305,12 +319,10 @@ def _median_filter(x: np.ndarray, k: int) -> np.ndarray:
     h = k // 2
     pad = np.concatenate([np.full(h, np.nan), x, np.full(h, np.nan)])
     win = np.lib.stride_tricks.sliding_window_view(pad, k)
-    with np.errstate(all="ignore"), contextlib.suppress(RuntimeWarning):
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            return np.nanmedian(win, axis=1)
+    with warnings.catch_warnings():  # an all-NaN window: NaN, said by nanmedian
+        warnings.simplefilter("ignore", RuntimeWarning)
+        out: np.ndarray = np.nanmedian(win, axis=1)
+    return out
 
 
 def _time_outliers(t: np.ndarray) -> np.ndarray:
@@ -443,11 +455,13 @@ def screen(signals: dict[str, Any], t_abs: dict[str, np.ndarray]) -> Screened:
     """
     found: list[Implausible] = []
     sigs, times = dict(signals), dict(t_abs)
-    sigs["pose"], times["pose"], f, t0 = _screen_one("pose", signals["pose"], t_abs["pose"],
-                                                     None)
-    found += f
+    sigs["pose"], times["pose"], found, t0 = _screen_one("pose", signals["pose"],
+                                                         t_abs["pose"], None)
+    said = {(f.topic, f.what) for f in found}
     for role, sig in signals.items():
         if role != "pose":
-            sigs[role], times[role], f, _ = _screen_one(role, sig, t_abs[role], t0)
-            found += f
+            sigs[role], times[role], fs, _ = _screen_one(role, sig, t_abs[role], t0)
+            # a topic in two roles (Odometry: pose and velocity) is said once
+            found += [f for f in fs if (f.topic, f.what) not in said]
+            said |= {(f.topic, f.what) for f in fs}
     return Screened(sigs, times, tuple(found))

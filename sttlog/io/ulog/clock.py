@@ -54,8 +54,12 @@ class UtcReference:
     spread_us: int
 
     def iso(self, boot_us: int) -> str:
-        """The UTC time of boot time ``boot_us`` as ISO 8601 (us, ``Z``)."""
-        t = datetime.fromtimestamp((boot_us + self.offset_us) / 1e6, tz=UTC)
+        """The UTC time of boot time ``boot_us`` as ISO 8601 (us, ``Z``); a time beyond the
+        calendar (a damaged GPS time) as its number of us."""
+        try:
+            t = datetime.fromtimestamp((boot_us + self.offset_us) / 1e6, tz=UTC)
+        except (OverflowError, ValueError, OSError):
+            return f"{boot_us + self.offset_us} us since 1970 (beyond the calendar: damaged?)"
         return t.isoformat(timespec="microseconds").replace("+00:00", "Z")
 
     def describe(self, boot_us: int) -> str:

@@ -124,6 +124,27 @@ def ulog_cut_offset(buf: bytes) -> int | None:
     return pos if pos < n else None
 
 
+class NoProgress(Exception):
+    """pyulog read the file over and over (a damaged size near the end makes it seek back
+    past where it was): not a subclass of the errors pyulog catches, so it stops it."""
+
+
+class _Bounded(io.BytesIO):
+    """The log's bytes for pyulog, with a bound on how much it may read in all (a few
+    passes over the file: the definitions, the data, the resyncs after damage)."""
+
+    def __init__(self, buf: bytes) -> None:
+        super().__init__(buf)
+        self.budget = 8 * len(buf) + (1 << 20)
+
+    def read(self, size: int | None = -1, /) -> bytes:
+        out = super().read(size)
+        self.budget -= len(out) + 1
+        if self.budget < 0:
+            raise NoProgress(f"pyulog made no progress near byte {self.tell()}")
+        return out
+
+
 @functools.lru_cache(maxsize=4)
 def _load_cached(path: str, mtime_ns: int, size: int) -> ULogFile:
     from pyulog import ULog
@@ -132,7 +153,11 @@ def _load_cached(path: str, mtime_ns: int, size: int) -> ULogFile:
     buf = Path(path).read_bytes()
     try:
         with contextlib.redirect_stdout(io.StringIO()):  # pyulog prints its warnings
-            ulog = ULog(io.BytesIO(buf))
+            ulog = ULog(_Bounded(buf))
+    except NoProgress as err:
+        raise LogError(f"{path}: a damaged PX4 ULog: {err} (a message size there points "
+                       "past the end of the file); download the log again from the "
+                       "vehicle") from err
     except (ULogException, struct.error, ValueError, IndexError, KeyError,
             UnicodeDecodeError) as err:
         raise LogError(f"{path}: a PX4 ULog whose definitions cannot be parsed "

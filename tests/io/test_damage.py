@@ -1,0 +1,264 @@
+"""Damaged logs (sttlog.io.damage): what is opened, the error boundary of each reader, rows
+that follow the samples, and implausible samples left out of identification."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import struct
+import warnings
+
+import numpy as np
+import pytest
+import yaml
+from numpy._core._exceptions import _ArrayMemoryError
+from typer.testing import CliRunner
+
+from sttlog.cli import app
+from sttlog.errors import LogError
+from sttlog.identify import identify
+from sttlog.io import read_flightlog
+from sttlog.io.adapters.base import RoleSignal
+from sttlog.io.build import build_table
+from sttlog.io.config import ReadConfig
+from sttlog.io.damage import rosbag2_metadata, screen
+from sttlog.io.readinfo import WarningKind
+from sttlog.sim import SimConfig, simulate, write_db3, write_mcap
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def flight():
+    return simulate(SimConfig(seed=5, duration=30.0))
+
+
+@pytest.fixture(scope="module")
+def db3(flight, tmp_path_factory):
+    return write_db3(flight, tmp_path_factory.mktemp("d") / "bag_db3", truth_json=False)
+
+
+@pytest.fixture
+def alarm():
+    """Fail instead of hanging: an open() of a FIFO would wait for a writer forever."""
+    old = signal.signal(signal.SIGALRM, lambda *a: pytest.fail("hung (waited on a FIFO?)"))
+    signal.alarm(20)
+    yield
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, old)
+
+
+def _one_line_error(args) -> str:
+    res = runner.invoke(app, args)
+    assert res.exit_code == 2, res.output
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("sttlog: error: "), res.output
+    return lines[0]
+
+
+# ------------------------------------------------------------------ what is opened
+@pytest.mark.parametrize("kind", ["fifo", "folder", "dev_zero", "dev_null"])
+def test_only_regular_files_are_opened(tmp_path, alarm, kind):
+    p = tmp_path / "log.mcap"
+    if kind == "fifo":
+        os.mkfifo(p)
+        says = "named pipe"
+    elif kind == "folder":
+        p = tmp_path / "log.bag"
+        p.mkdir()
+        says = "folder holds no"
+    else:
+        p.symlink_to(f"/dev/{kind[4:]}")
+        says = "character device"
+    with pytest.raises(LogError, match=says):
+        read_flightlog(p)
+    for cmd in ("info", "identify"):
+        assert says in _one_line_error([cmd, str(p)])
+
+
+def _copy(src, dst):
+    import shutil
+
+    shutil.copytree(src, dst)
+    (f,) = sorted(dst.glob("*.db3"))
+    return dst, f
+
+
+def test_a_split_file_that_is_not_a_file_is_refused(db3, tmp_path, alarm):
+    d, f = _copy(db3, tmp_path / "dir")
+    f.unlink()
+    f.mkdir()
+    with pytest.raises(LogError, match=r"is a folder, not a regular file; expected a split "):
+        read_flightlog(d)
+    d, f = _copy(db3, tmp_path / "fifo")
+    f.unlink()
+    os.mkfifo(f)
+    assert "named pipe" in _one_line_error(["info", str(d)])
+    d, _ = _copy(db3, tmp_path / "meta")
+    (d / "metadata.yaml").unlink()
+    (d / "metadata.yaml").mkdir()
+    with pytest.raises(LogError, match=r"metadata.yaml: is a folder"):
+        read_flightlog(d)
+
+
+BAD_META = [
+    # (how to damage the text, what the message says)
+    (lambda t, f: t.replace(f"path: {f}", "path: 5"), r"files\[\]\.path must list file names"),
+    (lambda t, f: t.replace(f"- {f}", "- [1, 2]"), "relative_file_paths must list file names"),
+    (lambda t, f: t.replace(f"- {f}", "- null"), "relative_file_paths must list file names"),
+    (lambda t, f: t.replace("relative_file_paths:\n  - " + f, "relative_file_paths: 7"),
+     "relative_file_paths must be a list"),
+    (lambda t, f: t.replace("relative_file_paths:\n  - " + f, "relative_file_paths: []")
+     .replace(f"path: {f}", f"name: {f}"), "an entry of files has no path"),
+    (lambda t, f: "rosbag2_bagfile_information: &a\n  files: [*a]\n", "refers to the node"),
+    (lambda t, f: "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{chr(98 + i)}: &{chr(98 + i)} [{', '.join(['*' + chr(97 + i)] * 10)}]\n"
+        for i in range(7)) + t, "expand to more than"),
+    (lambda t, f: t.replace(f"- {f}", f"- {f}\n  - {f}"), "more than once"),
+    (lambda t, f: t.replace(f"- {f}", "- ../../x.db3"), "not a file inside"),
+    (lambda t, f: "42\n", "no rosbag2_bagfile_information"),
+    (lambda t, f: "rosbag2_bagfile_information: " + "[" * 3000 + "]" * 3000,
+     "not a rosbag2 metadata file"),
+    (lambda t, f: t.replace("storage_identifier: sqlite3", "storage_identifier: [1]"),
+     "storage_identifier must be a string"),
+    (lambda t, f: t + "\n  bad: [unclosed\n", r"line \d+, column \d+"),
+]
+
+
+@pytest.mark.parametrize(("damage", "says"), BAD_META, ids=range(len(BAD_META)))
+def test_metadata_yaml_is_checked_before_use(db3, tmp_path, damage, says):
+    d, f = _copy(db3, tmp_path / "b")
+    meta = d / "metadata.yaml"
+    meta.write_text(damage(meta.read_text(), f.name))
+    with pytest.raises(LogError, match=says):
+        read_flightlog(d)
+    line = _one_line_error(["info", str(d)])
+    assert "metadata.yaml" in line
+
+
+def test_binary_metadata_yaml_is_one_line(db3, tmp_path):
+    d, _ = _copy(db3, tmp_path / "b")
+    (d / "metadata.yaml").write_bytes(b"\xff\xfe\x00garbage")
+    assert "not UTF-8" in _one_line_error(["info", str(d)])
+
+
+def test_metadata_with_harmless_aliases_still_reads(db3, tmp_path):
+    """yaml.safe_dump writes an alias for an object used twice: bounded, so it is read."""
+    d, f = _copy(db3, tmp_path / "b")
+    meta = d / "metadata.yaml"
+    doc = yaml.safe_load(meta.read_text())
+    info = doc["rosbag2_bagfile_information"]
+    info["extra"] = info["duration"]  # the same dict twice: an anchor and an alias
+    text = yaml.safe_dump(doc)
+    assert "*id" in text
+    meta.write_text(text)
+    assert rosbag2_metadata(d).files == (f.name,)
+    assert len(read_flightlog(d).table) > 1000
+
+
+# ------------------------------------------------------------------ the error boundary
+@pytest.mark.parametrize("err", [
+    AssertionError(), struct.error("unpack requires a buffer of 8 bytes"), KeyError("op"),
+    IndexError("index out of range"), MemoryError(), RecursionError("depth"),
+    sqlite3.DatabaseError("database disk image is malformed"),
+    UnicodeDecodeError("utf-8", b"\xff", 0, 1, "invalid start byte"),
+    _ArrayMemoryError((691404864,), np.dtype(np.float64)),
+])
+@pytest.mark.parametrize("stage", ["summarize", "decode"])
+def test_a_library_failure_on_bad_bytes_is_one_line(db3, monkeypatch, err, stage):
+    import sttlog.io.rosbag.source as src
+
+    def boom(*a, **k):
+        raise err
+
+    monkeypatch.setattr(src, stage, boom)
+    with pytest.raises(LogError) as got:
+        read_flightlog(db3)
+    msg = str(got.value)
+    assert "\n" not in msg and str(db3) in msg
+    assert "damaged ROS 2 sqlite3 bag" in msg and type(err).__name__ in msg
+    assert "ros2 bag reindex" in msg
+
+
+# ------------------------------------------------------------------ plausibility
+def _signals(flight, n=None):
+    m = flight.measured
+    t = np.asarray(m.t, dtype=float)
+    ns = (t * 1e9).astype(np.int64) + 1_760_000_000_000_000_000
+    pose = RoleSignal("pose", "/odom", "nav_msgs/msg/Odometry", ns.copy(), ns.copy(), "header",
+                      {"x": np.array(m.x, float), "y": np.array(m.y, float),
+                       "psi": np.array(m.psi, float), "r": np.array(m.r, float)})
+    rud = RoleSignal("rudder", "/rudder", "std_msgs/msg/Float64", ns.copy(), ns.copy(), "log",
+                     {"delta_r": np.array(m.delta_r, float)})
+    return {"pose": pose, "rudder": rud}, {"pose": ns.copy(), "rudder": ns.copy()}
+
+
+def test_one_wild_timestamp_is_dropped_not_allocated(flight):
+    sigs, t_abs = _signals(flight)
+    t_abs["pose"][700] += int(1e9 * 1e9)  # a flipped bit: 1e9 s later
+    t_abs["rudder"][10] -= int(3e5 * 1e9)  # and one 3.5 days early
+    scr = screen(sigs, t_abs)
+    (p, r) = scr.found
+    assert (p.role, p.count, r.role, r.count) == ("pose", 1, "rudder", 1)
+    assert "wild timestamp" in p.message() and "t = 13.9" in p.message()
+    assert len(scr.t_abs["pose"]) == len(t_abs["pose"]) - 1
+    t0 = scr.t_abs["pose"].min()
+    table, _ = build_table(scr.signals, {k: (v - t0) / 1e9 for k, v in scr.t_abs.items()},
+                           ReadConfig())
+    assert len(table) == len(t_abs["pose"])  # the rows follow the samples
+
+
+def test_a_span_far_longer_than_the_samples_is_refused_not_allocated(flight):
+    sigs, t_abs = _signals(flight)
+    t = (t_abs["pose"] - t_abs["pose"][0]) / 1e9
+    t[-1] = 1e9  # unscreened: 5e10 rows at 50 Hz, 400 GB
+    with pytest.raises(LogError, match=r"would need 5e\+10 rows for 1501 samples"):
+        build_table(sigs, {"pose": t, "rudder": t}, ReadConfig())
+
+
+def test_time_going_backwards_is_flagged(flight):
+    sigs, t_abs = _signals(flight)
+    t_abs["pose"][300:303] -= int(120e9)  # three samples stamped two minutes early
+    (f,) = screen(sigs, t_abs).found
+    assert f.count == 3 and "time going backwards" in f.message()
+
+
+def test_implausible_values_are_flagged_and_left_out_of_identification(flight):
+    sigs, t_abs = _signals(flight)
+    x = sigs["pose"].values["x"]
+    x[400] += 7000.0  # a position jump of 7 km in one sample
+    d = sigs["rudder"].values["delta_r"]
+    d[500], d[900:904] = np.nan, 1e30
+    scr = screen(sigs, t_abs)
+    got = {(f.role, f.count): f for f in scr.found}
+    assert "position jump" in got[("pose", 1)].message()
+    assert "delta_r NaN or beyond" in got[("rudder", 5)].message()
+    assert "between t = 10.000 and 18.060 s" in got[("rudder", 5)].message()
+    assert np.isnan(scr.signals["pose"].values["x"][400])
+    assert np.isnan(scr.signals["rudder"].values["delta_r"][900:904]).all()
+
+
+def test_a_damaged_log_read_end_to_end_warns_and_identifies_as_the_intact_one(flight, tmp_path):
+    """A 1e30 deflection, a NaN deflection and a 7 km position jump written into an MCAP:
+    the reader warns (IMPLAUSIBLE, with counts), and a_psi is the intact log's within 1 %."""
+    from dataclasses import replace
+
+    clean = write_mcap(flight, tmp_path / "c.mcap", truth_json=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ref = identify(read_flightlog(clean))
+    m = flight.measured
+    d, x = m.delta_r.copy(), m.x.copy()
+    d[800], d[801], x[400] = 1e30, np.nan, x[400] + 7000.0
+    bad = write_mcap(replace(flight, measured=replace(m, delta_r=d, x=x)), tmp_path / "b.mcap",
+                     truth_json=False)
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        log = read_flightlog(bad)
+    said = [str(w.message) for w in got]
+    assert any("2 sample(s) with delta_r NaN or beyond" in s for s in said), said
+    assert any("1 sample(s) with a position jump" in s for s in said), said
+    assert len(log.read.warned(WarningKind.IMPLAUSIBLE)) == 2
+    assert np.isnan(log.table["delta_r"].to_numpy()[799:803]).any()
+    assert abs(identify(log).a_psi.value - ref.a_psi.value) < 0.01 * abs(ref.a_psi.value)
