@@ -18,9 +18,10 @@ Three guards, each used by the reader before the data reaches a later stage:
 - **Plausibility** (:func:`screen`): where the format has no checksum (an uncompressed ROS 1
   bag, a ULog, a DataFlash log, a sqlite3 bag), flipped bits decode as values. A sample whose
   time is far from its neighbours' (time going backwards, one wild timestamp that would
-  stretch the time base), a position that jumps kilometres in one sample, a NaN or huge
-  deflection or speed is flagged (:attr:`~sttlog.io.readinfo.WarningKind.IMPLAUSIBLE`: how
-  many samples, of which signal, where) and left out: a wild time drops the sample, a wild
+  stretch the time base), a position that jumps kilometres in one sample, an isolated NaN
+  or a huge deflection, speed or rate is flagged
+  (:attr:`~sttlog.io.readinfo.WarningKind.IMPLAUSIBLE`: how many samples, of which
+  signal, where) and left out: a wild time drops the sample, a wild
   value becomes NaN, so the table rows next to it are NaN and identification skips them.
 """
 
@@ -284,6 +285,9 @@ LIMITS: dict[str, float] = {
     "r": 50.0,  # yaw rate, rad/s (8 turns per second)
     "psi": 1.0e6,  # heading: finite (unwrapped later)
 }
+#: Columns where one NaN between two values is damage (elsewhere NaN may be the adapter's:
+#: a disarmed servo, an unused channel, a rate the topic does not carry).
+ISOLATED_NAN = frozenset({"x", "y", "psi", "delta_r"})
 #: A position sample farther than this from the median of its neighbours is a jump no
 #: aircraft flies (m), unless the sample period is long (see :func:`_jumps`).
 JUMP_M = 500.0
@@ -423,7 +427,12 @@ def _screen_one(role: str, sig: Any, t_ns: np.ndarray, t0: int | None
             continue
         a = np.asarray(v, dtype=float)
         with np.errstate(invalid="ignore"):
-            bad = ~(np.abs(a) <= lim)
+            bad = np.abs(a) > lim  # inf included
+        if k in ISOLATED_NAN and len(a) > 2:
+            # an adapter leaves runs of NaN where nothing was commanded (PWM 0, an unused
+            # channel); one NaN between two values is a damaged number
+            nan = np.isnan(a)
+            bad[1:-1] |= nan[1:-1] & ~nan[:-2] & ~nan[2:]
         if bad.any():
             lo, hi = _span(t, bad)
             found.append(Implausible(role, sig.topic, f"{k} NaN or beyond {lim:g}",
