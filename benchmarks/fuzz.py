@@ -690,15 +690,21 @@ def summarize(recs: list[dict[str, Any]]) -> dict[str, Any]:
             "by_command": {f: dict(c) for f, c in by_cmd.items()}}
 
 
+CLASSES = ["error", "error_lines", "warned", "ok", "ok_differs", "traceback", "memory", "hang",
+           "crash", "other", "harness", "modified", "leftover"]
+
+
 def print_table(s: dict[str, Any]) -> None:
-    classes = ["error", "error_lines", "warned", "ok", "ok_differs", "traceback", "memory",
-               "hang", "crash", "other", "harness", "modified", "leftover"]
-    print(f"{'form':10s} {'inputs':>6s} " + " ".join(f"{c[:11]:>11s}" for c in classes))
+    """Runs per form and class (all commands), then per command and class."""
+    head = " ".join(f"{c[:8]:>8s}" for c in CLASSES)
+    print(f"{'form':10s} {'inputs':>6s} {head}")
     for f in FORMS:
-        if f not in s["by_form"]:
-            continue
-        c = s["by_form"][f]
-        print(f"{f:10s} {s['inputs'][f]:6d} " + " ".join(f"{c.get(k, 0):11d}" for k in classes))
+        if f in s["by_form"]:
+            c = s["by_form"][f]
+            print(f"{f:10s} {s['inputs'][f]:6d} " + " ".join(f"{c.get(k, 0):8d}" for k in CLASSES))
+    print(f"{'command':10s} {'':6s} {head}")
+    for cmd, c in sorted(s["by_command"].items()):
+        print(f"{cmd:10s} {'':6s} " + " ".join(f"{c.get(k, 0):8d}" for k in CLASSES))
     print(f"total inputs {s['total_inputs']}, command runs {s['runs']}")
 
 
@@ -722,7 +728,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--analyze-every", type=int, default=1,
                     help="analyze every n-th input of a form (where identify exited 0)")
     ap.add_argument("--only", default="", help="form:i[,form:i...]: replay these cases")
+    ap.add_argument("--report", action="store_true",
+                    help="print the tables of <out>/results.jsonl again, run nothing")
     a = ap.parse_args(argv)
+    if a.report:
+        recs = [json.loads(ln) for ln in open(a.out / "results.jsonl")]
+        print_table(summarize(recs))
+        return 0
     forms = [f for f in a.forms.split(",") if f]
     w = {k: float(v) for k, v in (x.split("=") for x in a.weights.split(","))}
     a.out.mkdir(parents=True, exist_ok=True)
