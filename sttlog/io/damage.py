@@ -19,7 +19,7 @@ Three guards, each used by the reader before the data reaches a later stage:
   bag, a ULog, a DataFlash log, a sqlite3 bag), flipped bits decode as values. A sample whose
   time is far from its neighbours' (time going backwards, one wild timestamp that would
   stretch the time base), a position that jumps kilometres in one sample, an isolated NaN
-  or a huge deflection, speed or rate is flagged
+  or a huge deflection, speed or rate, a velocity that jumps by 20 g is flagged
   (:attr:`~sttlog.io.readinfo.WarningKind.IMPLAUSIBLE`: how many samples, of which
   signal, where) and left out: a wild time drops the sample, a wild
   value becomes NaN, so the table rows next to it are NaN and identification skips them.
@@ -293,6 +293,10 @@ ISOLATED_NAN = frozenset({"x", "y", "psi", "delta_r"})
 JUMP_M = 500.0
 #: Fastest ground speed considered flown (m/s), for the jump threshold of slow topics.
 MAX_SPEED = 400.0
+#: A velocity sample farther than this from the median of its neighbours (m/s), or than
+#: MAX_ACCEL (m/s^2, 20 g) times 4 sample periods, is no aircraft's: one damaged message.
+VJUMP_MS = 10.0
+MAX_ACCEL = 200.0
 
 
 @dataclass(frozen=True)
@@ -362,16 +366,18 @@ def _time_outliers(t: np.ndarray) -> np.ndarray:
     return bad
 
 
-def _jumps(t: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Mask of position samples (time order) that jump away from their neighbours' median
-    by more than JUMP_M (or MAX_SPEED times 4 sample periods, if longer)."""
+def _jumps(t: np.ndarray, x: np.ndarray, y: np.ndarray, least: float, rate: float
+           ) -> np.ndarray:
+    """Mask of samples of a 2-vector (time order) away from their neighbours' median by
+    more than ``least`` (or ``rate`` times 4 sample periods, if more): a position jump
+    (least JUMP_M, rate MAX_SPEED), a velocity jump (VJUMP_MS, MAX_ACCEL)."""
     n = len(x)
     if n < 5:
         return np.zeros(n, dtype=bool)
     d = np.diff(t)
     pos = d[d > 0]
     period = float(np.median(pos)) if len(pos) else 0.0
-    tol = max(JUMP_M, MAX_SPEED * 4 * period)
+    tol = max(least, rate * 4 * period)
     mx, my = _median_filter(x, 7), _median_filter(y, 7)
     with np.errstate(invalid="ignore"):
         return np.hypot(x - mx, y - my) > tol
@@ -440,17 +446,24 @@ def _screen_one(role: str, sig: Any, t_ns: np.ndarray, t0: int | None
             a = a.copy()
             a[bad] = np.nan
             vals[k] = a
-    if "x" in vals and "y" in vals and len(t):
-        o = np.argsort(t, kind="stable")
+    o = np.argsort(t, kind="stable")
+    for (a, b), least, rate, what, cols in (
+            (("x", "y"), JUMP_M, MAX_SPEED, f"a position jump of more than {JUMP_M:g} m",
+             ("x", "y", "psi")),
+            (("vx", "vy"), VJUMP_MS, MAX_ACCEL, "a velocity jump of more than "
+             f"{VJUMP_MS:g} m/s", ("vx", "vy", "r"))):
+        if a not in vals or b not in vals or not len(t):
+            continue
         jump = np.zeros(len(t), dtype=bool)
-        jump[o] = _jumps(t[o], vals["x"][o], vals["y"][o])
+        jump[o] = _jumps(t[o], np.asarray(vals[a], dtype=float)[o],
+                         np.asarray(vals[b], dtype=float)[o], least, rate)
         if jump.any():
             lo, hi = _span(t, jump)
-            found.append(Implausible(role, sig.topic, "a position jump of more than "
-                                     f"{JUMP_M:g} m in one sample", int(jump.sum()), lo, hi))
-            vals = {k: (np.where(jump, np.nan, np.asarray(v, dtype=float))
-                        if k in ("x", "y", "psi", "vx", "vy") else v)
-                    for k, v in vals.items()}
+            found.append(Implausible(role, sig.topic, f"{what} in one sample",
+                                     int(jump.sum()), lo, hi))
+            # the message is damaged: its other values of the same kind too
+            vals = {k: (np.where(jump, np.nan, np.asarray(v, dtype=float)) if k in cols
+                        else v) for k, v in vals.items()}
     return replace(sig, values=vals), t_ns, found, ref
 
 

@@ -262,3 +262,20 @@ def test_a_damaged_log_read_end_to_end_warns_and_identifies_as_the_intact_one(fl
     assert len(log.read.warned(WarningKind.IMPLAUSIBLE)) == 2
     assert np.isnan(log.table["delta_r"].to_numpy()[799:803]).any()
     assert abs(identify(log).a_psi.value - ref.a_psi.value) < 0.01 * abs(ref.a_psi.value)
+
+
+def test_a_velocity_jump_of_one_message_is_left_out(flight):
+    """benchmarks/fuzz.py found it: a sqlite3 page with 512 bytes of another page zeroed one
+    Odometry twist (vx 19.6 m/s -> 0, r -> 0); fitted, it moved a_beta by 9 %."""
+    sigs, t_abs = _signals(flight)
+    m = flight.measured
+    pose = sigs["pose"]
+    vals = {**pose.values, "vx": np.array(m.vx, float), "vy": np.array(m.vy, float)}
+    vals["vx"][700], vals["r"][700] = 0.0, 0.0
+    sigs["pose"] = RoleSignal(pose.role, pose.topic, pose.schema, pose.t_ns, pose.log_ns,
+                              pose.clock, vals)
+    (f,) = screen(sigs, t_abs).found
+    assert f.count == 1 and "velocity jump of more than 10 m/s" in f.message()
+    out = screen(sigs, t_abs).signals["pose"].values
+    assert np.isnan(out["vx"][700]) and np.isnan(out["r"][700]) and np.isfinite(out["x"][700])
+    assert np.isfinite(out["vx"]).sum() == len(m.vx) - 1
