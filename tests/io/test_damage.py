@@ -279,3 +279,17 @@ def test_a_velocity_jump_of_one_message_is_left_out(flight):
     out = screen(sigs, t_abs).signals["pose"].values
     assert np.isnan(out["vx"][700]) and np.isnan(out["r"][700]) and np.isfinite(out["x"][700])
     assert np.isfinite(out["vx"]).sum() == len(m.vx) - 1
+
+
+def test_the_rust_reader_does_not_repeat_a_warning_in_colour():
+    """A cut-short MCAP was said twice: sttlog's LogWarning, then the Rust reader's WARN and
+    ERROR lines with terminal colours (fuzz: 'error on more lines'). RUST_LOG is off unless
+    the user sets it."""
+    import subprocess
+    import sys
+
+    code = ("import os; os.environ.pop('RUST_LOG', None); import sttlog.io.mcap.rerun_engine; "
+            "print(os.environ['RUST_LOG'])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": os.getcwd()}, check=True)
+    assert out.stdout.strip() == "off"

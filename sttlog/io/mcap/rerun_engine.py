@@ -17,6 +17,10 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
+
+# The Rust reader logs its own WARN/ERROR lines (with terminal colours) for what sttlog says
+# once in one line (a file cut short, a damaged chunk): silenced unless RUST_LOG is set.
+os.environ.setdefault("RUST_LOG", "off")
 import rerun.chunk as rrc
 
 from sttlog.io.columns import Column, FieldRequest, Ragged, TopicColumns, join_parts
