@@ -287,9 +287,13 @@ def test_the_rust_reader_does_not_repeat_a_warning_in_colour():
     the user sets it."""
     import subprocess
     import sys
+    from pathlib import Path
+
+    import sttlog
 
     code = ("import os; os.environ.pop('RUST_LOG', None); import sttlog.io.mcap.rerun_engine; "
             "print(os.environ['RUST_LOG'])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env={**os.environ, "PYTHONPATH": os.getcwd()}, check=True)
+                         env={**os.environ, "PYTHONPATH": str(Path(sttlog.__file__).parents[1])},
+                         check=True)
     assert out.stdout.strip() == "off"
