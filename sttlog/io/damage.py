@@ -447,16 +447,16 @@ def _screen_one(role: str, sig: Any, t_ns: np.ndarray, t0: int | None
             a[bad] = np.nan
             vals[k] = a
     o = np.argsort(t, kind="stable")
-    for (a, b), least, rate, what, cols in (
+    for (ka, kb), least, rate, what, cols in (
             (("x", "y"), JUMP_M, MAX_SPEED, f"a position jump of more than {JUMP_M:g} m",
              ("x", "y", "psi")),
             (("vx", "vy"), VJUMP_MS, MAX_ACCEL, "a velocity jump of more than "
              f"{VJUMP_MS:g} m/s", ("vx", "vy", "r"))):
-        if a not in vals or b not in vals or not len(t):
+        if ka not in vals or kb not in vals or not len(t):
             continue
         jump = np.zeros(len(t), dtype=bool)
-        jump[o] = _jumps(t[o], np.asarray(vals[a], dtype=float)[o],
-                         np.asarray(vals[b], dtype=float)[o], least, rate)
+        jump[o] = _jumps(t[o], np.asarray(vals[ka], dtype=float)[o],
+                         np.asarray(vals[kb], dtype=float)[o], least, rate)
         if jump.any():
             lo, hi = _span(t, jump)
             found.append(Implausible(role, sig.topic, f"{what} in one sample",
