@@ -33,7 +33,6 @@ import os
 import sqlite3
 import stat
 import struct
-import warnings
 import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
@@ -325,11 +324,14 @@ def _median_filter(x: np.ndarray, k: int) -> np.ndarray:
         return x.copy()
     k = min(k, n if n % 2 else n - 1)
     h = k // 2
-    pad = np.concatenate([np.full(h, np.nan), x, np.full(h, np.nan)])
-    win = np.lib.stride_tricks.sliding_window_view(pad, k)
-    with warnings.catch_warnings():  # an all-NaN window: NaN, said by nanmedian
-        warnings.simplefilter("ignore", RuntimeWarning)
-        out: np.ndarray = np.nanmedian(win, axis=1)
+    pad = np.concatenate([np.full(h, np.nan), np.asarray(x, dtype=float), np.full(h, np.nan)])
+    # nanmedian of each window, by sorting the (n, k) windows (NaN sorts last): numpy's
+    # nanmedian along an axis goes through masked arrays, 20x slower on a 1-hour log
+    win = np.sort(np.lib.stride_tricks.sliding_window_view(pad, k), axis=1)
+    c = k - np.isnan(win).sum(axis=1)  # finite values per window
+    lo = np.take_along_axis(win, np.maximum(c - 1, 0)[:, None] // 2, axis=1)[:, 0]
+    hi = np.take_along_axis(win, (c // 2)[:, None].clip(0, k - 1), axis=1)[:, 0]
+    out: np.ndarray = np.where(c > 0, (lo + hi) / 2.0, np.nan)
     return out
 
 

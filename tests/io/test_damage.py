@@ -297,3 +297,23 @@ def test_the_rust_reader_does_not_repeat_a_warning_in_colour():
                          env={**os.environ, "PYTHONPATH": str(Path(sttlog.__file__).parents[1])},
                          check=True)
     assert out.stdout.strip() == "off"
+
+
+def test_the_running_median_equals_numpys_nanmedian_of_each_window():
+    # the screen's running median sorts the windows; numpy's nanmedian is the reference
+    import warnings
+
+    from sttlog.io.damage import _median_filter
+
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        n = int(rng.integers(3, 60))
+        x = rng.normal(size=n) * 10.0 ** rng.integers(-3, 6)
+        x[rng.random(n) < rng.random() * 0.6] = np.nan
+        for k in (7, 9):
+            kk = min(k, n if n % 2 else n - 1)
+            pad = np.concatenate([np.full(kk // 2, np.nan), x, np.full(kk // 2, np.nan)])
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                ref = np.nanmedian(np.lib.stride_tricks.sliding_window_view(pad, kk), axis=1)
+            np.testing.assert_array_equal(_median_filter(x, k), ref)
