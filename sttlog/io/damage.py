@@ -324,7 +324,17 @@ def _median_filter(x: np.ndarray, k: int) -> np.ndarray:
         return x.copy()
     k = min(k, n if n % 2 else n - 1)
     h = k // 2
-    pad = np.concatenate([np.full(h, np.nan), np.asarray(x, dtype=float), np.full(h, np.nan)])
+    x = np.asarray(x, dtype=float)
+    if n > 4 * k and not np.isnan(x).any():
+        # no NaN (the usual case): scipy's median filter inside, the shrinking windows of
+        # the edges below (an odd window of finite values: the middle value, exactly)
+        from scipy.ndimage import median_filter
+
+        out_in: np.ndarray = median_filter(x, size=k, mode="nearest")
+        out_in[:h] = _median_filter(x[: 2 * h + 1], k)[:h]
+        out_in[-h:] = _median_filter(x[-(2 * h + 1):], k)[-h:]
+        return out_in
+    pad = np.concatenate([np.full(h, np.nan), x, np.full(h, np.nan)])
     # nanmedian of each window, by sorting the (n, k) windows (NaN sorts last): numpy's
     # nanmedian along an axis goes through masked arrays, 20x slower on a 1-hour log
     win = np.sort(np.lib.stride_tricks.sliding_window_view(pad, k), axis=1)

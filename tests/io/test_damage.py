@@ -306,10 +306,11 @@ def test_the_running_median_equals_numpys_nanmedian_of_each_window():
     from sttlog.io.damage import _median_filter
 
     rng = np.random.default_rng(1)
-    for _ in range(200):
-        n = int(rng.integers(3, 60))
+    for i in range(300):
+        n = int(rng.integers(3, 200))
         x = rng.normal(size=n) * 10.0 ** rng.integers(-3, 6)
-        x[rng.random(n) < rng.random() * 0.6] = np.nan
+        if i % 2:  # with NaN (the windows sorted), else without (scipy's median filter)
+            x[rng.random(n) < rng.random() * 0.6] = np.nan
         for k in (7, 9):
             kk = min(k, n if n % 2 else n - 1)
             pad = np.concatenate([np.full(kk // 2, np.nan), x, np.full(kk // 2, np.nan)])
