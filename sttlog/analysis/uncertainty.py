@@ -7,11 +7,12 @@ What is propagated
   two fits, their stacked-HAC correlation, delta_max's standard error where it is the
   observed percentile). A given coefficient (``Coefficients``, not identified) is exact;
 * each leg's wind: the leg's mean wind (w_x north, w_y east, m/s) ~ normal with a 2 x 2
-  covariance (:class:`WindEstimate`). From the logged wind it is the covariance of the
-  leg's mean, :func:`mean_wind_covariance`: the samples' covariance (``Leg.wind_std`` on
-  its diagonal) over their effective number, which a Bartlett HAC long-run covariance
-  gives (gusts make neighbouring samples alike: a leg of 30 s in gusts correlated over
-  8 s holds only a few independent wind values).
+  covariance (:class:`sttlog.identify.windstats.WindEstimate`, ``Leg.wind_cov``). From
+  the logged wind it is the covariance of the leg's mean
+  (:func:`sttlog.identify.wind.logged_mean`): the samples' covariance over their
+  effective number, which a Bartlett HAC long-run covariance gives (gusts make
+  neighbouring samples alike: a leg of 30 s in gusts correlated over 8 s holds only a few
+  independent wind values).
 
 The airspeed V (a median of many samples) and the flown start and end states are taken
 as exact, and so is the flown time (passage times).
@@ -40,9 +41,10 @@ from numpy.typing import NDArray
 
 from sttlog.analysis.legs import Leg
 from sttlog.analysis.replan import LegResult
-from sttlog.identify.fit import hac_maxlags
 from sttlog.identify.joint import JointCoefficients, joint_coefficients
 from sttlog.identify.result import Identification
+from sttlog.identify.wind import logged_mean
+from sttlog.identify.windstats import WindEstimate
 from sttlog.model import VehicleModel
 from sttlog.planning.fast import plan_from_solution, solve_batch_models
 from sttlog.planning.plan import Plan
@@ -55,22 +57,6 @@ DEFAULT_DRAWS = 1000
 SEED = 20260315
 #: Draws of each leg kept as paths for the recording's band.
 BAND_PATHS = 20
-
-
-@dataclass(frozen=True)
-class WindEstimate:
-    """A leg's wind and how well it is known.
-
-    Attributes
-    ----------
-    mean : (w_x, w_y), m/s, north and east.
-    cov : 2 x 2 covariance of ``mean``, (m/s)^2.
-    source : how ``cov`` was formed.
-    """
-
-    mean: tuple[float, float]
-    cov: tuple[tuple[float, float], tuple[float, float]]
-    source: str = "HAC covariance of the leg's mean logged wind"
 
 
 @dataclass(frozen=True)
@@ -142,38 +128,18 @@ class Uncertainty:
         return out
 
 
-def mean_wind_covariance(wx: FloatArray, wy: FloatArray) -> FloatArray:
-    """2 x 2 covariance of the mean of the wind samples (w_x, w_y), (m/s)^2.
-
-    The Bartlett HAC long-run covariance over the sample count (bandwidth: Andrews' rule
-    of :func:`sttlog.identify.fit.hac_maxlags`, the larger of the two components'):
-    ``wind_std^2 / n_eff`` on the diagonal, n_eff the effective number of independent
-    samples. NaN samples are left out; fewer than 3 give an infinite covariance.
-    """
-    w = np.column_stack([np.asarray(wx, float), np.asarray(wy, float)])
-    w = w[np.isfinite(w).all(axis=1)]
-    n = len(w)
-    if n < 3:
-        return np.full((2, 2), math.inf)
-    e = w - w.mean(axis=0)
-    lags = max(hac_maxlags(e[:, 0])[0], hac_maxlags(e[:, 1])[0])
-    omega = e.T @ e
-    for k in range(1, min(lags, n - 1) + 1):
-        g = e[k:].T @ e[:-k]
-        omega += (1.0 - k / (lags + 1.0)) * (g + g.T)
-    return np.asarray(omega / n / n, dtype=float)
-
-
 def leg_wind_estimate(leg: Leg, wx: FloatArray, wy: FloatArray) -> WindEstimate:
-    """The :class:`WindEstimate` of ``leg``: its own ``wind_cov`` where the legs stage set
-    one (logged wind, or the flight's own wind fitted without a wind topic, whose covariance
-    also carries the fit's parameters), else from the wind samples over it (table rows
-    ``row_start`` to ``row_end``)."""
+    """The wind of ``leg`` with its covariance: :attr:`Leg.wind_estimate` where the legs
+    stage set one (the logged wind's HAC covariance of its mean, or the flight's own wind
+    fitted without a wind topic, whose covariance also carries the fit's parameters), else
+    the HAC covariance of the mean of the wind samples over the leg
+    (:func:`sttlog.identify.wind.logged_mean`; ``wx``, ``wy``: table rows ``row_start`` to
+    ``row_end``)."""
     if np.all(np.isfinite(np.asarray(leg.wind_cov, dtype=float))):
-        return WindEstimate(leg.wind, leg.wind_cov, f"Leg.wind_cov ({leg.wind_source})")
-    c = mean_wind_covariance(wx, wy)
-    return WindEstimate(leg.wind, ((float(c[0, 0]), float(c[0, 1])),
-                                   (float(c[1, 0]), float(c[1, 1]))))
+        return leg.wind_estimate
+    est = logged_mean(np.zeros(len(wx)), wx, wy, np.arange(len(wx)), len(wx))
+    return WindEstimate(leg.wind[0], leg.wind[1], est.cov, est.source, est.n, leg.t_start,
+                        leg.t_end)
 
 
 def _draw_models(model: VehicleModel, coef_cov: FloatArray, n: int,
@@ -189,7 +155,7 @@ def _draw_models(model: VehicleModel, coef_cov: FloatArray, n: int,
 
 def _draw_winds(w: WindEstimate, n: int, rng: np.random.Generator) -> FloatArray:
     cov = np.asarray(w.cov, dtype=float)
-    mean = np.asarray(w.mean, dtype=float)
+    mean = np.asarray(w.value, dtype=float)
     if not np.all(np.isfinite(cov)) or not np.any(cov):
         return np.tile(mean, (n, 1))
     return rng.multivariate_normal(mean, cov, size=n, method="eigh")

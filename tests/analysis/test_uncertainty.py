@@ -14,11 +14,17 @@ import pytest
 
 from sttlog.analysis.pipeline import AnalyzeOptions, Coefficients, analyze
 from sttlog.analysis.tables import leg_rows
-from sttlog.analysis.uncertainty import mean_wind_covariance
+from sttlog.identify.wind import logged_mean
 from sttlog.identify.joint import slope_correlation
 from sttlog.model import VehicleModel
 from sttlog.planning.fast import plan_fast, solve_batch_models
 from sttlog.sim import SimConfig, simulate
+
+def _mean_cov(w: np.ndarray) -> np.ndarray:
+    """The HAC covariance of the mean wind that a leg's Monte Carlo draws from."""
+    n = len(w)
+    return np.array(logged_mean(np.zeros(n), w[:, 0], w[:, 1], np.arange(n), n).cov)
+
 
 #: Short missions: 3 waypoints, 2 legs of ~320 m (~40 s flights at 25 Hz).
 MISSION = ((0.0, 0.0), (300.0, 100.0), (350.0, 420.0))
@@ -128,7 +134,7 @@ def test_the_mean_winds_covariance_is_the_long_run_variance_over_n():
     rng = np.random.default_rng(1)
     n, sd = 4000, 0.3
     white = rng.normal(0.0, sd, (n, 2))
-    c = mean_wind_covariance(white[:, 0], white[:, 1])
+    c = _mean_cov(white)
     assert c[0, 0] == pytest.approx(sd**2 / n, rel=0.2)
     assert abs(c[0, 1]) < 0.2 * sd**2 / n
     # AR(1), phi = 0.9: the long-run variance is sd^2 (1 + phi) / (1 - phi) = 19 sd^2
@@ -137,7 +143,7 @@ def test_the_mean_winds_covariance_is_the_long_run_variance_over_n():
     ar = np.zeros((n, 2))
     for k in range(1, n):
         ar[k] = phi * ar[k - 1] + e[k]
-    c = mean_wind_covariance(ar[:, 0], ar[:, 1])
+    c = _mean_cov(ar)
     assert c[0, 0] == pytest.approx(19.0 * sd**2 / n, rel=0.3)
     assert c[0, 0] > 10.0 * np.var(ar[:, 0]) / n  # far more than the naive std^2 / n
 
