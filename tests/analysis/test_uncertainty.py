@@ -14,11 +14,12 @@ import pytest
 
 from sttlog.analysis.pipeline import AnalyzeOptions, Coefficients, analyze
 from sttlog.analysis.tables import leg_rows
-from sttlog.identify.wind import logged_mean
 from sttlog.identify.joint import slope_correlation
+from sttlog.identify.wind import logged_mean
 from sttlog.model import VehicleModel
 from sttlog.planning.fast import plan_fast, solve_batch_models
 from sttlog.sim import SimConfig, simulate
+
 
 def _mean_cov(w: np.ndarray) -> np.ndarray:
     """The HAC covariance of the mean wind that a leg's Monte Carlo draws from."""
