@@ -318,3 +318,30 @@ def test_the_running_median_equals_numpys_nanmedian_of_each_window():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 ref = np.nanmedian(np.lib.stride_tricks.sliding_window_view(pad, kk), axis=1)
             np.testing.assert_array_equal(_median_filter(x, k), ref)
+
+
+def test_a_bag_read_with_fewer_messages_than_its_index_counts_warns(flight, tmp_path,
+                                                                     monkeypatch):
+    # rosbags can skip a damaged ROS 1 chunk without a word (a bit flip seen in the fuzz
+    # campaign gave 909 of 2001 poses and a_beta 7 % off); the index's count tells
+    from sttlog.io.rosbag import source
+    from sttlog.io.reader import LogWarning
+    from sttlog.sim import write_bag
+
+    bag = write_bag(flight, tmp_path / "f.bag", truth_json=False)
+    whole = read_flightlog(bag)
+    assert not [w for w in whole.read.warnings if w.kind is WarningKind.DAMAGED]
+    real = source._decode_open
+
+    def drops_half(r, fmt, requests, schemas, notes, where):
+        out = real(r, fmt, requests, schemas, notes, where)
+        pose = whole.read.role("pose").topic
+        c = out[pose]
+        out[pose] = c.within(int(c.log_time.min()), int(np.median(c.log_time)))
+        return out
+
+    monkeypatch.setattr(source, "_decode_open", drops_half)
+    with pytest.warns(LogWarning, match=r"read \d+ of the \d+ messages the bag's index"):
+        log = read_flightlog(bag)
+    [w] = [w for w in log.read.warnings if w.kind is WarningKind.DAMAGED]
+    assert "rosbag reindex" in w.message

@@ -242,6 +242,19 @@ def _by_database(folder: Path, types: TypeResolution, requests: Mapping[str, Fie
     return out
 
 
+def _short_topics(path: Path, out: Mapping[str, TopicColumns], counts: Mapping[str, int],
+                  fmt: str) -> list[ReadWarning]:
+    """A warning per topic read with fewer messages than the bag's index counts: bytes the
+    decoder skipped without a word (a bit flip in a ROS 1 bag's index or chunk), so that
+    such a read is never taken for a whole one."""
+    fix = ("copy the bag again, or `rosbag reindex` a copy of it" if fmt == ROS1
+           else "copy the bag again")
+    return [ReadWarning(WarningKind.DAMAGED,
+                        f"{path}: {t}: read {len(cols)} of the {counts[t]} messages the bag's "
+                        f"index counts: the others are missing (damaged?); {fix}")
+            for t, cols in out.items() if len(cols) < counts.get(t, 0)]
+
+
 def decode_rosbags(
     path: Path, fmt: str, requests: Mapping[str, FieldRequest], schemas: Mapping[str, str],
     type_paths: Sequence[str | os.PathLike[str]] = (),
@@ -266,11 +279,14 @@ def decode_rosbags(
             _check_defined(types, requests, schemas)
             with _Reader(named, types) as r:
                 out = _decode_open(r, fmt, requests, schemas, notes, str(path))
-                counts = {c.topic: int(c.msgcount) for c in r.connections}
+                counts: dict[str, int] = {}
+                for c in r.connections:  # a topic may have a connection per publisher
+                    counts[c.topic] = counts.get(c.topic, 0) + int(c.msgcount)
                 compressed = any(getattr(x, "compression_mode", None) for x in r.readers)
             lost = {t: q for t, q in requests.items() if t not in out and counts.get(t, 0)}
             if lost and fmt == DB3 and named.is_dir() and not compressed:
                 out.update(_by_database(named, types, lost, schemas, notes))
+            notes.extend(_short_topics(path, out, counts, fmt))
     except SttlogError:  # a bad [types] folder, a type without definition: as raised
         raise
     except (AnyReaderError, OSError, ValueError, KeyError) as err:
