@@ -324,8 +324,8 @@ def test_a_bag_read_with_fewer_messages_than_its_index_counts_warns(flight, tmp_
                                                                      monkeypatch):
     # rosbags can skip a damaged ROS 1 chunk without a word (a bit flip seen in the fuzz
     # campaign gave 909 of 2001 poses and a_beta 7 % off); the index's count tells
-    from sttlog.io.rosbag import source
     from sttlog.io.reader import LogWarning
+    from sttlog.io.rosbag import source
     from sttlog.sim import write_bag
 
     bag = write_bag(flight, tmp_path / "f.bag", truth_json=False)
