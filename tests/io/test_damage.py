@@ -341,7 +341,27 @@ def test_a_bag_read_with_fewer_messages_than_its_index_counts_warns(flight, tmp_
         return out
 
     monkeypatch.setattr(source, "_decode_open", drops_half)
-    with pytest.warns(LogWarning, match=r"read \d+ of the \d+ messages the bag's index"):
+    with pytest.warns(LogWarning, match=r"fewer messages read than the bag's index counts "
+                                        r"\(/\w+ \d+ of \d+\)"):
         log = read_flightlog(bag)
     [w] = [w for w in log.read.warnings if w.kind is WarningKind.DAMAGED]
     assert "rosbag reindex" in w.message
+
+
+def test_the_fuzz_campaigns_silent_ros1_case_now_warns(tmp_path):
+    # found by `benchmarks/fuzz.py --seed 21 --forms mcap,mcapraw,bag` (bag:83): 13 bit
+    # flips in an uncompressed ROS 1 bag; the record-by-record salvage read 455 of 2001
+    # messages and said nothing, and a_beta came out 7 % off
+    from sttlog.bench.mutate import mutate_log
+    from sttlog.io.reader import LogWarning
+    from sttlog.sim import write_bag
+
+    src = write_bag(simulate(SimConfig(seed=11, duration=40.0)), tmp_path / "f.bag",
+                    truth_json=False)
+    data, _name, what = mutate_log(src.read_bytes(), "bag", 21657342)
+    assert what.startswith("bits flipped")
+    bad = tmp_path / "bad.bag"
+    bad.write_bytes(data)
+    with pytest.warns(LogWarning, match=r"fewer messages read than the bag's index counts"):
+        log = read_flightlog(bad)
+    assert len(log.table) < 2001

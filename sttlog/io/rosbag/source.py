@@ -244,15 +244,18 @@ def _by_database(folder: Path, types: TypeResolution, requests: Mapping[str, Fie
 
 def _short_topics(path: Path, out: Mapping[str, TopicColumns], counts: Mapping[str, int],
                   fmt: str) -> list[ReadWarning]:
-    """A warning per topic read with fewer messages than the bag's index counts: bytes the
-    decoder skipped without a word (a bit flip in a ROS 1 bag's index or chunk), so that
-    such a read is never taken for a whole one."""
+    """One warning naming the topics read with fewer messages than the bag's index counts:
+    bytes the decoder skipped without a word (a bit flip in a ROS 1 bag's index or chunk),
+    so that such a read is never taken for a whole one."""
+    short = [f"{t} {len(c)} of {counts[t]}" for t, c in out.items()
+             if len(c) < counts.get(t, 0)]
+    if not short:
+        return []
     fix = ("copy the bag again, or `rosbag reindex` a copy of it" if fmt == ROS1
            else "copy the bag again")
     return [ReadWarning(WarningKind.DAMAGED,
-                        f"{path}: {t}: read {len(cols)} of the {counts[t]} messages the bag's "
-                        f"index counts: the others are missing (damaged?); {fix}")
-            for t, cols in out.items() if len(cols) < counts.get(t, 0)]
+                        f"{path}: fewer messages read than the bag's index counts "
+                        f"({', '.join(short)}): the others are missing (damaged?); {fix}")]
 
 
 def decode_rosbags(
@@ -286,7 +289,6 @@ def decode_rosbags(
             lost = {t: q for t, q in requests.items() if t not in out and counts.get(t, 0)}
             if lost and fmt == DB3 and named.is_dir() and not compressed:
                 out.update(_by_database(named, types, lost, schemas, notes))
-            notes.extend(_short_topics(path, out, counts, fmt))
     except SttlogError:  # a bad [types] folder, a type without definition: as raised
         raise
     except (AnyReaderError, OSError, ValueError, KeyError) as err:
@@ -310,5 +312,12 @@ def decode(summary: LogSummary, requests: Mapping[str, FieldRequest],
            ) -> tuple[dict[str, TopicColumns], list[DecodeNote]]:
     """Decode a summarized bag (``engine`` is ignored: rosbags reads every bag)."""
     src = summary.extra.get("source")
-    return decode_rosbags(Path(src) if src else summary.files[0], summary.fmt, requests, schemas,
-                          summary.extra.get("type_paths", ()))
+    path = Path(src) if src else summary.files[0]
+    out, notes = decode_rosbags(path, summary.fmt, requests, schemas,
+                                summary.extra.get("type_paths", ()))
+    counts: dict[str, int] = {}
+    for c in summary.channels:
+        counts[c.topic] = counts.get(c.topic, 0) + int(c.count)
+    # the index read or the record-by-record salvage: either may return less than the index
+    # counts without an error
+    return out, [*notes, *_short_topics(path, out, counts, summary.fmt)]
