@@ -31,13 +31,17 @@ from typing import Any
 from pipelines.fleet_inputs import content_hash, expand_logs, output_names
 from pipelines.fleet_row import FleetRow, failed_row, fleet_csv, fleet_json
 from pipelines.fleet_task import (
+    PROGRESS_TOPIC,
     LogTask,
     run_log_task,
+    run_tracked,
     settings_fingerprint,
     write_record,
 )
+from pipelines.fleet_watch import DEFAULT_HANG_TIMEOUT_S, HangWatch, Stuck
 
 __all__ = [
+    "DEFAULT_HANG_TIMEOUT_S",
     "EXIT_OK",
     "EXIT_PARTIAL",
     "EXIT_USAGE",
@@ -64,6 +68,10 @@ FILES = {"csv": "fleet.csv", "json": "fleet.json", "report": "fleet_report.html"
 ONE_THREAD_ENV = {k: "1" for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS",
                                    "OPENBLAS_NUM_THREADS", "VECLIB_MAXIMUM_THREADS",
                                    "NUMEXPR_NUM_THREADS", "NUMBA_NUM_THREADS")}
+
+#: Dask's ``retries`` of each task: a task that raises (not a bad log, which is a failed
+#: row, but e.g. an OSError writing its outputs) is run again this often before it fails.
+TASK_RETRIES = 2
 
 RowCallback = Callable[[FleetRow, int, int], None]  # (row, done, total)
 TaskFunction = Callable[[LogTask], FleetRow]
@@ -137,8 +145,7 @@ def default_workers(n_logs: int | None = None) -> int:
 @contextlib.contextmanager
 def fleet_client(scheduler: str | None = None, workers: int | None = None, *,
                  dashboard_address: str = ":8787", timeout_s: float = 20.0,
-                 allowed_failures: int = 1, hang_timeout_s: float | None = None
-                 ) -> Iterator[Any]:
+                 allowed_failures: int = 1) -> Iterator[Any]:
     """A dask.distributed Client: to ``scheduler``, else to a new LocalCluster.
 
     The local cluster has ``workers`` worker processes (default :func:`default_workers`),
@@ -146,9 +153,10 @@ def fleet_client(scheduler: str | None = None, workers: int | None = None, *,
     dies is retried ``allowed_failures`` times before its log fails (``KilledWorker``). Both
     are closed on exit; an existing cluster is left running (and keeps its own settings).
 
-    ``hang_timeout_s`` sets the scheduler's ``worker-ttl`` (Dask's default: 300 s): a worker
-    that stops answering that long, as when the reader hangs in compiled code holding the
-    GIL, is restarted and its task counts as a worker death (retried, then failed).
+    The local cluster never restarts a worker for being late to heartbeat (the scheduler's
+    ``worker-ttl`` is off): on a busy machine a healthy worker can be silent for many
+    seconds. Hangs are told by the tasks' own progress instead (:func:`run_fleet`,
+    :mod:`pipelines.fleet_watch`).
 
     Raises
     ------
@@ -173,10 +181,10 @@ def fleet_client(scheduler: str | None = None, workers: int | None = None, *,
 
     # saturation 1: a worker holds only the task it runs (none queued behind a long log);
     # allowed-failures: a log whose task kills its worker is retried once, then failed.
+    # worker-ttl None: no restart for a missed heartbeat (a busy machine), see run_fleet.
     settings: dict[str, Any] = {"distributed.scheduler.worker-saturation": 1.0,
-                                "distributed.scheduler.allowed-failures": allowed_failures}
-    if hang_timeout_s is not None:
-        settings["distributed.scheduler.worker-ttl"] = f"{hang_timeout_s}s"
+                                "distributed.scheduler.allowed-failures": allowed_failures,
+                                "distributed.scheduler.worker-ttl": None}
     with dask.config.set(settings):
         cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
                                processes=True, dashboard_address=dashboard_address,
@@ -200,15 +208,18 @@ def _log_size(path: str) -> int:
     return 0
 
 
-def _crashed_row(task: LogTask, err: BaseException) -> FleetRow:
-    """The row of a task that did not return (its worker died, or it could not run)."""
+def _crashed_row(task: LogTask, err: BaseException, hung: str | None = None) -> FleetRow:
+    """The row of a task that did not return (its worker died, or it could not run);
+    ``hung``: the reason when the hang watch restarted its worker."""
     from distributed import KilledWorker
 
     try:
         sha: str | None = content_hash(Path(task.path))
     except OSError:
         sha = None
-    if isinstance(err, KilledWorker):  # dask's message: first sentence, one line
+    if hung is not None and isinstance(err, KilledWorker):
+        reason = hung
+    elif isinstance(err, KilledWorker):  # dask's message: first sentence, one line
         first = " ".join(str(err).split()).split(". ")[0].rstrip(".")
         reason = (f"worker crashed: KilledWorker: {first} (killed by the log, out of "
                   "memory, or hung past the hang timeout)")
@@ -290,12 +301,20 @@ def run_fleet(
     *,
     on_row: RowCallback | None = None,
     task_function: TaskFunction = run_log_task,
+    hang_timeout_s: float | None = DEFAULT_HANG_TIMEOUT_S,
+    retries: int = TASK_RETRIES,
 ) -> tuple[FleetRow, ...]:
     """Run one task per log on ``client``; gather the rows as they finish.
 
     The largest logs are submitted first (shorter tail). After each finished task
     DIR/fleet.csv and DIR/fleet.json are rewritten with the rows so far. A task that does
     not return (worker killed: ``KilledWorker``, or any other error) is a failed row.
+
+    Hangs: each task reports its progress (:func:`pipelines.fleet_task.run_tracked`); a task
+    that goes ``hang_timeout_s`` of its own time without progress (busy-machine waits do not
+    count, :mod:`pipelines.fleet_watch`) has its worker restarted, which Dask counts as a
+    worker death: the log is retried (``allowed-failures`` of the cluster) and then failed,
+    its reason saying that it hung and after which stage.
 
     Parameters
     ----------
@@ -308,42 +327,87 @@ def run_fleet(
     on_row : callable, optional
         Called with (row, done, total) after each log.
     task_function : callable
-        What each task runs (default :func:`run_log_task`).
+        What each task runs (default :func:`run_log_task`), inside
+        :func:`pipelines.fleet_task.run_tracked`.
+    hang_timeout_s : float or None
+        s of a task's own time without progress before its worker is restarted (None: never).
+    retries : int
+        Dask's ``retries`` of each task (a task that raises is run again).
 
     Returns
     -------
     tuple of FleetRow
         In the order of ``tasks``.
     """
-    from distributed import as_completed
+    from distributed import wait
 
     out_dir.mkdir(parents=True, exist_ok=True)
+    watch = HangWatch(hang_timeout_s) if hang_timeout_s else None
+    if watch is not None:
+        client.subscribe_topic(PROGRESS_TOPIC, watch.event)
     token = uuid.uuid4().hex[:8]
     by_key: dict[str, int] = {}
     futures = []
     for i, t in enumerate(tasks):
-        fut = client.submit(task_function, t, key=f"sttlog-fleet-{token}-{i}-{t.name}",
-                            pure=False, priority=_log_size(t.path), retries=0)
+        fut = client.submit(run_tracked, task_function, t,
+                            key=f"sttlog-fleet-{token}-{i}-{t.name}", pure=False,
+                            priority=_log_size(t.path), retries=retries)
         by_key[fut.key] = i
         futures.append(fut)
     rows: list[FleetRow | None] = [None] * len(tasks)
+    hung: dict[str, str] = {}
+    poll = 1.0 if watch is None else min(1.0, max(0.05, watch.timeout_s / 10))
     t0 = time.perf_counter()
     done = 0
-    for fut in as_completed(futures):
-        i = by_key[fut.key]
-        try:
-            row = fut.result()
-        except Exception as err:  # the task boundary: a worker crash is this log's failure
-            row = _crashed_row(tasks[i], err)
-        fut.release()
-        rows[i] = row
-        done += 1
-        finished = [r for r in rows if r is not None]
-        write_fleet_tables(finished, out_dir, {**meta, "complete": done == len(tasks),
-                                               "wall_time_s": time.perf_counter() - t0})
-        if on_row is not None:
-            on_row(row, done, len(tasks))
+    pending = set(futures)
+    try:
+        while pending:
+            try:
+                finished, pending = wait(pending, timeout=poll, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                finished = set()
+            for fut in sorted(finished, key=lambda f: by_key[f.key]):
+                i = by_key[fut.key]
+                if watch is not None:
+                    watch.forget(fut.key)
+                try:
+                    row = fut.result()
+                except Exception as err:  # the task boundary: a worker crash is this log's
+                    row = _crashed_row(tasks[i], err, hung.get(fut.key))  # failure
+                fut.release()
+                rows[i] = row
+                done += 1
+                finished_rows = [r for r in rows if r is not None]
+                write_fleet_tables(finished_rows, out_dir,
+                                   {**meta, "complete": done == len(tasks),
+                                    "wall_time_s": time.perf_counter() - t0})
+                if on_row is not None:
+                    on_row(row, done, len(tasks))
+            if watch is not None:
+                for stuck in watch.stuck():
+                    reason = _restart_stuck(client, watch, stuck)
+                    if reason is not None:
+                        hung[stuck.key] = reason
+    finally:
+        if watch is not None:
+            with contextlib.suppress(Exception):
+                client.unsubscribe_topic(PROGRESS_TOPIC)
     return tuple(r for r in rows if r is not None)
+
+
+def _restart_stuck(client: Any, watch: HangWatch, stuck: Stuck) -> str | None:
+    """Restart the worker of a stuck task (if it still runs it); the reason for its row."""
+    watch.restarted(stuck.key)  # this attempt is over; a retry is watched anew
+    try:
+        running = client.processing([stuck.worker]).get(stuck.worker, ())
+    except Exception: # the worker is gone already: Dask reschedules its task
+        return None
+    if stuck.key not in {str(k) for k in running}:
+        return None  # a late report of a task that has moved on or finished
+    reason = stuck.reason(watch.timeout_s)
+    with contextlib.suppress(Exception):  # a failed restart: the scheduler removes it
+        client.restart_workers([stuck.worker], raise_for_error=False)
+    return reason
 
 
 def exit_status(rows: tuple[FleetRow, ...] | list[FleetRow]) -> int:

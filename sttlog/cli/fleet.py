@@ -58,9 +58,9 @@ def fleet_command(
     force: Annotated[bool, typer.Option(
         "--force", help="Re-analyse logs whose outputs are up to date.")] = False,
     hang_timeout: Annotated[float | None, typer.Option(
-        "--hang-timeout", min=1.0, help="Local cluster: a worker that stops answering this "
-        "long, s (a log that hangs the reader) is restarted; its log is retried once, then "
-        "failed (default: Dask's worker-ttl, 300 s).")] = None,
+        "--hang-timeout", min=1.0, help="A log whose task makes no progress for this long, "
+        "s of its own time (time spent waiting for a busy CPU does not count), has its worker "
+        "restarted; it is retried once, then failed (default: 300 s).")] = None,
     dashboard_address: Annotated[str, typer.Option(
         "--dashboard-address", help="Dashboard of the local cluster (':0': any free "
         "port).")] = ":8787",
@@ -97,6 +97,7 @@ def fleet_command(
     )
 
     from pipelines.fleet import (
+        DEFAULT_HANG_TIMEOUT_S,
         FleetSpec,
         default_workers,
         exit_status,
@@ -113,9 +114,6 @@ def fleet_command(
     if scheduler is not None and workers is not None:
         raise InputError("--workers sizes the local cluster; with --scheduler, size the "
                          "cluster with its `dask worker` commands")
-    if scheduler is not None and hang_timeout is not None:
-        raise InputError("--hang-timeout applies to the local cluster; with --scheduler, "
-                         "set distributed.scheduler.worker-ttl on the scheduler")
     paths = expand_logs(logs)
     reader_doc, config_dmax = opt.split_config(config)
     reader_doc = opt.with_window(reader_doc, start, end)  # seconds: from each log's start
@@ -131,8 +129,7 @@ def fleet_command(
     err = Console(stderr=True, highlight=False)
     t0 = time.perf_counter()
     n_workers = workers or (None if scheduler else default_workers(len(tasks)))
-    with fleet_client(scheduler, n_workers, dashboard_address=dashboard_address,
-                      hang_timeout_s=hang_timeout) as client:
+    with fleet_client(scheduler, n_workers, dashboard_address=dashboard_address) as client:
         where = scheduler or f"local cluster, {n_workers} worker(s) x 1 thread"
         err.print(f"{len(tasks)} log(s) on {where}", soft_wrap=True)
         err.print(f"dashboard: {client.dashboard_link}", soft_wrap=True)
@@ -146,7 +143,8 @@ def fleet_command(
                 bar.console.print(_row_line(row))
                 bar.update(job, completed=done)
 
-            rows = run_fleet(client, tasks, out, meta, on_row=on_row)
+            rows = run_fleet(client, tasks, out, meta, on_row=on_row,
+                             hang_timeout_s=hang_timeout or DEFAULT_HANG_TIMEOUT_S)
     meta = {**meta, "complete": True, "wall_time_s": time.perf_counter() - t0}
     written = write_fleet_tables(rows, out, meta)
     written["report"] = write_fleet_report(rows, out, meta)

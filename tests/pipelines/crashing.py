@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import os
 import re
+import threading
 
 from pipelines.fleet_task import LogTask, run_log_task
 
-#: Logs whose name contains this kill their worker / hang it.
+#: Logs whose name contains this kill their worker / hang it in C / block it.
 CRASH_MARK = "sortie_b"
 HANG_MARK = "sortie_c"
+BLOCK_MARK = "sortie_b"
 
 
 def crash_or_analyse(task: LogTask):
@@ -24,8 +26,11 @@ def hang_or_analyse(task: LogTask):
     """Hang in C holding the GIL on a marked log (exponential regex, hours); else analyse.
 
     The worker then stops answering the scheduler, as it does when the MCAP reader spins on a
-    garbled chunk.
+    garbled chunk. A log marked BLOCK_MARK blocks instead, the GIL released (as a read of a
+    FIFO or of a dead network file system does): its worker goes on answering.
     """
     if HANG_MARK in task.name:
         re.match(r"(a+)+$", "a" * 40 + "b")
+    if BLOCK_MARK in task.name:
+        threading.Event().wait()
     return run_log_task(task)

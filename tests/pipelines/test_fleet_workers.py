@@ -7,6 +7,7 @@ import os
 import threading
 
 import cloudpickle
+import pytest
 
 from pipelines.fleet import (
     FleetSpec,
@@ -20,6 +21,10 @@ from pipelines.fleet_inputs import expand_logs
 from sttlog.analysis.pipeline import AnalyzeOptions
 
 from . import crashing
+
+#: The hang test's timeout, s of a task's own time without progress: several times the
+#: longest step of a healthy analysis without a report (about 1 s of CPU, cold caches).
+HANG_S = 5.0
 
 
 def test_local_cluster_workers_run_one_thread_each(cluster_client):
@@ -55,25 +60,39 @@ def test_a_worker_crash_is_a_failed_row_and_the_other_logs_finish(cluster_client
     cluster_client.wait_for_workers(2, timeout=60)
 
 
-def test_a_log_that_hangs_its_worker_is_failed_after_the_hang_timeout(fleet_logs, tmp_path):
+@pytest.mark.slow
+def test_logs_that_hang_their_worker_are_failed_after_the_hang_timeout(fleet_logs, tmp_path):
+    """One log spins in C holding the GIL, one blocks with it released; the healthy log is
+    ok. The timeout counts each task's own time without progress (not the busy machine's
+    run-queue waits), and the healthy task reports progress at least every ~1 s of CPU
+    (imports and numba compiler passes included), so this holds with every core busy."""
     cloudpickle.register_pickle_by_value(crashing)
-    logs = expand_logs([str(fleet_logs.path("sortie_a")), str(fleet_logs.path("sortie_c"))])
+    logs = expand_logs([str(fleet_logs.path(n)) for n in ("sortie_a", "sortie_b", "sortie_c")])
     spec = FleetSpec(out_dir=tmp_path, options=AnalyzeOptions(rigorous=False),
                      recording=False)
     rows: list = []
-    with fleet_client(None, 2, dashboard_address=":0", allowed_failures=0,
-                      hang_timeout_s=20) as client:  # margin for a busy machine
+    with fleet_client(None, 2, dashboard_address=":0", allowed_failures=0) as client:
         def run() -> None:
             rows.extend(run_fleet(client, plan_tasks(logs, spec), tmp_path,
-                                  run_meta(spec, client),
+                                  run_meta(spec, client), hang_timeout_s=HANG_S,
                                   task_function=crashing.hang_or_analyse))
 
         worker = threading.Thread(target=run, daemon=True)
         worker.start()
-        worker.join(120)  # a guard against a hung test, not a timing assertion
-        assert not worker.is_alive(), "the hung log was never failed"
+        worker.join(300)  # a guard against a hung test, not a timing assertion
+        assert not worker.is_alive(), "the hung logs were never failed"
     by_name = {r.name: r for r in rows}
-    assert by_name["sortie_a"].ok
-    hung = by_name["sortie_c"]
-    assert hung.status == "failed" and hung.reason.startswith("worker crashed: KilledWorker")
-    assert "hang timeout" in hung.reason and "\n" not in hung.reason
+    assert by_name["sortie_a"].ok and by_name["sortie_a"].a_psi is not None
+    for name in ("sortie_b", "sortie_c"):
+        hung = by_name[name]
+        assert hung.status == "failed", hung
+        assert hung.reason.startswith("hung: no progress for "), hung.reason
+        assert f"(hang timeout {HANG_S:g} s) after stage 'start'" in hung.reason
+        assert "\n" not in hung.reason
+        record = json.loads((tmp_path / name / "fleet_task.json").read_text())
+        assert record["row"]["reason"] == hung.reason
+
+
+def test_the_local_cluster_never_restarts_a_worker_for_a_late_heartbeat(cluster_client):
+    assert cluster_client.run_on_scheduler(lambda dask_scheduler: dask_scheduler.worker_ttl) \
+        is None
