@@ -11,16 +11,24 @@ Frame: x north, y east, psi from x toward y (clockwise seen from above).
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 from sttlog.errors import InputError
+from sttlog.inputs import A_BETA, A_PSI, AIRSPEED, DELTA_MAX, Limit, number
 
 
-def _finite(name: str, value: float) -> float:
+def _checked(name: str, value: float, limit: Limit) -> float:
+    if not isinstance(value, numbers.Real) or isinstance(value, bool):
+        raise InputError(f"{name} must be a number ({limit.unit}), got {value!r}",
+                         setting=name)
     v = float(value)
     if not math.isfinite(v):
-        raise InputError(f"{name} must be a finite number, got {value!r}")
-    return v
+        raise InputError(f"{name} must be a finite number, got {value!r}", setting=name)
+    if v == 0.0 and name == "a_psi":
+        raise InputError("a_psi must be non-zero: with a_psi = 0 the vehicle cannot turn",
+                         setting=name)
+    return number(name, v, limit)
 
 
 @dataclass(frozen=True)
@@ -30,13 +38,18 @@ class VehicleModel:
     Parameters
     ----------
     airspeed : float
-        V, m/s, > 0.
+        V, m/s, 0.1 to 1000.
     a_psi : float
-        Heading-rate effectiveness of the side-force surface, 1/s, non-zero (eq. 17).
+        Heading-rate effectiveness of the side-force surface, 1/s, 1e-3 <= |a_psi| <= 1e3
+        (eq. 17).
     a_beta : float
-        Sideslip effectiveness, rad/rad (eq. 18). 0 gives the bank-to-turn model (eqs. 1-4).
+        Sideslip effectiveness, rad/rad, |a_beta| <= 100 (eq. 18). 0 gives the bank-to-turn
+        model (eqs. 1-4).
     delta_max : float
-        delta_r_max, rad, > 0 (eq. 26).
+        delta_r_max, rad, 1e-3 to pi/2 (eq. 26).
+
+    The ranges (:mod:`sttlog.inputs`) hold every real vehicle and keep the planners'
+    arithmetic far from overflow and division by zero (docs/cli.md, "Input limits").
     """
 
     airspeed: float
@@ -45,16 +58,10 @@ class VehicleModel:
     delta_max: float
 
     def __post_init__(self) -> None:
-        v = _finite("airspeed", self.airspeed)
-        a = _finite("a_psi", self.a_psi)
-        _finite("a_beta", self.a_beta)
-        d = _finite("delta_max", self.delta_max)
-        if v <= 0.0:
-            raise InputError(f"airspeed must be > 0 m/s, got {v}")
-        if a == 0.0:
-            raise InputError("a_psi must be non-zero: with a_psi = 0 the vehicle cannot turn")
-        if d <= 0.0:
-            raise InputError(f"delta_max must be > 0 rad, got {d}")
+        _checked("airspeed", self.airspeed, AIRSPEED)
+        _checked("a_psi", self.a_psi, A_PSI)
+        _checked("a_beta", self.a_beta, A_BETA)
+        _checked("delta_max", self.delta_max, DELTA_MAX)
 
     @property
     def turn_rate(self) -> float:

@@ -81,7 +81,8 @@ def split_config(path: Path | None) -> tuple[dict[str, Any], float | None]:
     """
     if path is None:
         return {}, None
-    from sttlog.io.config import read_toml, relative_to
+    from sttlog.inputs import DELTA_MAX, number
+    from sttlog.io.config import config_from_dict, read_toml, relative_to
 
     doc = relative_to(read_toml(path), path.parent)
     vehicle = doc.pop("vehicle", {}) or {}
@@ -91,9 +92,13 @@ def split_config(path: Path | None) -> tuple[dict[str, Any], float | None]:
     if unknown:
         raise InputError(f"{path}: unknown key(s) {unknown} in [vehicle]; known: ['delta_max']")
     dmax = vehicle.get("delta_max")
-    if dmax is not None and not isinstance(dmax, int | float):
-        raise InputError(f"{path}: [vehicle] delta_max must be a number (rad), got {dmax!r}")
-    return doc, (float(dmax) if dmax is not None else None)
+    if dmax is not None:
+        try:
+            dmax = number("vehicle.delta_max", dmax, DELTA_MAX)
+        except InputError as err:
+            raise InputError(f"{path}: {err}", setting=err.settings) from None
+    config_from_dict(doc, str(path))  # every key checked before any log is read
+    return doc, dmax
 
 
 def with_msg_paths(reader_doc: dict[str, Any], msg_paths: list[Path] | None) -> dict[str, Any]:

@@ -7,7 +7,7 @@ north and east.
 from __future__ import annotations
 
 import csv
-import json
+import io
 import math
 import sys
 from collections.abc import Sequence
@@ -16,8 +16,10 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from sttlog import jsonsafe
 from sttlog.cli._app import app, reports_errors
 from sttlog.errors import InputError
+from sttlog.inputs import one_line
 
 if TYPE_CHECKING:
     from sttlog.model import VehicleModel
@@ -139,10 +141,33 @@ def plan(
     model = VehicleModel(airspeed, a_psi, a_beta, delta_max)
     obj = plan_case(parse_floats(start, 3, "start"), parse_floats(goal, 3, "goal"),
                     parse_floats(wind, 2, "wind"), model, _method(method))
-    print(json.dumps(obj) if as_json else _summary(obj))
+    print(jsonsafe.dumps(obj) if as_json else _summary(obj))
 
 
 CSV_COLUMNS = ("x0", "y0", "psi0", "xf", "yf", "psif", "wx", "wy")
+
+
+def batch_row(row: dict[str, str | None], lineno: int, model: VehicleModel, method: str
+              ) -> dict[str, Any]:
+    """One CSV row's JSON object: the plan, or ``{"line", "error"}`` naming why the row
+    cannot be planned (a bad number, a value out of range, wind >= airspeed, or, as
+    ``Type: message``, anything a planner raised): a bad row never stops the others."""
+    try:
+        vals = []
+        for c in CSV_COLUMNS:
+            text = row.get(c)
+            try:
+                v = float(text)  # type: ignore[arg-type]
+            except (TypeError, ValueError):
+                raise InputError(f"{c} must be a number, got {text!r}") from None
+            if not math.isfinite(v):
+                raise InputError(f"{c} must be finite, got {text!r}")
+            vals.append(v)
+        return plan_case(tuple(vals[0:3]), tuple(vals[3:6]), tuple(vals[6:8]), model, method)
+    except InputError as err:
+        return {"line": lineno, "error": one_line(str(err))}
+    except Exception as err:  # the row boundary: a planner's bug is this row's error
+        return {"line": lineno, "error": one_line(f"{type(err).__name__}: {err}")}
 
 
 @app.command("plan-batch")
@@ -161,32 +186,25 @@ def plan_batch(
     "error" naming the problem; the other rows are planned. Exit status 1 if any row
     failed, 0 otherwise.
     """
+    from sttlog.inputs import CASES_BYTES, read_text
     from sttlog.model import VehicleModel
 
     model = VehicleModel(airspeed, a_psi, a_beta, delta_max)
     _method(method)
-    if not cases.is_file():
-        raise InputError(f"cases file {str(cases)!r} does not exist")
+    text = read_text(cases, "cases file", CASES_BYTES)
     failed = 0
-    with cases.open(newline="") as fh:
-        reader = csv.DictReader(fh)
-        missing = [c for c in CSV_COLUMNS if c not in (reader.fieldnames or [])]
-        if missing:
-            raise InputError(
-                f"{cases} lacks the column(s) {', '.join(missing)}; "
-                f"the header must name {','.join(CSV_COLUMNS)}"
-            )
-        for lineno, row in enumerate(reader, start=2):
-            try:
-                vals = [float(row[c]) for c in CSV_COLUMNS]
-                if not all(math.isfinite(v) for v in vals):
-                    raise InputError("non-finite value")
-                obj = plan_case(tuple(vals[0:3]), tuple(vals[3:6]), tuple(vals[6:8]), model,
-                                method)
-            except (InputError, ValueError, TypeError) as err:
-                failed += 1
-                obj = {"line": lineno, "error": str(err)}
-            sys.stdout.write(json.dumps(obj) + "\n")
+    reader = csv.DictReader(io.StringIO(text, newline=""))
+    missing = [c for c in CSV_COLUMNS if c not in (reader.fieldnames or [])]
+    if missing:
+        raise InputError(
+            f"{cases} lacks the column(s) {', '.join(missing)}; "
+            f"the header must name {','.join(CSV_COLUMNS)}"
+        )
+    for row in reader:
+        obj = batch_row(row, reader.line_num, model, method)
+        failed += "error" in obj
+        sys.stdout.write(jsonsafe.dumps(obj) + "\n")
+        sys.stdout.flush()
     if failed:
         print(f"sttlog: {failed} row(s) could not be planned (see their \"error\")",
               file=sys.stderr)

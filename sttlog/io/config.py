@@ -103,6 +103,9 @@ class TimeWindow:
                                  f"UTC time, got {v!r}")
             if v < 0:
                 raise InputError(f"window {name} must be >= 0 s from the log's start, got {v}")
+            if v > 1e9:  # sttlog.inputs.WINDOW_S: keeps the bound's ns within int64
+                raise InputError(f"window {name} must be at most 1e9 s (31 years) from the "
+                                 f"log's start, got {v}")
             object.__setattr__(self, name, float(v))
         if self.start is None and self.end is None:
             raise InputError("a time window needs a start, an end or both")
@@ -267,36 +270,48 @@ class ReadConfig:
             if not isinstance(t, str) or not t:
                 raise InputError(f"topic for role {r!r} must be a non-empty string, got {t!r}")
         if self.world_frame not in ("auto", "enu", "ned"):
-            raise InputError(f"frames.world must be auto, enu or ned, got {self.world_frame!r}")
+            raise InputError(f"frames.world must be auto, enu or ned, got {self.world_frame!r}",
+                             setting="frames.world")
         if self.clock not in ("auto", "log"):
-            raise InputError(f"timebase.clock must be auto or log, got {self.clock!r}")
-        if self.rate_hz is not None and not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
-            raise InputError(f"timebase.rate_hz must be > 0, got {self.rate_hz!r}")
-        if not (math.isfinite(self.max_gap_s) and self.max_gap_s > 0):
-            raise InputError(f"timebase.max_gap_s must be > 0 s, got {self.max_gap_s!r}")
-        if self.rudder_scale is not None and not math.isfinite(self.rudder_scale):
-            raise InputError("rudder.scale must be a finite number (rad per unit)")
-        if self.full_throw is not None and not (math.isfinite(self.full_throw)
-                                                and 0 < abs(self.full_throw) <= math.pi):
-            raise InputError("rudder.full_throw must be a surface angle in rad, 0 < |value| "
-                             f"<= pi, got {self.full_throw!r}")
+            raise InputError(f"timebase.clock must be auto or log, got {self.clock!r}",
+                             setting="timebase.clock")
+        from sttlog import inputs as lim
+
+        def num(key: str, attr: str, limit: lim.Limit) -> None:
+            v = getattr(self, attr)
+            if v is not None:
+                lim.number(key, v, limit)
+
+        def text(key: str, attr: str) -> None:
+            v = getattr(self, attr)
+            if v is not None and (not isinstance(v, str) or not v):
+                raise InputError(f"{key} must be a non-empty string, got {v!r}", setting=key)
+
+        num("timebase.rate_hz", "rate_hz", lim.RATE_HZ)
+        num("timebase.max_gap_s", "max_gap_s", lim.MAX_GAP_S)
+        num("rudder.scale", "rudder_scale", lim.RUDDER_SCALE)
+        num("rudder.offset", "rudder_offset", lim.RUDDER_OFFSET)
+        num("rudder.servo_index", "servo_index", lim.SERVO_INDEX)
+        num("rudder.full_throw", "full_throw", lim.Limit(1e-3, math.pi, "rad", magnitude=True))
+        num("rudder.servo_function", "servo_function", lim.Limit(1, 255, integer=True))
+        text("rudder.joint", "rudder_joint")
+        for key in ("pwm_min", "pwm_max", "pwm_trim"):
+            num(f"rudder.{key}", key, lim.PWM_US)
         pwm = (self.pwm_min, self.pwm_max, self.pwm_trim)
-        if any(v is not None for v in pwm) and (
-                None in pwm or not all(isinstance(v, int | float) and math.isfinite(v)
-                                       for v in pwm)):
-            raise InputError("rudder.pwm_min, pwm_max and pwm_trim go together: give all three "
-                             f"(us), got {pwm}")
+        if any(v is not None for v in pwm):
+            if None in pwm:
+                raise InputError("rudder.pwm_min, pwm_max and pwm_trim go together: give all "
+                                 f"three (us), got {pwm}", setting="rudder.pwm_min")
+            lo, hi, trim = (float(v) for v in pwm)  # type: ignore[arg-type]
+            if not lo < hi or not lo <= trim <= hi:
+                raise InputError("rudder.pwm_min < pwm_max with pwm_trim between them (us), "
+                                 f"got {pwm}", setting="rudder.pwm_min")
         if not isinstance(self.servo_reversed, bool):
-            raise InputError(f"rudder.reversed must be true or false, got {self.servo_reversed!r}")
+            raise InputError(f"rudder.reversed must be true or false, got {self.servo_reversed!r}",
+                             setting="rudder.reversed")
         if not all(isinstance(p, str) and p for p in self.type_paths):
             raise InputError(f"types.paths must be a list of folder names, got "
-                             f"{list(self.type_paths)!r}")
-        if self.servo_index is not None and self.servo_index < 0:
-            raise InputError(f"rudder.servo_index must be >= 0, got {self.servo_index}")
-        if self.servo_function is not None and not (
-                isinstance(self.servo_function, int) and 0 < self.servo_function < 256):
-            raise InputError("rudder.servo_function must be an ArduPilot SERVOn_FUNCTION "
-                             f"number (1-255, 21 = rudder), got {self.servo_function!r}")
+                             f"{list(self.type_paths)!r}", setting="types.paths")
         bad = sorted(set(self.required) - set(ROLES))
         if bad:
             raise InputError(f"unknown required role(s) {bad}; roles are {list(ROLES)}")
@@ -348,23 +363,43 @@ def config_from_dict(doc: dict[str, Any], origin: str = "config") -> ReadConfig:
                 window[key] = value
             else:
                 kwargs[_SECTIONS[sec][key]] = value
-    if window:
-        kwargs["window"] = TimeWindow.parse(window.get("start"), window.get("end"))
     try:
+        if window:
+            kwargs["window"] = TimeWindow.parse(window.get("start"), window.get("end"))
         return ReadConfig(topics=topics, **kwargs)
+    except InputError as err:
+        raise InputError(f"{origin}: {err}", setting=err.settings) from None
     except TypeError as err:
         raise InputError(f"{origin}: {err}") from err
 
 
-def read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """The TOML document at ``path``; InputError if it is missing or not valid TOML."""
-    p = Path(path)
+def parse_toml(text: str, origin: str) -> dict[str, Any]:
+    """The TOML document in ``text``; InputError (one line, naming ``origin``) if it is not
+    valid TOML or is nested too deeply to parse (a thousand levels of arrays or tables)."""
+    from sttlog.inputs import one_line
+
     try:
-        return tomllib.loads(p.read_text())
-    except FileNotFoundError:
-        raise InputError(f"config file {p} not found") from None
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise InputError(f"{p}: not valid TOML: {err}") from err
+        raise InputError(f"{origin}: not valid TOML: {one_line(str(err))}") from None
+    except RecursionError:
+        raise InputError(f"{origin}: not valid TOML for sttlog: nested too deeply (arrays or "
+                         "tables within each other hundreds of levels deep)") from None
+
+
+def read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The TOML document at ``path``.
+
+    Raises
+    ------
+    InputError
+        Missing, not a regular file (a folder, a FIFO ...), over 1 MiB, not UTF-8, not valid
+        TOML, or nested too deeply (:func:`sttlog.inputs.read_text`).
+    """
+    from sttlog.inputs import CONFIG_BYTES, read_text
+
+    p = Path(path)
+    return parse_toml(read_text(p, "config file", CONFIG_BYTES), str(p))
 
 
 def relative_to(doc: dict[str, Any], base: str | os.PathLike[str]) -> dict[str, Any]:

@@ -53,6 +53,7 @@ import numpy as np
 
 from sttlog.angles import TWO_PI, wrap_2pi
 from sttlog.errors import InputError
+from sttlog.inputs import check_planner_case, in_planner_range
 from sttlog.jit import njit
 from sttlog.model import VehicleModel
 from sttlog.planning.plan import Plan, Segment
@@ -462,6 +463,7 @@ def _check_inputs(start: Sequence[float], goal: Sequence[float], wind: Sequence[
             raise InputError(f"{name} must be finite, got {t}")
         vals.append(t)
     s, g, w = vals
+    check_planner_case(s, g, w)
     wn = math.hypot(*w)
     if wn >= model.airspeed:
         raise InputError(
@@ -531,14 +533,15 @@ def plan_fast(
     Raises
     ------
     InputError
-        Non-finite or malformed input, or |w| >= V.
+        Non-finite or malformed input, a coordinate out of its range (positions within
+        1e7 m, headings within 1e4 rad: :mod:`sttlog.inputs`), or |w| >= V.
     """
     try:  # fast path for well-formed numeric input; _check_inputs explains anything else
         s = (float(start[0]), float(start[1]), float(start[2]))
         g = (float(goal[0]), float(goal[1]), float(goal[2]))
         w = (float(wind[0]), float(wind[1]))
         ok = (len(start) == 3 and len(goal) == 3 and len(wind) == 2
-              and math.isfinite(s[0] + s[1] + s[2] + g[0] + g[1] + g[2] + w[0] + w[1])
+              and in_planner_range(s, g, w)
               and w[0] * w[0] + w[1] * w[1] < model.airspeed * model.airspeed)
     except (TypeError, ValueError, IndexError):
         ok = False

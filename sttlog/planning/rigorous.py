@@ -29,6 +29,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from sttlog.errors import InputError
+from sttlog.inputs import check_planner_case, in_planner_range
+from sttlog.jsonsafe import json_num
 from sttlog.model import VehicleModel
 from sttlog.planning import arcs
 from sttlog.planning.fast import candidate_plans
@@ -127,9 +130,10 @@ class RigorousPlan(Plan):
         out: dict[str, Any] = {
             "time_s": self.time_s if ok else None,
             "converged": ok,
-            "lambda_x": self.lambda_x if ok else None,
-            "lambda_y": self.lambda_y if ok else None,
-            "lambda_psi0": self.lambda_psi0 if ok else None,
+            # NaN (start = goal has no costates) is null: JSON has no NaN
+            "lambda_x": json_num(self.lambda_x) if ok else None,
+            "lambda_y": json_num(self.lambda_y) if ok else None,
+            "lambda_psi0": json_num(self.lambda_psi0) if ok else None,
             "arcs": [{"kind": a.kind, "duration_s": a.duration} for a in self.arcs],
         }
         if self.reason:
@@ -365,6 +369,11 @@ def plan_rigorous(
             math.isfinite(v) for v in (*s, *g, *w)):
         return _failure((math.nan,) * 3, (math.nan,) * 3, (math.nan,) * 2, model,
                         "start and goal must be 3 finite numbers, wind 2")
+    if not in_planner_range(s, g, w):
+        try:
+            check_planner_case(s, g, w)
+        except InputError as err:
+            return _failure(s, g, w, model, str(err))
     if math.hypot(*w) >= model.airspeed:
         return _failure(s, g, w, model, "wind speed must be below the airspeed")
     if model.a_beta == 0.0:
