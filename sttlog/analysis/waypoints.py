@@ -7,20 +7,23 @@ The frame must be stated, so a file cannot be read in the wrong one:
 * TOML: ``frame = "ned"`` or ``"enu"`` and ``points = [[a, b], ...]`` in that frame's
   (x, y) order: (north, east) for ned, (east, north) for enu.
 
-Metres, in the same local frame as the log's positions.
+Metres, in the same local frame as the log's positions. The file is checked before it is
+parsed (:func:`sttlog.inputs.read_text`: a regular file, at most 8 MiB, UTF-8), and holds
+at most :data:`sttlog.inputs.MAX_WAYPOINTS` waypoints, each coordinate within 1e7 m.
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from sttlog.errors import InputError
 from sttlog.frames import enu_to_paper, ned_to_paper
+from sttlog.inputs import MAX_WAYPOINTS, POSITION, WAYPOINTS_BYTES, read_text
 
 _NED = (("north", "east"), ("x_north", "y_east"))
 _ENU = (("east", "north"), ("x_east", "y_north"))
@@ -34,9 +37,20 @@ def _to_paper(a: np.ndarray, b: np.ndarray, frame: str) -> np.ndarray:
 def _check(points: np.ndarray, path: Path) -> np.ndarray:
     if points.shape[0] < 2:
         raise InputError(f"{path}: needs at least 2 waypoints, found {points.shape[0]}")
+    _count(points.shape[0], path)
     if not np.all(np.isfinite(points)):
         raise InputError(f"{path}: waypoint coordinates must be finite numbers (m)")
+    far = np.flatnonzero(np.abs(points).max(axis=1) > POSITION.hi)
+    if far.size:
+        raise InputError(f"{path}: waypoint {far[0] + 1} is {np.abs(points[far[0]]).max():.3g} "
+                         f"m from the origin; coordinates must be within {POSITION.hi:g} m")
     return points
+
+
+def _count(n: int, path: Path) -> None:
+    if n > MAX_WAYPOINTS:
+        raise InputError(f"{path}: {n:,} waypoints; at most {MAX_WAYPOINTS:,} are planned (a "
+                         "mission of more is not a mission; is it the right file?)")
 
 
 def read_waypoints(path: str | Path) -> np.ndarray:
@@ -47,42 +61,56 @@ def read_waypoints(path: str | Path) -> np.ndarray:
     InputError
         Missing file, unknown format, frame not stated, or bad numbers.
     """
+    from sttlog.io.config import parse_toml
+
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"waypoints file {str(p)!r} does not exist")
-    if p.suffix.lower() == ".toml":
-        try:
-            doc = tomllib.loads(p.read_text())
-        except tomllib.TOMLDecodeError as err:
-            raise InputError(f"{p}: not valid TOML ({err})") from None
+    suffix = p.suffix.lower()
+    if suffix not in (".toml", ".csv"):
+        raise InputError(f"{p}: waypoints must be a .csv or .toml file")
+    text = read_text(p, "waypoints file", WAYPOINTS_BYTES)
+    if suffix == ".toml":
+        doc = parse_toml(text, str(p))
         frame = str(doc.get("frame", "")).lower()
         if frame not in ("ned", "enu"):
             raise InputError(f'{p}: state the frame: frame = "ned" (north, east) or "enu" '
                              "(east, north)")
-        try:
-            pts = np.asarray(doc.get("points", []), dtype=float).reshape(-1, 2)
-        except (TypeError, ValueError):
-            raise InputError(f"{p}: points must be a list of [a, b] number pairs") from None
+        points = doc.get("points", [])
+        if not isinstance(points, list) or not all(
+                isinstance(q, list) and len(q) == 2 and all(
+                    isinstance(v, int | float) and not isinstance(v, bool) for v in q)
+                for q in points):
+            raise InputError(f"{p}: points must be a list of [a, b] number pairs")
+        _count(len(points), p)
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
         return _check(_to_paper(pts[:, 0], pts[:, 1], frame), p)
-    if p.suffix.lower() != ".csv":
-        raise InputError(f"{p}: waypoints must be a .csv or .toml file")
-    with p.open(newline="") as fh:
-        rows = list(csv.reader(fh))
-    if not rows:
-        raise InputError(f"{p}: empty file")
-    head = tuple(h.strip().lower() for h in rows[0][:2])
-    if head in _NED:
-        frame = "ned"
-    elif head in _ENU:
-        frame = "enu"
-    else:
-        raise InputError(f"{p}: the header must state the frame: 'north,east' (x north, "
-                         f"y east) or 'east,north' (ENU); got {','.join(rows[0])!r}")
+    reader = csv.reader(io.StringIO(text, newline=""))
     try:
-        vals = np.array([[float(r[0]), float(r[1])] for r in rows[1:] if r], dtype=float)
-    except (ValueError, IndexError):
-        raise InputError(f"{p}: every row needs two numbers (m)") from None
-    vals = vals.reshape(-1, 2)
-    if not all(math.isfinite(v) for v in vals.ravel()):
-        raise InputError(f"{p}: waypoint coordinates must be finite numbers (m)")
-    return _check(_to_paper(vals[:, 0], vals[:, 1], frame), p)
+        header = next(reader, None)
+        if header is None:
+            raise InputError(f"{p}: empty file")
+        head = tuple(h.strip().lower() for h in header[:2])
+        if head in _NED:
+            frame = "ned"
+        elif head in _ENU:
+            frame = "enu"
+        else:
+            raise InputError(f"{p}: the header must state the frame: 'north,east' (x north, "
+                             f"y east) or 'east,north' (ENU); got {','.join(header)[:80]!r}")
+        vals: list[tuple[float, float]] = []
+        for row in reader:
+            if not row:
+                continue
+            try:
+                a, b = float(row[0]), float(row[1])
+            except (ValueError, IndexError):
+                raise InputError(f"{p}: line {reader.line_num}: every row needs two numbers "
+                                 f"(m), got {','.join(row)[:80]!r}") from None
+            if not (math.isfinite(a) and math.isfinite(b)):
+                raise InputError(f"{p}: line {reader.line_num}: waypoint coordinates must be "
+                                 "finite numbers (m)")
+            vals.append((a, b))
+            _count(len(vals), p)
+    except csv.Error as err:
+        raise InputError(f"{p}: line {reader.line_num}: not CSV: {err}") from None
+    pts = np.array(vals, dtype=float).reshape(-1, 2)
+    return _check(_to_paper(pts[:, 0], pts[:, 1], frame), p)

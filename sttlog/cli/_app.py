@@ -110,8 +110,12 @@ def describe(err: SttlogError, command: Callable[..., Any] | None = None) -> str
 
 
 def fail(message: str, code: int = 2) -> typer.Exit:
-    """Print a one-line error to stderr and return the Exit to raise."""
-    print(f"sttlog: error: {message}", file=sys.stderr)
+    """Print a one-line error to stderr and return the Exit to raise (a message of several
+    lines, such as a parser's with its quoted source, is joined into one:
+    :func:`sttlog.inputs.one_line`)."""
+    from sttlog.inputs import one_line
+
+    print(f"sttlog: error: {one_line(message)}", file=sys.stderr)
     return typer.Exit(code)
 
 

@@ -106,9 +106,7 @@ def analyze_command(
         a_psi=a_psi, a_beta=a_beta, delta_max=delta_max, airspeed=airspeed,
         config_delta_max=config_dmax, acceptance_radius=acceptance_radius,
         waypoints=waypoints, rigorous=rigorous, dubins=dubins)
-    out_dir = out if out is not None else opt.default_out_dir(log)
-    if out_dir.resolve() == log.resolve():
-        raise InputError(f"--out {out_dir} is the log itself; choose another folder")
+    out_dir = opt.out_folder(out if out is not None else opt.default_out_dir(log), log)
     console = Console(stderr=True)
     with Progress(TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(),
                   TimeElapsedColumn(), console=console, transient=False,

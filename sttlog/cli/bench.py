@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import json
 from typing import Annotated
 
 import typer
 
+from sttlog import jsonsafe
 from sttlog.cli._app import bench_app, reports_errors
 from sttlog.errors import InputError
 
@@ -30,12 +30,12 @@ def bench(
         from sttlog.bench.fast import format_fast_bench, run_fast_bench
 
         result = run_fast_bench(runs, seed, ompl_runs=ompl_runs)
-        print(json.dumps(result) if as_json else format_fast_bench(result))
+        print(jsonsafe.dumps(result) if as_json else format_fast_bench(result))
     elif method == "rigorous":
         from sttlog.bench.rigorous import format_rigorous_bench, run_rigorous_bench
 
         result = run_rigorous_bench(runs, seed)
-        print(json.dumps(result) if as_json else format_rigorous_bench(result))
+        print(jsonsafe.dumps(result) if as_json else format_rigorous_bench(result))
     else:
         raise InputError(f"--method must be fast or rigorous, got {method!r}")
 
@@ -54,7 +54,7 @@ def bench_analyze(
     if repeats < 1:
         raise InputError(f"--repeats must be >= 1, got {repeats}")
     result = run_analyze_bench(log, repeats=repeats, acceptance_radius=acceptance_radius)
-    print(json.dumps(result) if as_json else format_analyze_bench(result))
+    print(jsonsafe.dumps(result) if as_json else format_analyze_bench(result))
 
 
 @bench_app.command("startup")
@@ -72,4 +72,4 @@ def bench_startup(
     from sttlog.bench.startup import format_startup_bench, run_startup_bench
 
     result = run_startup_bench(runs, log, cold=cold)
-    print(json.dumps(result) if as_json else format_startup_bench(result))
+    print(jsonsafe.dumps(result) if as_json else format_startup_bench(result))

@@ -114,6 +114,7 @@ def fleet_command(
     if scheduler is not None and workers is not None:
         raise InputError("--workers sizes the local cluster; with --scheduler, size the "
                          "cluster with its `dask worker` commands")
+    opt.out_folder(out)
     paths = expand_logs(logs)
     reader_doc, config_dmax = opt.split_config(config)
     reader_doc = opt.with_window(reader_doc, start, end)  # seconds: from each log's start

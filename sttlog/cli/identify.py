@@ -25,6 +25,10 @@ if TYPE_CHECKING:
 COEFFICIENTS_NAME = "coefficients.json"
 
 
+#: How identification passes the reader's warnings on (sttlog.identify).
+READER_PREFIX = "log reader: "
+
+
 def summary_lines(ident: Identification) -> list[str]:
     """Human-readable result lines for the terminal."""
     a = ident.a_psi
@@ -39,7 +43,8 @@ def summary_lines(ident: Identification) -> list[str]:
     out.append(f"V = {ident.airspeed:.3f} m/s, delta_max = {ident.delta_max:.4g} rad "
                f"({ident.delta_max_source}), rho = {ident.rho:.1f} m, "
                f"lag = {ident.lag_s:.3f} s ({ident.lag_model})")
-    out += [f"warning: {w}" for w in ident.warnings]
+    # the reader's own warnings were shown as it read (sttlog: warning: ...): once
+    out += [f"warning: {w}" for w in ident.warnings if not w.startswith(READER_PREFIX)]
     return out
 
 
@@ -63,7 +68,11 @@ def run_identify(
 
     if out_dir.resolve() == log_path.resolve():
         raise InputError(f"--out {out_dir} is the log itself; choose another folder")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise InputError(f"cannot make the --out folder {out_dir}: {err.strerror or err}",
+                         setting="out_dir") from None
     try:
         ident = identify(log, delta_max=delta_max, delta_max_source=delta_max_source,
                          lag_s=lag_s)
@@ -113,6 +122,12 @@ def identify_command(
     """
     if not log.exists():
         raise InputError(f"log {log} not found")
+    out_dir = opt.out_folder(out if out is not None else default_out_dir(log), log)
+    opt.given_coefficients(delta_max=delta_max)
+    if lag is not None:
+        from sttlog.inputs import LAG_S, number
+
+        number("lag", lag, LAG_S)
     reader_doc, config_dmax = split_config(config)
     reader_doc = opt.with_msg_paths(reader_doc, msg_path)
     reader_doc = opt.with_window(reader_doc, start, end)
@@ -121,7 +136,6 @@ def identify_command(
         "rudder": rudder_topic, "airspeed": airspeed_topic, "waypoints": waypoints_topic,
     }
     flight = load_log(log, reader_doc, topics)
-    out_dir = out if out is not None else default_out_dir(log)
     dmax = delta_max if delta_max is not None else config_dmax
     # a value from --config is named "config" in the result, not "argument"
     source = "config" if delta_max is None and config_dmax is not None else "argument"

@@ -6,13 +6,13 @@ Thin wrappers: each validates its options, calls one library function, prints th
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
+from sttlog import jsonsafe
 from sttlog.cli import options as opt
 from sttlog.cli._app import app, bench_app, describe, reports_errors
 from sttlog.errors import InputError, LogError
@@ -129,7 +129,7 @@ def info(
     if ardupilot:
         doc["ardupilot"] = ardupilot
     if as_json:
-        print(json.dumps(doc, indent=2))
+        print(jsonsafe.dumps(doc, indent=2))
         return
     chunks = f", {', '.join(s.compression)} chunks" if s.fmt in ("mcap", "ros1") else ""
     print(f"log       {log}  ({len(s.files)} file{'s' if len(s.files) > 1 else ''}{chunks})")
@@ -341,4 +341,4 @@ def bench_ingest(
     from sttlog.bench.ingest import format_ingest_bench, run_ingest_bench
 
     result = run_ingest_bench(log, runs=runs, baseline_runs=baseline_runs, config=config)
-    print(json.dumps(result, indent=2) if as_json else format_ingest_bench(result))
+    print(jsonsafe.dumps(result, indent=2) if as_json else format_ingest_bench(result))

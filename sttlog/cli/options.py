@@ -47,7 +47,9 @@ __all__ = [
     "WindTopic",
     "analyze_options",
     "default_out_dir",
+    "given_coefficients",
     "load_log",
+    "out_folder",
     "required_roles",
     "role_topics",
     "split_config",
@@ -68,6 +70,45 @@ def default_out_dir(log_path: Path) -> Path:
     p = log_path.resolve()
     stem = p.name if p.is_dir() else p.stem
     return p.parent / f"{stem}_sttlog"
+
+
+def out_folder(out: Path, log: Path | None = None) -> Path:
+    """``out`` checked as the --out folder before anything is read: it is a folder or can
+    be made one (not a file such as /dev/null, nothing inside a file), and not the log.
+
+    Raises
+    ------
+    InputError
+        One line naming --out and what is in the way.
+    """
+    if log is not None and out.resolve() == log.resolve():
+        raise InputError(f"--out {out} is the log itself; choose another folder")
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out} is a file, not a folder; give a folder (it is made "
+                         "if missing)")
+    for parent in out.absolute().parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise InputError(f"--out {out}: {parent} is a file, so no folder can be made "
+                                 "inside it")
+            break
+    return out
+
+
+def given_coefficients(a_psi: float | None = None, a_beta: float | None = None,
+                       delta_max: float | None = None, airspeed: float | None = None,
+                       acceptance_radius: float | None = None) -> None:
+    """Check the given coefficients (--a-psi ...) against the model's limits before any
+    log is read (sttlog.inputs); None is not given."""
+    from sttlog import inputs as lim
+
+    for name, value, limit in (("a_psi", a_psi, lim.A_PSI), ("a_beta", a_beta, lim.A_BETA),
+                               ("delta_max", delta_max, lim.DELTA_MAX),
+                               ("airspeed", airspeed, lim.AIRSPEED),
+                               ("acceptance_radius", acceptance_radius,
+                                lim.ACCEPTANCE_RADIUS)):
+        if value is not None:
+            lim.number(name, value, limit)
 
 
 def split_config(path: Path | None) -> tuple[dict[str, Any], float | None]:
@@ -247,11 +288,13 @@ def analyze_options(
     Raises
     ------
     InputError
-        The waypoints file cannot be read.
+        A given coefficient is out of its range (sttlog.inputs), or the waypoints file
+        cannot be read.
     """
     from sttlog.analysis.pipeline import AnalyzeOptions, Coefficients
     from sttlog.analysis.waypoints import read_waypoints
 
+    given_coefficients(a_psi, a_beta, delta_max, airspeed, acceptance_radius)
     wp = read_waypoints(waypoints) if waypoints is not None else None
     coefs = Coefficients(a_psi, a_beta, delta_max if delta_max is not None else config_delta_max,
                          airspeed)
