@@ -116,7 +116,8 @@ def test_config_file_picks_topics_and_scales_the_rudder(tmp_path):
     ("[topic]\npose = '/a'\n", r"unknown section \[topic\]"),
     ("[topics]\nheading = '/a'\n", "unknown key 'heading' in \\[topics\\]"),
     ("[frames]\nworld = 'nwu'\n", "frames.world must be auto, enu or ned"),
-    ("[timebase]\nrate_hz = -1\n", "rate_hz must be > 0"),
+    ("[timebase]\nrate_hz = -1\n",
+     r"timebase\.rate_hz must be a number with 0\.1 <= value <= 1000 Hz, got -1"),
     ("[topics\n", "not valid TOML"),
 ])
 def test_config_file_errors(tmp_path, text, match):
