@@ -165,7 +165,7 @@ def read_text(path: str | os.PathLike[str], what: str, max_bytes: int) -> str:
     try:
         st = p.stat()
     except FileNotFoundError:
-        raise InputError(f"{what} {p} not found") from None
+        raise InputError(f"{what} {p} does not exist") from None
     except OSError as err:
         raise InputError(f"{what} {p} cannot be read: {err.strerror or err}") from None
     if stat.S_ISDIR(st.st_mode):

@@ -128,7 +128,7 @@ def test_config_file_errors(tmp_path, text, match):
 
 
 def test_missing_config_file(tmp_path):
-    with pytest.raises(InputError, match=r"config file .* not found"):
+    with pytest.raises(InputError, match=r"config file .* does not exist"):
         load_config(tmp_path / "none.toml")
     with pytest.raises(InputError, match="unknown role"):
         ReadConfig(topics={"heading": "/x"})

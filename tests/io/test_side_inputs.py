@@ -89,7 +89,7 @@ def _fifo(path: Path) -> Path:
     (lambda p: p.write_text("x = " + "{a = " * 600 + "1" + "}" * 600 + "\n"),
      "nested too deeply"),
     (lambda p: p.write_text("[rudder\nscale = 1\n"), "not valid TOML"),
-    (lambda p: None, "not found"),
+    (lambda p: None, "does not exist"),
 ])
 def test_a_config_file_that_is_not_a_small_text_file_is_one_line_before_any_read(
         tmp_path, make, says):
