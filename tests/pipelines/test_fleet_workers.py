@@ -56,8 +56,10 @@ def test_a_worker_crash_is_a_failed_row_and_the_other_logs_finish(cluster_client
     assert record["status"] == "failed" and record["row"]["reason"] == crashed.reason
     table = json.loads((tmp_path / "fleet.json").read_text())
     assert table["counts"] == {"logs": 2, "ok": 1, "failed": 1, "skipped": 0}
-    # the nanny restarts the dead worker: the cluster is whole again for the next run
-    cluster_client.wait_for_workers(2, timeout=60)
+    # the nanny restarts the dead worker: the cluster is whole again for the next run (a
+    # guard against a hung test, not a timing assertion: a busy CI machine once took over
+    # 60 s to start the new worker)
+    cluster_client.wait_for_workers(2, timeout=900)
 
 
 @pytest.mark.slow
