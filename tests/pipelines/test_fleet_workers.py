@@ -36,14 +36,16 @@ def test_local_cluster_workers_run_one_thread_each(cluster_client):
     assert list(env.values()) == [("1", "1"), ("1", "1")]
 
 
-def test_a_worker_crash_is_a_failed_row_and_the_other_logs_finish(cluster_client, fleet_logs,
-                                                                  tmp_path):
+def test_a_worker_crash_is_a_failed_row_and_the_other_logs_finish(fleet_logs, tmp_path):
+    # a cluster of its own: the crashed worker's restart is the nanny's business, and the
+    # shared cluster of the other tests must not wait on it (a CI run once waited forever)
     cloudpickle.register_pickle_by_value(crashing)
     logs = expand_logs([str(fleet_logs.path("sortie_a")), str(fleet_logs.path("sortie_b"))])
     spec = FleetSpec(out_dir=tmp_path, options=AnalyzeOptions(rigorous=False),
                      recording=False)
-    rows = run_fleet(cluster_client, plan_tasks(logs, spec), tmp_path,
-                     run_meta(spec, cluster_client), task_function=crashing.crash_or_analyse)
+    with fleet_client(None, 2, dashboard_address=":0") as client:
+        rows = run_fleet(client, plan_tasks(logs, spec), tmp_path, run_meta(spec, client),
+                         task_function=crashing.crash_or_analyse)
     by_name = {r.name: r for r in rows}
     assert [r.name for r in rows] == ["sortie_a", "sortie_b"]
     assert by_name["sortie_a"].ok and by_name["sortie_a"].a_psi is not None
@@ -56,10 +58,6 @@ def test_a_worker_crash_is_a_failed_row_and_the_other_logs_finish(cluster_client
     assert record["status"] == "failed" and record["row"]["reason"] == crashed.reason
     table = json.loads((tmp_path / "fleet.json").read_text())
     assert table["counts"] == {"logs": 2, "ok": 1, "failed": 1, "skipped": 0}
-    # the nanny restarts the dead worker: the cluster is whole again for the next run (a
-    # guard against a hung test, not a timing assertion: a busy CI machine once took over
-    # 60 s to start the new worker)
-    cluster_client.wait_for_workers(2, timeout=900)
 
 
 @pytest.mark.slow
