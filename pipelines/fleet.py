@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import threading
 import time
 import uuid
 from collections.abc import Callable, Iterator
@@ -366,6 +367,12 @@ def run_fleet(
     rows: list[FleetRow | None] = [None] * len(tasks)
     hung: dict[str, str] = {}
     poll = 1.0 if watch is None else min(1.0, max(0.05, watch.timeout_s / 10))
+    stop = threading.Event()
+    monitor = None
+    if watch is not None:  # its own thread: the main loop may wait on a hung worker (below)
+        monitor = threading.Thread(target=_watch_loop, args=(client, watch, hung, stop, poll),
+                                   name="sttlog-fleet-hang-watch", daemon=True)
+        monitor.start()
     t0 = time.perf_counter()
     done = 0
     pending = set(futures)
@@ -380,9 +387,13 @@ def run_fleet(
                 if watch is not None:
                     watch.forget(fut.key)
                 try:
+                    # the result lives on the worker, which may run a hung task by now:
+                    # this waits until the watch restarts it (Dask then redoes the task,
+                    # which finds its own record: pipelines.fleet_task.run_log_task)
                     row = fut.result()
                 except Exception as err:  # the task boundary: a worker crash is this log's
-                    row = _crashed_row(tasks[i], err, hung.get(fut.key))  # failure
+                    row = _recorded_row(tasks[i]) or _crashed_row(  # failure
+                        tasks[i], err, hung.get(fut.key))
                 fut.release()
                 rows[i] = row
                 done += 1
@@ -392,31 +403,53 @@ def run_fleet(
                                     "wall_time_s": time.perf_counter() - t0})
                 if on_row is not None:
                     on_row(row, done, len(tasks))
-            if watch is not None:
-                for stuck in watch.stuck():
-                    reason = _restart_stuck(client, watch, stuck)
-                    if reason is not None:
-                        hung[stuck.key] = reason
     finally:
+        stop.set()
+        if monitor is not None:
+            monitor.join(60)
         if watch is not None:
             with contextlib.suppress(Exception):
                 client.unsubscribe_topic(PROGRESS_TOPIC)
     return tuple(r for r in rows if r is not None)
 
 
-def _restart_stuck(client: Any, watch: HangWatch, stuck: Stuck) -> str | None:
-    """Restart the worker of a stuck task (if it still runs it); the reason for its row."""
+def _watch_loop(client: Any, watch: HangWatch, hung: dict[str, str], stop: threading.Event,
+                poll: float) -> None:
+    """Every ``poll`` s until ``stop``: restart the worker of each stuck task."""
+    while not stop.wait(poll):
+        for stuck in watch.stuck():
+            _restart_stuck(client, watch, stuck, hung)
+
+
+def _recorded_row(task: LogTask) -> FleetRow | None:
+    """The ok row this run's task recorded for ``task`` (its result was lost after it
+    finished, with a restarted worker), else None."""
+    from pipelines.fleet_task import read_record
+
+    record = read_record(Path(task.out_dir))
+    if record is None or not task.run_id or record.get("run_id") != task.run_id \
+            or record.get("status") != "ok":
+        return None
+    try:
+        return FleetRow.from_json(record["row"])
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
+def _restart_stuck(client: Any, watch: HangWatch, stuck: Stuck, hung: dict[str, str]
+                   ) -> None:
+    """Restart the worker of a stuck task (if it still runs it), its reason in ``hung``
+    first (the task's KilledWorker may come back before the restart returns)."""
     watch.restarted(stuck.key)  # this attempt is over; a retry is watched anew
     try:
         running = client.processing([stuck.worker]).get(stuck.worker, ())
-    except Exception: # the worker is gone already: Dask reschedules its task
-        return None
+    except Exception:  # the worker is gone already: Dask reschedules its task
+        return
     if stuck.key not in {str(k) for k in running}:
-        return None  # a late report of a task that has moved on or finished
-    reason = stuck.reason(watch.timeout_s)
+        return  # a late report of a task that has moved on or finished
+    hung[stuck.key] = stuck.reason(watch.timeout_s)
     with contextlib.suppress(Exception):  # a failed restart: the scheduler removes it
         client.restart_workers([stuck.worker], raise_for_error=False)
-    return reason
 
 
 def exit_status(rows: tuple[FleetRow, ...] | list[FleetRow]) -> int:

@@ -148,3 +148,22 @@ def test_a_failing_send_never_fails_the_task():
 
     beat = Heartbeat(send, "k")
     beat("start")  # no exception
+
+
+def test_a_lost_result_of_a_finished_log_is_taken_from_its_record(tmp_path):
+    """A log's result lives on its worker; if that worker is restarted for the next, hung,
+    task before the driver fetched it, the row this run recorded is used, not a failure."""
+    from pipelines.fleet import _recorded_row
+    from pipelines.fleet_row import FleetRow
+    from pipelines.fleet_task import LogTask, write_record
+
+    out = tmp_path / "sortie_a"
+    out.mkdir()
+    row = FleetRow(name="sortie_a", path="/logs/a.mcap", sha256="0" * 64, status="ok",
+                   a_psi=1.2)
+    write_record(out, row, "fp", [], run_id="run-1")
+    task = LogTask(name="sortie_a", path="/logs/a.mcap", out_dir=str(out), run_id="run-1")
+    kept = _recorded_row(task)
+    assert kept is not None and kept.ok and kept.a_psi == 1.2
+    other_run = LogTask(name="sortie_a", path="/logs/a.mcap", out_dir=str(out), run_id="run-2")
+    assert _recorded_row(other_run) is None  # an older run's row is not this run's result
