@@ -28,6 +28,14 @@ if TYPE_CHECKING:
 
 Floats = Sequence[float]
 
+# The model and wind options of plan, plan-batch and plan-mission, spelled once.
+Airspeed = Annotated[float, typer.Option(help="Airspeed V, m/s.")]
+APsi = Annotated[float, typer.Option(help="a_psi, 1/s (eq. 17).")]
+ABeta = Annotated[float, typer.Option(help="a_beta (eq. 18); 0 = bank-to-turn.")]
+DeltaMax = Annotated[float, typer.Option(help="delta_r_max, rad (eq. 26).")]
+Wind = Annotated[str, typer.Option(help="Wind WX,WY, m/s north and east.")]
+AsJson = Annotated[bool, typer.Option("--json", help="Print one JSON object.")]
+
 METHODS = ("fast", "rigorous", "both")
 
 
@@ -124,13 +132,13 @@ ModelOpts = dict[str, float]
 def plan(
     start: Annotated[str, typer.Option(help="Start X,Y,PSI (m north, m east, rad).")],
     goal: Annotated[str, typer.Option(help="Goal X,Y,PSI (m north, m east, rad).")],
-    airspeed: Annotated[float, typer.Option(help="Airspeed V, m/s.")],
-    a_psi: Annotated[float, typer.Option(help="a_psi, 1/s (eq. 17).")],
-    a_beta: Annotated[float, typer.Option(help="a_beta (eq. 18); 0 = bank-to-turn.")],
-    delta_max: Annotated[float, typer.Option(help="delta_r_max, rad (eq. 26).")],
-    wind: Annotated[str, typer.Option(help="Wind WX,WY, m/s north and east.")] = "0,0",
+    airspeed: Airspeed,
+    a_psi: APsi,
+    a_beta: ABeta,
+    delta_max: DeltaMax,
+    wind: Wind = "0,0",
     method: Annotated[str, typer.Option(help="fast, rigorous or both.")] = "fast",
-    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    as_json: AsJson = False,
 ) -> None:
     """Plan the minimum-time path between two waypoints in constant wind."""
     if _method(method) == "fast":
@@ -175,10 +183,10 @@ def batch_row(row: dict[str, str | None], lineno: int, model: VehicleModel, meth
 @reports_errors
 def plan_batch(
     cases: Annotated[Path, typer.Argument(help="CSV with columns x0,y0,psi0,xf,yf,psif,wx,wy.")],
-    airspeed: Annotated[float, typer.Option(help="Airspeed V, m/s.")],
-    a_psi: Annotated[float, typer.Option(help="a_psi, 1/s.")],
-    a_beta: Annotated[float, typer.Option(help="a_beta.")],
-    delta_max: Annotated[float, typer.Option(help="delta_r_max, rad.")],
+    airspeed: Airspeed,
+    a_psi: APsi,
+    a_beta: ABeta,
+    delta_max: DeltaMax,
     method: Annotated[str, typer.Option(help="fast, rigorous or both.")] = "fast",
 ) -> None:
     """Plan every row of a CSV; one JSON object per line on stdout.
@@ -249,12 +257,12 @@ def plan_mission_command(
         help="CSV of the waypoints in order, header x,y (m north, m east; or north,east, "
         "or east,north for ENU).")],
     start: Annotated[str, typer.Option(help="Start X,Y,PSI (m north, m east, rad).")],
-    airspeed: Annotated[float, typer.Option(help="Airspeed V, m/s.")],
-    a_psi: Annotated[float, typer.Option(help="a_psi, 1/s (eq. 17).")],
-    a_beta: Annotated[float, typer.Option(help="a_beta (eq. 18); 0 = bank-to-turn.")],
-    delta_max: Annotated[float, typer.Option(help="delta_r_max, rad (eq. 26).")],
-    wind: Annotated[str, typer.Option(help="Wind WX,WY, m/s north and east.")] = "0,0",
-    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    airspeed: Airspeed,
+    a_psi: APsi,
+    a_beta: ABeta,
+    delta_max: DeltaMax,
+    wind: Wind = "0,0",
+    as_json: AsJson = False,
 ) -> None:
     """Plan the fastest path through waypoints in order, the heading at each one free."""
     from sttlog.model import VehicleModel

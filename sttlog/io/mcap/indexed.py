@@ -28,8 +28,9 @@ the full scan would. Bytes that are not read (chunks of other topics; in an unco
 chunk without a CRC, the other topics' messages) are not checked: damage there cannot reach
 the FlightLog.
 
-Used where the file has a summary with message indexes and the role topics are a small
-part of its bytes (:func:`worthwhile`), or when asked (``engine="index"``).
+Used wherever the file has a summary with message indexes (the default engine, "auto";
+:func:`usable`), by ``engine="rerun"`` where the role topics are a small part of its bytes
+(:func:`worthwhile`), and when asked (``engine="index"``).
 """
 
 from __future__ import annotations
@@ -106,13 +107,6 @@ class RawTopic:
             else:
                 blocks.append(sliding_window_view(a, length)[s])
         return blocks
-
-    def rows(self, length: int) -> np.ndarray:
-        """The payloads as the rows of an (n, length) uint8 array."""
-        blocks = self.row_blocks(length)
-        if not blocks:
-            return np.zeros((0, length), dtype=np.uint8)
-        return blocks[0] if len(blocks) == 1 else np.concatenate(blocks)
 
     def payload(self, i: int) -> bytes:
         """The payload of message ``i`` (in the order of ``log_time``)."""
