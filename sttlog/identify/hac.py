@@ -24,6 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import fftconvolve
 
+from sttlog.jit import njit
+
 FloatArray = NDArray[np.float64]
 
 
@@ -83,18 +85,45 @@ def scatter_rows(values: FloatArray, rows: NDArray[np.int64], n_rows: int) -> Fl
     return out
 
 
+#: :func:`long_run_sum` sums directly (a compiled loop) when span x bandwidth is below this,
+#: by FFT above (the FFT's fixed cost is ~0.3 ms, a short window's direct sum ~10 us).
+DIRECT_SUM_MAX = 2_000_000
+
+
+@njit(cache=True, nogil=True)
+def _direct_long_run_sum(full: FloatArray, lags: int) -> FloatArray:
+    """``full^T smooth(full, lags)`` (m, m) summed lag by lag (Bartlett weights)."""
+    n, m = full.shape
+    out = np.zeros((m, m))
+    for k in range(n):
+        for a in range(m):
+            for b in range(m):
+                out[a, b] += full[k, a] * full[k, b]
+    for j in range(1, min(lags, n - 1) + 1):
+        w = 1.0 - j / (lags + 1.0)
+        for k in range(n - j):
+            for a in range(m):
+                xa = full[k, a]
+                ya = full[k + j, a]
+                for b in range(m):
+                    out[a, b] += w * (xa * full[k + j, b] + ya * full[k, b])
+    return out
+
+
 def long_run_sum(values: FloatArray, rows: NDArray[np.int64], n_rows: int,
                  lags: int) -> FloatArray:
     """``HAC(x, x)`` (m, m) of the (n, m) series ``values`` held at table ``rows``
-    (the sums run over the rows' span only)."""
+    (the sums run over the rows' span only; directly for a short span, else by FFT)."""
     rows = np.asarray(rows, dtype=np.int64)
+    v = np.asarray(values, dtype=float)
     if rows.size == 0:
-        v = np.asarray(values, dtype=float)
         return np.zeros((v.shape[1], v.shape[1]))
     lo = int(rows.min())
-    full = scatter_rows(values, rows - lo, int(rows.max()) - lo + 1)
-    h = smooth(full, lags)
-    out = full.T @ h
+    full = scatter_rows(v, rows - lo, int(rows.max()) - lo + 1)
+    if full.shape[0] * max(lags, 1) <= DIRECT_SUM_MAX:
+        out = _direct_long_run_sum(full, max(int(lags), 0))
+    else:
+        out = full.T @ smooth(full, lags)
     return 0.5 * (out + out.T)
 
 

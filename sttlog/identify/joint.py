@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from sttlog.identify.core import DELTA_MAX_OBSERVED, DELTA_MAX_PERCENTILE
 from sttlog.identify.result import Identification
+from sttlog.jit import njit
 from sttlog.jsonsafe import json_num
 
 FloatArray = NDArray[np.float64]
@@ -39,6 +40,8 @@ FloatArray = NDArray[np.float64]
 BOOT_BLOCK_S = 0.1
 #: Bootstrap replications of the delta_max percentile.
 BOOT_REPS = 200
+#: Only values of |delta_r| above this percentile can be a replication's 99.5th percentile.
+PREFILTER_PERCENTILE = 99.0
 
 
 @dataclass(frozen=True)
@@ -102,10 +105,47 @@ def slope_correlation(x: FloatArray, y1: FloatArray, y2: FloatArray, lags: int) 
     return float(np.clip(cov[1, 3] / den, -1.0, 1.0)) if den > 0 else 0.0
 
 
+@njit(cache=True, nogil=True)
+def _block_percentile(high: FloatArray, cum: NDArray[np.int64], starts: NDArray[np.int64], block: int, n: int, q: float,
+                      buf: FloatArray) -> float:
+    """The ``q``-th percentile (numpy's linear rule) of the moving-block resample made of
+    the blocks ``a[s : s + block]`` (``s`` in ``starts``, the last block cut at ``n``
+    values), from the values above a threshold only: ``high`` holds them in row order,
+    ``cum[i]`` how many of them lie before row ``i``. NaN when the percentile falls
+    below the threshold (the caller then takes the whole resample)."""
+    h = 0
+    left = n
+    for s in starts:
+        take = min(block, left)
+        left -= take
+        for j in range(cum[s], cum[s + take]):
+            buf[h] = high[j]
+            h += 1
+        if left == 0:
+            break
+    pos = q / 100.0 * (n - 1)
+    lo = int(math.floor(pos))
+    k = lo - (n - h)  # rank of the lower neighbour among the high values
+    if k < 0:
+        return math.nan
+    vals = np.sort(buf[:h])
+    hi = min(k + 1, h - 1)
+    return float(vals[k] + (vals[hi] - vals[k]) * (pos - lo))
+
+
 def delta_max_stderr(delta_r: FloatArray, dt: float, noise_std: float,
                      seed: int = 0) -> float:
     """Standard error (rad) of the observed 99.5th percentile of |delta_r|: moving-block
-    bootstrap (blocks of :data:`BOOT_BLOCK_S`) and the deflection noise in quadrature."""
+    bootstrap (blocks of :data:`BOOT_BLOCK_S`) and the deflection noise in quadrature.
+
+    Each replication is ``ceil(n / block)`` blocks of ``block`` consecutive samples (block
+    starts drawn uniformly, the last block cut so that the replication holds ``n``
+    values), and its percentile is numpy's (linear interpolation). Only the values above
+    the 99th percentile of the log can be the 99.5th percentile of a replication, so each
+    replication gathers just those (:func:`_block_percentile`, a compiled loop); a
+    replication whose percentile falls below them (never seen) is computed whole. No
+    (replications x n) array is formed: memory stays O(n).
+    """
     a = np.abs(np.asarray(delta_r, float))
     a = a[np.isfinite(a)]
     n = a.size
@@ -114,9 +154,21 @@ def delta_max_stderr(delta_r: FloatArray, dt: float, noise_std: float,
     block = max(1, min(n, round(BOOT_BLOCK_S / dt))) if dt > 0 else 1
     n_blocks = math.ceil(n / block)
     rng = np.random.default_rng(seed)
-    starts = rng.integers(0, n - block + 1, size=(BOOT_REPS, n_blocks))
-    idx = (starts[:, :, None] + np.arange(block)[None, None, :]).reshape(BOOT_REPS, -1)[:, :n]
-    reps = np.percentile(a[idx], DELTA_MAX_PERCENTILE, axis=1)
+    cut = float(np.percentile(a, PREFILTER_PERCENTILE))
+    above = a > cut
+    high = a[above]
+    cum = np.concatenate([[0], np.cumsum(above)]).astype(np.int64)
+    buf = np.empty(n)
+    reps = np.empty(BOOT_REPS)
+    offsets = np.arange(block)
+    for r in range(BOOT_REPS):
+        starts = rng.integers(0, n - block + 1, size=n_blocks)
+        v = _block_percentile(high, cum, starts, block, n,
+                              DELTA_MAX_PERCENTILE, buf)
+        if not math.isfinite(v):  # the percentile lies below the prefilter: the whole resample
+            idx = (starts[:, None] + offsets[None, :]).ravel()[:n]
+            v = float(np.percentile(a[idx], DELTA_MAX_PERCENTILE))
+        reps[r] = v
     return float(math.sqrt(float(np.var(reps, ddof=1)) + noise_std**2))
 
 

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from scipy.signal import lfilter, lfilter_zi
 
 from sttlog.identify.regressors import segments
+from sttlog.jit import njit
 
 FloatArray = NDArray[np.float64]
 
@@ -118,6 +119,185 @@ def _parabolic_peak(grid: FloatArray, vals: FloatArray, i: int) -> tuple[float, 
     return float(grid[i] + off * h), float(y1 - 0.25 * (y0 - y2) * off)
 
 
+def _first_order_zi(dt: float, grid: FloatArray) -> FloatArray:
+    """The steady-state initial condition of :func:`apply_lag`'s first-order filter per
+    unit input (``lfilter_zi``), for each time constant of ``grid`` (s)."""
+    out = np.zeros(grid.size)
+    for i, tau in enumerate(grid):
+        if tau > 0.0:
+            a = math.exp(-dt / tau)
+            c = (tau / dt) * (1.0 - a)
+            out[i] = lfilter_zi([1.0 - c, c - a], [1.0, -a])[0]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _means(u: FloatArray, y: FloatArray) -> tuple[float, float]:
+    """Means of the finite values of u and y (the centre of the one-pass sums)."""
+    mu = 0.0
+    my = 0.0
+    cu = 0
+    cy = 0
+    for i in range(u.size):
+        if math.isfinite(u[i]):
+            mu += u[i]
+            cu += 1
+        if math.isfinite(y[i]):
+            my += y[i]
+            cy += 1
+    return mu / max(cu, 1), my / max(cy, 1)
+
+
+@njit(cache=True, nogil=True)
+def _r2_of_sums(m: float, sx: float, sy: float, sxx: float, syy: float, sxy: float,
+                noise_var: float) -> float:
+    """:func:`line_r2` from the sums about fixed centres."""
+    if m < 3:
+        return math.nan
+    vxx = sxx - sx * sx / m - m * noise_var
+    vyy = syy - sy * sy / m
+    vxy = sxy - sx * sy / m
+    return math.nan if vxx <= 0.0 or vyy <= 0.0 else min(1.0, vxy * vxy / (vxx * vyy))
+
+
+@njit(cache=True, nogil=True)
+def _scan_first_order(u: FloatArray, y: FloatArray, runs: NDArray[np.int64], dt: float,
+                      grid: FloatArray, zi: FloatArray, noise_var: FloatArray) -> FloatArray:
+    """R^2 (:func:`line_r2`) of y on the first-order lag (:func:`apply_lag`) of u for
+    every time constant of ``grid`` (s), compiled.
+
+    One pass over the samples advances every filter at once (independent chains, a loop
+    the compiler vectorises), with scipy's direct form II transposed ``lfilter``
+    arithmetic and its steady-state start ``zi`` (per unit input), summing about the
+    means of u and y so that one-pass sums do not cancel. ``runs``: (start, end) rows of
+    u's finite runs.
+    """
+    mu, my = _means(u, y)
+    ng = grid.size
+    a = np.zeros(ng)
+    for g in range(ng):
+        if grid[g] > 0.0:
+            a[g] = math.exp(-dt / grid[g])
+    c = grid / dt * (1.0 - a)
+    b0 = 1.0 - c
+    b1 = c - a
+    na = -a
+    m = 0.0
+    sy = 0.0
+    syy = 0.0
+    sx = np.zeros(ng)
+    sxx = np.zeros(ng)
+    sxy = np.zeros(ng)
+    z = np.zeros(ng)
+    for r in range(runs.shape[0]):
+        i0, i1 = runs[r, 0], runs[r, 1]
+        for g in range(ng):
+            z[g] = zi[g] * u[i0]
+        for i in range(i0, i1):
+            v = u[i]
+            yv = y[i]
+            w = 1.0 if math.isfinite(yv) else 0.0
+            dy = yv - my if w > 0.0 else 0.0
+            m += w
+            sy += dy
+            syy += dy * dy
+            for g in range(ng):
+                xg = v * b0[g] + z[g]
+                z[g] = v * b1[g] - xg * na[g]
+                dx = (xg - mu) * w
+                sx[g] += dx
+                sxx[g] += dx * dx
+                sxy[g] += dx * dy
+    out = np.empty(ng)
+    for g in range(ng):
+        out[g] = _r2_of_sums(m, sx[g], sy, sxx[g], syy, sxy[g], noise_var[g])
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _scan_delay(u: FloatArray, y: FloatArray, runs: NDArray[np.int64], dt: float,
+                grid: FloatArray, noise_var: FloatArray) -> FloatArray:
+    """R^2 (:func:`line_r2`) of y on the delayed u (:func:`apply_lag`) for every delay of
+    ``grid`` (s), compiled.
+
+    A delay ``L = (d + 1 - f) dt`` (d whole samples, 0 <= f < 1) interpolates
+    ``x_i = f u[i - d] + (1 - f) u[i - d - 1]``, defined from the run's sample d + 1 on.
+    So the sums of every delay follow from one pass per whole delay d: the sums of
+    a = u[i - d], b = u[i - d - 1], their squares and products and with y over
+    i >= d + 1 (sums about the means of u and y, so that they do not cancel). The
+    interpolated value is numpy's ``interp`` (:func:`apply_lag`) to rounding (1e-13 on
+    the R^2).
+    """
+    mu, my = _means(u, y)
+    ng = grid.size
+    shift = grid / dt
+    whole = np.zeros(ng, dtype=np.int64)
+    frac = np.zeros(ng)  # weight of the later sample u[i - d]
+    for g in range(ng):
+        k = math.floor(shift[g] + 1e-9)
+        rest = shift[g] - k
+        if rest > 1e-9:
+            whole[g] = k
+            frac[g] = 1.0 - rest
+        else:
+            whole[g] = k - 1  # x = u[i - k]: the b of d = k - 1, from sample k on
+            frac[g] = 0.0
+    dmax = int(whole.max()) + 1 if ng else 0
+    # per whole delay d: [n, sa, sb, saa, sbb, sab, say, sby, sy, syy] over i >= d + 1
+    sums = np.zeros((dmax + 1, 10))
+    for r in range(runs.shape[0]):
+        i0, i1 = runs[r, 0], runs[r, 1]
+        for d in range(dmax + 1):
+            acc = sums[d]
+            for i in range(i0 + d + 1, i1):
+                yv = y[i]
+                if not math.isfinite(yv):
+                    continue
+                av = u[i - d] - mu
+                bv = u[i - d - 1] - mu
+                dy = yv - my
+                acc[0] += 1.0
+                acc[1] += av
+                acc[2] += bv
+                acc[3] += av * av
+                acc[4] += bv * bv
+                acc[5] += av * bv
+                acc[6] += av * dy
+                acc[7] += bv * dy
+                acc[8] += dy
+                acc[9] += dy * dy
+    out = np.empty(ng)
+    for g in range(ng):
+        d = whole[g]
+        f = frac[g]
+        e = 1.0 - f
+        if d < 0:  # zero delay: x = u from the run's first sample
+            m = 0.0
+            sx = 0.0
+            sy = 0.0
+            sxx = 0.0
+            syy = 0.0
+            sxy = 0.0
+            for r in range(runs.shape[0]):
+                for i in range(runs[r, 0], runs[r, 1]):
+                    if math.isfinite(y[i]):
+                        dx = u[i] - mu
+                        dy = y[i] - my
+                        m += 1.0
+                        sx += dx
+                        sy += dy
+                        sxx += dx * dx
+                        syy += dy * dy
+                        sxy += dx * dy
+            out[g] = _r2_of_sums(m, sx, sy, sxx, syy, sxy, noise_var[g])
+            continue
+        acc = sums[d]
+        out[g] = _r2_of_sums(acc[0], f * acc[1] + e * acc[2], acc[8],
+                             f * f * acc[3] + 2.0 * f * e * acc[5] + e * e * acc[4],
+                             acc[9], f * acc[6] + e * acc[7], noise_var[g])
+    return out
+
+
 def estimate_lag(
     delta_r: FloatArray,
     psi_dot: FloatArray,
@@ -145,17 +325,15 @@ def estimate_lag(
     grid = np.arange(0.0, max_lag_s + 0.5 * step, step)
     curves: dict[str, FloatArray] = {}
     best = (-math.inf, 0.0, models[0], False)
+    u = np.ascontiguousarray(delta_r, dtype=float)
+    y = np.ascontiguousarray(psi_dot, dtype=float)
+    runs = np.array(segments(np.isfinite(u)), dtype=np.int64).reshape(-1, 2)
     for model in models:
-        vals = np.array(
-            [
-                line_r2(
-                    apply_lag(delta_r, dt, float(L), model),
-                    psi_dot,
-                    noise_var * noise_gain(dt, float(L), model),
-                )
-                for L in grid
-            ]
-        )
+        if model not in LAG_MODELS:
+            raise ValueError(f"lag model must be one of {LAG_MODELS}, got {model!r}")
+        nv = np.array([noise_var * noise_gain(dt, float(L), model) for L in grid])
+        vals = (_scan_delay(u, y, runs, dt, grid, nv) if model == "delay" else
+                _scan_first_order(u, y, runs, dt, grid, _first_order_zi(dt, grid), nv))
         curves[model] = vals
         if not np.isfinite(vals).any():
             continue

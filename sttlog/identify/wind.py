@@ -103,7 +103,7 @@ def window_spans(t: FloatArray, fitted: BoolArray, window_s: float) -> list[tupl
     tf = t[np.asarray(fitted, dtype=bool)]
     spans: list[list[float]] = []
     for a, b in itertools.pairwise(edges):
-        n = int(((tf >= a) & (tf < b)).sum())
+        n = _count(tf, a, b)
         if spans and (n < MIN_WINDOW_SAMPLES or _count(tf, *spans[-1]) < MIN_WINDOW_SAMPLES):
             spans[-1][1] = b
         else:
@@ -115,7 +115,9 @@ def window_spans(t: FloatArray, fitted: BoolArray, window_s: float) -> list[tupl
 
 
 def _count(tf: FloatArray, a: float, b: float) -> int:
-    return int(((tf >= a) & (tf < b)).sum())
+    """Samples of the sorted ``tf`` in [a, b)."""
+    lo, hi = np.searchsorted(tf, [a, b], side="left")
+    return int(hi - lo)
 
 
 def _labels(t: FloatArray, spans: list[tuple[float, float]]) -> NDArray[np.int64]:
@@ -338,14 +340,20 @@ def _arrays(all_data: _Data, rows_valid: NDArray[np.int64], fit_mask: BoolArray,
 def _span_masks(arr: WindArrays, spans: list[tuple[float, float]], *, fitted_only: bool
                 ) -> list[tuple[BoolArray, float, float]]:
     out = []
+    fitted_count = np.concatenate([[0], np.cumsum(arr.fitted)])
     for a, b in spans:
-        m = (arr.t >= a) & (arr.t < b)
-        if fitted_only:
-            m &= arr.fitted
-        elif (m & arr.fitted).sum() >= MIN_SEGMENT_FITTED:
-            m &= arr.fitted  # enough quasi-steady samples: the cleaner ones
-        if m.any():
-            out.append((m, float(arr.t[m][0]), float(arr.t[m][-1])))
+        lo, hi = (int(i) for i in np.searchsorted(arr.t, [a, b], side="left"))  # t sorted
+        if hi <= lo:
+            continue
+        m = np.zeros(arr.t.size, dtype=bool)
+        if fitted_only or fitted_count[hi] - fitted_count[lo] >= MIN_SEGMENT_FITTED:
+            m[lo:hi] = arr.fitted[lo:hi]  # enough quasi-steady samples: the cleaner ones
+        else:
+            m[lo:hi] = True
+        if m[lo:hi].any():
+            first = lo + int(np.argmax(m[lo:hi]))
+            last = hi - 1 - int(np.argmax(m[lo:hi][::-1]))
+            out.append((m, float(arr.t[first]), float(arr.t[last])))
     return out
 
 

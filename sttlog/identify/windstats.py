@@ -59,6 +59,30 @@ def _psd(m: FloatArray) -> FloatArray:
     return (v * np.maximum(w, 0.0)) @ v.T
 
 
+def _mahalanobis2(d: FloatArray, cov: FloatArray) -> float:
+    """``d^T pinv(cov) d`` of a symmetric PSD ``cov`` (eigenvalues below 1e-15 of the
+    largest count as zero, as ``np.linalg.pinv``'s cutoff); NaN if cov is not finite."""
+    if not np.all(np.isfinite(cov)):
+        return math.nan
+    w, v = np.linalg.eigh(cov)
+    top = float(np.max(np.abs(w))) if w.size else 0.0
+    keep = np.abs(w) > 1e-15 * top
+    proj = v.T @ d
+    return float(np.sum(proj[keep] ** 2 / w[keep])) if top > 0.0 else 0.0
+
+
+def _chi2_sf_2(chi2: float) -> float:
+    """Tail probability of chi^2 with 2 degrees of freedom: exp(-chi2 / 2)."""
+    return math.exp(-0.5 * chi2) if math.isfinite(chi2) else math.nan
+
+
+def _span(mask: BoolArray) -> tuple[int, int]:
+    """[lo, hi): the rows between the first and the last True of ``mask`` (non-empty)."""
+    lo = int(np.argmax(mask))
+    hi = mask.size - int(np.argmax(mask[::-1]))
+    return lo, hi
+
+
 @dataclass(frozen=True)
 class WindEstimate:
     """A wind (m/s, north and east) with its covariance.
@@ -171,13 +195,15 @@ def segment_wind(arr: WindArrays, mask: BoolArray, *, source: str = SOURCE_FLIGH
     n = int(k.sum())
     if n < 2:
         return WindEstimate(math.nan, math.nan, NAN_COV, source, n, t_start, t_end)
-    es = arr.e[k]
+    lo, hi = _span(k)  # a segment is short: index its span, not the whole flight
+    k = k[lo:hi]
+    es = arr.e[lo:hi][k]
     mean = es.mean(axis=0)
     r = es - mean
     lags = max(0, min(arr.lags, n // 2))
-    lrv = long_run_sum(r, arr.rows[k], arr.n_rows, lags) / n**2
-    g = arr.de[k].mean(axis=0)  # (2, p)
-    c = r.T @ arr.h_theta[k] / n  # (2, p)
+    lrv = long_run_sum(r, arr.rows[lo:hi][k], arr.n_rows, lags) / n**2
+    g = arr.de[lo:hi][k].mean(axis=0)  # (2, p)
+    c = r.T @ arr.h_theta[lo:hi][k] / n  # (2, p)
     cov = lrv + g @ arr.cov_theta @ g.T + c @ g.T + g @ c.T
     return WindEstimate(float(mean[0]), float(mean[1]), as_cov2(_psd(cov)), source, n,
                         t_start, t_end)
@@ -261,18 +287,20 @@ def constancy_test(arr: WindArrays, segments: Sequence[tuple[BoolArray, float, f
     total = 0.0
     for m, a, b in segs:
         n = int(m.sum())
-        es = arr.e[m]
+        lo, hi = _span(m)
+        k = m[lo:hi]
+        es = arr.e[lo:hi][k]
         mean = es.mean(axis=0)
         r = es - mean
         lags = max(0, min(arr.lags, n // 2))
-        lrv = long_run_sum(r, arr.rows[m], arr.n_rows, lags) / n**2
-        dg = arr.de[m].mean(axis=0) - g_all
+        lrv = long_run_sum(r, arr.rows[lo:hi][k], arr.n_rows, lags) / n**2
+        dg = arr.de[lo:hi][k].mean(axis=0) - g_all
         cov = _psd(lrv * (1.0 - n / n_all) + dg @ arr.cov_theta @ dg.T)
         d = mean - w_all
-        chi2 = float(d @ np.linalg.pinv(cov) @ d) if np.all(np.isfinite(cov)) else math.nan
+        chi2 = _mahalanobis2(d, cov)
         total += chi2
         out.append(SegmentTest(float(a), float(b), n, (float(d[0]), float(d[1])), chi2,
-                               float(stats.chi2.sf(chi2, 2))))
+                               _chi2_sf_2(chi2)))
     dof = 2 * (len(segs) - 1)
     p = float(stats.chi2.sf(total, dof))
     return ConstancyTest(tuple(out), float(total), dof, p, alpha, bool(p >= alpha), over)
