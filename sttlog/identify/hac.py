@@ -85,43 +85,47 @@ def scatter_rows(values: FloatArray, rows: NDArray[np.int64], n_rows: int) -> Fl
     return out
 
 
-#: :func:`long_run_sum` sums directly (a compiled loop) when span x bandwidth is below this,
-#: by FFT above (the FFT's fixed cost is ~0.3 ms, a short window's direct sum ~10 us).
-DIRECT_SUM_MAX = 2_000_000
+#: :func:`long_run_sum` sums by prefix sums (a compiled O(n) loop) up to this span, by
+#: FFT above (the FFT's fixed cost, ~0.3 ms, dominates a 10 s window's sum).
+DIRECT_SUM_MAX = 20_000
 
 
 @njit(cache=True, nogil=True)
-def _direct_long_run_sum(full: FloatArray, lags: int) -> FloatArray:
-    """``full^T smooth(full, lags)`` (m, m) summed lag by lag (Bartlett weights)."""
+def _triangle_long_run_sum(full: FloatArray, lags: int) -> FloatArray:
+    """``full^T smooth(full, lags)`` (m, m) in O(n): the Bartlett kernel of width L is a
+    box of L + 1 samples convolved with itself over L + 1, so ``smooth`` is two running
+    box sums (by prefix sums, zeros outside the span)."""
     n, m = full.shape
+    L = max(lags, 0)
     out = np.zeros((m, m))
-    for k in range(n):
-        for a in range(m):
+    s = np.zeros(n + 1)
+    c = np.zeros(n + L + 1)  # prefix sums of the first box sum, c1[q], q = -L .. n - 1
+    for a in range(m):
+        for i in range(n):
+            s[i + 1] = s[i] + full[i, a]
+        for q in range(-L, n):
+            hi = min(q + L, n - 1) + 1
+            lo = max(q, 0)
+            c[q + L + 1] = c[q + L] + (s[hi] - s[lo] if hi > lo else 0.0)
+        for k in range(n):
+            h = (c[k + L + 1] - c[k]) / (L + 1.0)
             for b in range(m):
-                out[a, b] += full[k, a] * full[k, b]
-    for j in range(1, min(lags, n - 1) + 1):
-        w = 1.0 - j / (lags + 1.0)
-        for k in range(n - j):
-            for a in range(m):
-                xa = full[k, a]
-                ya = full[k + j, a]
-                for b in range(m):
-                    out[a, b] += w * (xa * full[k + j, b] + ya * full[k, b])
+                out[b, a] += full[k, b] * h
     return out
 
 
 def long_run_sum(values: FloatArray, rows: NDArray[np.int64], n_rows: int,
                  lags: int) -> FloatArray:
     """``HAC(x, x)`` (m, m) of the (n, m) series ``values`` held at table ``rows``
-    (the sums run over the rows' span only; directly for a short span, else by FFT)."""
+    (the sums run over the rows' span only; by prefix sums for a short span, else by FFT)."""
     rows = np.asarray(rows, dtype=np.int64)
     v = np.asarray(values, dtype=float)
     if rows.size == 0:
         return np.zeros((v.shape[1], v.shape[1]))
     lo = int(rows.min())
     full = scatter_rows(v, rows - lo, int(rows.max()) - lo + 1)
-    if full.shape[0] * max(lags, 1) <= DIRECT_SUM_MAX:
-        out = _direct_long_run_sum(full, max(int(lags), 0))
+    if full.shape[0] <= DIRECT_SUM_MAX:
+        out = _triangle_long_run_sum(full, max(int(lags), 0))
     else:
         out = full.T @ smooth(full, lags)
     return 0.5 * (out + out.T)
