@@ -29,6 +29,16 @@ def compiled() -> bool:
     return not _python
 
 
+def available_workers() -> int:
+    """Cores this process may run on (``os.sched_getaffinity``; ``os.cpu_count`` where
+    there is no affinity), at least 1: the size of the thread pools that run the
+    kernels compiled with ``nogil=True`` side by side."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
 def njit(**options: Any) -> Any:
     """``numba.njit(**options)``, or the identity when the kernels run as plain Python.
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -29,6 +30,7 @@ from sttlog.analysis.uncertainty import DEFAULT_DRAWS, Uncertainty, flight_uncer
 from sttlog.errors import IdentificationError, InputError, SttlogError
 from sttlog.flightlog import FlightLog
 from sttlog.identify import Identification, identify
+from sttlog.jit import available_workers
 from sttlog.model import VehicleModel
 from sttlog.planning.mission import MissionPlan, plan_mission
 
@@ -59,6 +61,9 @@ class AnalyzeOptions:
     coefficients : given coefficients (any not given are identified);
     uncertainty_draws : Monte Carlo draws of the legs' 95 % intervals
     (:mod:`sttlog.analysis.uncertainty`); 0: no intervals.
+    workers : threads that re-plan the legs and run the Monte Carlo (None: the cores this
+    process may run on, :func:`sttlog.jit.available_workers`); the results do not
+    depend on it.
     """
 
     acceptance_radius: float = DEFAULT_ACCEPTANCE_RADIUS
@@ -67,6 +72,55 @@ class AnalyzeOptions:
     dubins: bool = True
     coefficients: Coefficients = field(default_factory=Coefficients)
     uncertainty_draws: int = DEFAULT_DRAWS
+    workers: int | None = None
+
+
+def replan_legs(cut: LegCut, model: VehicleModel, xy: np.ndarray, opt: AnalyzeOptions,
+                progress: Progress | None = None) -> tuple[LegResult, ...]:
+    """:func:`replan_leg` for every leg of ``cut`` (flown positions from ``xy``, the
+    table's (n, 2) x, y), in a pool of ``opt.workers`` threads; in leg order.
+
+    The compiled planner kernels release the GIL (numba ``nogil``), so legs solve side by
+    side where cores are free; every leg is planned from its own data alone (the
+    rigorous multi-starts are seeded per solve), so the results are the same for any
+    number of workers.
+    """
+    say = progress or (lambda stage, done, total: None)
+    legs = cut.legs
+    n = len(legs)
+
+    def one(leg: Leg) -> LegResult:
+        return replan_leg(leg, model, xy[leg.row_start : leg.row_end + 1],
+                          rigorous=opt.rigorous, dubins=opt.dubins)
+
+    workers = min(opt.workers if opt.workers is not None else available_workers(), n)
+    results: list[LegResult] = []
+    say("replan", 0, n)
+    if workers <= 1:
+        for leg in legs:
+            results.append(one(leg))
+            say("replan", len(results), n)
+    else:
+        with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="replan") as pool:
+            for r in pool.map(one, legs):
+                results.append(r)
+                say("replan", len(results), n)
+    return tuple(results)
+
+
+def rigorous_timings(results: tuple[LegResult, ...]) -> dict[str, float]:
+    """Median and 90th percentile over the legs of the rigorous solve's wall-clock and
+    thread CPU time, s (``rigorous_leg_median_s``, ``rigorous_leg_p90_s``,
+    ``rigorous_leg_cpu_median_s``, ``rigorous_leg_cpu_p90_s``); {} without rigorous solves."""
+    wall = np.array([r.rigorous_s for r in results], dtype=float)
+    cpu = np.array([r.rigorous_cpu_s for r in results], dtype=float)
+    wall, cpu = wall[np.isfinite(wall)], cpu[np.isfinite(cpu)]
+    if wall.size == 0:
+        return {}
+    return {"rigorous_leg_median_s": float(np.median(wall)),
+            "rigorous_leg_p90_s": float(np.percentile(wall, 90.0)),
+            "rigorous_leg_cpu_median_s": float(np.median(cpu)),
+            "rigorous_leg_cpu_p90_s": float(np.percentile(cpu, 90.0))}
 
 
 @dataclass(frozen=True)
@@ -84,7 +138,9 @@ class Analysis:
     results : one re-planned leg per leg of ``cut``.
     leg_summary : time lost and rigorous convergence over ``results``.
     timings : wall-clock seconds of the stages of :func:`analyze` ("identify", "legs",
-        "replan", "uncertainty", "mission"); read-only. Writing the outputs reports its own stages
+        "replan", "uncertainty", "mission") and the legs' rigorous solves
+        (:func:`rigorous_timings`: "rigorous_leg_median_s", "rigorous_leg_p90_s" and their
+        thread-CPU twins); read-only. Writing the outputs reports its own stages
         (:class:`sttlog.analysis.outputs.WrittenOutputs`).
     warnings : what the user should know (missed waypoints, identification fallback).
     identification_skipped : the reason when identification was not run (the coefficients
@@ -231,15 +287,10 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
     timings["legs"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    xy = log.table[["x", "y"]].to_numpy(float)
-    results = []
-    n = len(cut.legs)
-    for k, leg in enumerate(cut.legs):
-        say("replan", k, n)
-        results.append(replan_leg(leg, model, xy[leg.row_start : leg.row_end + 1],
-                                  rigorous=opt.rigorous, dubins=opt.dubins))
-    say("replan", n, n)
+    xy = np.column_stack([log.table["x"].to_numpy(float), log.table["y"].to_numpy(float)])
+    results = replan_legs(cut, model, xy, opt, say)
     timings["replan"] = time.perf_counter() - t0
+    timings.update(rigorous_timings(results))
 
     unc = None
     if opt.uncertainty_draws > 0 and results:
@@ -247,7 +298,7 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
         say("uncertainty", 0, 1)
         unc = flight_uncertainty(results, model, source, ident,
                                  log.table[["wx", "wy"]].to_numpy(float),
-                                 opt.uncertainty_draws)
+                                 opt.uncertainty_draws, workers=opt.workers)
         say("uncertainty", 1, 1)
         timings["uncertainty"] = time.perf_counter() - t0
 
@@ -260,5 +311,5 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
         warnings.append(f"mission optimum not planned: {err}")
     say("mission", 1, 1)
     timings["mission"] = time.perf_counter() - t0
-    return Analysis(log, ident, model, source, cut, tuple(results), summarize_legs(results),
+    return Analysis(log, ident, model, source, cut, results, summarize_legs(results),
                     timings, tuple(warnings), skipped, unc, mission)

@@ -10,6 +10,7 @@ path.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,7 +22,12 @@ from sttlog.model import VehicleModel
 from sttlog.planning.fast import plan_fast
 from sttlog.planning.plan import Plan
 
-_DEVIATION_STEP_M = 0.25  # spacing of the optimal-path samples used for the deviation
+#: Spacing (m, along the ground track) of the optimal-path vertices the deviation measures
+#: against: the flown positions' distances are to the segments between them, so the
+#: chord error is at most step^2 / (8 rho), 1 cm for the paper's rho = 50 m.
+DEVIATION_STEP_M = 2.0
+#: Nearest vertices whose two adjacent segments are searched for each flown position.
+_DEVIATION_NEIGHBOURS = 2
 
 
 @dataclass(frozen=True)
@@ -39,6 +45,8 @@ class LegResult:
     deviation_mean_m, deviation_max_m : distance of the flown positions from the optimal
         path, m.
     note : why a planner did not converge, if one did not.
+    rigorous_s : wall-clock time of the rigorous solve, s (NaN when not run).
+    rigorous_cpu_s : CPU time of its thread over that solve, s (NaN when not run).
     """
 
     leg: Leg
@@ -50,6 +58,8 @@ class LegResult:
     deviation_mean_m: float
     deviation_max_m: float
     note: str = ""
+    rigorous_s: float = math.nan
+    rigorous_cpu_s: float = math.nan
 
     @property
     def optimal(self) -> Plan:
@@ -59,14 +69,54 @@ class LegResult:
         return self.fast
 
 
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance (m) of points p (n, 2) to the segments [a, b] (n, 2 each)."""
+    ab = b - a
+    den = np.einsum("ij,ij->i", ab, ab)
+    t = np.where(den > 0.0, np.einsum("ij,ij->i", p - a, ab) / np.where(den > 0.0, den, 1.0),
+                 0.0)
+    foot = a + np.clip(t, 0.0, 1.0)[:, None] * ab
+    return np.hypot(p[:, 0] - foot[:, 0], p[:, 1] - foot[:, 1])
+
+
+def _switch_times(plan: Plan) -> np.ndarray:
+    """Times (s) at which ``plan``'s control switches: its segments' ends, or a rigorous
+    plan's arcs' starts."""
+    pieces = getattr(plan, "pieces", None)
+    if pieces is not None and len(pieces):
+        t = np.asarray(pieces, dtype=float)[:, 1]
+    else:
+        t = np.cumsum([sg.duration for sg in plan.segments])
+    return np.clip(t[np.isfinite(t)], 0.0, plan.time_s)
+
+
 def _deviation(plan: Plan, xy: np.ndarray, airspeed: float) -> tuple[float, float]:
-    if not plan.converged or len(xy) == 0:
+    """Mean and largest distance (m) of the flown positions ``xy`` from ``plan``'s path.
+
+    The path is sampled every :data:`DEVIATION_STEP_M` of ground track (at most) and at
+    its control switches (the corners the sideslip kink makes), and each position's
+    distance is to the polyline: the nearest point on the segments next to its
+    :data:`_DEVIATION_NEIGHBOURS` nearest vertices (a KD-tree query).
+    """
+    pts = xy[np.isfinite(xy).all(axis=1)] if len(xy) else xy
+    if not plan.converged or len(pts) == 0:
         return math.nan, math.nan
-    rate = max(10.0, airspeed / _DEVIATION_STEP_M)
-    samples = plan.sample(rate_hz=rate)
-    tree = cKDTree(samples[["x", "y"]].to_numpy())
-    d, _ = tree.query(xy[np.isfinite(xy).all(axis=1)])
-    return (float(np.mean(d)), float(np.max(d))) if d.size else (math.nan, math.nan)
+    ground = airspeed + math.hypot(*plan.wind)  # fastest ground speed, m/s
+    n = max(2, math.ceil(plan.time_s * ground / DEVIATION_STEP_M) + 1)
+    # the control switches too: the sideslip kink (a_beta delta_r) is a corner of the track
+    times = np.union1d(np.linspace(0.0, plan.time_s, n), _switch_times(plan))
+    states, _ = plan.sample_at(times)
+    verts = np.ascontiguousarray(states[:, :2])
+    k = min(_DEVIATION_NEIGHBOURS, len(verts))
+    _, idx = cKDTree(verts).query(pts, k=k)
+    idx = np.asarray(idx).reshape(len(pts), k)
+    best = np.full(len(pts), np.inf)
+    for j in range(k):
+        i = idx[:, j]
+        for lo in (np.maximum(i - 1, 0), i):
+            hi = np.minimum(lo + 1, len(verts) - 1)
+            best = np.minimum(best, _segment_distance(pts, verts[lo], verts[hi]))
+    return float(np.mean(best)), float(np.max(best))
 
 
 def _rigorous(leg: Leg, model: VehicleModel, fast: Plan) -> Plan:
@@ -101,9 +151,12 @@ def replan_leg(
     if not fast.converged:
         notes.append(f"fast: {fast.reason}")
     rig = None
+    rig_s = rig_cpu = math.nan
     if rigorous:
         if fast.converged:
+            w0, c0 = time.perf_counter(), time.thread_time()
             rig = _rigorous(leg, model, fast)
+            rig_s, rig_cpu = time.perf_counter() - w0, time.thread_time() - c0
         else:
             rig = Plan("rigorous", leg.start, leg.end, leg.wind, model, False, math.nan,
                        reason="no fast path to start from")
@@ -122,4 +175,5 @@ def replan_leg(
     assert best is not None
     lost = leg.flown_time_s - best.time_s if best.converged else math.nan
     dev_mean, dev_max = _deviation(best, flown_xy, model.airspeed)
-    return LegResult(leg, fast, rig, dub, lost, source, dev_mean, dev_max, "; ".join(notes))
+    return LegResult(leg, fast, rig, dub, lost, source, dev_mean, dev_max, "; ".join(notes),
+                     rig_s, rig_cpu)

@@ -22,7 +22,8 @@ How
 ``n_draws`` models are drawn once and shared by all legs (the same airframe flew them, so
 the legs' errors are correlated, and the total's interval accounts for it); each leg draws
 its own winds. All legs x draws are planned in one compiled loop
-(:func:`sttlog.planning.fast.solve_batch_models`, ~10 us a plan). The fast planner's
+(:func:`sttlog.planning.fast.solve_batch_models`, ~10 us a plan), split over threads where
+cores are free (:func:`solve_cases`). The fast planner's
 times are shifted by the leg's (optimal - fast) gap at the point estimate, so that the
 interval is that of the optimal time the leg reports (rigorous where it converged). The
 95 % intervals are the 2.5th and 97.5th percentiles of the draws that could be planned;
@@ -34,6 +35,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,6 +47,7 @@ from sttlog.identify.joint import JointCoefficients, joint_coefficients
 from sttlog.identify.result import Identification
 from sttlog.identify.wind import logged_mean
 from sttlog.identify.windstats import WindEstimate
+from sttlog.jit import available_workers, njit
 from sttlog.model import VehicleModel
 from sttlog.planning.fast import plan_from_solution, solve_batch_models
 from sttlog.planning.plan import Plan
@@ -57,6 +60,31 @@ DEFAULT_DRAWS = 1000
 SEED = 20260315
 #: Draws of each leg kept as paths for the recording's band.
 BAND_PATHS = 20
+#: Fewest cases per thread of the Monte Carlo's compiled planner.
+MIN_CASES_PER_THREAD = 2000
+
+
+@njit(cache=True, nogil=True)
+def _solve_cases(cases: FloatArray) -> FloatArray:
+    """:func:`sttlog.planning.fast.solve_batch_models` without the GIL (threads run it side
+    by side)."""
+    return solve_batch_models(cases)
+
+
+def solve_cases(cases: FloatArray, workers: int | None = None) -> FloatArray:
+    """(n, 11) cases -> (n, 5) solutions (:func:`sttlog.planning.fast.solve_batch_models`),
+    split in contiguous chunks over ``workers`` threads (None: the cores available). Each
+    case is planned alone, so the result does not depend on the split."""
+    cases = np.ascontiguousarray(cases, dtype=float)
+    w = available_workers() if workers is None else max(1, int(workers))
+    w = min(w, max(1, len(cases) // MIN_CASES_PER_THREAD))
+    if w <= 1:
+        return np.asarray(_solve_cases(cases))
+    bounds = np.linspace(0, len(cases), w + 1).astype(int)
+    with ThreadPoolExecutor(max_workers=w, thread_name_prefix="montecarlo") as pool:
+        parts = list(pool.map(lambda ab: _solve_cases(cases[ab[0]:ab[1]]),
+                              zip(bounds[:-1], bounds[1:], strict=True)))
+    return np.concatenate(parts, axis=0)
 
 
 @dataclass(frozen=True)
@@ -178,6 +206,7 @@ def propagate(
     coefficients: JointCoefficients | None = None,
     n_draws: int = DEFAULT_DRAWS,
     seed: int = SEED,
+    workers: int | None = None,
 ) -> Uncertainty:
     """Monte Carlo intervals of every leg's optimal time and time lost (module docstring).
 
@@ -189,6 +218,8 @@ def propagate(
     winds : one :class:`WindEstimate` per leg.
     coefficients : the identification's joint distribution, kept on the result.
     n_draws, seed : the draws.
+    workers : threads of the compiled planner (:func:`solve_cases`; None: the cores
+        available); the result does not depend on it.
     """
     coef_cov = np.asarray(coef_cov, dtype=float)
     rng = np.random.default_rng(seed)
@@ -206,7 +237,7 @@ def propagate(
         cases[i, :, 8] = models[:, 0]
         cases[i, :, 9] = omega
         cases[i, :, 10] = kink
-    sol = solve_batch_models(cases.reshape(-1, 11)).reshape(n_legs, n_draws, 5)
+    sol = solve_cases(cases.reshape(-1, 11), workers).reshape(n_legs, n_draws, 5)
     times = np.where(sol[:, :, 0] >= 0, sol[:, :, 1], np.nan)
     legs = []
     lost_draws = []
@@ -248,8 +279,8 @@ def coefficient_covariance(ident: Identification | None, model_source: dict[str,
 
 def flight_uncertainty(results: Sequence[LegResult], model: VehicleModel,
                        model_source: dict[str, str], ident: Identification | None,
-                       wind_samples: FloatArray, n_draws: int = DEFAULT_DRAWS
-                       ) -> Uncertainty:
+                       wind_samples: FloatArray, n_draws: int = DEFAULT_DRAWS, *,
+                       workers: int | None = None) -> Uncertainty:
     """:func:`propagate` for an analysis: the coefficients' covariance from ``ident``
     (:func:`coefficient_covariance`) and each leg's wind from ``wind_samples`` ((n, 2)
     table columns wx, wy; :func:`leg_wind_estimate`)."""
@@ -257,4 +288,5 @@ def flight_uncertainty(results: Sequence[LegResult], model: VehicleModel,
     winds = [leg_wind_estimate(r.leg, wind_samples[r.leg.row_start : r.leg.row_end + 1, 0],
                                wind_samples[r.leg.row_start : r.leg.row_end + 1, 1])
              for r in results]
-    return propagate(results, model, cov, winds, coefficients=joint, n_draws=n_draws)
+    return propagate(results, model, cov, winds, coefficients=joint, n_draws=n_draws,
+                     workers=workers)

@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sttlog.identify.core import DELTA_MAX_OBSERVED, DELTA_MAX_PERCENTILE
+from sttlog.identify.hac import long_run_sum
 from sttlog.identify.result import Identification
 from sttlog.jit import njit
 from sttlog.jsonsafe import json_num
@@ -80,11 +81,8 @@ class JointCoefficients:
 
 def _bartlett_lrv(g: FloatArray, lags: int) -> FloatArray:
     """Long-run covariance sum of g_t g_{t-k}' with Bartlett weights (not divided by n)."""
-    omega = g.T @ g
-    for k in range(1, min(lags, len(g) - 1) + 1):
-        gk = g[k:].T @ g[:-k]
-        omega += (1.0 - k / (lags + 1.0)) * (gk + gk.T)
-    return omega
+    n = len(g)
+    return long_run_sum(g, np.arange(n), n, max(0, min(lags, n - 1)))
 
 
 def slope_correlation(x: FloatArray, y1: FloatArray, y2: FloatArray, lags: int) -> float:
@@ -189,7 +187,9 @@ def joint_coefficients(ident: Identification) -> JointCoefficients:
     sd_d = 0.0
     d = ident.data
     if d is not None and b is not None and d.beta_rows is not None and d.beta_fit is not None:
-        rows = np.intersect1d(d.psi_rows, d.beta_rows)
+        in_psi = np.zeros(len(d.selected), dtype=bool)
+        in_psi[d.psi_rows] = True
+        rows = d.beta_rows[in_psi[d.beta_rows]]  # both sorted row indices: their common ones
         reg = d.regressors
         # the beta the fit used: from the logged wind, or from the flight's own wind
         beta = d.beta if d.beta is not None else reg.beta

@@ -97,7 +97,8 @@ def test_deviation_is_the_distance_to_the_optimal_path():
     _, on_path = _integrate(LEG.start, [(s.delta_r, s.duration) for s in opt.segments], M,
                             WIND, t_eval=ts)
     r = replan_leg(LEG, M, on_path[:, :2], rigorous=False, dubins=False)
-    assert r.deviation_max_m < 0.15  # the reference path is sampled every 0.25 m
+    # the reference path is a polyline of 2 m chords: 2^2 / (8 rho) off the arcs
+    assert r.deviation_max_m < 2.0**2 / (8.0 * M.rho) + 1e-3
     # one point 40 m west of the start: its distance to the densely integrated path
     far = np.array([[0.0, -40.0]])
     dense = np.linspace(0.0, opt.time_s, 20000)
@@ -105,8 +106,8 @@ def test_deviation_is_the_distance_to_the_optimal_path():
                          t_eval=dense)
     d = np.min(np.hypot(path[:, 0] - far[0, 0], path[:, 1] - far[0, 1]))
     r = replan_leg(LEG, M, np.vstack([on_path[:, :2], far]), rigorous=False, dubins=False)
-    assert r.deviation_max_m == pytest.approx(d, abs=0.15)
-    assert r.deviation_mean_m < d / len(on_path) + 0.15
+    assert r.deviation_max_m == pytest.approx(d, abs=0.02)
+    assert r.deviation_mean_m < d / len(on_path) + 0.02
 
 
 def test_without_rigorous_the_time_lost_is_against_the_fast_plan():
