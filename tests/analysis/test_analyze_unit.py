@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from sttlog.analysis.outputs import write_outputs
-from sttlog.analysis.pipeline import AnalyzeOptions, analyze
+from sttlog.analysis.pipeline import AnalyzeOptions, analyze, replan_legs
 from sttlog.planning.kinematics import integrate_schedule
 from sttlog.sim import SimConfig, simulate
 
@@ -155,3 +155,17 @@ def test_mission_json_is_never_slower_than_the_legs_and_its_legs_join_the_passag
         assert math.hypot(end[0] - lg["end"][0], end[1] - lg["end"][1]) < 0.01
         assert abs(math.remainder(end[2] - lg["end"][2], 2 * math.pi)) < 1e-4
         prev = lg["end"]
+
+
+def test_the_legs_replan_alike_on_any_number_of_threads(sim, analysis):
+    a, _ = analysis
+    xy = np.column_stack([a.log.table["x"].to_numpy(float), a.log.table["y"].to_numpy(float)])
+    for workers in (1, 3):
+        again = replan_legs(a.cut, a.model, xy, AnalyzeOptions(workers=workers))
+        assert [(r.fast.time_s, r.rigorous.time_s, r.dubins.time_s, r.deviation_mean_m,
+                 r.deviation_max_m, r.time_lost_s) for r in again] == [
+            (r.fast.time_s, r.rigorous.time_s, r.dubins.time_s, r.deviation_mean_m,
+             r.deviation_max_m, r.time_lost_s) for r in a.results]
+    # the per-leg rigorous times reach the timings
+    assert 0.0 < a.timings["rigorous_leg_median_s"] <= a.timings["rigorous_leg_p90_s"]
+    assert all(0.0 < r.rigorous_s < a.timings["replan"] for r in a.results)

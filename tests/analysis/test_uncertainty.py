@@ -14,10 +14,12 @@ import pytest
 
 from sttlog.analysis.pipeline import AnalyzeOptions, Coefficients, analyze
 from sttlog.analysis.tables import leg_rows
+from sttlog.analysis.uncertainty import solve_cases
 from sttlog.identify.joint import slope_correlation
 from sttlog.identify.wind import logged_mean
 from sttlog.model import VehicleModel
 from sttlog.planning.fast import plan_fast, solve_batch_models
+from sttlog.planning.random_cases import PAPER_MODEL, eq83_cases
 from sttlog.sim import SimConfig, simulate
 
 
@@ -185,3 +187,13 @@ def test_the_report_shows_the_intervals_and_the_wind_beside_the_speeds(analysed)
     assert f"= {u.coefficients.corr_psi_beta:+.2f}" in text
     assert "Total time lost 95 %: {:.2f} to {:.2f} s.".format(*u.time_lost_total_ci95) in text
     assert base64.b64decode(speeds_png(a)).startswith(b"\x89PNG")
+
+
+def test_the_threaded_batch_planner_gives_the_same_plans_for_any_number_of_threads():
+    m = PAPER_MODEL
+    cases = eq83_cases(7000, seed=9)
+    full = np.column_stack([cases, np.tile([m.airspeed, m.turn_rate, m.kink],
+                                           (len(cases), 1))])
+    one = solve_cases(full, workers=1)
+    assert np.array_equal(one, solve_batch_models(full))
+    assert np.array_equal(solve_cases(full, workers=3), one)  # 3 chunks of ~2333 cases
