@@ -33,6 +33,7 @@ same analysis gives the same intervals.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -83,7 +84,7 @@ def solve_cases(cases: FloatArray, workers: int | None = None) -> FloatArray:
     bounds = np.linspace(0, len(cases), w + 1).astype(int)
     with ThreadPoolExecutor(max_workers=w, thread_name_prefix="montecarlo") as pool:
         parts = list(pool.map(lambda ab: _solve_cases(cases[ab[0]:ab[1]]),
-                              zip(bounds[:-1], bounds[1:], strict=True)))
+                              itertools.pairwise(bounds)))
     return np.concatenate(parts, axis=0)
 
 

@@ -104,8 +104,8 @@ def slope_correlation(x: FloatArray, y1: FloatArray, y2: FloatArray, lags: int) 
 
 
 @njit(cache=True, nogil=True)
-def _block_percentile(high: FloatArray, cum: NDArray[np.int64], starts: NDArray[np.int64], block: int, n: int, q: float,
-                      buf: FloatArray) -> float:
+def _block_percentile(high: FloatArray, cum: NDArray[np.int64], starts: NDArray[np.int64],
+                      block: int, n: int, q: float, buf: FloatArray) -> float:
     """The ``q``-th percentile (numpy's linear rule) of the moving-block resample made of
     the blocks ``a[s : s + block]`` (``s`` in ``starts``, the last block cut at ``n``
     values), from the values above a threshold only: ``high`` holds them in row order,
@@ -122,7 +122,7 @@ def _block_percentile(high: FloatArray, cum: NDArray[np.int64], starts: NDArray[
         if left == 0:
             break
     pos = q / 100.0 * (n - 1)
-    lo = int(math.floor(pos))
+    lo = math.floor(pos)
     k = lo - (n - h)  # rank of the lower neighbour among the high values
     if k < 0:
         return math.nan

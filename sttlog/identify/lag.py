@@ -331,9 +331,9 @@ def estimate_lag(
     for model in models:
         if model not in LAG_MODELS:
             raise ValueError(f"lag model must be one of {LAG_MODELS}, got {model!r}")
-        nv = np.array([noise_var * noise_gain(dt, float(L), model) for L in grid])
-        vals = (_scan_delay(u, y, runs, dt, grid, nv) if model == "delay" else
-                _scan_first_order(u, y, runs, dt, grid, _first_order_zi(dt, grid), nv))
+        nvs = np.array([noise_var * noise_gain(dt, float(L), model) for L in grid])
+        vals = (_scan_delay(u, y, runs, dt, grid, nvs) if model == "delay" else
+                _scan_first_order(u, y, runs, dt, grid, _first_order_zi(dt, grid), nvs))
         curves[model] = vals
         if not np.isfinite(vals).any():
             continue
@@ -347,8 +347,8 @@ def estimate_lag(
     if not math.isfinite(r2):
         r2, lag, model = r2_zero, 0.0, models[0]
     # Report the R^2 actually achieved at the refined lag.
-    nv = noise_var * noise_gain(dt, lag, model)
-    r2 = line_r2(apply_lag(delta_r, dt, lag, model), psi_dot, nv)
+    r2 = line_r2(apply_lag(delta_r, dt, lag, model), psi_dot,
+                 noise_var * noise_gain(dt, lag, model))
     return LagEstimate(
         lag_s=lag,
         model=model,
