@@ -14,13 +14,15 @@ from sttlog.identify.fit import LinearFit
 from sttlog.identify.lag import LagEstimate
 from sttlog.identify.regressors import Regressors
 from sttlog.identify.windstats import (
-    MIN_SEGMENT_FITTED,
     SOURCE_FLIGHT,
     ConstancyTest,
+    RowSpan,
+    Segment,
     WindArrays,
     WindEstimate,
     constancy_test,
     segment_wind,
+    span_of,
 )
 from sttlog.jsonsafe import json_num
 
@@ -134,24 +136,30 @@ class FlightWind:
         """The mean wind over table rows ``row_start..row_end`` (inclusive), with its
         covariance (segment noise and the fit's parameters, :func:`segment_wind`)."""
         a = self.arrays
-        m = (a.rows >= row_start) & (a.rows <= row_end)
-        if (m & a.fitted).sum() >= MIN_SEGMENT_FITTED:
-            m &= a.fitted  # enough quasi-steady samples: the cleaner ones
-        t0 = float(a.t[m][0]) if m.any() else math.nan
-        t1 = float(a.t[m][-1]) if m.any() else math.nan
-        return segment_wind(a, m, source=SOURCE_FLIGHT, t_start=t0, t_end=t1)
+        sp = self._rows_span(row_start, row_end)
+        pos = sp.positions
+        t0 = float(a.t[pos[0]]) if pos.size else math.nan
+        t1 = float(a.t[pos[-1]]) if pos.size else math.nan
+        return segment_wind(a, sp, source=SOURCE_FLIGHT, t_start=t0, t_end=t1)
+
+    def _rows_span(self, row_start: int, row_end: int) -> RowSpan:
+        """Table rows row_start..row_end (inclusive) as a span of the arrays (their fitted
+        rows where there are enough, :func:`span_of`)."""
+        a = self.arrays
+        lo = int(np.searchsorted(a.rows, row_start, side="left"))  # rows are sorted
+        hi = int(np.searchsorted(a.rows, row_end, side="right"))
+        return span_of(a, lo, hi, fitted_only=False)
 
     def test_rows(self, spans: list[tuple[int, int]], *, alpha: float,
                   over: str = "legs") -> ConstancyTest:
         """The constancy test over table-row spans (inclusive), e.g. the legs."""
         a = self.arrays
-        segs = []
+        segs: list[tuple[Segment, float, float]] = []
         for i0, i1 in spans:
-            m = (a.rows >= i0) & (a.rows <= i1)
-            if (m & a.fitted).sum() >= MIN_SEGMENT_FITTED:
-                m &= a.fitted
-            if m.any():
-                segs.append((m, float(a.t[m][0]), float(a.t[m][-1])))
+            sp = self._rows_span(i0, i1)
+            pos = sp.positions
+            if pos.size:
+                segs.append((sp, float(a.t[pos[0]]), float(a.t[pos[-1]])))
         return constancy_test(a, segs, alpha=alpha, over=over)
 
     def to_json(self) -> dict[str, Any]:

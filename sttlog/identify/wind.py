@@ -65,11 +65,13 @@ from sttlog.identify.windstats import (
     NAN_COV,
     SOURCE_LOGGED,
     Z95,
+    RowSpan,
     WindArrays,
     WindEstimate,
     as_cov2,
     constancy_test,
     segment_wind,
+    span_of,
 )
 
 FloatArray = NDArray[np.float64]
@@ -330,7 +332,9 @@ def fit_flight_wind(
 def _arrays(all_data: _Data, rows_valid: NDArray[np.int64], fit_mask: BoolArray, t: FloatArray,
             n_rows: int, theta: FloatArray, rows_fit: NDArray[np.int64], h_fit_full: FloatArray,
             cov: FloatArray, lags: int) -> WindArrays:
-    sub = all_data.sub(np.isin(np.arange(n_rows), rows_valid))
+    valid = np.zeros(n_rows, dtype=bool)
+    valid[rows_valid] = True
+    sub = all_data.sub(valid)
     e, de = sub.e(theta)
     return WindArrays(rows=rows_valid, t=t[rows_valid], n_rows=n_rows, e=e, de=de,
                       h_theta=h_fit_full[rows_valid], cov_theta=cov, lags=lags,
@@ -338,22 +342,18 @@ def _arrays(all_data: _Data, rows_valid: NDArray[np.int64], fit_mask: BoolArray,
 
 
 def _span_masks(arr: WindArrays, spans: list[tuple[float, float]], *, fitted_only: bool
-                ) -> list[tuple[BoolArray, float, float]]:
+                ) -> list[tuple[RowSpan, float, float]]:
+    """The windows ``spans`` ([t0, t1), s) as row spans of ``arr`` (:func:`span_of`), with
+    the times of their first and last rows."""
     out = []
-    fitted_count = np.concatenate([[0], np.cumsum(arr.fitted)])
     for a, b in spans:
         lo, hi = (int(i) for i in np.searchsorted(arr.t, [a, b], side="left"))  # t sorted
         if hi <= lo:
             continue
-        m = np.zeros(arr.t.size, dtype=bool)
-        if fitted_only or fitted_count[hi] - fitted_count[lo] >= MIN_SEGMENT_FITTED:
-            m[lo:hi] = arr.fitted[lo:hi]  # enough quasi-steady samples: the cleaner ones
-        else:
-            m[lo:hi] = True
-        if m[lo:hi].any():
-            first = lo + int(np.argmax(m[lo:hi]))
-            last = hi - 1 - int(np.argmax(m[lo:hi][::-1]))
-            out.append((m, float(arr.t[first]), float(arr.t[last])))
+        sp = span_of(arr, lo, hi, fitted_only=fitted_only)
+        if sp.mask.any():
+            pos = sp.positions
+            out.append((sp, float(arr.t[pos[0]]), float(arr.t[pos[-1]])))
     return out
 
 

@@ -76,11 +76,53 @@ def _chi2_sf_2(chi2: float) -> float:
     return math.exp(-0.5 * chi2) if math.isfinite(chi2) else math.nan
 
 
-def _span(mask: BoolArray) -> tuple[int, int]:
-    """[lo, hi): the rows between the first and the last True of ``mask`` (non-empty)."""
-    lo = int(np.argmax(mask))
-    hi = mask.size - int(np.argmax(mask[::-1]))
-    return lo, hi
+@dataclass(frozen=True)
+class RowSpan:
+    """Some of the rows ``lo .. hi - 1`` of a :class:`WindArrays` (positions into its
+    ``rows``): ``mask`` (length hi - lo) says which. A segment (a leg, a window) is short,
+    so it is kept as its span, not as a mask over the whole flight.
+    """
+
+    lo: int
+    hi: int
+    mask: BoolArray
+
+    @property
+    def n(self) -> int:
+        """Rows held."""
+        return int(self.mask.sum())
+
+    @property
+    def positions(self) -> NDArray[np.int64]:
+        """The held positions into the arrays' rows."""
+        return self.lo + np.flatnonzero(self.mask)
+
+
+#: A segment of the flight's wind arrays: a mask over all their rows, or a RowSpan.
+Segment = BoolArray | RowSpan
+
+
+def as_span(seg: Segment) -> RowSpan:
+    """``seg`` as a :class:`RowSpan` (a full-length mask is cut to its first and last
+    True)."""
+    if isinstance(seg, RowSpan):
+        return seg
+    m = np.asarray(seg, dtype=bool)
+    if not m.any():
+        return RowSpan(0, 0, m[:0])
+    lo = int(np.argmax(m))
+    hi = m.size - int(np.argmax(m[::-1]))
+    return RowSpan(lo, hi, m[lo:hi])
+
+
+def span_of(arr: WindArrays, lo: int, hi: int, *, fitted_only: bool) -> RowSpan:
+    """Positions ``lo .. hi - 1`` of ``arr``: their fitted (quasi-steady) rows when
+    ``fitted_only`` or when they hold at least :data:`MIN_SEGMENT_FITTED` of them (the
+    cleaner ones), else all of them."""
+    fit = arr.fitted[lo:hi]
+    if fitted_only or int(fit.sum()) >= MIN_SEGMENT_FITTED:
+        return RowSpan(lo, hi, fit.copy())
+    return RowSpan(lo, hi, np.ones(hi - lo, dtype=bool))
 
 
 @dataclass(frozen=True)
@@ -183,20 +225,20 @@ class WindArrays:
     fitted: BoolArray
 
 
-def segment_wind(arr: WindArrays, mask: BoolArray, *, source: str = SOURCE_FLIGHT,
+def segment_wind(arr: WindArrays, mask: Segment, *, source: str = SOURCE_FLIGHT,
                  t_start: float = math.nan, t_end: float = math.nan) -> WindEstimate:
-    """Mean instantaneous wind over the rows ``mask`` (of ``arr.rows``) and its covariance.
+    """Mean instantaneous wind over the rows ``mask`` (of ``arr.rows``: a mask over them
+    all, or a :class:`RowSpan`) and its covariance.
 
     cov = LRV / n^2 + G S G^T + C G^T + G C^T, with LRV the HAC long-run sum of the
     segment's demeaned e, G the mean of de/dtheta, S = cov(theta) and C the segment's
     cross-covariance with theta. NaN when the segment holds fewer than 2 rows.
     """
-    k = np.asarray(mask, dtype=bool)
-    n = int(k.sum())
+    sp = as_span(mask)
+    n = sp.n
     if n < 2:
         return WindEstimate(math.nan, math.nan, NAN_COV, source, n, t_start, t_end)
-    lo, hi = _span(k)  # a segment is short: index its span, not the whole flight
-    k = k[lo:hi]
+    lo, hi, k = sp.lo, sp.hi, sp.mask
     es = arr.e[lo:hi][k]
     mean = es.mean(axis=0)
     r = es - mean
@@ -265,7 +307,7 @@ class ConstancyTest:
         }
 
 
-def constancy_test(arr: WindArrays, segments: Sequence[tuple[BoolArray, float, float]], *,
+def constancy_test(arr: WindArrays, segments: Sequence[tuple[Segment, float, float]], *,
                    alpha: float, over: str) -> ConstancyTest:
     """Test the segments' mean winds against the flight's mean over their union.
 
@@ -273,22 +315,21 @@ def constancy_test(arr: WindArrays, segments: Sequence[tuple[BoolArray, float, f
     + (G_s - G) S (G_s - G)^T; the chi2 of the deviations add up to chi^2(2 (K - 1)) when
     the wind is constant. Segments with fewer than 2 rows are left out.
     """
-    segs = [(np.asarray(m, dtype=bool), a, b) for m, a, b in segments]
-    segs = [s for s in segs if s[0].sum() >= 2]
+    segs = [(as_span(m), a, b) for m, a, b in segments]
+    segs = [s for s in segs if s[0].n >= 2]
     if len(segs) < 2:
         return ConstancyTest((), 0.0, 0, 1.0, alpha, True, over)
     union = np.zeros(len(arr.rows), dtype=bool)
-    for m, _, _ in segs:
-        union |= m
+    for sp, _, _ in segs:
+        union[sp.lo:sp.hi] |= sp.mask
     n_all = int(union.sum())
     w_all = arr.e[union].mean(axis=0)
     g_all = arr.de[union].mean(axis=0)
     out = []
     total = 0.0
-    for m, a, b in segs:
-        n = int(m.sum())
-        lo, hi = _span(m)
-        k = m[lo:hi]
+    for sp, a, b in segs:
+        n = sp.n
+        lo, hi, k = sp.lo, sp.hi, sp.mask
         es = arr.e[lo:hi][k]
         mean = es.mean(axis=0)
         r = es - mean
