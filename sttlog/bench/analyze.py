@@ -1,52 +1,206 @@
-"""Benchmark of `sttlog analyze`: wall time per stage, median over repeats."""
+"""Benchmark of `sttlog analyze`: time and peak memory per stage, and as a user runs it.
+
+Two measurements, each the median over ``repeats`` runs (outputs to a temporary folder):
+
+* **in process**, split by stage: ``load`` (:func:`sttlog.io.read_flightlog`), the stages of
+  :func:`sttlog.analysis.pipeline.analyze` (identify, legs, replan, uncertainty, mission)
+  and of :func:`sttlog.analysis.outputs.write_outputs` (report, rerun). The first run also
+  pays the imports and numba's cache load; the median hides it. Each stage's peak RSS is
+  measured by resetting the kernel's high-water mark (``/proc/self/clear_refs``, Linux)
+  when the stage starts and reading ``VmHWM`` when it ends;
+* **new process**: ``sttlog analyze LOG --out TMP`` as a user runs it, so Python's
+  start-up, the imports and the numba cache load count: wall and CPU time, and the child's
+  own peak RSS (its ``VmHWM`` at exit; ``ru_maxrss`` of a child would include the
+  parent's pages it was forked from).
+
+The load average is reported with the times: on a shared machine it moves them more than
+anything else. Never run by the test suite.
+"""
 
 from __future__ import annotations
 
+import os
+import resource
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
-from sttlog.analysis.outputs import write_outputs
-from sttlog.analysis.pipeline import AnalyzeOptions, analyze
 from sttlog.errors import InputError
 
-STAGES = ("load", "identify", "legs", "replan", "uncertainty", "report", "rerun")
+STAGES = ("load", "identify", "legs", "replan", "uncertainty", "mission", "report", "rerun")
+
+#: The child of the new-process run: the console script, printing its own VmHWM (kB) last.
+CHILD = ("import atexit, sys\n"
+         "def _hwm():\n"
+         "    for line in open('/proc/self/status'):\n"
+         "        if line.startswith('VmHWM'):\n"
+         "            sys.stderr.write('\\nSTTLOG_VMHWM_KB ' + line.split()[1] + '\\n')\n"
+         "atexit.register(_hwm)\n"
+         "from sttlog.cli import main\n"
+         "sys.argv[0] = 'sttlog'\n"
+         "sys.exit(main())\n")
 
 
-def run_analyze_bench(log: str | Path, repeats: int = 3,
-                      acceptance_radius: float = 25.0) -> dict[str, Any]:
-    """Run the whole analysis ``repeats`` times; per-stage and total medians (s)."""
+def _status_mb(key: str) -> float | None:
+    """A memory line of /proc/self/status (VmHWM, VmRSS), MB; None off Linux."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith(key + ":"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return None
+
+
+def _reset_peak() -> bool:
+    """Reset this process's peak RSS to its current RSS (Linux >= 4.0); False if refused."""
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        return True
+    except OSError:
+        return False
+
+
+class _StagePeaks:
+    """Progress callback of :func:`analyze` that records each stage's peak RSS, MB."""
+
+    def __init__(self) -> None:
+        self.peaks: dict[str, float] = {}
+        self.stage: str | None = None
+
+    def switch(self, stage: str | None) -> None:
+        """Close the current stage (its peak) and start ``stage`` (reset the peak)."""
+        if self.stage is not None:
+            hwm = _status_mb("VmHWM")
+            if hwm is not None:
+                self.peaks[self.stage] = max(self.peaks.get(self.stage, 0.0), hwm)
+        self.stage = stage
+        if stage is not None:
+            _reset_peak()
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        if stage != self.stage:
+            self.switch(stage)
+
+
+def _in_process_once(path: Path, acceptance_radius: float) -> tuple[dict[str, float],
+                                                                   dict[str, float], int, int]:
+    from sttlog.analysis.outputs import write_outputs
+    from sttlog.analysis.pipeline import AnalyzeOptions, analyze
     from sttlog.io import read_flightlog
 
+    peaks = _StagePeaks()
+    with tempfile.TemporaryDirectory(prefix="sttlog-bench-") as tmp:
+        t_all = time.perf_counter()
+        peaks.switch("load")
+        t0 = time.perf_counter()
+        flight = read_flightlog(path)
+        t_load = time.perf_counter() - t0
+        a = analyze(flight, AnalyzeOptions(acceptance_radius=acceptance_radius),
+                    progress=peaks)
+        peaks.switch("report")  # write_outputs: the report, then the recording
+        written = write_outputs(a, tmp)
+        peaks.switch(None)
+        times = {"load": t_load, **a.timings, **written.timings,
+                 "total": time.perf_counter() - t_all}
+        # the report's and the recording's peak together (one call writes both)
+        peaks.peaks["outputs"] = peaks.peaks.pop("report", 0.0)
+        return times, peaks.peaks, len(flight.table), len(a.results)
+
+
+def _new_process_once(path: Path, acceptance_radius: float) -> dict[str, float]:
+    """Wall s, CPU s and peak RSS (MB) of one ``sttlog analyze`` in a new process."""
+    with tempfile.TemporaryDirectory(prefix="sttlog-bench-") as tmp:
+        argv = [sys.executable, "-P", "-c", CHILD, "analyze", str(path), "--out",
+                str(Path(tmp) / "out"), "--acceptance-radius", repr(acceptance_radius)]
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        proc = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                              check=False, text=True)
+        wall = time.perf_counter() - t0
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if proc.returncode != 0:
+        last = [ln for ln in proc.stderr.strip().splitlines() if "STTLOG_VMHWM" not in ln]
+        raise InputError(f"sttlog analyze {path} failed (exit {proc.returncode}): "
+                         f"{last[-1] if last else ''}")
+    hwm = [ln.split()[1] for ln in proc.stderr.splitlines() if ln.startswith("STTLOG_VMHWM_KB")]
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+    return {"wall_s": wall, "cpu_s": cpu,
+            "peak_rss_mb": int(hwm[-1]) / 1024.0 if hwm else float("nan")}
+
+
+def run_analyze_bench(log: str | Path, repeats: int = 3, acceptance_radius: float = 25.0,
+                      new_process: bool = True) -> dict[str, Any]:
+    """Time the whole analysis ``repeats`` times in process (by stage) and in a new process.
+
+    Returns
+    -------
+    dict
+        ``median_s`` and ``runs_s`` per stage (s), ``peak_rss_mb`` per stage (median, MB),
+        ``new_process`` {wall_s, cpu_s, peak_rss_mb: medians; runs}, the log's size (MB),
+        rows, legs and the load average before and after.
+    """
     path = Path(log)
     if not path.exists():
         raise InputError(f"log {log} not found")
-    runs = []
+    load_before = os.getloadavg()
+    runs, peak_runs = [], []
     n_rows = n_legs = 0
     for _ in range(repeats):
-        with tempfile.TemporaryDirectory(prefix="sttlog-bench-") as tmp:
-            t_all = time.perf_counter()
-            t0 = time.perf_counter()
-            flight = read_flightlog(path)
-            t_load = time.perf_counter() - t0
-            a = analyze(flight, AnalyzeOptions(acceptance_radius=acceptance_radius))
-            written = write_outputs(a, tmp)
-            runs.append({"load": t_load, **a.timings, **written.timings,
-                         "total": time.perf_counter() - t_all})
-            n_rows, n_legs = len(flight.table), len(a.results)
-    med = {k: statistics.median(r.get(k, 0.0) for r in runs) for k in (*STAGES, "total")}
-    return {"log": str(path), "rows": n_rows, "legs": n_legs, "repeats": repeats,
-            "median_s": med, "runs_s": runs}
+        times, peaks, n_rows, n_legs = _in_process_once(path, acceptance_radius)
+        runs.append(times)
+        peak_runs.append(peaks)
+    keys = [k for k in (*STAGES, "total") if any(k in r for r in runs)]
+    extra = sorted({k for r in runs for k in r} - set(keys))  # e.g. a planner's per-leg times
+    med = {k: statistics.median(r.get(k, 0.0) for r in runs) for k in (*keys, *extra)}
+    peak_keys = sorted({k for p in peak_runs for k in p})
+    peak_med = {k: statistics.median(p.get(k, 0.0) for p in peak_runs) for k in peak_keys}
+    size = (sum(f.stat().st_size for f in path.rglob("*") if f.is_file()) if path.is_dir()
+            else path.stat().st_size)
+    result: dict[str, Any] = {
+        "log": str(path), "log_mb": size / 2**20, "rows": n_rows, "legs": n_legs,
+        "repeats": repeats, "median_s": med, "runs_s": runs, "peak_rss_mb": peak_med,
+        "load_average_before": list(load_before)}
+    if new_process:
+        procs = [_new_process_once(path, acceptance_radius) for _ in range(repeats)]
+        result["new_process"] = {
+            **{k: statistics.median(p[k] for p in procs) for k in ("wall_s", "cpu_s",
+                                                                    "peak_rss_mb")},
+            "runs": procs}
+    result["load_average_after"] = list(os.getloadavg())
+    return result
 
 
 def format_analyze_bench(r: dict[str, Any]) -> str:
     """Readable summary of :func:`run_analyze_bench`."""
-    m = r["median_s"]
-    lines = [f"sttlog analyze {r['log']}: {r['rows']} samples, {r['legs']} legs, "
-             f"median of {r['repeats']} run(s)"]
-    lines += [f"  {k:<11} {m[k]:7.2f} s" for k in STAGES]
-    lines.append(f"  {'total':<11} {m['total']:7.2f} s   (runs: "
+    m, pk = r["median_s"], r["peak_rss_mb"]
+    lines = [f"sttlog analyze {r['log']} ({r['log_mb']:.1f} MB): {r['rows']} samples, "
+             f"{r['legs']} legs, median of {r['repeats']} run(s)",
+             "  in process       time     peak RSS"]
+    for k in STAGES:
+        if k not in m:
+            continue
+        mem = pk.get("outputs" if k in ("report", "rerun") else k)
+        mem_s = f"{mem:7.0f} MB" if mem is not None and k != "rerun" else ""
+        if k == "report" and mem is not None:
+            mem_s += " (report + rerun)"
+        lines.append(f"  {k:<13} {m[k]:7.3f} s  {mem_s}")
+    lines.append(f"  {'total':<13} {m['total']:7.3f} s   (runs: "
                  + ", ".join(f"{x['total']:.2f}" for x in r["runs_s"]) + ")")
+    for k in sorted(set(m) - {*STAGES, "total"}):
+        lines.append(f"  {k:<13} {m[k]:7.4g}")
+    if "new_process" in r:
+        n = r["new_process"]
+        lines.append(f"  new process   {n['wall_s']:7.3f} s wall, {n['cpu_s']:.3f} s CPU, "
+                     f"peak RSS {n['peak_rss_mb']:.0f} MB (target 2.5 x {r['log_mb']:.1f} MB "
+                     f"+ 250 MB = {2.5 * r['log_mb'] + 250:.0f} MB); runs: "
+                     + ", ".join(f"{x['wall_s']:.2f}" for x in n["runs"]))
+    lines.append("  load average before {:.2f} {:.2f} {:.2f}, after {:.2f} {:.2f} {:.2f}".format(
+        *r["load_average_before"], *r["load_average_after"]))
     return "\n".join(lines)

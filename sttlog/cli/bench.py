@@ -47,14 +47,19 @@ def bench_analyze(
     log: Annotated[str, typer.Argument(help="Flight log (.mcap file or rosbag2 folder).")],
     repeats: Annotated[int, typer.Option(help="Runs; the median of each stage is shown.")] = 3,
     acceptance_radius: Annotated[float, typer.Option(help="m")] = 25.0,
+    new_process: Annotated[bool, typer.Option(
+        "--new-process/--no-new-process",
+        help="Also time `sttlog analyze` as a new process (start-up included).")] = True,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
-    """Time `sttlog analyze` end to end on LOG, split by stage (outputs to a temp folder)."""
+    """Time `sttlog analyze` on LOG: by stage with each stage's peak RSS, and as a new
+    process (start-up included); outputs to a temp folder."""
     from sttlog.bench.analyze import format_analyze_bench, run_analyze_bench
 
     if repeats < 1:
         raise InputError(f"--repeats must be >= 1, got {repeats}")
-    result = run_analyze_bench(log, repeats=repeats, acceptance_radius=acceptance_radius)
+    result = run_analyze_bench(log, repeats=repeats, acceptance_radius=acceptance_radius,
+                               new_process=new_process)
     print(jsonsafe.dumps(result) if as_json else format_analyze_bench(result))
 
 

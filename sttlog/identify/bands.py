@@ -22,12 +22,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import statsmodels.api as sm
 from numpy.typing import NDArray
-from scipy import stats
+from scipy.special import chdtrc
 
 from sttlog.errors import IdentificationError
-from sttlog.identify.fit import fit_line, hac_maxlags
+from sttlog.identify.fit import fit_line, hac_cov, hac_maxlags, ols
 from sttlog.jsonsafe import json_num
 
 FloatArray = NDArray[np.float64]
@@ -178,15 +177,14 @@ def fit_bands(airspeed: FloatArray, delta_eff: FloatArray, psi_dot: FloatArray,
     rss_c = _rss(y, np.column_stack([d, one]))
     rss_p = _rss(y, np.column_stack([vv * d, one]))
     X = np.column_stack([d, (vv - vm) * d, one])
-    ols0 = sm.OLS(y, X).fit()
-    lags, _ = hac_maxlags(ols0.resid)
-    ols = sm.OLS(y, X).fit(cov_type="HAC", cov_kwds={"maxlags": lags})
-    b, cov = np.asarray(ols.params), np.asarray(ols.cov_params())
+    fit = ols(y, X)
+    lags, _ = hac_maxlags(fit.resid)
+    b, cov = fit.params, hac_cov(X, fit, lags)
 
     def wald(r: FloatArray) -> float:
         val = float(r @ b)
         var = float(r @ cov @ r)
-        return float(stats.chi2.sf(val * val / var, 1)) if var > 0 else math.nan
+        return float(chdtrc(1, val * val / var)) if var > 0 else math.nan
 
     p_c = wald(np.array([0.0, 1.0, 0.0]))
     p_p = wald(np.array([1.0, -vm, 0.0]))

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import fftconvolve
+from scipy import fft as sfft
 
 FloatArray = NDArray[np.float64]
 
@@ -70,9 +70,19 @@ def smooth(full: FloatArray, lags: int) -> FloatArray:
     x2 = x[:, None] if flat else x
     if lags <= 0:
         return x.copy()
-    ker = bartlett_weights(lags)[:, None]
-    out = fftconvolve(x2, ker, mode="same", axes=0)
+    out = _convolve_same(x2, bartlett_weights(lags))
     return out[:, 0] if flat else out
+
+
+def _convolve_same(x: FloatArray, ker: FloatArray) -> FloatArray:
+    """Columns of ``x`` (N, m) convolved with the odd-length, symmetric ``ker`` by FFT,
+    the N central samples (``scipy.signal.fftconvolve(x, ker[:, None], "same", axes=0)``;
+    scipy.signal itself is not imported: it loads scipy.stats, a third of a second)."""
+    n, k = x.shape[0], ker.size
+    size = sfft.next_fast_len(n + k - 1, real=True)
+    full = sfft.irfft(sfft.rfft(x, size, axis=0) * sfft.rfft(ker, size)[:, None], size, axis=0)
+    start = (k - 1) // 2
+    return np.asarray(full[start:start + n], dtype=float)
 
 
 def scatter_rows(values: FloatArray, rows: NDArray[np.int64], n_rows: int) -> FloatArray:

@@ -21,9 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import lfilter, lfilter_zi
 
 from sttlog.identify.regressors import segments
+from sttlog.jit import njit
 
 FloatArray = NDArray[np.float64]
 
@@ -81,10 +81,22 @@ def apply_lag(delta_r: FloatArray, dt: float, lag_s: float, model: str) -> Float
         else:
             a = math.exp(-dt / lag_s)
             c = (lag_s / dt) * (1.0 - a)
-            b = [1.0 - c, c - a]
-            zi = lfilter_zi(b, [1.0, -a]) * seg[0]  # steady state: y = u = seg[0]
-            out[i0:i1], _ = lfilter(b, [1.0, -a], seg, zi=zi)
+            # steady state y = u = seg[0]: the filter's state is (b1 + a) seg[0] = c seg[0]
+            out[i0:i1] = _first_order(seg, 1.0 - c, c - a, a, c * seg[0])
     return out
+
+
+@njit(cache=True, nogil=True)
+def _first_order(u: FloatArray, b0: float, b1: float, a: float, z0: float) -> FloatArray:
+    """``y[n] = b0 u[n] + b1 u[n-1] + a y[n-1]`` from the state ``z0``, in the direct form II
+    transposed arithmetic of ``scipy.signal.lfilter([b0, b1], [1, -a], u, zi=[z0])`` (same
+    bits; scipy.signal is not imported: it loads scipy.stats, a third of a second)."""
+    y = np.empty_like(u)
+    z = z0
+    for n in range(u.size):
+        y[n] = b0 * u[n] + z
+        z = b1 * u[n] + a * y[n]
+    return y
 
 
 def line_r2(x: FloatArray, y: FloatArray, x_noise_var: float = 0.0) -> float:

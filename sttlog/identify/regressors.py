@@ -18,7 +18,6 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
-from scipy.signal import savgol_filter
 
 from sttlog.angles import unwrap, wrap_pi
 from sttlog.errors import IdentificationError
@@ -83,6 +82,31 @@ def sg_window(dt: float, window_s: float = SG_WINDOW_S) -> int:
     return n if n % 2 == 1 else n + 1
 
 
+def savgol_derivative(y: FloatArray, window: int, order: int, dt: float) -> FloatArray:
+    """First derivative of ``y`` by a Savitzky-Golay filter (units of y per s).
+
+    ``window`` (odd, <= len(y)) samples, polynomial ``order``, sample interval ``dt`` (s).
+    Inside, the least-squares polynomial's slope at the window's centre; in the first and
+    last half-windows the slope of one polynomial fitted to the first (last) ``window``
+    samples: ``scipy.signal.savgol_filter(y, window, order, deriv=1, delta=dt,
+    mode="interp")``, written out because scipy.signal loads scipy.stats (a third of a
+    second of every analysis); tests/identify/test_fit_numpy.py checks it against scipy.
+    """
+    y = np.asarray(y, dtype=float)
+    n, half = y.size, window // 2
+    pos = np.arange(-half, half + 1, dtype=float)
+    # row 1 of pinv(V): the weights of the slope at 0 of the fitted polynomial
+    weights = np.linalg.pinv(np.vander(pos, order + 1, increasing=True))[1] / dt
+    out = np.convolve(y, weights[::-1], mode="same")
+    idx = np.arange(window, dtype=float)
+    P = np.polynomial.polynomial
+    head = P.polyder(P.polyfit(idx, y[:window], order))
+    tail = P.polyder(P.polyfit(idx, y[n - window:], order))
+    out[:half] = P.polyval(idx[:half], head) / dt
+    out[n - half:] = P.polyval(idx[window - half:], tail) / dt
+    return out
+
+
 def sg_derivative(y: FloatArray, dt: float, window_s: float = SG_WINDOW_S) -> FloatArray:
     """Savitzky-Golay first derivative of ``y`` (units of y per s), NaN-gap aware.
 
@@ -95,7 +119,7 @@ def sg_derivative(y: FloatArray, dt: float, window_s: float = SG_WINDOW_S) -> Fl
     for i0, i1 in segments(np.isfinite(y)):
         seg = y[i0:i1]
         if seg.size >= win:
-            out[i0:i1] = savgol_filter(seg, win, SG_ORDER, deriv=1, delta=dt, mode="interp")
+            out[i0:i1] = savgol_derivative(seg, win, SG_ORDER, dt)
         elif seg.size >= 2:
             out[i0:i1] = np.gradient(seg, dt)
     return out

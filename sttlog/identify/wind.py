@@ -41,8 +41,8 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import stats
 from scipy.optimize import least_squares
+from scipy.special import chdtrc
 
 from sttlog.errors import IdentificationError
 from sttlog.identify.hac import (
@@ -406,5 +406,5 @@ def compare(flight: WindEstimate, logged: WindEstimate) -> WindComparison:
     d = np.array([flight.north - logged.north, flight.east - logged.east])
     cov = flight.cov_matrix + logged.cov_matrix
     chi2 = float(d @ np.linalg.pinv(cov) @ d) if np.all(np.isfinite(cov)) else math.nan
-    p = float(stats.chi2.sf(chi2, 2)) if math.isfinite(chi2) else math.nan
+    p = float(chdtrc(2, chi2)) if math.isfinite(chi2) else math.nan
     return WindComparison((float(d[0]), float(d[1])), chi2, p, bool(p >= 0.05))

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import stats
+from scipy.special import chdtrc
 
 from sttlog.identify.hac import long_run_sum
 from sttlog.jsonsafe import json_num
@@ -272,7 +272,7 @@ def constancy_test(arr: WindArrays, segments: Sequence[tuple[BoolArray, float, f
         chi2 = float(d @ np.linalg.pinv(cov) @ d) if np.all(np.isfinite(cov)) else math.nan
         total += chi2
         out.append(SegmentTest(float(a), float(b), n, (float(d[0]), float(d[1])), chi2,
-                               float(stats.chi2.sf(chi2, 2))))
+                               float(chdtrc(2, chi2))))
     dof = 2 * (len(segs) - 1)
-    p = float(stats.chi2.sf(total, dof))
+    p = float(chdtrc(dof, total))
     return ConstancyTest(tuple(out), float(total), dof, p, alpha, bool(p >= alpha), over)

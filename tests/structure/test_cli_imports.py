@@ -58,3 +58,18 @@ def test_the_probe_sees_a_heavy_import():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           cwd=ROOT, timeout=120, check=False)
     assert proc.stdout.strip() == "True", proc.stderr
+
+
+#: Modules the analysis pipeline must not load: each costs start-up of every `sttlog analyze`
+#: and is not needed (the fits are numpy, sttlog/identify/fit.py; chi-square and t
+#: quantiles come from scipy.special; the filters and the FFT convolution are written out).
+NOT_IN_ANALYSIS = ("statsmodels", "scipy.stats", "scipy.signal", "formulaic")
+
+
+def test_the_analysis_pipeline_loads_neither_statsmodels_nor_scipy_stats_or_signal():
+    code = ("import json, sys; import sttlog.analysis.pipeline, sttlog.identify; "
+            f"print(json.dumps(sorted(m for m in {NOT_IN_ANALYSIS!r} if m in sys.modules)))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=ROOT, timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.strip().splitlines()[-1]) == []
