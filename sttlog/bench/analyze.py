@@ -9,7 +9,8 @@ Two measurements, each the median over ``repeats`` runs (outputs to a temporary 
   measured by resetting the kernel's high-water mark (``/proc/self/clear_refs``, Linux)
   when the stage starts and reading ``VmHWM`` when it ends;
 * **new process**: ``sttlog analyze LOG --out TMP`` as a user runs it, so Python's
-  start-up, the imports and the numba cache load count: wall and CPU time, and the child's
+  start-up, the imports and the numba cache load count (bytecode cached, as for an
+  installed package: :func:`sttlog.bench.startup.user_env`): wall and CPU time, and the child's
   own peak RSS (its ``VmHWM`` at exit; ``ru_maxrss`` of a child would include the
   parent's pages it was forked from).
 
@@ -29,6 +30,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from sttlog.bench.startup import user_env
 from sttlog.errors import InputError
 
 STAGES = ("load", "identify", "legs", "replan", "uncertainty", "mission", "report", "rerun")
@@ -122,7 +124,7 @@ def _new_process_once(path: Path, acceptance_radius: float) -> dict[str, float]:
         r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         proc = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                              check=False, text=True)
+                              check=False, text=True, env=user_env())
         wall = time.perf_counter() - t0
         r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:

@@ -63,11 +63,25 @@ def _cpu_children() -> float:
     return r.ru_utime + r.ru_stime
 
 
+def user_env(**extra: str) -> dict[str, str]:
+    """The environment of a timed child: this one, without ``PYTHONDONTWRITEBYTECODE``.
+
+    An installed package has its bytecode compiled (pip does it at install; an editable
+    install writes it at the first import); a shell that sets PYTHONDONTWRITEBYTECODE (CI
+    images, some containers) would make every timed run compile all of sttlog's sources
+    again, a cost no user's run pays twice.
+    """
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env.update(extra)
+    return env
+
+
 def _time_once(argv: Sequence[str], env: dict[str, str] | None = None) -> tuple[float, float]:
-    """(wall-clock s, CPU s of the child) of one run of ``argv``."""
+    """(wall-clock s, CPU s of the child) of one run of ``argv`` (environment: ``env``,
+    default :func:`user_env`)."""
     c0, t0 = _cpu_children(), time.perf_counter()
     proc = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                          env=env, check=False)
+                          env=env if env is not None else user_env(), check=False)
     dt, dc = time.perf_counter() - t0, _cpu_children() - c0
     if proc.returncode != 0:
         last = proc.stderr.decode(errors="replace").strip().splitlines()[-1:]
@@ -109,7 +123,7 @@ def run_startup_bench(runs: int = 5, log: str | os.PathLike[str] | None = None,
                      "all_s": [t for t, _ in times]}
     if cold:
         with tempfile.TemporaryDirectory() as cache:
-            env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+            env = user_env(NUMBA_CACHE_DIR=cache)
             wall, cpu = _time_once([sys.executable, "-P", "-c", CONSOLE_SCRIPT, *PLAN_ARGS],
                                    env)
             out["sttlog plan, empty numba cache (1 run)"] = {
