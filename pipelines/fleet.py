@@ -75,6 +75,9 @@ ONE_THREAD_ENV = {k: "1" for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS",
 #: row, but e.g. an OSError writing its outputs) is run again this often before it fails.
 TASK_RETRIES = 2
 
+#: Least time between two rewrites of fleet.csv / fleet.json while a run goes on, s.
+TABLES_INTERVAL_S = 2.0
+
 RowCallback = Callable[[FleetRow, int, int], None]  # (row, done, total)
 TaskFunction = Callable[[LogTask], FleetRow]
 
@@ -316,8 +319,12 @@ def run_fleet(
 ) -> tuple[FleetRow, ...]:
     """Run one task per log on ``client``; gather the rows as they finish.
 
-    The largest logs are submitted first (shorter tail). After each finished task
-    DIR/fleet.csv and DIR/fleet.json are rewritten with the rows so far. A task that does
+    The largest logs are submitted first (shorter tail). While the run goes on, DIR/fleet.csv
+    and DIR/fleet.json are rewritten with the rows so far after a finished task, at most
+    every :data:`TABLES_INTERVAL_S` (or ten times a rewrite's own time: a rewrite costs
+    O(rows), so a fleet of thousands would otherwise spend O(rows^2) on them), and always
+    after the last one; each log's own record (DIR/<name>/fleet_task.json) is written as it
+    finishes. A task that does
     not return (worker killed: ``KilledWorker``, or any other error) is a failed row.
 
     Hangs: each task reports its progress (:func:`pipelines.fleet_task.run_tracked`); a task
@@ -374,6 +381,7 @@ def run_fleet(
                                    name="sttlog-fleet-hang-watch", daemon=True)
         monitor.start()
     t0 = time.perf_counter()
+    next_write = t0  # the first finished log is written at once
     done = 0
     pending = set(futures)
     try:
@@ -397,10 +405,15 @@ def run_fleet(
                 fut.release()
                 rows[i] = row
                 done += 1
-                finished_rows = [r for r in rows if r is not None]
-                write_fleet_tables(finished_rows, out_dir,
-                                   {**meta, "complete": done == len(tasks),
-                                    "wall_time_s": time.perf_counter() - t0})
+                now = time.perf_counter()
+                if done == len(tasks) or now >= next_write:
+                    finished_rows = [r for r in rows if r is not None]
+                    write_fleet_tables(finished_rows, out_dir,
+                                       {**meta, "complete": done == len(tasks),
+                                        "wall_time_s": now - t0})
+                    spent = time.perf_counter() - now
+                    # a rewrite costs O(rows): at most ~10 % of the driver's time on it
+                    next_write = time.perf_counter() + max(TABLES_INTERVAL_S, 10.0 * spent)
                 if on_row is not None:
                     on_row(row, done, len(tasks))
     finally:
