@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import stats
+from scipy.special import chdtrc
 
 from sttlog.identify.hac import long_run_sum
 from sttlog.jsonsafe import json_num
@@ -69,11 +69,6 @@ def _mahalanobis2(d: FloatArray, cov: FloatArray) -> float:
     keep = np.abs(w) > 1e-15 * top
     proj = v.T @ d
     return float(np.sum(proj[keep] ** 2 / w[keep])) if top > 0.0 else 0.0
-
-
-def _chi2_sf_2(chi2: float) -> float:
-    """Tail probability of chi^2 with 2 degrees of freedom: exp(-chi2 / 2)."""
-    return math.exp(-0.5 * chi2) if math.isfinite(chi2) else math.nan
 
 
 @dataclass(frozen=True)
@@ -341,7 +336,7 @@ def constancy_test(arr: WindArrays, segments: Sequence[tuple[Segment, float, flo
         chi2 = _mahalanobis2(d, cov)
         total += chi2
         out.append(SegmentTest(float(a), float(b), n, (float(d[0]), float(d[1])), chi2,
-                               _chi2_sf_2(chi2)))
+                               float(chdtrc(2, chi2))))
     dof = 2 * (len(segs) - 1)
-    p = float(stats.chi2.sf(total, dof))
+    p = float(chdtrc(dof, total))
     return ConstancyTest(tuple(out), float(total), dof, p, alpha, bool(p >= alpha), over)
