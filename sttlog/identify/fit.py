@@ -115,8 +115,10 @@ def huber(y: FloatArray, X: FloatArray, t: float = HUBER_T, tol: float = 1e-8,
             break
         a = np.abs(e / scale)
         w = np.where(a <= t, 1.0, t / np.maximum(a, 1e-300))
-        sw = np.sqrt(w)
-        b = np.asarray(np.linalg.lstsq(X * sw[:, None], y * sw, rcond=None)[0], dtype=float)
+        # weighted normal equations: X has a few columns (a line: 2), X' W X is small and
+        # well conditioned, and an (n, p) least-squares solve per step costs more than the fit
+        xw = X * w[:, None]
+        b = np.linalg.solve(xw.T @ X, xw.T @ y)
         e = y - X @ b
         scale = _mad(e)
         dev.append(deviance(e / scale) if scale > 0 else 0.0)
