@@ -390,7 +390,8 @@ def _a_beta(data: _Data, labels: NDArray[np.int64], k: int, theta: FloatArray, r
 
 def logged_mean(t: FloatArray, wx: FloatArray, wy: FloatArray, rows: NDArray[np.int64],
                 n_rows: int) -> WindEstimate:
-    """Mean of the logged wind over table ``rows`` with the HAC variance of that mean."""
+    """Mean of the logged wind over table ``rows`` with the HAC variance of that mean
+    (``n_rows``: rows of the table; the HAC sums run over the span of ``rows`` only)."""
     w = np.column_stack([np.asarray(wx, float)[rows], np.asarray(wy, float)[rows]])
     ok = np.all(np.isfinite(w), axis=1)
     rows, w = rows[ok], w[ok]
@@ -399,11 +400,15 @@ def logged_mean(t: FloatArray, wx: FloatArray, wy: FloatArray, rows: NDArray[np.
         return WindEstimate(math.nan, math.nan, NAN_COV, SOURCE_LOGGED, n)
     mean = w.mean(axis=0)
     r = w - mean
-    present = np.zeros(n_rows, dtype=bool)
-    present[rows] = True
-    rho = max(lag1_autocorr(scatter_rows(r[:, c], rows, n_rows), present) for c in (0, 1))
+    # the sums only pair rows within the rows' span: index that span, not the whole log
+    lo = int(rows.min())
+    span = int(rows.max()) - lo + 1
+    local = rows - lo
+    present = np.zeros(span, dtype=bool)
+    present[local] = True
+    rho = max(lag1_autocorr(scatter_rows(r[:, c], local, span), present) for c in (0, 1))
     lags = andrews_lags(rho, n)
-    cov = long_run_sum(r, rows, n_rows, lags) / n**2
+    cov = long_run_sum(r, local, span, lags) / n**2
     tt = np.asarray(t, dtype=float)
     return WindEstimate(float(mean[0]), float(mean[1]), as_cov2(cov), SOURCE_LOGGED, n,
                         float(tt[rows[0]]), float(tt[rows[-1]]))
