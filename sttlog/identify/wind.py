@@ -132,6 +132,13 @@ def _demean(x: FloatArray, labels: NDArray[np.int64], k: int) -> FloatArray:
     if k == 1:
         return x - x.mean(axis=0)
     flat = x.reshape(x.shape[0], -1)
+    if flat.shape[0] and np.all(labels[1:] >= labels[:-1]):
+        # the windows' labels follow the time order: each group is one run of rows
+        cuts = np.flatnonzero(np.diff(labels)) + 1
+        starts = np.concatenate([[0], cuts])
+        cnt = np.diff(np.concatenate([starts, [flat.shape[0]]]))
+        means = np.add.reduceat(flat, starts, axis=0) / cnt[:, None]
+        return (flat - np.repeat(means, cnt, axis=0)).reshape(x.shape)
     cnt = np.bincount(labels, minlength=k).astype(float)
     means = np.stack([np.bincount(labels, weights=flat[:, j], minlength=k)
                       for j in range(flat.shape[1])], axis=1) / np.maximum(cnt, 1.0)[:, None]
