@@ -30,7 +30,6 @@ from sttlog.analysis.uncertainty import DEFAULT_DRAWS, Uncertainty, flight_uncer
 from sttlog.errors import IdentificationError, InputError, SttlogError
 from sttlog.flightlog import FlightLog
 from sttlog.identify import Identification, identify
-from sttlog.jit import available_workers
 from sttlog.model import VehicleModel
 from sttlog.planning.mission import MissionPlan, plan_mission
 
@@ -61,9 +60,9 @@ class AnalyzeOptions:
     coefficients : given coefficients (any not given are identified);
     uncertainty_draws : Monte Carlo draws of the legs' 95 % intervals
     (:mod:`sttlog.analysis.uncertainty`); 0: no intervals.
-    workers : threads that re-plan the legs and run the Monte Carlo (None: the cores this
-    process may run on, :func:`sttlog.jit.available_workers`); the results do not
-    depend on it.
+    workers : threads that run the Monte Carlo's batch planner (None: the cores this
+    process may run on, :func:`sttlog.jit.available_workers`) and, when given, re-plan the
+    legs (None: one; see :func:`replan_legs`); the results do not depend on it.
     """
 
     acceptance_radius: float = DEFAULT_ACCEPTANCE_RADIUS
@@ -80,10 +79,12 @@ def replan_legs(cut: LegCut, model: VehicleModel, xy: np.ndarray, opt: AnalyzeOp
     """:func:`replan_leg` for every leg of ``cut`` (flown positions from ``xy``, the
     table's (n, 2) x, y), in a pool of ``opt.workers`` threads; in leg order.
 
-    The compiled planner kernels release the GIL (numba ``nogil``), so legs solve side by
-    side where cores are free; every leg is planned from its own data alone (the
-    rigorous multi-starts are seeded per solve), so the results are the same for any
-    number of workers.
+    Every leg is planned from its own data alone (the rigorous multi-starts are seeded per
+    solve), so the results are the same for any number of workers. ``opt.workers`` None
+    means one thread: a leg's re-planning is bound by Python (the rigorous solver's Newton
+    steps around its compiled residuals, the sampling of the optimal path for the
+    deviation), so threads hold the GIL in turn; on the hour-long log (99 legs, 2 cores)
+    two threads took the same wall time as one and 0.1 s more CPU.
     """
     say = progress or (lambda stage, done, total: None)
     legs = cut.legs
@@ -93,7 +94,7 @@ def replan_legs(cut: LegCut, model: VehicleModel, xy: np.ndarray, opt: AnalyzeOp
         return replan_leg(leg, model, xy[leg.row_start : leg.row_end + 1],
                           rigorous=opt.rigorous, dubins=opt.dubins)
 
-    workers = min(opt.workers if opt.workers is not None else available_workers(), n)
+    workers = min(opt.workers if opt.workers is not None else 1, n)
     results: list[LegResult] = []
     say("replan", 0, n)
     if workers <= 1:
