@@ -118,7 +118,7 @@ def huber(y: FloatArray, X: FloatArray, t: float = HUBER_T, tol: float = 1e-8,
         # weighted normal equations: X has a few columns (a line: 2), X' W X is small and
         # well conditioned, and an (n, p) least-squares solve per step costs more than the fit
         xw = X * w[:, None]
-        b = np.linalg.solve(xw.T @ X, xw.T @ y)
+        b = np.asarray(np.linalg.solve(xw.T @ X, xw.T @ y), dtype=float)
         e = y - X @ b
         scale = _mad(e)
         dev.append(deviance(e / scale) if scale > 0 else 0.0)
