@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from sttlog.angles import unwrap, wrap_pi
 from sttlog.errors import IdentificationError, InputError
@@ -224,6 +225,11 @@ def identify(
 ) -> Identification:
     """Identify a_psi and a_beta (eqs. 17-18) and the derived constants from a flight log.
 
+    The linear algebra here is products of tall, narrow arrays ((n, 2) and (n, 3)): it runs
+    on one BLAS thread (``threadpoolctl``), since BLAS's threads cost more in waking and
+    spinning than they save (on the hour-long log, 2.4 s of CPU against 1.25 s; the same
+    wall time).
+
     Parameters
     ----------
     log : FlightLog
@@ -252,6 +258,14 @@ def identify(
     IdentificationError
         Too few samples, or delta_r constant (no excitation): the message says which.
     """
+    with threadpool_limits(1, user_api="blas"):
+        return _identify(log, delta_max, delta_max_source, lag_s, lag_model, max_lag_s,
+                         quasi_steady_rate)
+
+
+def _identify(log: FlightLog, delta_max: float | None, delta_max_source: str,
+              lag_s: float | None, lag_model: str, max_lag_s: float,
+              quasi_steady_rate: float | None) -> Identification:
     table = log.table
     n_total = len(table)
     if n_total < MIN_SAMPLES:
