@@ -161,17 +161,16 @@ def acf_lags(values: FloatArray, rows: NDArray[np.int64], n_rows: int, *,
     n = int(rows.size)
     if n < 8:
         return 1
+    cap = max(1, n // 4)
     full = scatter_rows(v - v.mean(axis=0), rows, n_rows)
     present = scatter_rows(np.ones(n), rows, n_rows)
-    size = 1 << math.ceil(math.log2(2 * n_rows))
-    fp = np.fft.rfft(present, size)
-    pairs = np.fft.irfft(fp * np.conj(fp), size)[:n_rows]
-    acov = np.zeros(n_rows)
-    for c in range(full.shape[1]):
-        f = np.fft.rfft(full[:, c], size)
-        acov += np.fft.irfft(f * np.conj(f), size)[:n_rows]
+    # lags up to cap only: a transform of n_rows + cap samples has no wrap-around there
+    size = sfft.next_fast_len(n_rows + cap + 1, real=True)
+    fp = sfft.rfft(present, size)
+    pairs = sfft.irfft(fp * np.conj(fp), size)[:cap + 1]
+    f = sfft.rfft(full, size, axis=0)
+    acov = sfft.irfft((f * np.conj(f)).sum(axis=1), size)[:cap + 1]
     with np.errstate(invalid="ignore", divide="ignore"):
         acf = (acov / np.maximum(pairs, 1.0)) / (acov[0] / max(pairs[0], 1.0))
-    cap = max(1, n // 4)
     below = np.flatnonzero((acf[1:cap + 1] < threshold) & (pairs[1:cap + 1] > 0.5 * n))
     return int(below[0] + 1) if below.size else cap
