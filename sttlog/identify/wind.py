@@ -73,6 +73,7 @@ from sttlog.identify.windstats import (
     segment_wind,
     span_of,
 )
+from sttlog.jit import njit
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -157,28 +158,48 @@ class _Data:
         return _Data(self.psi[m], self.d[m], self.v[m, 0], self.v[m, 1],
                      None if self.v_air is None else self.v_air[m])
 
-    def _u(self, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
-        vv = np.full(self.d.size, float(theta[2])) if self.v_air is None else self.v_air
-        phi = self.psi + float(theta[0]) * self.d + float(theta[1])
-        return vv, np.column_stack([np.cos(phi), np.sin(phi)])
+    def _vair(self) -> FloatArray:
+        return np.zeros(0) if self.v_air is None else self.v_air
 
     def e_only(self, theta: FloatArray) -> FloatArray:
         """Instantaneous wind e = v - V u(phi), (n, 2) m/s."""
-        vv, u = self._u(theta)
-        return self.v - vv[:, None] * u
+        e, _ = _wind_terms(self.psi, self.d, self.v, self._vair(), self.v_air is None,
+                           np.asarray(theta, dtype=float), False)
+        return e
 
     def e(self, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Instantaneous wind e = v - V u(phi) (n, 2) and de/dtheta (n, 2, p)."""
-        fit_v = self.v_air is None
-        vv, u = self._u(theta)
-        up = np.column_stack([-u[:, 1], u[:, 0]])
-        e = self.v - vv[:, None] * u
-        de = np.empty((self.d.size, 2, 3 if fit_v else 2))
-        de[:, :, 0] = -(vv * self.d)[:, None] * up
-        de[:, :, 1] = -vv[:, None] * up
-        if fit_v:
-            de[:, :, 2] = -u
-        return e, de
+        return _wind_terms(self.psi, self.d, self.v, self._vair(), self.v_air is None,
+                           np.asarray(theta, dtype=float), True)
+
+
+@njit(cache=True, nogil=True)
+def _wind_terms(psi: FloatArray, d: FloatArray, v: FloatArray, v_air: FloatArray,
+                fit_v: bool, theta: FloatArray, with_de: bool) -> tuple[FloatArray, FloatArray]:
+    """e = v - V u(phi), phi = psi + a_beta d + c_beta (eqs. 22-25), (n, 2) m/s, and
+    de/dtheta (n, 2, p) with u_perp = (-sin phi, cos phi): -V d u_perp, -V u_perp[, -u]
+    (one pass, each cosine and sine once; empty (0, 2, p) without ``with_de``).
+    V = theta[2] when ``fit_v``, else ``v_air``."""
+    n = psi.size
+    p = 3 if fit_v else 2
+    e = np.empty((n, 2))
+    de = np.empty((n if with_de else 0, 2, p))
+    for i in range(n):
+        vv = theta[2] if fit_v else v_air[i]
+        phi = psi[i] + theta[0] * d[i] + theta[1]
+        c = math.cos(phi)
+        s = math.sin(phi)
+        e[i, 0] = v[i, 0] - vv * c
+        e[i, 1] = v[i, 1] - vv * s
+        if with_de:
+            de[i, 0, 0] = (vv * d[i]) * s
+            de[i, 1, 0] = -(vv * d[i]) * c
+            de[i, 0, 1] = vv * s
+            de[i, 1, 1] = -vv * c
+            if fit_v:
+                de[i, 0, 2] = -c
+                de[i, 1, 2] = -s
+    return e, de
 
 
 def _start(data: _Data, labels: NDArray[np.int64], k: int) -> FloatArray:
