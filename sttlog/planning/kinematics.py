@@ -74,6 +74,25 @@ def integrate_schedule(
     return state
 
 
+def _end_state(state: tuple[float, float, float], delta_r: float, t: float,
+               model: VehicleModel, wind: tuple[float, float]) -> tuple[float, float, float]:
+    """:func:`propagate` of one state over one duration in scalar arithmetic (the same
+    formulas; no arrays for three numbers)."""
+    x0, y0, psi0 = state
+    omega = model.a_psi * delta_r
+    theta0 = psi0 + model.a_beta * delta_r
+    z = omega * t
+    if abs(z) < 1e-4:
+        s, c = 1.0 - z * z / 6.0, z / 2.0 - z**3 / 24.0
+    else:
+        s, c = math.sin(z) / z, (1.0 - math.cos(z)) / z
+    v = model.airspeed
+    ct, st = math.cos(theta0), math.sin(theta0)
+    return (x0 + (v * t * (ct * s - st * c) + wind[0] * t),
+            y0 + (v * t * (st * s + ct * c) + wind[1] * t),
+            psi0 + omega * t)
+
+
 def sample_schedule(
     start: tuple[float, float, float],
     schedule: list[tuple[float, float]] | tuple[tuple[float, float], ...],
@@ -87,24 +106,32 @@ def sample_schedule(
     end state reached by the last segment's extrapolation; on a switching instant the
     control of the segment that starts there is reported.
     """
-    times = np.asarray(times, dtype=float)
-    states = np.empty((times.size, 3))
-    delta = np.zeros(times.size)
+    times = np.asarray(times, dtype=float).ravel()
+    n = len(schedule)
+    if n == 0:
+        states = np.empty((times.size, 3))
+        states[:] = start
+        return states, np.zeros(times.size)
+    # each segment's start time, state and constants (a few scalars), then every sample at
+    # once: the segment holding it (the later one on a switching instant; times before 0
+    # hold the start, past the end extrapolate the last segment)
+    seg = np.empty((n, 7))  # t0, x0, y0, psi0, delta_r, cos theta0, sin theta0
     state = (float(start[0]), float(start[1]), float(start[2]))
     t0 = 0.0
-    n = len(schedule)
     for i, (d, dur) in enumerate(schedule):
-        t1 = t0 + float(dur)
-        last = i == n - 1
-        mask = (times >= t0) & ((times < t1) | last) if not last else times >= t0
-        if i == 0:
-            mask |= times < 0.0
-        if mask.any():
-            states[mask] = propagate(state, d, np.clip(times[mask] - t0, 0.0, None), model, wind)
-            delta[mask] = d
-        s = propagate(state, d, float(dur), model, wind)
-        state = (float(s[0]), float(s[1]), float(s[2]))
-        t0 = t1
-    if n == 0:
-        states[:] = start
-    return states, delta
+        theta0 = state[2] + model.a_beta * d
+        seg[i] = (t0, *state, d, math.cos(theta0), math.sin(theta0))
+        state = _end_state(state, d, float(dur), model, wind)
+        t0 = t0 + float(dur)
+    k = np.clip(np.searchsorted(seg[:, 0], times, side="right") - 1, 0, n - 1)
+    t0k, x0, y0, psi0, delta, ct, st = seg[k].T
+    tt = np.clip(times - t0k, 0.0, None)
+    omega = model.a_psi * seg[:, 4]
+    om = omega[k]
+    sphi, cphi = _phi(om * tt)
+    v = model.airspeed
+    states = np.empty((times.size, 3))
+    states[:, 0] = x0 + (v * tt * (ct * sphi - st * cphi) + wind[0] * tt)
+    states[:, 1] = y0 + (v * tt * (st * sphi + ct * cphi) + wind[1] * tt)
+    states[:, 2] = psi0 + om * tt
+    return states, np.ascontiguousarray(delta)

@@ -79,18 +79,36 @@ class Plan:
         wind = self.wind if frame == "inertial" else (0.0, 0.0)
         return sample_schedule(self.start, self.schedule, self.model, times, wind)
 
+    def sample_times(self, rate_hz: float = 10.0) -> NDArray[np.float64]:
+        """The times (s from the start) :meth:`sample` takes at ``rate_hz``: evenly spaced
+        from 0 to ``time_s``, both ends included, at least 2 (none when not converged)."""
+        if not self.converged:
+            return np.zeros(0)
+        n = max(2, int(np.ceil(self.time_s * rate_hz)) + 1)
+        return np.linspace(0.0, self.time_s, n)
+
+    def sample_arrays(
+        self, rate_hz: float = 10.0, frame: Frame = "inertial"
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`sample` as arrays, without pandas: t (n,) s, states (n, 3) as x, y (m),
+        psi (rad), delta_r (n,) rad; n = 0 when not converged."""
+        times = self.sample_times(rate_hz)
+        if times.size == 0:
+            return times, np.zeros((0, 3)), np.zeros(0)
+        states, delta = self.sample_at(times, frame)
+        return times, states, delta
+
     def sample(self, rate_hz: float = 10.0, frame: Frame = "inertial") -> pd.DataFrame:
         """Sample the path at ``rate_hz`` (the end point is always included).
 
-        Returns a DataFrame with columns t (s), x, y (m), psi (rad), delta_r (rad).
+        Returns a DataFrame with columns t (s), x, y (m), psi (rad), delta_r (rad)
+        (:meth:`sample_arrays` gives the same numbers as arrays).
         """
         import pandas as pd  # here: planning without sampling (`sttlog plan`) needs no pandas
 
         if not self.converged:
             return pd.DataFrame(columns=["t", "x", "y", "psi", "delta_r"])
-        n = max(2, int(np.ceil(self.time_s * rate_hz)) + 1)
-        times = np.linspace(0.0, self.time_s, n)
-        states, delta = self.sample_at(times, frame)
+        times, states, delta = self.sample_arrays(rate_hz, frame)
         return pd.DataFrame(
             {"t": times, "x": states[:, 0], "y": states[:, 1], "psi": states[:, 2],
              "delta_r": delta}

@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from sttlog.errors import InputError
 from sttlog.inputs import check_planner_case, in_planner_range
+from sttlog.jit import njit
 from sttlog.jsonsafe import json_num
 from sttlog.model import VehicleModel
 from sttlog.planning import arcs
@@ -100,25 +101,8 @@ class RigorousPlan(Plan):
         lx, ly = self.lambda_x, self.lambda_y
         t0s = self.pieces[:, 1]
         idx = np.clip(np.searchsorted(t0s, t, side="right") - 1, 0, len(t0s) - 1)
-        for i, (ti, k) in enumerate(zip(t, idx, strict=True)):
-            kind, t0, dur, x, y, psi, lp, psi_e, lp_e = self.pieces[k]
-            tr = min(max(ti - t0, 0.0), dur)
-            if int(kind) == arcs.UNSAT and m.a_beta == 0.0:  # the singular straight
-                xs = x + (m.airspeed * math.cos(psi) + wx) * tr
-                ys = y + (m.airspeed * math.sin(psi) + wy) * tr
-                ps, d = psi, 0.0
-            elif int(kind) == arcs.UNSAT:
-                xs, ys, ps, _l, d = arcs.unsat_sample(
-                    tr, dur, x, y, psi, lp, psi_e, lp_e, lx, ly, m.airspeed, m.a_psi,
-                    m.a_beta, wx, wy)
-                d = max(-m.delta_max, min(m.delta_max, d))
-            else:
-                xs, ys, ps, _l = arcs.sat_state(int(kind), tr, x, y, psi, lp, lx, ly,
-                                                m.airspeed, m.a_psi, m.a_beta,
-                                                m.delta_max, wx, wy)
-                d = kind * m.delta_max
-            states[i] = (xs, ys, ps)
-            delta[i] = d
+        _sample_pieces(self.pieces, t, idx, m.airspeed, m.a_psi, m.a_beta, m.delta_max,
+                       wx, wy, lx, ly, states, delta)
         if frame == "air":
             states[:, 0] -= wx * t
             states[:, 1] -= wy * t
@@ -139,6 +123,37 @@ class RigorousPlan(Plan):
         if self.reason:
             out["reason"] = self.reason
         return out
+
+
+@njit(cache=True)
+def _sample_pieces(pieces: NDArray[np.float64], t: NDArray[np.float64],
+                   idx: NDArray[np.intp], v: float, ap: float, ab: float, dm: float,
+                   wx: float, wy: float, lx: float, ly: float,
+                   states: NDArray[np.float64], delta: NDArray[np.float64]) -> None:
+    """Fill ``states`` (n, 3) and ``delta`` (n,) at times ``t`` (s, inertial frame) on the
+    arcs ``pieces[idx]`` (one compiled loop; the arcs' own closed forms, eqs. 43-46 and the
+    unsaturated arc of :func:`sttlog.planning.arcs.unsat_sample`)."""
+    for i in range(t.size):
+        k = idx[i]
+        kind = int(pieces[k, 0])
+        t0, dur = pieces[k, 1], pieces[k, 2]
+        x, y, psi, lp = pieces[k, 3], pieces[k, 4], pieces[k, 5], pieces[k, 6]
+        tr = min(max(t[i] - t0, 0.0), dur)
+        if kind == arcs.UNSAT and ab == 0.0:  # the singular straight
+            states[i, 0] = x + (v * math.cos(psi) + wx) * tr
+            states[i, 1] = y + (v * math.sin(psi) + wy) * tr
+            states[i, 2] = psi
+            delta[i] = 0.0
+        elif kind == arcs.UNSAT:
+            xs, ys, ps, _l, d = arcs.unsat_sample(tr, dur, x, y, psi, lp, pieces[k, 7],
+                                                  pieces[k, 8], lx, ly, v, ap, ab, wx, wy)
+            states[i, 0], states[i, 1], states[i, 2] = xs, ys, ps
+            delta[i] = max(-dm, min(dm, d))
+        else:
+            xs, ys, ps, _l = arcs.sat_state(kind, tr, x, y, psi, lp, lx, ly, v, ap, ab, dm,
+                                            wx, wy)
+            states[i, 0], states[i, 1], states[i, 2] = xs, ys, ps
+            delta[i] = kind * dm
 
 
 # ----------------------------------------------------------------------------------------
