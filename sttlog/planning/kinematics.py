@@ -14,6 +14,7 @@ and the straight-line limit omega -> 0. Set the wind to zero for the air-mass fr
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -135,3 +136,59 @@ def sample_schedule(
     states[:, 1] = y0 + (v * tt * (st * sphi + ct * cphi) + wind[1] * tt)
     states[:, 2] = psi0 + om * tt
     return states, np.ascontiguousarray(delta)
+
+
+def sample_schedules(
+    starts: Sequence[tuple[float, float, float]],
+    schedules: Sequence[Sequence[tuple[float, float]]],
+    models: Sequence[VehicleModel],
+    times: Sequence[NDArray[np.float64]],
+    winds: Sequence[tuple[float, float]],
+) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+    """:func:`sample_schedule` of many schedules at once (one array pass for all of them).
+
+    Entry i of every argument belongs to schedule i (its start, control schedule, model,
+    sample times in s and wind). Returns (states (n_i, 3), delta_r (n_i,)) per schedule,
+    the same numbers as ``sample_schedule(starts[i], schedules[i], models[i], times[i],
+    winds[i])``.
+    """
+    n_plans = len(starts)
+    if n_plans == 0:
+        return []
+    n_seg = max(1, max(len(s) for s in schedules))
+    t0s = np.full((n_plans, n_seg), np.inf)
+    rows: list[tuple[float, ...]] = []
+    base = np.zeros(n_plans, dtype=np.intp)
+    for p in range(n_plans):
+        model, wind = models[p], winds[p]
+        state = (float(starts[p][0]), float(starts[p][1]), float(starts[p][2]))
+        base[p] = len(rows)
+        t0 = 0.0
+        sched = schedules[p] or [(0.0, 0.0)]  # no segment: hold the start (zero speed below)
+        v = model.airspeed if schedules[p] else 0.0
+        wx, wy = (float(wind[0]), float(wind[1])) if schedules[p] else (0.0, 0.0)
+        for j, (d, dur) in enumerate(sched):
+            theta0 = state[2] + model.a_beta * d
+            t0s[p, j] = t0
+            rows.append((*state, d, math.cos(theta0), math.sin(theta0), v, model.a_psi,
+                         wx, wy))
+            state = _end_state(state, d, float(dur), model, wind)
+            t0 = t0 + float(dur)
+    seg = np.array(rows)
+    sizes = [np.asarray(t).size for t in times]
+    tt_all = np.concatenate([np.asarray(t, dtype=float).ravel() for t in times])
+    plan = np.repeat(np.arange(n_plans), sizes)
+    # the segment holding each sample: how many segment starts are <= t (searchsorted
+    # "right"), at least the first
+    k = np.maximum((tt_all[:, None] >= t0s[plan]).sum(axis=1) - 1, 0)
+    row = base[plan] + k
+    x0, y0, psi0, delta, ct, st, v, a_psi, wx, wy = seg[row].T
+    tt = np.clip(tt_all - t0s[plan, k], 0.0, None)
+    om = a_psi * delta
+    sphi, cphi = _phi(om * tt)
+    states = np.empty((tt.size, 3))
+    states[:, 0] = x0 + (v * tt * (ct * sphi - st * cphi) + wx * tt)
+    states[:, 1] = y0 + (v * tt * (st * sphi + ct * cphi) + wy * tt)
+    states[:, 2] = psi0 + om * tt
+    cuts = np.cumsum(sizes)[:-1]
+    return list(zip(np.split(states, cuts), np.split(delta, cuts), strict=True))

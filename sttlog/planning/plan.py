@@ -8,6 +8,7 @@ in the inertial or the air-mass frame (eq. 79: x = x_tilde + w_x t, y = y_tilde 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -15,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sttlog.model import VehicleModel
-from sttlog.planning.kinematics import sample_schedule
+from sttlog.planning.kinematics import sample_schedule, sample_schedules
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -134,3 +135,27 @@ class Plan:
             out["reason"] = self.reason
         out.update(self.detail)
         return out
+
+
+def sample_plans(
+    plans: Sequence[Plan], rate_hz: float = 10.0
+) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+    """(t (n,) s, states (n, 3) as x, y, psi) of each plan at ``rate_hz``, inertial frame:
+    :meth:`Plan.sample_arrays` of every plan, the piecewise-constant ones
+    (:class:`Plan` itself, not a subclass with its own sampling) in one array pass
+    (:func:`~sttlog.planning.kinematics.sample_schedules`)."""
+    out: list[tuple[NDArray[np.float64], NDArray[np.float64]] | None] = [None] * len(plans)
+    batch = [i for i, p in enumerate(plans)
+             if type(p).sample_at is Plan.sample_at and p.converged]
+    times = [plans[i].sample_times(rate_hz) for i in batch]
+    got = sample_schedules([plans[i].start for i in batch],
+                           [plans[i].schedule for i in batch],
+                           [plans[i].model for i in batch], times,
+                           [plans[i].wind for i in batch])
+    for i, t, (states, _) in zip(batch, times, got, strict=True):
+        out[i] = (t, states)
+    for i, p in enumerate(plans):
+        if out[i] is None:
+            t, states, _ = p.sample_arrays(rate_hz)
+            out[i] = (t, states)
+    return [o for o in out if o is not None]

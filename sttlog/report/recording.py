@@ -51,7 +51,7 @@ from sttlog.identify.regressors import (
 )
 from sttlog.identify.windstats import Z95
 from sttlog.planning.mission import MissionPlan
-from sttlog.planning.plan import Plan
+from sttlog.planning.plan import Plan, sample_plans
 
 TIMELINE = "flight_time"
 COLORS = {
@@ -69,6 +69,10 @@ COLORS = {
 # arrows.
 DRAW_ORDER = {"flown": 10.0, "band": 15.0, "dubins": 20.0, "fast": 30.0, "mission": 35.0,
               "optimal": 40.0, "points": 50.0}
+#: Samples per second of the band's Monte Carlo paths: faint context lines, so fewer points
+#: than the planned paths' (an arc of radius 60 m at 20 m/s drawn with 10 m chords is off
+#: by at most 0.2 m; about 20 paths per leg, a fifth of the points of 10 Hz).
+BAND_RATE_HZ = 2.0
 _WIND_ARROW_S = 10.0  # a wind arrow is the drift over this many seconds, m
 # Negative radii are UI points (constant on screen at any zoom), positive ones metres.
 
@@ -187,56 +191,80 @@ def _log_flown(rec: rr.RecordingStream, log: FlightLog) -> None:
                 vectors=to_view(wx[okw] * _WIND_ARROW_S, wy[okw] * _WIND_ARROW_S)))
 
 
-def _log_plan(rec: rr.RecordingStream, path: str, plan, t0: float, kind: str, label: str,
-              rate_hz: float) -> None:
-    color = COLORS[kind]
-    if plan is None or not plan.converged or plan.time_s <= 0.0:
-        return
-    s = plan.sample(rate_hz=rate_hz)
-    xy = to_view(s["x"].to_numpy(), s["y"].to_numpy())
+def _styles() -> dict[str, tuple[rr.LineStrips2D, rr.Points2D]]:
+    """Per plan kind: the line's and the vehicle's constant components, converted once and
+    logged beside each leg's own strip (a Rerun log call then converts only the strip)."""
+    out = {}
+    for kind in ("fast", "optimal", "dubins"):
+        out[kind] = (
+            rr.LineStrips2D.from_fields(colors=COLORS[kind], radii=-1.5, show_labels=False,
+                                        draw_order=DRAW_ORDER[kind]),
+            rr.Points2D.from_fields(colors=COLORS[kind], radii=-4.0,
+                                    draw_order=DRAW_ORDER["points"]))
+    out["band"] = (rr.LineStrips2D.from_fields(colors=COLORS["band"], radii=-0.75,
+                                               show_labels=False,
+                                               draw_order=DRAW_ORDER["band"]),
+                   rr.Points2D.from_fields())
+    return out
+
+
+def _drawable(plan: Plan | None) -> bool:
+    return plan is not None and plan.converged and plan.time_s > 0.0
+
+
+def _log_plan(rec: rr.RecordingStream, path: str, t: np.ndarray, states: np.ndarray,
+              t0: float, style: tuple[rr.LineStrips2D, rr.Points2D], label: str) -> None:
+    """A planned path (``states`` at ``t`` s of the plan) as a line and its vehicle moving
+    on the timeline from ``t0`` (s of the log) on."""
+    xy = to_view(states[:, 0], states[:, 1])
     # the label shows on hover and in the selection panel, not drawn over the map
-    rec.log(path, rr.LineStrips2D([xy], colors=color, radii=-1.5, labels=[label],
-                                  show_labels=False, draw_order=DRAW_ORDER[kind]), static=True)
-    rec.log(f"{path}/vehicle", rr.Points2D.from_fields(
-        colors=color, radii=-4.0, draw_order=DRAW_ORDER["points"]), static=True)
-    rec.send_columns(f"{path}/vehicle", indexes=_times(t0 + s["t"].to_numpy()),
+    rec.log(path, rr.LineStrips2D.from_fields(strips=[xy], labels=[label]), style[0],
+            static=True)
+    rec.log(f"{path}/vehicle", style[1], static=True)
+    rec.send_columns(f"{path}/vehicle", indexes=_times(t0 + t),
                      columns=rr.Points2D.columns(positions=xy))
-
-
-def _log_band(rec: rr.RecordingStream, path: str, plans: Sequence[Plan], label: str,
-              rate_hz: float) -> None:
-    strips = []
-    for p in plans:
-        if p.converged and p.time_s > 0.0:
-            s = p.sample(rate_hz=rate_hz)
-            strips.append(to_view(s["x"].to_numpy(), s["y"].to_numpy()))
-    if strips:
-        rec.log(path, rr.LineStrips2D(strips, colors=COLORS["band"], radii=-0.75,
-                                      labels=[label] * len(strips), show_labels=False,
-                                      draw_order=DRAW_ORDER["band"]), static=True)
 
 
 def _log_legs(rec: rr.RecordingStream, results: Sequence[LegResult], rate_hz: float,
               uncertainty: Uncertainty | None = None) -> None:
+    """Each leg's fast, optimal and Dubins plans and its band of Monte Carlo paths; every
+    path of every leg sampled in one pass (:func:`~sttlog.planning.plan.sample_plans`)."""
     intervals = {li.index: li for li in uncertainty.legs} if uncertainty is not None else {}
+    styles = _styles()
+    lines: list[tuple[str, Plan, float, str, str]] = []  # path, plan, t0, kind, label
+    bands: list[tuple[str, list[Plan], str]] = []  # path, drawn plans, label
     for k, r in enumerate(results):
         i, t0 = r.leg.index, r.leg.t_start
-        _log_plan(rec, f"world/legs/{i}/fast", r.fast, t0, "fast",
-                  f"leg {i} fast {r.fast.path_type} {r.fast.time_s:.2f} s", rate_hz)
+        if _drawable(r.fast):
+            lines.append((f"world/legs/{i}/fast", r.fast, t0, "fast",
+                          f"leg {i} fast {r.fast.path_type} {r.fast.time_s:.2f} s"))
         opt = r.optimal
         li = intervals.get(i)
         ci = "" if li is None or li.optimal_time_ci95 is None else (
             " (95 %: {:.2f} to {:.2f} s)".format(*li.optimal_time_ci95))
-        _log_plan(rec, f"world/legs/{i}/optimal", opt, t0, "optimal",
-                  f"leg {i} optimal ({r.optimal_source}) {opt.time_s:.2f} s{ci}", rate_hz)
+        if _drawable(opt):
+            lines.append((f"world/legs/{i}/optimal", opt, t0, "optimal",
+                          f"leg {i} optimal ({r.optimal_source}) {opt.time_s:.2f} s{ci}"))
         if uncertainty is not None and li is not None and li.optimal_time_ci95 is not None:
             band = uncertainty.band(k)
-            _log_band(rec, f"world/legs/{i}/band", band,
-                      f"leg {i}: {len(band)} of {uncertainty.n_draws} Monte Carlo paths; "
-                      f"optimal time{ci}", rate_hz)
-        if r.dubins is not None:
-            _log_plan(rec, f"world/legs/{i}/dubins", r.dubins, t0, "dubins",
-                      f"leg {i} Dubins {r.dubins.time_s:.2f} s", rate_hz)
+            bands.append((f"world/legs/{i}/band", [p for p in band if _drawable(p)],
+                          f"leg {i}: {len(band)} of {uncertainty.n_draws} Monte Carlo paths; "
+                          f"optimal time{ci}"))
+        if r.dubins is not None and _drawable(r.dubins):
+            lines.append((f"world/legs/{i}/dubins", r.dubins, t0, "dubins",
+                          f"leg {i} Dubins {r.dubins.time_s:.2f} s"))
+    sampled = (sample_plans([ln[1] for ln in lines], rate_hz)
+               + sample_plans([p for b in bands for p in b[1]], BAND_RATE_HZ))
+    for (path, _plan, t0, kind, label), (t, states) in zip(lines, sampled, strict=False):
+        _log_plan(rec, path, t, states, t0, styles[kind], label)
+    j = len(lines)
+    for path, plans, label in bands:
+        strips = [to_view(st[:, 0], st[:, 1]) for _, st in sampled[j:j + len(plans)]]
+        j += len(plans)
+        if strips:
+            rec.log(path, rr.LineStrips2D.from_fields(strips=strips,
+                                                      labels=[label] * len(strips)),
+                    styles["band"][0], static=True)
 
 
 def _log_mission(rec: rr.RecordingStream, mission: MissionPlan | None, t0: float,
@@ -244,12 +272,12 @@ def _log_mission(rec: rr.RecordingStream, mission: MissionPlan | None, t0: float
     """The mission optimum as one line, and its vehicle from ``t0`` (s of the log) on."""
     if mission is None:
         return
-    parts = [p.sample(rate_hz=rate_hz) for p in mission.legs if p.converged]
+    parts = [p.sample_arrays(rate_hz)[:2] for p in mission.legs if p.converged]
     if not parts:
         return
     offsets = np.cumsum([0.0, *[p.time_s for p in mission.legs if p.converged][:-1]])
-    t = np.concatenate([s["t"].to_numpy() + o for s, o in zip(parts, offsets, strict=True)])
-    xy = np.concatenate([to_view(s["x"].to_numpy(), s["y"].to_numpy()) for s in parts])
+    t = np.concatenate([ts + o for (ts, _), o in zip(parts, offsets, strict=True)])
+    xy = np.concatenate([to_view(st[:, 0], st[:, 1]) for _, st in parts])
     label = f"mission optimum {mission.time_s:.2f} s (headings free)"
     rec.log("world/mission", rr.LineStrips2D([xy], colors=COLORS["mission"], radii=-1.5,
                                              labels=[label], show_labels=False,

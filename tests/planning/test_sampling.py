@@ -106,3 +106,23 @@ def test_sample_arrays_are_the_sample_dataframe():
         assert states.tolist() == df[["x", "y", "psi"]].to_numpy().tolist()
         assert delta.tolist() == df["delta_r"].tolist()
     assert t[0] == 0.0 and t[-1] == plan.time_s and t.size == math.ceil(plan.time_s * 7) + 1
+
+
+def test_sampling_many_plans_at_once_gives_each_plans_own_samples():
+    from sttlog.planning.plan import Plan, sample_plans
+
+    rng = np.random.default_rng(5)
+    plans: list[Plan] = []
+    for _ in range(30):
+        goal = (float(rng.uniform(-200, 200)), float(rng.uniform(-200, 200)),
+                float(rng.uniform(-3, 3)))
+        plans.append(plan_fast((0.0, 0.0, 0.0), goal, tuple(rng.uniform(-3, 3, 2)), M))
+    plans.append(plan_rigorous((0.0, 0.0, 0.0), (100.0, 0.0, 0.0), (0.0, -3.0), M))
+    plans.append(Plan("fast", (1.0, 2.0, 0.5), (1.0, 2.0, 0.5), (1.0, 0.0), M, True, 2.0))
+    got = sample_plans(plans, rate_hz=9.0)
+    assert len(got) == len(plans)
+    for p, (t, states) in zip(plans, got, strict=True):
+        want_t, want_states, _ = p.sample_arrays(9.0)
+        assert t.tolist() == want_t.tolist()
+        np.testing.assert_array_equal(states, want_states)
+    assert got[-1][1].tolist() == [[1.0, 2.0, 0.5]] * got[-1][1].shape[0]  # no segments
