@@ -1,7 +1,8 @@
 """report.html of `sttlog analyze`: the identification report plus the legs and a map.
 
 One self-contained page in the shared shell (template ``analysis.html.j2``): figures are
-base64 PNGs from :mod:`sttlog.report.plotting`, no network resources. The map is drawn
+inline SVG drawn by :mod:`sttlog.report.svg` (long series decimated to the pixel columns,
+point clouds and the flown track painted into bitmaps), no network resources. The map is drawn
 north up, east right (the paper's x north on the vertical axis, y east on the horizontal).
 """
 
@@ -22,16 +23,10 @@ from sttlog.report.identification import (
     report_sections,
 )
 from sttlog.report.page import Section, render_page
-from sttlog.report.plotting import (
-    C_FAST,
-    C_FLOWN,
-    C_OPT,
-    C_WIND,
-    C_WP,
-    figure,
-    png_base64,
-    thin,
-)
+from sttlog.planning.plan import sample_plans
+from sttlog.report.identification_figures import WIDTH_PX
+from sttlog.report.plotting import C_FAST, C_FLOWN, C_OPT, C_WIND, C_WP
+from sttlog.report.svg import Figure
 
 TEMPLATE = "analysis.html.j2"
 
@@ -41,110 +36,96 @@ LEGS_HEAD = ("leg", "WP", "t start (s)", "flown (s)", "fast (s)", "type", "optim
              "max dev. (m)", "wind (m/s)", "note")
 
 
-def _map_png(a: Analysis) -> str:
+def _map_svg(a: Analysis) -> str:
+    """The map, north up: flown track (every sample, painted), each leg's fast and optimal
+    paths (2 Hz), the waypoints and each leg's mean wind (10 s drift)."""
     tab = a.log.table
-    k = thin(len(tab))
-    with figure(10.0, 8.0) as fig:
-        ax = fig.subplots()
-        ax.plot(tab["y"].to_numpy()[k], tab["x"].to_numpy()[k], color=C_FLOWN, lw=1.0,
-                label="flown")
-        # all legs of one planner as one NaN-separated line: one artist, fast to draw
-        for name, color, ls in (("fast", C_FAST, "--"), ("optimal", C_OPT, "-")):
-            xs, ys = [], []
-            for r in a.results:
-                plan = r.fast if name == "fast" else r.optimal
-                if plan.converged and plan.time_s > 0:
-                    smp = plan.sample(rate_hz=2.0)
-                    xs += [smp["x"].to_numpy(), [np.nan]]
-                    ys += [smp["y"].to_numpy(), [np.nan]]
-            if xs:
-                ax.plot(np.concatenate(ys), np.concatenate(xs), color=color, lw=1.2, ls=ls,
-                        label=name)
-        wp = a.cut.waypoints
-        if len(wp):
-            ax.scatter(wp[:, 1], wp[:, 0], color=C_WP, zorder=5, label="waypoints")
-            for i, (x, y) in enumerate(wp):
-                ax.annotate(f"WP{i}", (y, x), textcoords="offset points", xytext=(5, 5))
-        if a.results:
-            legs = [r.leg for r in a.results]
-            mid = np.array([[(lg.start[0] + lg.end[0]) / 2, (lg.start[1] + lg.end[1]) / 2]
-                            for lg in legs])
-            w = np.array([lg.wind for lg in legs]) * 10.0
-            ax.quiver(mid[:, 1], mid[:, 0], w[:, 1], w[:, 0], angles="xy", scale_units="xy",
-                      scale=1.0, color=C_WIND, width=0.003)
-            if len(legs) <= 30:
-                for lg, (mx, my) in zip(legs, mid, strict=True):
-                    ax.annotate(f"{lg.index}", (my, mx), color=C_WIND, fontsize=9,
-                                textcoords="offset points", xytext=(-12, -12))
-        ax.set_xlabel("east y (m)")
-        ax.set_ylabel("north x (m)")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(True)
-        ax.legend(loc="best", fontsize=10)
-        ax.set_title("Flown, fast and optimal paths (north up; blue arrows: leg wind, "
-                     "10 s drift)")
-    return png_base64(fig)
+    fig = Figure(WIDTH_PX, 800)
+    (ax,) = fig.grid(1, 1)
+    ax.equal = True
+    ax.trace(tab["y"].to_numpy(float), tab["x"].to_numpy(float), C_FLOWN, label="flown")
+    # all legs of one planner as one NaN-separated line
+    for name, color, dash in (("fast", C_FAST, "6 3"), ("optimal", C_OPT, None)):
+        plans = [(r.fast if name == "fast" else r.optimal) for r in a.results]
+        plans = [p for p in plans if p.converged and p.time_s > 0]
+        if plans:
+            gap = np.full((1, 3), np.nan)
+            xy = np.concatenate([q for _, st in sample_plans(plans, 2.0) for q in (st, gap)])
+            ax.path(xy[:, 1], xy[:, 0], color, lw=1.3, dash=dash, label=name)
+    wp = a.cut.waypoints
+    if len(wp):
+        ax.markers(wp[:, 1], wp[:, 0], C_WP, r=5.0, label="waypoints")
+        for i, (x, y) in enumerate(wp):
+            ax.text(y, x, f"WP{i}", dx=6, dy=-6)
+    if a.results:
+        legs = [r.leg for r in a.results]
+        mid = np.array([[(lg.start[0] + lg.end[0]) / 2, (lg.start[1] + lg.end[1]) / 2]
+                        for lg in legs])
+        w = np.array([lg.wind for lg in legs]) * 10.0
+        ax.arrows(mid[:, 1], mid[:, 0], w[:, 1], w[:, 0], C_WIND)
+        if len(legs) <= 30:
+            for lg, (mx, my) in zip(legs, mid, strict=True):
+                ax.text(my, mx, f"{lg.index}", color=C_WIND, dx=-14, dy=14, size=10)
+    ax.labels("east y (m)", "north x (m)",
+              "Flown, fast and optimal paths (north up; blue arrows: leg wind, 10 s drift)")
+    ax.legend("upper right")
+    return fig.svg()
 
 
-def _time_lost_png(rows: list[dict]) -> str:
-    idx = [r["index"] for r in rows]
-    lost = [r["time_lost_s"] if r["time_lost_s"] is not None else math.nan for r in rows]
-    err = np.zeros((2, len(rows)))
+def _time_lost_svg(rows: list[dict]) -> str:
+    idx = np.array([r["index"] for r in rows], dtype=float)
+    lost = np.array([r["time_lost_s"] if r["time_lost_s"] is not None else math.nan
+                     for r in rows], dtype=float)
+    lo, hi = np.full(len(rows), np.nan), np.full(len(rows), np.nan)
     for k, (r, v) in enumerate(zip(rows, lost, strict=True)):
         ci = r.get("time_lost_ci95")
         if ci is not None and None not in ci and math.isfinite(v):
-            err[:, k] = (max(v - ci[0], 0.0), max(ci[1] - v, 0.0))
-    with figure(10.0, 3.2) as fig:
-        ax = fig.subplots()
-        ax.bar(idx, lost, color=C_OPT)
-        if err.any():
-            ax.errorbar(idx, lost, yerr=err, fmt="none", ecolor="k", capsize=3, lw=1.0,
-                        label="95 % interval (Monte Carlo)")
-            ax.legend(loc="best")
-        from matplotlib.ticker import MaxNLocator
-
-        ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # legs are whole numbers
-        ax.set_xlabel("leg")
-        ax.set_ylabel("time lost (s)")
-        ax.set_title("Time lost per leg = flown time - optimal time")
-        ax.grid(True, axis="y")
-    return png_base64(fig)
+            lo[k], hi[k] = min(ci[0], v), max(ci[1], v)
+    fig = Figure(WIDTH_PX, 320)
+    (ax,) = fig.grid(1, 1)
+    ax.bars(idx, lost, C_OPT)
+    top = np.nanmax(np.r_[lost, hi, 0.0])
+    if np.isfinite(lo).any():
+        ax.errorbars(idx, lo, hi, "#000000", cap=3.0, label="95 % interval (Monte Carlo)")
+        ax.legend("upper right")
+        ax.ylim[1] = 1.25 * top if top > 0 else None  # room for the legend
+    ax.integer_x = True  # legs are whole numbers
+    ax.labels("leg", "time lost (s)", "Time lost per leg = flown time - optimal time")
+    return fig.svg()
 
 
-def speeds_png(a: Analysis) -> str:
-    """PNG (base64): airspeed, ground speed and wind speed over time (m/s), each leg's mean
-    wind speed, and the wind direction (from, deg clockwise from north)."""
+def speeds_svg(a: Analysis) -> str:
+    """SVG: airspeed, ground speed and wind speed over time (m/s), each leg's mean wind
+    speed (legs shaded), and the wind direction (from, deg clockwise from north)."""
     tab = a.log.table
-    k = thin(len(tab))
-    t = tab["t"].to_numpy(float)[k]
-    air = tab["airspeed"].to_numpy(float)[k]
-    ground = np.hypot(tab["vx"].to_numpy(float), tab["vy"].to_numpy(float))[k]
-    wx, wy = tab["wx"].to_numpy(float)[k], tab["wy"].to_numpy(float)[k]
+    t = tab["t"].to_numpy(float)
+    air = tab["airspeed"].to_numpy(float)
+    ground = np.hypot(tab["vx"].to_numpy(float), tab["vy"].to_numpy(float))
+    wx, wy = tab["wx"].to_numpy(float), tab["wy"].to_numpy(float)
     wind = np.hypot(wx, wy)
-    with figure(10.0, 5.0) as fig:
-        ax, ax2 = fig.subplots(2, 1, sharex=True, height_ratios=(2.0, 1.0))
-        ax.plot(t, air, color="k", lw=0.8, label="airspeed")
-        ax.plot(t, ground, color=C_FLOWN, lw=0.8, label="ground speed")
-        ax.plot(t, wind, color=C_WIND, lw=0.8, label="wind speed")
-        for j, r in enumerate(a.results):
-            lg = r.leg
-            ax.axvspan(lg.t_start, lg.t_end, color=C_WIND, alpha=0.06 if j % 2 else 0.12,
-                       lw=0)
-            ax.hlines(math.hypot(*lg.wind), lg.t_start, lg.t_end, color="#0b2a6b", lw=2.5,
-                      label="leg mean wind" if j == 0 else None)
-        ax.set_ylabel("m/s")
-        ax.set_ylim(bottom=0.0)
-        ax.grid(True)
-        ax.legend(loc="best", ncol=4)
-        ax.set_title("Wind beside airspeed and ground speed")
-        frm = np.degrees(np.arctan2(-wy, -wx)) % 360.0  # where the air comes from
-        ax2.plot(t, np.where(wind > 0.0, frm, np.nan), ".", ms=1.5, color=C_WIND)
-        ax2.set_ylim(0.0, 360.0)
-        ax2.set_yticks([0, 90, 180, 270, 360], ["N", "E", "S", "W", "N"])
-        ax2.set_ylabel("wind from")
-        ax2.set_xlabel("t (s)")
-        ax2.grid(True)
-    return png_base64(fig)
+    fig = Figure(WIDTH_PX, 500)
+    ax, ax2 = fig.grid(2, 1, sharex=True, height_ratios=(2.0, 1.0))
+    if a.results:
+        t0 = np.array([r.leg.t_start for r in a.results])
+        t1 = np.array([r.leg.t_end for r in a.results])
+        ax.vspans(t0, t1, C_WIND, np.where(np.arange(t0.size) % 2, 0.06, 0.12))
+    ax.line(t, air, "#000000", lw=0.8, label="airspeed")
+    ax.line(t, ground, C_FLOWN, lw=0.8, label="ground speed")
+    ax.line(t, wind, C_WIND, lw=0.8, label="wind speed")
+    if a.results:
+        ax.hlines([math.hypot(*r.leg.wind) for r in a.results], t0, t1, "#0b2a6b", lw=2.5,
+                  label="leg mean wind")
+    ax.ylim[0] = 0.0
+    top = np.nanmax(np.r_[air, ground, wind, 1.0])
+    ax.ylim[1] = 1.25 * float(top)  # room for the legend
+    ax.labels("", "m/s", "Wind beside airspeed and ground speed")
+    ax.legend("upper right", ncol=4)
+    frm = np.degrees(np.arctan2(-wy, -wx)) % 360.0  # where the air comes from
+    ax2.dots(t, np.where(wind > 0.0, frm, np.nan), C_WIND, size=1)
+    ax2.ylim[:] = [0.0, 360.0]
+    ax2.yticks = ([0, 90, 180, 270, 360], ["N", "E", "S", "W", "N"])
+    ax2.labels("t (s)", "wind from")
+    return fig.svg()
 
 
 def _fmt(v: Any, spec: str = ".2f") -> str:
@@ -221,13 +202,13 @@ def legs_context(a: Analysis) -> dict[str, Any]:
         "head": LEGS_HEAD,
         "rows": _legs_table(rows),
         "figures": [
-            {"b64": _map_png(a), "alt": "map", "wide": True,
+            {"svg": _map_svg(a), "alt": "map", "wide": True,
              "caption": "Map, north up: the flown path, the fast and the optimal re-planned "
                         "paths, the waypoints and each leg's mean wind."},
-            {"b64": _time_lost_png(rows), "alt": "time lost", "wide": True,
+            {"svg": _time_lost_svg(rows), "alt": "time lost", "wide": True,
              "caption": "Time lost per leg: flown time minus the optimal time, with its "
                         "95 % interval."},
-            {"b64": speeds_png(a), "alt": "wind, airspeed and ground speed", "wide": True,
+            {"svg": speeds_svg(a), "alt": "wind, airspeed and ground speed", "wide": True,
              "caption": "Wind beside airspeed and ground speed over the flight (legs "
                         "shaded, with each leg's mean wind speed) and the direction the "
                         "wind blows from."},

@@ -1,7 +1,7 @@
 """The identification report: reusable HTML sections and one self-contained report.html.
 
-``report_sections`` returns the pieces (HTML fragments with their figures embedded as
-base64 PNGs, plus the stylesheet) so that a larger report (``sttlog analyze``) can embed
+``report_sections`` returns the pieces (HTML fragments with their figures inlined as
+SVG, plus the stylesheet) so that a larger report (``sttlog analyze``) can embed
 them; ``render_report`` / ``write_report`` make the stand-alone page (the shared shell of
 :mod:`sttlog.report.page`, template ``identification.html.j2``). When the data are not
 identifiable, ``failure_sections`` / ``write_failure_report`` say why.
@@ -49,7 +49,8 @@ class ReportSections:
     title : str, page title.
     sections : tuple of Section, in display order (summary, warnings, coefficients, figures,
         sign-off); fragments are self-contained (images are data: URIs).
-    figures : dict name -> base64 PNG, the same images, for reuse elsewhere.
+    figures : dict name -> the figure as inline SVG text, the same figures, for reuse
+        elsewhere.
     css : str, the stylesheet the fragments expect (classes kv, coef, warn, figrow, ...).
     """
 
@@ -219,7 +220,7 @@ def report_sections(ident: Identification, log: FlightLog) -> ReportSections:
 
     def items(*names: str) -> list[dict[str, Any]]:
         return [
-            {"b64": figs[k], "caption": cap[k], "alt": k, "wide": k in wide}
+            {"svg": figs[k], "caption": cap[k], "alt": k, "wide": k in wide}
             for k in names
             if k in figs
         ]
@@ -323,7 +324,7 @@ def failure_sections(log: FlightLog, reason: str) -> ReportSections:
         pass  # too little data even to plot: the summary and the reason still stand
     caps = {"signals": "Deflection and yaw rate over time.",
             "wind_airspeed": "Wind and airspeed over time (m/s)."}
-    items = [{"b64": v, "caption": caps[k], "alt": k, "wide": True} for k, v in figs.items()]
+    items = [{"svg": v, "caption": caps[k], "alt": k, "wide": True} for k, v in figs.items()]
     sections = (
         Section("reason", "Not identifiable", str(m.failure(reason))),
         Section("summary", "Data summary", str(m.summary(_summary_rows(log)))),
