@@ -17,14 +17,14 @@ import numpy as np
 
 from sttlog.analysis.pipeline import Analysis
 from sttlog.analysis.tables import leg_rows
+from sttlog.planning.plan import sample_plans
 from sttlog.report.identification import (
     failure_sections,
     log_source,
     report_sections,
 )
-from sttlog.report.page import Section, render_page
-from sttlog.planning.plan import sample_plans
 from sttlog.report.identification_figures import WIDTH_PX
+from sttlog.report.page import Section, render_page
 from sttlog.report.plotting import C_FAST, C_FLOWN, C_OPT, C_WIND, C_WP
 from sttlog.report.svg import Figure
 

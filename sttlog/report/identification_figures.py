@@ -72,7 +72,7 @@ def residuals_over_time(
     fig = Figure(WIDTH_PX, 240 * len(series))
     axes = fig.grid(len(series), 1, sharex=True)
     for ax, (label, t, res, unit) in zip(axes, series, strict=True):
-        ax.dots(t, res, C_DATA, size=1)
+        ax.dots(t, res, C_DATA)
         ax.axhline(0.0, "#000", lw=0.8)
         sd = float(np.std(res)) if res.size else 0.0
         for s in (-3 * sd, 3 * sd):

@@ -105,6 +105,7 @@ def nice_ticks(lo: float, hi: float, target: int, integer: bool = False) -> Floa
         step = max(1.0, round(step))
     first = math.ceil(lo / step - 1e-9) * step
     ticks = np.arange(first, hi + step * 1e-9, step)
+    ticks = np.round(ticks, max(0, 3 - math.floor(math.log10(step))))  # 0.4, not 0.4000...1
     return np.where(np.abs(ticks) < step * 1e-9, 0.0, ticks)
 
 
@@ -162,7 +163,8 @@ def _points(px: FloatArray, py: FloatArray) -> str:
     out = []
     for a, b in zip(starts.tolist(), ends.tolist(), strict=True):
         flat = tuple(xy[a:b].ravel().tolist())
-        out.append("M%.1f %.1f" % flat[:2] + "L%.1f %.1f" * (b - a - 1) % flat[2:])
+        # one printf-style call per run: several times faster than a format per point
+        out.append("M%.1f %.1f" % flat[:2] + "L%.1f %.1f" * (b - a - 1) % flat[2:])  # noqa: UP031
     return "".join(out)
 
 
@@ -320,10 +322,14 @@ class Axes:
 
     def data_limits(self) -> tuple[float, float, float, float]:
         """(x0, x1, y0, y1) of the data with 5 % margins, the set limits, equal scales."""
-        ext = np.array([it.extent for it in self.items]).reshape(-1, 4)
-        with np.errstate(all="ignore"):
-            x0, x1 = np.nanmin(ext[:, 0]) if ext.size else 0, np.nanmax(ext[:, 1]) if ext.size else 1
-            y0, y1 = np.nanmin(ext[:, 2]) if ext.size else 0, np.nanmax(ext[:, 3]) if ext.size else 1
+        ext = np.array([it.extent for it in self.items], dtype=float).reshape(-1, 4)
+
+        def most(col: int, f: Any) -> float:
+            v = ext[:, col][np.isfinite(ext[:, col])]
+            return float(f(v)) if v.size else math.nan
+
+        x0, x1 = most(0, np.min), most(1, np.max)
+        y0, y1 = most(2, np.min), most(3, np.max)
         x0, x1 = _pad(float(x0), float(x1))
         y0, y1 = _pad(float(y0), float(y1))
         x0 = self.xlim[0] if self.xlim[0] is not None else x0
@@ -497,7 +503,7 @@ def _render(ax: Axes, lim: tuple[float, float, float, float], uid: str) -> str:
     for it in ax.items:
         st, d = it.style, it.data
         if it.kind in ("dots", "trace"):
-            raster = raster or _Raster(int(math.ceil(bw)), int(math.ceil(bh)))
+            raster = raster or _Raster(math.ceil(bw), math.ceil(bh))
             px, py = m.px(d[0]) - bx, m.py(d[1]) - by
             if it.kind == "trace":
                 px, py = _fill_gaps(px, py)

@@ -169,8 +169,9 @@ def test_the_stacked_hac_correlation_of_two_slopes_matches_a_monte_carlo():
 
 def test_the_report_shows_the_intervals_and_the_wind_beside_the_speeds(analysed):
     import base64
+    import re
 
-    from sttlog.report.analysis import LEGS_HEAD, _legs_table, speeds_png, uncertainty_text
+    from sttlog.report.analysis import LEGS_HEAD, _legs_table, speeds_svg, uncertainty_text
 
     _, a = analysed
     rows = leg_rows(a)
@@ -184,4 +185,7 @@ def test_the_report_shows_the_intervals_and_the_wind_beside_the_speeds(analysed)
     assert f"{u.n_draws} Monte Carlo draws of a_psi, a_beta, delta_max, wind" in text
     assert f"= {u.coefficients.corr_psi_beta:+.2f}" in text
     assert "Total time lost 95 %: {:.2f} to {:.2f} s.".format(*u.time_lost_total_ci95) in text
-    assert base64.b64decode(speeds_png(a)).startswith(b"\x89PNG")
+    svg = speeds_svg(a)
+    assert svg.startswith("<svg") and svg.count("leg mean wind") == 1
+    png = re.search(r'href="data:image/png;base64,([^"]+)"', svg).group(1)  # wind direction
+    assert base64.b64decode(png).startswith(b"\x89PNG")

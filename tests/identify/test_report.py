@@ -31,21 +31,30 @@ def flight():
 
 
 def _images(html: str) -> list[bytes]:
-    return [base64.b64decode(b) for b in re.findall(r'src="data:image/png;base64,([^"]+)"', html)]
+    """The bitmaps inside the figures (point clouds), decoded."""
+    return [base64.b64decode(b) for b in re.findall(r'href="data:image/png;base64,([^"]+)"', html)]
 
 
-def test_report_is_one_self_contained_file_with_embedded_pngs(flight, tmp_path):
+def _figures(html: str) -> list[str]:
+    """The inline SVG figures of a page."""
+    return re.findall(r'<svg xmlns="http://www.w3.org/2000/svg" class="plot".*?</svg>', html, re.S)
+
+
+def test_report_is_one_self_contained_file_with_inline_figures(flight, tmp_path):
     log, ident = flight
     path = write_report(ident, log, tmp_path)
     assert path == tmp_path / "report.html"
     html = path.read_text()
     assert not re.search(r"""(src|href)\s*=\s*["']?\s*(https?:)?//""", html, re.I)
     assert "<link" not in html and "<script" not in html
-    images = _images(html)
+    figures = _figures(html)
     # psi_dot and beta scatter, measured vs predicted, residuals, wind/airspeed, the flight's
     # own wind history, lag scan
-    assert len(images) == 7
-    assert all(img.startswith(PNG_MAGIC) and len(img) > 5000 for img in images)
+    assert len(figures) == 7
+    assert all(f.count("<path") >= 3 and "<text" in f for f in figures)
+    # the point clouds of the scatters, the residuals and the quasi-steady samples
+    images = _images(html)
+    assert len(images) >= 4 and all(img.startswith(PNG_MAGIC) for img in images)
     assert [p.name for p in tmp_path.iterdir()] == ["report.html"]  # no temp file left
 
 
@@ -82,7 +91,7 @@ def test_failure_report_says_why(tmp_path):
     path = write_failure_report(log, "delta_r is constant (test)", tmp_path)
     html = path.read_text()
     assert "Not identifiable" in html and "delta_r is constant (test)" in html
-    assert len(_images(html)) == 2
+    assert len(_figures(html)) == 2
 
 
 def _blue_pixels(png: Path) -> int:
