@@ -4,8 +4,9 @@ Each report page (``identification.html.j2``, ``analysis.html.j2``, ``fleet.html
 ``sttlog/report/templates/``) extends ``base.html.j2``: the head with the one stylesheet
 (``report.css``, inlined), a header with the title and subtitle, the page's sections and a
 footer naming the sttlog version and the source log. Pages are single self-contained HTML
-files: the stylesheet is inlined and every figure is a data: URI (see
-:mod:`sttlog.report.plotting`); nothing is loaded from a file or the network.
+files: the stylesheet is inlined and every figure is inline SVG (:mod:`sttlog.report.svg`,
+its bitmaps data: URIs) or a data: URI PNG (:mod:`sttlog.report.plotting`, the fleet
+page); nothing is loaded from a file or the network.
 
 Context every page template takes (see :func:`render_page`): ``title``, ``source`` (the
 log, or the logs, the page is about), and optionally ``subtitle`` and ``sections`` (a

@@ -1,6 +1,8 @@
-"""The one figure helper of every report: a styled figure, point thinning, inline PNG.
+"""The shared palette of the reports, and the matplotlib figure helper of the fleet page.
 
-Reports are single self-contained HTML files, so every figure is embedded as a base64 PNG
+The analysis and identification reports draw their figures as inline SVG
+(:mod:`sttlog.report.svg`) in these colours. The fleet page (a few dozen points per figure)
+still draws with matplotlib: a styled figure, point thinning, an inline PNG
 (``<img src="data:image/png;base64,...">``). Figures are plain
 :class:`matplotlib.figure.Figure` objects, never pyplot's: no global figure registry to
 close, no backend to switch (saving a Figure to PNG uses the Agg renderer by itself), and

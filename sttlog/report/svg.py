@@ -86,8 +86,8 @@ def envelope(x: FloatArray, y: FloatArray, columns: int) -> NDArray[np.intp]:
     # the first sample of each run equal to its minimum / maximum
     at_min = np.flatnonzero(ys == ymin[run])
     at_max = np.flatnonzero(ys == ymax[run])
-    first_min = at_min[np.unique(run[at_min], return_index=True)[1]]
-    first_max = at_max[np.unique(run[at_max], return_index=True)[1]]
+    first_min = at_min[np.r_[True, run[at_min][1:] != run[at_min][:-1]]]
+    first_max = at_max[np.r_[True, run[at_max][1:] != run[at_max][:-1]]]
     keep = idx[np.concatenate([starts, ends, first_min, first_max])]
     gaps = np.flatnonzero(~ok[1:] & ok[:-1]) + 1  # first missing sample of each gap
     return np.unique(np.concatenate([keep, gaps]))
@@ -442,13 +442,16 @@ class _Raster:
         ok = np.isfinite(px) & np.isfinite(py)
         ix = np.floor(px[ok]).astype(np.int64)
         iy = np.floor(py[ok]).astype(np.int64)
-        mask = np.zeros(self.w * self.h, dtype=bool)  # the pixels this layer covers
-        off = range(-(size // 2), size - size // 2)
-        for dx in off:
-            for dy in off:
-                jx, jy = ix + dx, iy + dy
-                inside = (jx >= 0) & (jx < self.w) & (jy >= 0) & (jy < self.h)
-                mask[jy[inside] * self.w + jx[inside]] = True
+        lo, hi = size // 2, size - size // 2  # a square from -lo to hi - 1 px around each
+        inside = (ix >= -hi) & (ix < self.w + lo) & (iy >= -hi) & (iy < self.h + lo)
+        # the pixels this layer covers, on a grid with a margin of ``size`` px all round
+        wm = self.w + 2 * size
+        base = (iy[inside] + size) * wm + (ix[inside] + size)
+        grid = np.zeros((self.h + 2 * size) * wm, dtype=bool)
+        for dx in range(-lo, hi):
+            for dy in range(-lo, hi):
+                grid[base + (dy * wm + dx)] = True
+        mask = grid.reshape(-1, wm)[size:size + self.h, size:size + self.w].ravel()
         r, g, b, _ = rgba(color)
         src = np.array([r / 255 * alpha, g / 255 * alpha, b / 255 * alpha, alpha], np.float32)
         view = self.img.reshape(-1, 4)
