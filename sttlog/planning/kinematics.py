@@ -178,10 +178,12 @@ def sample_schedules(
     sizes = [np.asarray(t).size for t in times]
     tt_all = np.concatenate([np.asarray(t, dtype=float).ravel() for t in times])
     plan = np.repeat(np.arange(n_plans), sizes)
-    # the segment holding each sample: how many segment starts are <= t (searchsorted
-    # "right"), at least the first
-    k = np.maximum((tt_all[:, None] >= t0s[plan]).sum(axis=1) - 1, 0)
-    row = base[plan] + k
+    # the segment holding each sample: how many of its plan's segment starts are <= t
+    # (searchsorted "right"), at least the first
+    k = np.zeros(tt_all.size, dtype=np.intp)
+    for j in range(1, n_seg):
+        k += tt_all >= np.repeat(t0s[:, j], sizes)
+    row = np.repeat(base, sizes) + k
     x0, y0, psi0, delta, ct, st, v, a_psi, wx, wy = seg[row].T
     tt = np.clip(tt_all - t0s[plan, k], 0.0, None)
     om = a_psi * delta
