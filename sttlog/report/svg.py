@@ -389,14 +389,15 @@ class Figure:
         return out
 
     def svg(self) -> str:
-        """The figure as one ``<svg>`` element."""
+        """The figure as one ``<svg>`` element, for inlining in an HTML page (whose parser
+        puts it in the SVG namespace: no xmlns, so the page names no URL)."""
         limits = {id(ax): ax.data_limits() for ax in self.axes}
         for group in self.shared:
             lo = min(limits[id(a)][0] for a in group)
             hi = max(limits[id(a)][1] for a in group)
             for a in group:
                 limits[id(a)] = (lo, hi, *limits[id(a)][2:])
-        parts = [f'<svg xmlns="http://www.w3.org/2000/svg" class="plot" width="{self.width:.0f}" '
+        parts = [f'<svg class="plot" width="{self.width:.0f}" '
                  f'height="{self.height:.0f}" viewBox="0 0 {self.width:.0f} {self.height:.0f}" '
                  f'font-family="{FONT}" font-size="{FONT_PX:g}">',
                  f'<rect width="{self.width:.0f}" height="{self.height:.0f}" fill="white"/>']

@@ -37,7 +37,7 @@ def _images(html: str) -> list[bytes]:
 
 def _figures(html: str) -> list[str]:
     """The inline SVG figures of a page."""
-    return re.findall(r'<svg xmlns="http://www.w3.org/2000/svg" class="plot".*?</svg>', html, re.S)
+    return re.findall(r'<svg class="plot".*?</svg>', html, re.S)
 
 
 def test_report_is_one_self_contained_file_with_inline_figures(flight, tmp_path):

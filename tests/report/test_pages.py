@@ -75,7 +75,7 @@ def test_each_page_is_one_self_contained_file(pages, name):
     html, _ = pages[name]
     refs = re.findall(r"""(?:src|href)\s*=\s*["']?([^"'\s>]*)""", html, re.I)
     # the figures: inline SVG (identification, analysis) or PNG images (fleet)
-    assert refs or html.count('<svg xmlns="http://www.w3.org/2000/svg" class="plot"') >= 2, (
+    assert refs or html.count('<svg class="plot"') >= 2, (
         "every page embeds its figures")
     assert all(r.startswith("data:image/png;base64,") for r in refs), refs
     assert not re.search(r"<(link|script|iframe|object)\b", html, re.I)
