@@ -9,9 +9,11 @@ time each stage took.
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import json
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,6 +46,22 @@ class WrittenOutputs:
 
     paths: Mapping[str, Path]
     timings: Mapping[str, float]
+@contextlib.contextmanager
+def _collector_paused() -> Iterator[None]:
+    """Python's cyclic garbage collector off for a block (and back on as it was after).
+
+    The report and the recording allocate many short-lived objects (tuples, floats) and
+    make no garbage cycles worth collecting before they return; every collection they
+    trigger would rescan the analysis' long-lived objects instead."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
 def write_outputs(
     analysis: Analysis,
     out_dir: str | Path,
@@ -95,18 +113,20 @@ def write_outputs(
                                              allow_nan=False) + "\n")
     t0 = time.perf_counter()
     say("report", 0, 1)
-    paths["report"] = write_text(out / FILES["report"], render_analysis_report(analysis))
+    with _collector_paused():
+        paths["report"] = write_text(out / FILES["report"], render_analysis_report(analysis))
     timings["report"] = time.perf_counter() - t0
     if recording:
         from sttlog.report.recording import save_recording
 
         t0 = time.perf_counter()
         say("rerun", 0, 1)
-        paths["recording"] = save_recording(out / FILES["recording"], analysis.log,
-                                            analysis.results, analysis.identification,
-                                            spawn=spawn, connect=connect,
-                                            waypoints=analysis.cut.waypoints,
-                                            uncertainty=analysis.uncertainty,
-                                            mission=analysis.mission)
+        with _collector_paused():
+            paths["recording"] = save_recording(out / FILES["recording"], analysis.log,
+                                                analysis.results, analysis.identification,
+                                                spawn=spawn, connect=connect,
+                                                waypoints=analysis.cut.waypoints,
+                                                uncertainty=analysis.uncertainty,
+                                                mission=analysis.mission)
         timings["rerun"] = time.perf_counter() - t0
     return WrittenOutputs(paths, timings)
