@@ -369,7 +369,7 @@ class Figure:
         column shares its x range and only the bottom row shows x ticks."""
         m = MARGIN
         ratios = list(height_ratios or [1.0] * rows)
-        gap_y = m["gap"] if not sharex else 12.0
+        gap_y = m["gap"] if not sharex else 18.0
         avail_h = self.height - m["top"] - m["bottom"] - gap_y * (rows - 1)
         col_w = (self.width - m["left"] * cols - m["right"] * cols) / cols
         out: list[Axes] = []
