@@ -2,12 +2,30 @@
 
 The planner kernels (:mod:`sttlog.angles`, :mod:`sttlog.planning.arcs`,
 :mod:`sttlog.planning.fast`) are scalar functions compiled by numba (``cache=True``).
-Importing numba and loading its cached code costs about a second of start-up, far more
-than one fast plan takes as plain Python (about 10 ms). So a command that plans a single
-case (``sttlog plan``) calls :func:`use_python` before it imports the planners; batches,
-benchmarks, the rigorous solver and the analysis keep the compiled code. ``STTLOG_NO_JIT=1``
-forces plain Python everywhere (a debugging switch). Both run the same source, with
-IEEE double arithmetic (no fastmath), so they give the same plans.
+Importing numba and loading its cached code costs a few tenths of a second of start-up,
+far more than one fast plan takes as plain Python (about 10 ms). So a command that plans a
+single case (``sttlog plan``) calls :func:`use_python` before it imports the planners;
+batches, benchmarks, the rigorous solver and the analysis keep the compiled code.
+``STTLOG_NO_JIT=1`` forces plain Python everywhere (a debugging switch). Both run the same
+source, with IEEE double arithmetic (no fastmath), so they give the same plans.
+
+Loading a kernel from the cache without numba's full target
+-----------------------------------------------------------
+numba's cache refreshes its CPU target context before it loads a cached kernel
+(``Cache.load_overload``): that imports and installs every lowering and typing registry
+numba has (numpy's linear algebra, random generators, typed containers, ...; and
+``numba.np.arraymath`` imports ``scipy.linalg`` at import to look for BLAS). It is needed
+to *compile*, not to *load* machine code that is already compiled: that needs numba's
+runtime (NRT, for the arrays the kernels allocate) and the C helpers, which the target
+context installs when it is created. On a quiet machine the refresh is about 0.3 s of the
+0.55 s a new process spends before its first compiled plan.
+
+So every kernel made by :func:`njit` with ``cache=True`` gets a cache whose
+``load_overload`` initialises only the runtime and then loads (:class:`_KernelCache`,
+made on first use). A cache miss is unchanged: numba's compiler refreshes the target
+context itself before it compiles, and saves to the same cache. Other numba functions of
+the process (none in sttlog) keep numba's own cache. If numba's cache classes change shape
+(another numba version), the kernels keep numba's cache (:func:`_light_cache` checks).
 """
 
 from __future__ import annotations
@@ -16,6 +34,7 @@ import os
 from typing import Any
 
 _python = bool(os.environ.get("STTLOG_NO_JIT"))
+_kernel_cache_cls: Any = None
 
 
 def use_python() -> None:
@@ -29,14 +48,57 @@ def compiled() -> bool:
     return not _python
 
 
+def _kernel_cache() -> Any:
+    """The cache class of the kernels: numba's FunctionCache, loading without the full
+    target refresh (module docstring); None where numba's classes differ."""
+    global _kernel_cache_cls
+    if _kernel_cache_cls is None:
+        from numba.core.caching import FunctionCache
+        from numba.core.runtime import rtsys
+
+        if not all(hasattr(FunctionCache, a) for a in ("load_overload", "_load_overload",
+                                                       "_guard_against_spurious_io_errors")):
+            _kernel_cache_cls = False
+            return None
+
+        class _KernelCache(FunctionCache):  # type: ignore[misc]  # numba is untyped
+            """numba's cache of one kernel; a load initialises only numba's runtime."""
+
+            def load_overload(self, sig: Any, target_context: Any) -> Any:
+                rtsys.initialize(target_context)
+                with self._guard_against_spurious_io_errors():
+                    return self._load_overload(sig, target_context)
+
+        _kernel_cache_cls = _KernelCache
+    return _kernel_cache_cls or None
+
+
+def _light_cache(dispatcher: Any) -> Any:
+    """Give a numba dispatcher with ``cache=True`` the :func:`_kernel_cache` class."""
+    cls = _kernel_cache()
+    cache = getattr(dispatcher, "_cache", None)
+    if cls is not None and cache is not None and type(cache) is cls.__mro__[1]:
+        cache.__class__ = cls
+    return dispatcher
+
+
 def njit(**options: Any) -> Any:
     """``numba.njit(**options)``, or the identity when the kernels run as plain Python.
 
-    Typed ``Any`` as numba's own decorator is: a compiled function's call signature is
-    numba's dispatch, not the Python one.
+    With ``cache=True`` the kernel loads from the cache without numba's full target
+    refresh (module docstring). Typed ``Any`` as numba's own decorator is: a compiled
+    function's call signature is numba's dispatch, not the Python one.
     """
     if _python:
         return lambda f: f
     from numba import njit as numba_njit
 
-    return numba_njit(**options)
+    decorate = numba_njit(**options)
+    if not options.get("cache"):
+        return decorate
+    return lambda f: _light_cache(decorate(f))
+
+
+def light_loaded(dispatcher: Any) -> bool:
+    """Whether a kernel made by :func:`njit` loads from the cache the light way."""
+    return type(getattr(dispatcher, "_cache", None)).__name__ == "_KernelCache"
