@@ -253,6 +253,16 @@ def _solve_candidate(
     t_hi = min(t_hi, t_cap)
     if t_hi <= 0.0:
         return math.inf, 0.0, 0.0, 0.0
+    if mid != 0:
+        # CCC exists only where |D(T)| <= 2e (Lemma 1): when the closest approach of
+        # D(T) = D0 - w T on [0, t_hi] is clearly farther, every evaluation of the search
+        # below would be inf, so the answer is known now. Legs longer than about four
+        # turn radii plus the wind's drift end here: half of the eight candidates are free.
+        tc = min(max((d0x * wx + d0y * wy) / w2, 0.0), t_hi)
+        cx = d0x - wx * tc
+        cy = d0y - wy * tc
+        if cx * cx + cy * cy > 4.0 * e * e * (1.0 + 1e-9) + 1e-12:
+            return math.inf, 0.0, 0.0, 0.0
     # ---- split points of this candidate's domain, all in closed form ----
     splits = np.empty(16)
     n = 0
