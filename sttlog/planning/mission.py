@@ -57,7 +57,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from sttlog.errors import InputError
 from sttlog.model import VehicleModel
-from sttlog.planning.fast import plan_fast, solve_batch
+from sttlog.planning.fast import plan_from_solution, solve_batch
 from sttlog.planning.plan import Plan, State
 
 #: Plans the coarse DP may use when the grid is chosen automatically.
@@ -209,9 +209,9 @@ class _Chain:
         self.model = model
         self.n_plans = 0
 
-    def times(self, leg: NDArray[np.int64], psi_a: Array, psi_b: Array) -> Array:
-        """Fast time (s; inf where none) of leg ``leg`` (P_leg -> P_leg+1) from heading
-        psi_a to psi_b; arrays of one shape."""
+    def solve(self, leg: NDArray[np.int64], psi_a: Array, psi_b: Array) -> Array:
+        """The kernel's (n, 5) solutions (candidate, time s, phi1, middle, phi3) of leg
+        ``leg`` (P_leg -> P_leg+1) from heading psi_a to psi_b; arrays of one shape."""
         cases = np.empty((leg.size, 8))
         cases[:, 0:2] = self.pts[leg]
         cases[:, 2] = psi_a
@@ -221,24 +221,37 @@ class _Chain:
         m = self.model
         out: Array = solve_batch(cases, m.airspeed, m.turn_rate, m.kink)  # numba: untyped
         self.n_plans += leg.size
+        return out
+
+    def times(self, leg: NDArray[np.int64], psi_a: Array, psi_b: Array) -> Array:
+        """Fast time (s; inf where none) of leg ``leg`` from psi_a to psi_b."""
+        out = self.solve(leg, psi_a, psi_b)
         return np.where(out[:, 0] < 0, math.inf, out[:, 1])
 
-    def dp(self, cand: Array, count: NDArray[np.int64]) -> tuple[NDArray[np.int64], float]:
+    def dp(self, cand: Array, count: NDArray[np.int64], known: Array | None = None
+           ) -> tuple[NDArray[np.int64], Array]:
         """Exact minimum of the mission time over the candidates.
 
         cand : (N + 1, K) candidate headings at P_0 ... P_N (row 0: the start heading).
         count : (N + 1,) distinct candidates of each row: its first ``count[k]`` columns;
             the others repeat column 0 and are not planned.
+        known : (N,) time (s) of each leg between the column-0 candidates of its ends,
+            when known (the refinement's current headings), else NaN: not re-planned.
 
-        Returns the chosen column of each row and the total time, s.
+        Returns the chosen column of each row and the time of each leg between the
+        chosen candidates, s (their sum is the minimum).
         """
         n1, k = cand.shape
         legs = n1 - 1
         cols = np.arange(k)
         real = cols[None, :] < count[:, None]  # (N + 1, K)
         need = real[:-1, :, None] & real[1:, None, :]
-        leg_i, ci, cj = np.nonzero(need)
         cost = np.empty((legs, k, k))
+        if known is not None:
+            have = np.isfinite(known)
+            need[have, 0, 0] = False
+            cost[have, 0, 0] = known[have]
+        leg_i, ci, cj = np.nonzero(need)
         cost[leg_i, ci, cj] = self.times(leg_i, cand[leg_i, ci], cand[leg_i + 1, cj])
         src = np.where(real, cols[None, :], 0)
         cost = cost[np.arange(legs)[:, None, None], src[:-1, :, None], src[1:, None, :]]
@@ -252,7 +265,7 @@ class _Chain:
         choice[-1] = int(np.argmin(value))
         for leg in range(legs - 1, -1, -1):
             choice[leg] = back[leg, choice[leg + 1]]
-        return choice, float(value[choice[-1]])
+        return choice, cost[np.arange(legs), choice[:-1], choice[1:]]
 
 
 def waypoint_grids(pts: Array, model: VehicleModel, grid: int | None) -> NDArray[np.int64]:
@@ -338,8 +351,9 @@ def plan_mission(
     chain = _Chain(s, wp, w, model)
     grids = waypoint_grids(chain.pts, model, grid)
     cand, count = _coarse_candidates(chain.pts, s[2], grids, seed)
-    choice, total = chain.dp(cand, count)
+    choice, leg_t = chain.dp(cand, count)
     psi = cand[np.arange(n + 1), choice]
+    total = float(leg_t.sum())
     if not math.isfinite(total):
         raise InputError("no fast path joins the waypoints (a leg's planner found none)")
     # pattern search on the chain (step 2 of the module docstring)
@@ -350,19 +364,25 @@ def plan_mission(
         if not live.any():
             break
         cand = _wrap(psi[:, None] + np.where(live, step, 0.0)[:, None] * offsets[None])
-        choice, new_total = chain.dp(cand, np.where(live, 3, 1))
+        choice, new_t = chain.dp(cand, np.where(live, 3, 1), known=leg_t)
+        new_total = float(new_t.sum())
         if new_total <= total:
             psi = cand[np.arange(n + 1), choice]
-            total = new_total
+            total, leg_t = new_total, new_t
             stay = choice == 0
         else:  # cannot happen (the current headings are column 0); kept safe
             stay = np.ones(n + 1, dtype=bool)
         step = np.where(live & stay, 0.5 * step, step)
+    # step 3: the legs between the chosen headings, planned once more by the same kernel
+    sol = chain.solve(np.arange(n), psi[:-1], psi[1:])
     legs = []
     for k in range(n):
         a = (float(chain.pts[k, 0]), float(chain.pts[k, 1]), float(psi[k]))
         b = (float(wp[k, 0]), float(wp[k, 1]), float(psi[k + 1]))
-        legs.append(plan_fast(a, b, (float(w[k, 0]), float(w[k, 1])), model))
+        r = sol[k]
+        legs.append(plan_from_solution(a, b, (float(w[k, 0]), float(w[k, 1])), model,
+                                       int(r[0]), float(r[1]), float(r[2]), float(r[3]),
+                                       float(r[4])))
     return MissionPlan(
         start=s,
         waypoints=tuple((float(x), float(y)) for x, y in wp),
@@ -371,5 +391,5 @@ def plan_mission(
         headings=tuple(float(v) for v in psi[1:]),
         legs=tuple(legs),
         grid=int(grids.max()),
-        n_plans=chain.n_plans + n,
+        n_plans=chain.n_plans,
     )
