@@ -287,13 +287,13 @@ def waypoint_grids(pts: Array, model: VehicleModel, grid: int | None) -> NDArray
 def _coarse_candidates(pts: Array, psi0: float, grids: NDArray[np.int64],
                        seed: Array | None) -> tuple[Array, NDArray[np.int64]]:
     """Candidates (N + 1, K) and their counts: row 0 the start heading; row k the chord
-    into P_k, the chord out of it, their bisector, the seed, then ``grids[k-1]`` uniform
-    headings (the rest of the row repeats column 0)."""
+    into P_k, the chord out of it, their bisector, the seed (when given), then
+    ``grids[k-1]`` uniform headings (the rest of the row repeats column 0)."""
     d = np.diff(pts, axis=0)
     into = np.arctan2(d[:, 1], d[:, 0])  # (N,): direction of the chord of leg k
     out = np.append(into[1:], into[-1])
     bis = np.arctan2(np.sin(into) + np.sin(out), np.cos(into) + np.cos(out))
-    extra = np.column_stack([into, out, bis, seed if seed is not None else into])
+    extra = np.column_stack([into, out, bis] if seed is None else [into, out, bis, seed])
     n_extra = extra.shape[1]
     count = np.concatenate([[1], n_extra + grids])
     cand = np.empty((pts.shape[0], int(count.max())))
