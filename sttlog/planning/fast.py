@@ -73,6 +73,10 @@ CANDIDATES: tuple[tuple[int, int, int, int], ...] = (
 _CAND = np.array(CANDIDATES, dtype=np.int64)
 _N_SAMPLES = 16  # Chebyshev samples on a piece that is not provably monotone
 _ROOT_TOL = 1e-7  # s: |T_p - T| accepted as a root (a jump is >= 2 pi / Omega)
+#: Scratch floats of one candidate's search (16 split points, then at most 16 piece ends).
+#: The caller allocates them, so the compiled kernels allocate no arrays of their own:
+#: loading a kernel that calls numba's np.empty imports numba.np.arrayobj (about 50 ms).
+WORK_SIZE = 32
 
 
 @njit(cache=True)
@@ -215,9 +219,11 @@ def _brent(
 def _solve_candidate(
     ci: int, x0: float, y0: float, psi0: float, xf: float, yf: float, psif: float,
     wx: float, wy: float, v: float, omega: float, kappa: float, t_cap: float,
+    work: np.ndarray,
 ) -> tuple[float, float, float, float]:
     """Smallest root T < t_cap of T_p(T) - T for candidate ``ci`` (step 1).
 
+    ``work``: :data:`WORK_SIZE` floats of scratch space.
     Returns (T, phi1, middle, phi3); T = inf when there is none below t_cap.
     """
     rho = v / omega
@@ -264,7 +270,7 @@ def _solve_candidate(
         if cx * cx + cy * cy > 4.0 * e * e * (1.0 + 1e-9) + 1e-12:
             return math.inf, 0.0, 0.0, 0.0
     # ---- split points of this candidate's domain, all in closed form ----
-    splits = np.empty(16)
+    splits = work[:16]
     n = 0
     bq = -2.0 * (d0x * wx + d0y * wy)
     cq = d0 * d0
@@ -274,7 +280,8 @@ def _solve_candidate(
         if ec != 0.0:
             n = _quad_roots(w2, bq, cq - ec * ec, splits, n)  # existence, eqs. 80-81
             # monotone where l > l*, i.e. |D|^2 > ec^2 + l*^2 (10 % margin on l*)
-            lstar2 = (2.0 * rho - e) ** 2 / (v * v / w2 - 1.0) * 1.21 + 1e-12
+            gap = 2.0 * rho - e
+            lstar2 = gap * gap / (v * v / w2 - 1.0) * 1.21 + 1e-12
             n = _quad_roots(w2, bq, cq - ec * ec - lstar2, splits, n)
             mono_r2 = ec * ec + lstar2
         else:
@@ -303,7 +310,7 @@ def _solve_candidate(
         qy = d0y - s1 * e * math.cos(psif)
         n = _quad_roots(w2, -2.0 * (qx * wx + qy * wy), qx * qx + qy * qy - e * e,
                         splits, n)
-    pts = np.empty(n + 2)
+    pts = work[16:]
     m = 0
     pts[m] = 0.0
     m += 1
@@ -314,7 +321,13 @@ def _solve_candidate(
             m += 1
     pts[m] = t_hi
     m += 1
-    pts[:m].sort()
+    for k in range(2, m - 1):  # insertion sort of the splits (at most 9; 0 and t_hi stay)
+        sk = pts[k]
+        j = k - 1
+        while j >= 1 and pts[j] > sk:
+            pts[j + 1] = pts[j]
+            j -= 1
+        pts[j + 1] = sk
     # ---- search the pieces from T = 0 upward; the first true root is the minimum ----
     for k in range(m - 1):
         a = pts[k]
@@ -368,9 +381,11 @@ def _solve_candidate(
 @njit(cache=True)
 def _solve(
     x0: float, y0: float, psi0: float, xf: float, yf: float, psif: float,
-    wx: float, wy: float, v: float, omega: float, kappa: float,
+    wx: float, wy: float, v: float, omega: float, kappa: float, work: np.ndarray,
 ) -> tuple[int, float, float, float, float]:
     """Steps 1-2: the smallest interception time over the eight candidates.
+
+    ``work``: :data:`WORK_SIZE` floats of scratch space.
 
     Returns (candidate index or -1, T, phi1, middle, phi3). Each candidate is searched
     only below the best time found so far.
@@ -383,7 +398,8 @@ def _solve(
     best = (math.inf, 0.0, 0.0, 0.0)
     for ci in range(8):
         cap = best[0] * (1.0 + 1e-9) + 1e-9 if math.isfinite(best[0]) else math.inf
-        r = _solve_candidate(ci, x0, y0, psi0, xf, yf, psif, wx, wy, v, omega, kappa, cap)
+        r = _solve_candidate(ci, x0, y0, psi0, xf, yf, psif, wx, wy, v, omega, kappa, cap,
+                             work)
         if not math.isfinite(r[0]):
             continue
         tie = best_i >= 0 and abs(r[0] - best[0]) <= 1e-9 * (1.0 + best[0])
@@ -405,7 +421,7 @@ def candidate_plans(
     out = []
     for ci in range(len(CANDIDATES)):
         r = _solve_candidate(ci, *s, *g, *w, model.airspeed, model.turn_rate, model.kink,
-                             math.inf)
+                             math.inf, np.empty(WORK_SIZE))
         if math.isfinite(r[0]):
             out.append(plan_from_solution(s, g, w, model, ci, *r))
     out.sort(key=lambda p: p.time_s)
@@ -425,12 +441,11 @@ def candidate_roots(
     names = ("RSR", "LSL", "RSL", "LSR", "RLR+", "RLR-", "LRL+", "LRL-")
     return {
         names[ci]: _solve_candidate(ci, *s, *g, *w, model.airspeed, model.turn_rate,
-                                    model.kink, math.inf)[0]
+                                    model.kink, math.inf, np.empty(WORK_SIZE))[0]
         for ci in range(8)
     }
 
 
-@njit(cache=True)
 def solve_batch(cases: np.ndarray, v: float, omega: float, kappa: float) -> np.ndarray:
     """Plan many cases at once (compiled loop).
 
@@ -444,16 +459,25 @@ def solve_batch(cases: np.ndarray, v: float, omega: float, kappa: float) -> np.n
     -------
     (n, 5) array: candidate index (-1 if none), time (s), phi1, middle, phi3.
     """
+    cases = np.ascontiguousarray(cases, dtype=np.float64)
     out = np.empty((cases.shape[0], 5))
+    _solve_batch(cases, float(v), float(omega), float(kappa), out, np.empty(WORK_SIZE))
+    return out
+
+
+@njit(cache=True)
+def _solve_batch(cases: np.ndarray, v: float, omega: float, kappa: float, out: np.ndarray,
+                 work: np.ndarray) -> None:
+    """The loop of :func:`solve_batch`: plans ``cases`` into ``out`` ((n, 5), given), with
+    ``work`` (:data:`WORK_SIZE` floats) as scratch; allocates nothing."""
     for i in range(cases.shape[0]):
         c = cases[i]
-        r = _solve(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], v, omega, kappa)
+        r = _solve(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], v, omega, kappa, work)
         out[i, 0] = r[0]
         out[i, 1] = r[1]
         out[i, 2] = r[2]
         out[i, 3] = r[3]
         out[i, 4] = r[4]
-    return out
 
 
 @njit(cache=True)
@@ -473,6 +497,7 @@ def solve_batch_models(cases: np.ndarray) -> np.ndarray:
     (n, 5) array as :func:`solve_batch`.
     """
     out = np.empty((cases.shape[0], 5))
+    work = np.empty(WORK_SIZE)
     for i in range(cases.shape[0]):
         c = cases[i]
         if not (c[8] > 0.0 and c[9] > 0.0 and c[6] * c[6] + c[7] * c[7] < c[8] * c[8]):
@@ -482,7 +507,8 @@ def solve_batch_models(cases: np.ndarray) -> np.ndarray:
             out[i, 3] = 0.0
             out[i, 4] = 0.0
             continue
-        r = _solve(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10])
+        r = _solve(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10],
+                   work)
         out[i, 0] = r[0]
         out[i, 1] = r[1]
         out[i, 2] = r[2]
@@ -597,5 +623,6 @@ def plan_fast(
     ) < 1e-12:
         return Plan("fast", s, g, w, model, True, 0.0, "", (), detail={"variant": ""})
     ci, t, p1, pm, p3 = _solve(s[0], s[1], s[2], g[0], g[1], g[2], w[0], w[1],
-                               model.airspeed, model.turn_rate, model.kink)
+                               model.airspeed, model.turn_rate, model.kink,
+                               np.empty(WORK_SIZE))
     return plan_from_solution(s, g, w, model, ci, t, p1, pm, p3)
