@@ -61,7 +61,7 @@ def _kernel_cache() -> Any:
             _kernel_cache_cls = False
             return None
 
-        class _KernelCache(FunctionCache):  # type: ignore[misc]  # numba is untyped
+        class _KernelCache(FunctionCache):
             """numba's cache of one kernel; a load initialises only numba's runtime."""
 
             def load_overload(self, sig: Any, target_context: Any) -> Any:
