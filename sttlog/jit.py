@@ -26,11 +26,18 @@ made on first use). A cache miss is unchanged: numba's compiler refreshes the ta
 context itself before it compiles, and saves to the same cache. Other numba functions of
 the process (none in sttlog) keep numba's own cache. If numba's cache classes change shape
 (another numba version), the kernels keep numba's cache (:func:`_light_cache` checks).
+
+``import numba`` imports scipy only to check its version (numba/__init__.py); numba needs
+scipy for linear algebra, which no kernel uses, and loads it then by itself (when a
+compile refreshes the target). :func:`_import_numba` imports numba with scipy hidden, so
+a command that only plans (``sttlog plan-mission``) loads no scipy; a later
+``import scipy`` in the same process is unaffected.
 """
 
 from __future__ import annotations
 
 import os
+import sys
 from typing import Any
 
 _python = bool(os.environ.get("STTLOG_NO_JIT"))
@@ -46,6 +53,20 @@ def use_python() -> None:
 def compiled() -> bool:
     """Whether the planner kernels are compiled by numba."""
     return not _python
+
+
+def _import_numba() -> None:
+    """Import numba without its import of scipy (module docstring)."""
+    if "numba" in sys.modules:
+        return
+    hide = "scipy" not in sys.modules
+    if hide:
+        sys.modules["scipy"] = None  # type: ignore[assignment]  # "import scipy" fails
+    try:
+        import numba  # noqa: F401
+    finally:
+        if hide and "scipy" in sys.modules and sys.modules["scipy"] is None:
+            del sys.modules["scipy"]
 
 
 def _kernel_cache() -> Any:
@@ -91,6 +112,7 @@ def njit(**options: Any) -> Any:
     """
     if _python:
         return lambda f: f
+    _import_numba()
     from numba import njit as numba_njit
 
     decorate = numba_njit(**options)

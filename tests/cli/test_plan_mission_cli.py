@@ -2,6 +2,10 @@
 the library's, and one-line errors with exit status 2."""
 
 import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
@@ -78,3 +82,33 @@ def test_a_missing_file_is_named(tmp_path):
     res = runner.invoke(app, ["plan-mission", str(tmp_path / "none.csv"), "--start", "0,0,0",
                               *MODEL])
     assert res.exit_code == 2 and "does not exist" in res.output
+
+
+PROBE = """
+import json, sys
+from sttlog.cli import main
+sys.argv = ARGV
+try:
+    main()
+except SystemExit as exit:
+    code = exit.code
+heavy = ("pandas", "scipy", "rerun", "matplotlib", "dask", "pyarrow", "statsmodels")
+print(json.dumps({"code": code, "loaded": sorted(m for m in heavy if m in sys.modules)}))
+"""
+
+
+def test_the_command_loads_no_library_it_does_not_plan_with(tmp_path):
+    # a fresh interpreter, as the user's: plan-mission needs numpy and numba only
+    argv = ["sttlog", "plan-mission", str(_csv(tmp_path, WAYPOINTS)), "--start", "0,0,0",
+            "--wind", "3,-2", *MODEL, "--json"]
+    root = Path(__file__).resolve().parents[2]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(root), os.environ.get(
+        "PYTHONPATH", "")])}
+    proc = subprocess.run([sys.executable, "-c", f"ARGV = {argv!r}\n{PROBE}"],
+                          capture_output=True, text=True, env=env, cwd=root, timeout=300,
+                          check=False)
+    assert proc.returncode == 0, proc.stderr
+    *printed, last = proc.stdout.strip().splitlines()
+    got = json.loads(last)
+    assert got["code"] in (0, None) and got["loaded"] == []
+    assert len(json.loads(printed[-1])["legs"]) == len(WAYPOINTS)

@@ -1,0 +1,63 @@
+"""sttlog.jit: the compiled kernels load from numba's cache without numba's full CPU
+target (so without scipy.linalg) and give the same plans as after a full load.
+
+Checked in a fresh interpreter (the test process has numba's target loaded already); this
+is about what gets imported and computed, not about time (`sttlog bench mission`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sttlog import jit
+from sttlog.planning import fast
+
+ROOT = Path(__file__).resolve().parents[1]
+CASES = [[0.0, 0.0, 0.0, 100.0, 0.0, 0.0, 1.0, 0.0],
+         [0.0, 0.0, 0.3, 40.0, -25.0, 2.5, -3.0, 2.0],  # short: CCC words compete
+         [10.0, 5.0, -2.0, 900.0, 400.0, 1.0, 6.0, -4.0]]
+
+PROBE = """
+import json, sys
+import numpy as np
+from sttlog import jit
+from sttlog.planning import fast
+out = fast.solve_batch(np.array(CASES), 18.0, 0.42, -0.28)
+print(json.dumps({"out": out.tolist(), "light": jit.light_loaded(fast._solve_batch),
+                  "hits": sum(fast._solve_batch.stats.cache_hits.values()),
+                  "loaded": sorted(m for m in ("scipy.linalg", "numba.np.arrayobj",
+                                               "numba.np.linalg") if m in sys.modules)}))
+"""
+
+
+@pytest.mark.skipif(not jit.compiled(), reason="the kernels run as plain Python "
+                    "(STTLOG_NO_JIT): nothing is loaded from numba's cache")
+def test_a_fresh_process_loads_the_cached_kernel_without_numba_s_target_or_scipy():
+    here = fast.solve_batch(np.array(CASES), 18.0, 0.42, -0.28)  # compiles and saves if cold
+    assert (here[:, 0] >= 0).all()
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get(
+        "PYTHONPATH", "")])}
+    proc = subprocess.run([sys.executable, "-c", f"CASES = {CASES!r}\n{PROBE}"],
+                          capture_output=True, text=True, env=env, cwd=ROOT, timeout=300,
+                          check=False)
+    assert proc.returncode == 0, proc.stderr
+    got = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert got["light"] and got["hits"] == 1  # loaded from the cache the light way
+    assert got["loaded"] == []  # no target refresh: no BLAS probe, no array registry
+    assert np.array_equal(np.array(got["out"]), here)  # bit for bit the same plans
+
+
+def test_only_cached_kernels_get_the_light_cache():
+    if not jit.compiled():
+        assert not jit.light_loaded(fast._solve)  # plain Python functions have no cache
+        return
+    assert jit.light_loaded(fast._solve) and jit.light_loaded(fast._solve_batch)
+    plain = jit.njit()(lambda x: x + 1)
+    assert not jit.light_loaded(plain) and plain(1) == 2
