@@ -9,7 +9,15 @@ Two times are measured, each the median of ``runs`` runs after one untimed warm-
   main; main()" plan-mission ...``), so Python's start-up, typer's option parsing and
   the import of numpy and numba count too; and, as the floor under it, a new process that
   only loads the compiled fast planner from numba's cache and plans one case
-  (:data:`FLOOR`): what any command that plans with the compiled kernels pays first.
+  (:data:`FLOOR`): what any command that plans with the compiled kernels pays first;
+* **the fixed cost, stage by stage**: a new process (:data:`STAGES`) that does what the
+  command does in order and times each step (CPU and wall): import sttlog.cli (typer),
+  numpy, numba, the planner modules (creating the numba dispatchers), reading the CSV,
+  loading the kernel from numba's cache (its first call), planning, the JSON.
+
+The child processes run without ``PYTHONDONTWRITEBYTECODE``, so the warm-up run writes
+sttlog's bytecode as an installed package has it; otherwise every run would compile
+sttlog's sources again (about 0.1 s).
 
 The mission: N waypoints from a seeded random walk with legs of 150 to 500 m (3.5 to 12
 turn radii of the demo vehicle, V = 18 m/s, a_psi = 1.2, a_beta = -0.8, delta_max = 0.35)
@@ -23,6 +31,7 @@ import json
 import math
 import os
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -41,6 +50,54 @@ START = (0.0, 0.0, 0.0)
 #: Python code of the floor: load the cached compiled planner and plan one case.
 FLOOR = ("import numpy as np; from sttlog.planning.fast import solve_batch; "
          "solve_batch(np.array([[0, 0, 0, 100, 0, 0, 1, 0]], dtype=float), 18.0, 0.42, -0.28)")
+#: Python code of the stages (argv: the CSV): what plan-mission does, timed step by step;
+#: prints one JSON object {stage: [wall s, CPU s]}.
+STAGES = """
+import json, sys, time
+rows = {}
+t0, c0 = time.perf_counter(), time.process_time()
+def mark(name):
+    global t0, c0
+    t, c = time.perf_counter(), time.process_time()
+    rows[name] = [t - t0, c - c0]
+    t0, c0 = t, c
+import sttlog.cli
+mark("import sttlog.cli (typer)")
+import numpy as np
+mark("import numpy")
+from sttlog import jit
+jit._import_numba()
+mark("import numba")
+from sttlog.planning.mission import plan_mission
+mark("import the planners (numba dispatchers)")
+from sttlog.analysis.waypoints import read_waypoints
+wp = read_waypoints(sys.argv[1], xy_north_east=True)
+mark("read the CSV")
+from sttlog.planning.fast import solve_batch
+solve_batch(np.array([[0, 0, 0, 100, 0, 0, 1, 0]], dtype=float), 18.0, 0.42, -0.28)
+mark("load the kernel from numba's cache")
+from sttlog.bench.mission import MODEL, START, WIND
+plan = plan_mission(START, wp, WIND, MODEL)
+mark("plan")
+from sttlog import jsonsafe
+jsonsafe.dumps(plan.to_json())
+mark("JSON")
+print(json.dumps(rows))
+"""
+
+
+def _child_env() -> dict[str, str]:
+    """The environment of the timed processes: this one's, bytecode writing allowed."""
+    return {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
+def _stages(csv_path: Path) -> dict[str, list[float]]:
+    proc = subprocess.run([sys.executable, "-P", "-c", STAGES, str(csv_path)],
+                          capture_output=True, text=True, env=_child_env(), check=False)
+    if proc.returncode != 0:
+        raise InputError(f"the stage probe failed: {proc.stderr.strip().splitlines()[-1:]}")
+    out: dict[str, list[float]] = json.loads(proc.stdout.strip().splitlines()[-1])
+    return out
 
 
 def mission_csv(path: Path, n: int, seed: int) -> Path:
@@ -94,7 +151,8 @@ def run_mission_bench(n: int = 100, runs: int = 5, seed: int = 1,
     dict
         JSON-ready: the in-process medians (total, read, plan, JSON; s), the plans the
         mission used, the new-process median wall and CPU times (s, when ``process``), all
-        wall times, the load average before and after and the CPU count.
+        wall times, each stage of a new process (median wall and CPU s), the load average
+        before and after and the CPU count.
     """
     if n < 1 or runs < 1:
         raise InputError(f"waypoints and runs must be >= 1, got {n} and {runs}",
@@ -108,18 +166,23 @@ def run_mission_bench(n: int = 100, runs: int = 5, seed: int = 1,
         out["in_process"] = {k: statistics.median(r[k] for r in inproc) for k in inproc[0]}
         out["in_process_all_s"] = [r["total_s"] for r in inproc]
         if process:
+            env = _child_env()
             argv = _argv(csv_path)
-            _time_once(argv)
-            times = [_time_once(argv) for _ in range(runs)]
+            _time_once(argv, env)
+            times = [_time_once(argv, env) for _ in range(runs)]
             out["new_process"] = {"median_s": statistics.median(t for t, _ in times),
                                   "cpu_median_s": statistics.median(c for _, c in times),
                                   "all_s": [t for t, _ in times]}
             floor = [sys.executable, "-P", "-c", FLOOR]
-            _time_once(floor)
-            times = [_time_once(floor) for _ in range(runs)]
+            _time_once(floor, env)
+            times = [_time_once(floor, env) for _ in range(runs)]
             out["floor_process"] = {"median_s": statistics.median(t for t, _ in times),
                                     "cpu_median_s": statistics.median(c for _, c in times),
                                     "all_s": [t for t, _ in times]}
+            stages = [_stages(csv_path) for _ in range(runs)]
+            out["stages"] = {k: {"median_s": statistics.median(r[k][0] for r in stages),
+                                 "cpu_median_s": statistics.median(r[k][1] for r in stages)}
+                             for k in stages[0]}
     out["cpus"] = os.cpu_count()
     out["load_average_before"] = list(load_before)
     out["load_average_after"] = list(os.getloadavg())
@@ -144,6 +207,9 @@ def format_mission_bench(r: dict[str, Any]) -> str:
         f = r["floor_process"]
         lines.append(f"  floor (new process: load the compiled planner, plan one case): "
                      f"{f['median_s']:.3f} s wall, {f['cpu_median_s']:.3f} s CPU")
+        lines.append("  a new process, stage by stage (median wall s, CPU s):")
+        for name, st in r["stages"].items():
+            lines.append(f"    {name:<42} {st['median_s']:.3f}  {st['cpu_median_s']:.3f}")
     b, a = r["load_average_before"], r["load_average_after"]
     lines.append(f"load average (1, 5, 15 min): before {b[0]:.2f} {b[1]:.2f} {b[2]:.2f}, "
                  f"after {a[0]:.2f} {a[1]:.2f} {a[2]:.2f}; {r['cpus']} CPUs")

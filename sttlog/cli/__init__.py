@@ -19,7 +19,7 @@ from sttlog.cli import fleet as _fleet  # noqa: F401
 from sttlog.cli import identify as _identify  # noqa: F401
 from sttlog.cli import logs as _logs  # noqa: F401
 from sttlog.cli import plan as _plan  # noqa: F401
-from sttlog.cli._app import app
+from sttlog.cli._app import app, teardown_skipped
 
 __all__ = ["BLAS_THREAD_ENV", "app", "main", "run", "show_warning"]
 
@@ -51,7 +51,16 @@ def main(prog_name: str | None = None, args: list[str] | None = None) -> None:
         os.environ.setdefault(key, "1")
     os.environ.setdefault("RUST_LOG", "error")
     warnings.showwarning = show_warning
-    sys.exit(run(prog_name, args))
+    code = run(prog_name, args)
+    if teardown_skipped():  # the command holds nothing to clean up (_app.end_without_teardown)
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        except (OSError, ValueError):  # a closed or broken pipe: the usual exit reports it
+            pass
+        else:
+            os._exit(code)
+    sys.exit(code)
 
 
 def show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,

@@ -45,6 +45,25 @@ app.add_typer(bench_app, name="bench")
 
 F = TypeVar("F", bound=Callable[..., Any])
 
+#: Set by a command whose process holds nothing to clean up (no open files, no workers,
+#: no temporary folders) once its output is printed: :func:`sttlog.cli.main` then ends
+#: the process without Python's teardown (see :func:`end_without_teardown`).
+_END_WITHOUT_TEARDOWN = [False]
+
+
+def end_without_teardown() -> None:
+    """Let :func:`sttlog.cli.main` end this process without Python's teardown, after
+    flushing stdout and stderr. Freeing numba's and LLVM's objects one by one at exit
+    costs about 0.1 s of CPU, more than `sttlog plan-mission` spends planning
+    (docs/cli.md). Only the console script honours it: in-process callers (tests,
+    typer's CliRunner) return as usual."""
+    _END_WITHOUT_TEARDOWN[0] = True
+
+
+def teardown_skipped() -> bool:
+    """Whether the running command asked for :func:`end_without_teardown`."""
+    return _END_WITHOUT_TEARDOWN[0]
+
 #: Library keyword settings whose command-line parameter has another name.
 PARAM_OF_SETTING: dict[str, str] = {"out_dir": "out", "gust_std": "gust", "lag_tau": "lag"}
 

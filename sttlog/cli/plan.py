@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from sttlog import jsonsafe
-from sttlog.cli._app import app, reports_errors
+from sttlog.cli._app import app, end_without_teardown, reports_errors
 from sttlog.errors import InputError
 from sttlog.inputs import one_line
 
@@ -271,3 +271,4 @@ def plan_mission_command(
     obj = plan_mission_file(waypoints, parse_floats(start, 3, "start"),
                             parse_floats(wind, 2, "wind"), model)
     print(jsonsafe.dumps(obj) if as_json else _mission_summary(obj))
+    end_without_teardown()  # nothing to clean up: skip freeing numba's objects at exit

@@ -85,20 +85,23 @@ def test_a_missing_file_is_named(tmp_path):
 
 
 PROBE = """
-import json, sys
+import json, os, sys
+heavy = ("pandas", "scipy", "rerun", "matplotlib", "dask", "pyarrow", "statsmodels")
+end = os._exit
+def report(code):  # main() ends the process here, its output flushed, without teardown
+    print(json.dumps({"code": code, "loaded": sorted(m for m in heavy if m in sys.modules)}),
+          flush=True)
+    end(code)
+os._exit = report
 from sttlog.cli import main
 sys.argv = ARGV
-try:
-    main()
-except SystemExit as exit:
-    code = exit.code
-heavy = ("pandas", "scipy", "rerun", "matplotlib", "dask", "pyarrow", "statsmodels")
-print(json.dumps({"code": code, "loaded": sorted(m for m in heavy if m in sys.modules)}))
+main()
 """
 
 
 def test_the_command_loads_no_library_it_does_not_plan_with(tmp_path):
-    # a fresh interpreter, as the user's: plan-mission needs numpy and numba only
+    # a fresh interpreter, as the user's: plan-mission needs numpy and numba only, and
+    # ends without Python's teardown once its output is out
     argv = ["sttlog", "plan-mission", str(_csv(tmp_path, WAYPOINTS)), "--start", "0,0,0",
             "--wind", "3,-2", *MODEL, "--json"]
     root = Path(__file__).resolve().parents[2]
@@ -110,5 +113,5 @@ def test_the_command_loads_no_library_it_does_not_plan_with(tmp_path):
     assert proc.returncode == 0, proc.stderr
     *printed, last = proc.stdout.strip().splitlines()
     got = json.loads(last)
-    assert got["code"] in (0, None) and got["loaded"] == []
+    assert got["code"] == 0 and got["loaded"] == []
     assert len(json.loads(printed[-1])["legs"]) == len(WAYPOINTS)
