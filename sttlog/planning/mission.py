@@ -32,10 +32,12 @@ How it is solved
    combinations (so moves of several headings together, which a coordinate search cannot
    make at a kink of J, are found). d_k starts at half the grid spacing and halves whenever
    psi_k stays; it stops below ``tol``. Only legs next to a waypoint whose d_k is still
-   above ``tol`` are re-planned. The current headings are always a candidate, so J never
+   above ``tol`` are re-planned, and not between the current headings (their time is
+   known from the last DP). The current headings are always a candidate, so J never
    increases.
-3. The legs are planned once more between the chosen headings with
-   :func:`~sttlog.planning.fast.plan_fast` (the same kernel, so the same times).
+3. The legs are planned once more between the chosen headings, in one call of the same
+   kernel (so the same times as :func:`~sttlog.planning.fast.plan_fast`), and built into
+   Plans by :func:`~sttlog.planning.fast.plan_from_solution`.
 
 J is continuous but not smooth (it has kinks where a leg's best path word changes), and
 it can have several local minima; the coarse grid picks the basin, so a finer ``grid``
