@@ -15,9 +15,9 @@ Two times are measured, each the median of ``runs`` runs after one untimed warm-
   numpy, numba, the planner modules (creating the numba dispatchers), reading the CSV,
   loading the kernel from numba's cache (its first call), planning, the JSON.
 
-The child processes run without ``PYTHONDONTWRITEBYTECODE``, so the warm-up run writes
-sttlog's bytecode as an installed package has it; otherwise every run would compile
-sttlog's sources again (about 0.1 s).
+The child processes run without ``PYTHONDONTWRITEBYTECODE``
+(:func:`sttlog.bench.startup.user_env`), so the warm-up run writes sttlog's bytecode as an
+installed package has it.
 
 The mission: N waypoints from a seeded random walk with legs of 150 to 500 m (3.5 to 12
 turn radii of the demo vehicle, V = 18 m/s, a_psi = 1.2, a_beta = -0.8, delta_max = 0.35)
@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from sttlog.bench.startup import CONSOLE_SCRIPT, _time_once
+from sttlog.bench.startup import CONSOLE_SCRIPT, _time_once, user_env
 from sttlog.errors import InputError
 from sttlog.model import VehicleModel
 
@@ -86,14 +86,9 @@ print(json.dumps(rows))
 """
 
 
-def _child_env() -> dict[str, str]:
-    """The environment of the timed processes: this one's, bytecode writing allowed."""
-    return {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-
-
 def _stages(csv_path: Path) -> dict[str, list[float]]:
     proc = subprocess.run([sys.executable, "-P", "-c", STAGES, str(csv_path)],
-                          capture_output=True, text=True, env=_child_env(), check=False)
+                          capture_output=True, text=True, env=user_env(), check=False)
     if proc.returncode != 0:
         raise InputError(f"the stage probe failed: {proc.stderr.strip().splitlines()[-1:]}")
     out: dict[str, list[float]] = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -166,7 +161,7 @@ def run_mission_bench(n: int = 100, runs: int = 5, seed: int = 1,
         out["in_process"] = {k: statistics.median(r[k] for r in inproc) for k in inproc[0]}
         out["in_process_all_s"] = [r["total_s"] for r in inproc]
         if process:
-            env = _child_env()
+            env = user_env()
             argv = _argv(csv_path)
             _time_once(argv, env)
             times = [_time_once(argv, env) for _ in range(runs)]
