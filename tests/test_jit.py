@@ -37,7 +37,12 @@ print(json.dumps({"out": out.tolist(), "light": jit.light_loaded(fast._solve_bat
 """
 
 
-@pytest.mark.skipif(not jit.compiled(), reason="the kernels run as plain Python "
+# whether the kernels were compiled when fast.py was imported (jit.compiled() tells what a
+# later import would do: a test of `sttlog plan` switches it to plain Python in process)
+COMPILED = hasattr(fast._solve_batch, "py_func")
+
+
+@pytest.mark.skipif(not COMPILED, reason="the kernels run as plain Python "
                     "(STTLOG_NO_JIT): nothing is loaded from numba's cache")
 def test_a_fresh_process_loads_the_cached_kernel_without_numba_s_target_or_scipy():
     here = fast.solve_batch(np.array(CASES), 18.0, 0.42, -0.28)  # compiles and saves if cold
@@ -55,9 +60,11 @@ def test_a_fresh_process_loads_the_cached_kernel_without_numba_s_target_or_scipy
 
 
 def test_only_cached_kernels_get_the_light_cache():
-    if not jit.compiled():
+    if not COMPILED:
         assert not jit.light_loaded(fast._solve)  # plain Python functions have no cache
         return
     assert jit.light_loaded(fast._solve) and jit.light_loaded(fast._solve_batch)
-    plain = jit.njit()(lambda x: x + 1)
+    from numba import njit
+
+    plain = jit._light_cache(njit(lambda x: x + 1))  # no cache=True: nothing to change
     assert not jit.light_loaded(plain) and plain(1) == 2
