@@ -130,6 +130,17 @@ def mission_totals(analysis: Analysis) -> tuple[float, float | None, float | Non
     return flown, legs, mission
 
 
+def mission_totals_text(analysis: Analysis) -> str:
+    """The three totals of :func:`mission_totals` as one phrase (the console, the report)."""
+    flown, legs, mission = mission_totals(analysis)
+
+    def f(v: float | None) -> str:
+        return "n/a" if v is None else f"{v:.2f} s"
+
+    return (f"flown {f(flown)}, legs optimal (flown headings) {f(legs)}, "
+            f"mission optimal (headings free) {f(mission)}")
+
+
 def mission_json(analysis: Analysis) -> dict[str, Any]:
     """mission.json: the model, the three totals and the mission optimum's legs."""
     m = analysis.model

@@ -57,15 +57,9 @@ def _summary_table(a: Analysis) -> Table:
 
 def _mission_line(a: Analysis) -> str:
     """The three totals of mission.json, one line."""
-    from sttlog.analysis.tables import mission_totals
+    from sttlog.analysis.tables import mission_totals_text
 
-    flown, legs, mission = mission_totals(a)
-
-    def f(v: float | None) -> str:
-        return "n/a" if v is None else f"{v:.2f} s"
-
-    return (f"mission: flown {f(flown)}, legs optimal (flown headings) {f(legs)}, "
-            f"mission optimal (headings free) {f(mission)}")
+    return "mission: " + mission_totals_text(a)
 
 
 @app.command("analyze")

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from sttlog.analysis.pipeline import Analysis
-from sttlog.analysis.tables import leg_rows
+from sttlog.analysis.tables import leg_rows, mission_totals, mission_totals_text
 from sttlog.planning.plan import sample_plans
 from sttlog.report.identification import (
     failure_sections,
@@ -193,11 +193,23 @@ def uncertainty_text(a: Analysis) -> str:
     return text
 
 
+def mission_text(a: Analysis) -> str:
+    """The mission's three totals (mission.json) and what they mean, one paragraph."""
+    text = ("Mission through the same waypoints, from the flown start state: "
+            + mission_totals_text(a) + ".")
+    _, legs, mission = mission_totals(a)
+    if legs is not None and mission is not None:
+        text += (f" Freeing the headings at the waypoints saves {legs - mission:.2f} s more "
+                 "than re-planning each leg with its flown headings (mission.json).")
+    return text
+
+
 def legs_context(a: Analysis) -> dict[str, Any]:
     """What the legs section of the page shows: summary text, warnings, table, figures."""
     rows = leg_rows(a)
     return {
         "summary": legs_summary_text(a),
+        "mission": mission_text(a),
         "warnings": list(a.warnings),
         "head": LEGS_HEAD,
         "rows": _legs_table(rows),

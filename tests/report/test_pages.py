@@ -139,3 +139,21 @@ def test_importing_and_drawing_the_reports_touches_neither_pyplot_nor_the_backen
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
                          text=True, timeout=120).stdout.split()
     assert out == ["False", "True"]
+
+
+def test_report_states_the_mission_totals(tmp_path):
+    """report.html gives the three totals of mission.json (flown, legs optimal, mission)."""
+    import json
+
+    from sttlog.analysis.outputs import write_outputs
+    from sttlog.analysis.pipeline import AnalyzeOptions, analyze
+    from sttlog.sim import SimConfig, simulate
+
+    a = analyze(simulate(SimConfig(seed=3, duration=90.0)).flightlog(),
+                AnalyzeOptions(rigorous=False, dubins=False, uncertainty_draws=0))
+    write_outputs(a, tmp_path, recording=False)
+    mission = json.loads((tmp_path / "mission.json").read_text())
+    page = (tmp_path / "report.html").read_text()
+    for key in ("flown_total_s", "legs_optimal_total_s", "mission_optimal_total_s"):
+        assert f"{mission[key]:.2f} s" in page
+    assert mission["mission_optimal_total_s"] <= mission["legs_optimal_total_s"] + 1e-6
