@@ -84,7 +84,7 @@ def replan_legs(cut: LegCut, model: VehicleModel, xy: np.ndarray, opt: AnalyzeOp
     means one thread: a leg's re-planning is bound by Python (the rigorous solver's Newton
     steps around its compiled residuals, the sampling of the optimal path for the
     deviation), so threads hold the GIL in turn; on the hour-long log (99 legs, 2 cores)
-    two threads took the same wall time as one and 0.1 s more CPU.
+    two threads took the same wall time as one (0.3 s).
     """
     say = progress or (lambda stage, done, total: None)
     legs = cut.legs
