@@ -57,12 +57,17 @@ def compiled() -> bool:
 
 def available_workers() -> int:
     """Cores this process may run on (``os.sched_getaffinity``; ``os.cpu_count`` where
-    there is no affinity), at least 1: the size of the thread pools that run the
-    kernels compiled with ``nogil=True`` side by side."""
+    there is no affinity), at least 1, and at most ``NUMBA_NUM_THREADS`` where that is set
+    (a fleet worker sets it to 1: one task per core, pipelines/fleet.py): the size of the
+    thread pools that run the kernels compiled with ``nogil=True`` side by side."""
     try:
-        return max(1, len(os.sched_getaffinity(0)))
+        cores = max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)
+        cores = max(1, os.cpu_count() or 1)
+    limit = os.environ.get("NUMBA_NUM_THREADS", "").strip()
+    if limit.isdigit() and int(limit) >= 1:
+        cores = min(cores, int(limit))
+    return cores
 
 
 def _import_numba() -> None:

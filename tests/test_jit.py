@@ -68,3 +68,16 @@ def test_only_cached_kernels_get_the_light_cache():
 
     plain = jit._light_cache(njit(lambda x: x + 1))  # no cache=True: nothing to change
     assert not jit.light_loaded(plain) and plain(1) == 2
+
+
+def test_available_workers_honours_numba_num_threads(monkeypatch):
+    """A fleet worker (NUMBA_NUM_THREADS=1) runs the Monte Carlo in one thread."""
+    from sttlog.jit import available_workers
+
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+    cores = available_workers()
+    assert cores >= 1
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "1")
+    assert available_workers() == 1
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "not a number")
+    assert available_workers() == cores

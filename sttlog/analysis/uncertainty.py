@@ -48,7 +48,7 @@ from sttlog.identify.joint import JointCoefficients, joint_coefficients
 from sttlog.identify.result import Identification
 from sttlog.identify.wind import logged_mean
 from sttlog.identify.windstats import WindEstimate
-from sttlog.jit import available_workers, njit
+from sttlog.jit import available_workers
 from sttlog.model import VehicleModel
 from sttlog.planning.fast import plan_from_solution, solve_batch_models
 from sttlog.planning.plan import Plan
@@ -65,13 +65,6 @@ BAND_PATHS = 20
 MIN_CASES_PER_THREAD = 2000
 
 
-@njit(cache=True, nogil=True)
-def _solve_cases(cases: FloatArray) -> FloatArray:
-    """:func:`sttlog.planning.fast.solve_batch_models` without the GIL (threads run it side
-    by side)."""
-    return solve_batch_models(cases)
-
-
 def solve_cases(cases: FloatArray, workers: int | None = None) -> FloatArray:
     """(n, 11) cases -> (n, 5) solutions (:func:`sttlog.planning.fast.solve_batch_models`),
     split in contiguous chunks over ``workers`` threads (None: the cores available). Each
@@ -80,10 +73,10 @@ def solve_cases(cases: FloatArray, workers: int | None = None) -> FloatArray:
     w = available_workers() if workers is None else max(1, int(workers))
     w = min(w, max(1, len(cases) // MIN_CASES_PER_THREAD))
     if w <= 1:
-        return np.asarray(_solve_cases(cases))
+        return np.asarray(solve_batch_models(cases))
     bounds = np.linspace(0, len(cases), w + 1).astype(int)
     with ThreadPoolExecutor(max_workers=w, thread_name_prefix="montecarlo") as pool:
-        parts = list(pool.map(lambda ab: _solve_cases(cases[ab[0]:ab[1]]),
+        parts = list(pool.map(lambda ab: solve_batch_models(cases[ab[0]:ab[1]]),
                               itertools.pairwise(bounds)))
     return np.concatenate(parts, axis=0)
 

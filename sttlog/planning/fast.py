@@ -480,10 +480,11 @@ def _solve_batch(cases: np.ndarray, v: float, omega: float, kappa: float, out: n
         out[i, 4] = r[4]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def solve_batch_models(cases: np.ndarray) -> np.ndarray:
-    """Plan many cases at once, each with its own model (compiled loop): the Monte Carlo
-    of :mod:`sttlog.analysis.uncertainty` draws a model and a wind per case.
+    """Plan many cases at once, each with its own model (compiled loop, without the GIL:
+    threads run it side by side): the Monte Carlo of :mod:`sttlog.analysis.uncertainty`
+    draws a model and a wind per case.
 
     Parameters
     ----------
