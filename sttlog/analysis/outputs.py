@@ -21,6 +21,7 @@ from sttlog.analysis.pipeline import Analysis, Progress
 from sttlog.analysis.tables import coefficients_json, leg_rows, legs_csv, mission_json
 from sttlog.atomic import write_text
 from sttlog.errors import InputError
+from sttlog.memory import release
 
 #: Output file names in the analysis folder.
 FILES = {
@@ -116,6 +117,7 @@ def write_outputs(
     with _collector_paused():
         paths["report"] = write_text(out / FILES["report"], render_analysis_report(analysis))
     timings["report"] = time.perf_counter() - t0
+    release()  # the page's strings back to the OS before the recording (sttlog.memory)
     if recording:
         from sttlog.report.recording import save_recording
 

@@ -30,6 +30,7 @@ from sttlog.analysis.uncertainty import DEFAULT_DRAWS, Uncertainty, flight_uncer
 from sttlog.errors import IdentificationError, InputError, SttlogError
 from sttlog.flightlog import FlightLog
 from sttlog.identify import Identification, identify
+from sttlog.memory import release
 from sttlog.model import VehicleModel
 from sttlog.planning.mission import MissionPlan, plan_mission
 
@@ -253,6 +254,7 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
     warnings: list[str] = []
     say = progress or (lambda stage, done, total: None)
 
+    release()  # what reading the log freed, back to the OS before the analysis starts
     t0 = time.perf_counter()
     say("identify", 0, 1)
     ident: Identification | None = None
@@ -271,6 +273,7 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
             warnings.append(f"identification failed, using the given coefficients: {err}")
     model, source = _model(log, ident, opt.coefficients)
     timings["identify"] = time.perf_counter() - t0
+    release()  # the stage's temporaries back to the OS (sttlog.memory)
     say("identify", 1, 1)
 
     t0 = time.perf_counter()
@@ -291,6 +294,7 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
     xy = np.column_stack([log.table["x"].to_numpy(float), log.table["y"].to_numpy(float)])
     results = replan_legs(cut, model, xy, opt, say)
     timings["replan"] = time.perf_counter() - t0
+    release()  # the stage's temporaries back to the OS (sttlog.memory)
     timings.update(rigorous_timings(results))
 
     unc = None
@@ -302,6 +306,7 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
                                  opt.uncertainty_draws, workers=opt.workers)
         say("uncertainty", 1, 1)
         timings["uncertainty"] = time.perf_counter() - t0
+        release()  # the stage's temporaries back to the OS (sttlog.memory)
 
     t0 = time.perf_counter()
     say("mission", 0, 1)
