@@ -52,6 +52,8 @@ from numpy.lib.stride_tricks import sliding_window_view
 from sttlog.errors import LogError
 from sttlog.io import progress
 from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
+from sttlog.io.mcap import fixed
+from sttlog.io.mcap.fixed import FixedTopic
 
 ENGINE = "mcap index + rosbags CDR"
 
@@ -336,11 +338,10 @@ def _index_entries(pc: _Pieces, name: str, chunks: list[Any], ids: Mapping[int, 
     if bad.any():
         raise _damaged_at(name, cs[kk], bad, "has a garbled message index record")
     n = nb // 16
-    first = np.repeat(at + 15, n)
-    j = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
-    e = first + 16 * j
-    return (np.repeat(kk, n), np.repeat(cc, n), _gather(arr, e, 8, "<u8"),
-            _gather(arr, e + 8, 8, "<u8"))
+    total = int(n.sum())
+    time, off = np.empty(total, dtype=np.int64), np.empty(total, dtype=np.int64)
+    fixed.index_entries(arr, at + 15, n, time, off)
+    return np.repeat(kk, n), np.repeat(cc, n), time, off
 
 
 def _locate(fh: Any, pos: np.ndarray, end: np.ndarray, first: _Pieces
@@ -430,7 +431,8 @@ def _compact(arr: np.ndarray, starts: np.ndarray, lens: np.ndarray
     return arr[idx], first, lens
 
 
-def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, Any]
+def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, Any],
+             fixed: Mapping[int, FixedTopic] | None = None, fielddefs: Any = None,
              ) -> tuple[dict[str, RawTopic], IndexRead]:
     """The raw messages of ``topics`` of one MCAP file, read through its indexes.
 
@@ -438,6 +440,12 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
     in the others only the role topics' message records are read. Headers, index records
     and records are parsed for the whole file at once (numpy), so that the cost per chunk
     stays a read or two.
+
+    ``fixed`` (channel -> :class:`~sttlog.io.mcap.fixed.FixedTopic`, layouts from
+    ``fielddefs``): where every chunk of the role topics is read whole, the fields of these
+    channels are gathered from each chunk as it is decompressed (their RawTopic is then
+    empty); a channel whose first message cannot be vectorised is read raw as the others,
+    one whose layout changes is marked ``failed`` (read it again without ``fixed``).
 
     Raises
     ------
@@ -495,9 +503,26 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
             # compressed chunks, or chunks with a CRC: read, decompressed and checked whole,
             # on threads (zstd, lz4 and crc32 release the GIL), a few chunks in flight
             ks = np.flatnonzero(whole)
-            srt = np.lexsort((o, kk))  # entries by chunk, then offset
-            lo_e = np.searchsorted(kk[srt], ks, side="left")
-            hi_e = np.searchsorted(kk[srt], ks, side="right")
+            gather = dict(fixed) if fixed is not None and whole[kk].all() else {}
+            if not gather:
+                srt = np.lexsort((o, kk))  # entries by chunk, then offset
+                lo_e = np.searchsorted(kk[srt], ks, side="left")
+                hi_e = np.searchsorted(kk[srt], ks, side="right")
+            else:
+                # entries by chunk, channel, offset: a channel's records of a chunk a slice
+                # (the index lists them so: sorted only where it does not)
+                cids = np.array(sorted(ids), dtype=np.int64)
+                key = kk * len(cids) + np.searchsorted(cids, cid)
+                dk = np.diff(key)
+                if np.all((dk > 0) | ((dk == 0) & (np.diff(o) > 0))):
+                    by_ch = np.arange(len(key))
+                else:
+                    by_ch = np.lexsort((o, key))
+                    key = key[by_ch]
+                counts = np.bincount(np.searchsorted(cids, cid), minlength=len(cids))
+                for j, c in enumerate(cids.tolist()):
+                    if c in gather:
+                        gather[c].n_total = int(counts[j])
             workers = max(1, min(4, os.cpu_count() or 1))
             with ThreadPoolExecutor(workers) as pool:
                 todo = iter(range(len(ks)))
@@ -519,14 +544,22 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
                     k = int(ks[n])
                     progress.report(stage, len(chunks) - n_whole + n, len(chunks))
                     nread += chunks[k].compressed_size
-                    m = srt[lo_e[n] : hi_e[n]]
                     arr = np.frombuffer(data, dtype=np.uint8)
-                    st, ln = _records(p.name, arr, o[m], usize[k] - o[m], cid[m], t[m],
-                                      cs[kk[m]])
-                    for c in ids:
-                        mm = np.flatnonzero(cid[m] == c)
-                        by_cid[c][0].append(t[m][mm])
-                        by_cid[c][1].append(_compact(arr, st[mm], ln[mm]))
+                    if not gather:
+                        m = srt[lo_e[n] : hi_e[n]]
+                        st, ln = _records(p.name, arr, o[m], usize[k] - o[m], cid[m], t[m],
+                                          cs[kk[m]])
+                        for c in ids:
+                            mm = np.flatnonzero(cid[m] == c)
+                            by_cid[c][0].append(t[m][mm])
+                            by_cid[c][1].append(_compact(arr, st[mm], ln[mm]))
+                    else:
+                        bounds = np.searchsorted(key, k * len(cids) + np.arange(len(cids) + 1))
+                        for j, c in enumerate(cids.tolist()):
+                            m = by_ch[bounds[j] : bounds[j + 1]]
+                            if len(m):
+                                _take(p.name, arr, m, usize[k] - o[m], o, t, cid, cs[k],
+                                      c, gather.get(c), fielddefs, by_cid[c])
                     del arr, data
     progress.report(stage, len(chunks), len(chunks))
     out: dict[str, RawTopic] = {}
@@ -539,6 +572,33 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
             times, parts = np.concatenate([prev.log_time, times]), [*prev.parts, *parts]
         out[topic] = RawTopic(topic, sch.name if sch else "", times, tuple(parts))
     return out, IndexRead(len(chunks), len(summary.chunk_indexes), nread, size)
+
+
+def _take(name: str, arr: np.ndarray, m: np.ndarray, room: np.ndarray, o: np.ndarray,
+          t: np.ndarray, cid: np.ndarray, chunk_off: int, c: int, ft: FixedTopic | None,
+          fielddefs: Any, acc: tuple[list[np.ndarray], list[Any]]) -> None:
+    """The records ``m`` (index entries) of channel ``c`` in the decompressed chunk ``arr``:
+    gathered by ``ft`` (its layout fixed by the first of them) unless it cannot vectorise
+    them, else checked and compacted into ``acc`` (times, payload parts)."""
+    if ft is not None and not ft.failed:
+        if not ft.started:
+            st, _ln = _records(name, arr, o[m[:1]], room[:1], cid[m[:1]], t[m[:1]],
+                               np.array([chunk_off]))
+            ft.start(fielddefs, arr[int(st[0]) : int(st[0]) + int(_ln[0])].tobytes())
+        if ft.layout is not None:
+            bad, code = ft.take(arr, o[m], room, t[m])
+            if code == fixed.CUT:
+                raise _damaged(name, chunk_off, "has a message record cut by its end")
+            if code == fixed.GARBLED:
+                raise _damaged(name, chunk_off, f"has a garbled message record of channel {c}")
+            if code == fixed.OTHER_LAYOUT:
+                ft.failed = True
+            return
+    if ft is not None and ft.failed:
+        return
+    st, ln = _records(name, arr, o[m], room, cid[m], t[m], np.full(len(m), chunk_off))
+    acc[0].append(t[m])
+    acc[1].append(_compact(arr, st, ln))
 
 
 def _chunk_data(fh: Any, name: str, ci: Any, base: int, crc: int) -> bytes:
@@ -662,10 +722,40 @@ def decode(path: str | os.PathLike[str], summary: Any, requests: Mapping[str, Fi
     LogError
         A chunk of a role topic (or the summary) is damaged.
     """
-    raw, info = read_raw(path, summary, requests)
+    from sttlog.io.ros.collect import MISSING, get_path
+
+    ids = wanted_channels(summary, requests)
     try:
         store = typestore_for(summary, requests)
     except Exception:  # a definition rosbags cannot parse: every topic to the fallback
-        return {}, info
+        return {}, read_raw(path, summary, requests)[1]
+    per_topic: dict[str, list[int]] = {}
+    for c, topic in ids.items():
+        per_topic.setdefault(topic, []).append(c)
+    gather: dict[int, FixedTopic] = {}
+    for topic, cs in per_topic.items():
+        sch = summary.schemas.get(summary.channels[cs[0]].schema_id)
+        if len(cs) == 1 and sch is not None and sch.name in store.fielddefs:
+            gather[cs[0]] = FixedTopic(cs[0], sch.name, tuple(requests[topic].arrays))
+    raw, info = read_raw(path, summary, requests, gather, store.fielddefs)
+    out: dict[str, TopicColumns] = {}
+    again = [ids[c] for c, ft in gather.items() if ft.failed]
+    if again:  # a layout that changes: those topics the general way
+        more, _info = read_raw(path, summary, {t: requests[t] for t in again})
+        raw.update(more)
+    for c, ft in gather.items():
+        if ft.failed or ft.layout is None or not ft.rows:
+            continue
+        topic = ids[c]
+        req = requests[topic]
+        msg0 = store.deserialize_cdr(ft.first_payload, ft.schema)
+        first = {}
+        for f in req.first:
+            v = get_path(msg0, f.split("."))
+            first[f] = None if v is MISSING else v
+        out[topic] = join_parts(topic, schemas.get(topic) or ft.schema,
+                                ENGINE + " (vectorised)", ft.times, [ft.columns()], first)
+        raw.pop(topic, None)
     ok = {t: r for t, r in raw.items() if r.schema in store.fielddefs}
-    return decode_raw(ok, requests, schemas, store, per_message_max), info
+    out.update(decode_raw(ok, requests, schemas, store, per_message_max))
+    return out, info

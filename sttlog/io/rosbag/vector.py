@@ -14,6 +14,7 @@ sequence, or a big-endian message returns None: the caller deserialises message 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -130,15 +131,26 @@ def decode_vectorised(
     return decode_rows(fielddefs, msgtype, rows, paths, ros1)
 
 
-def decode_rows(
-    fielddefs: Mapping[str, Any], msgtype: str, rows: np.ndarray, paths: Sequence[str],
-    ros1: bool,
-) -> dict[str, np.ndarray] | None:
-    """:func:`decode_vectorised` of messages of one length given as the rows of an
-    (n_messages, length) uint8 array (what a reader that gathers them with numpy has)."""
-    if not len(rows):
-        return None
-    first = rows[0].tobytes()
+@dataclass(frozen=True)
+class RowLayout:
+    """Where the requested fields are in every message of one byte layout.
+
+    ``length``: payload bytes; ``prefixes``: byte offsets of the 4-byte length prefixes
+    (strings, sequences) whose values fix the layout; ``leaves``: requested path ->
+    (byte offset, primitive type, array count; 0 for a scalar).
+    """
+
+    length: int
+    prefixes: tuple[int, ...]
+    leaves: dict[str, tuple[int, str, int]]
+
+
+def row_layout(
+    fielddefs: Mapping[str, Any], msgtype: str, first: bytes, paths: Sequence[str], ros1: bool,
+) -> RowLayout | None:
+    """The layout of the message ``first`` for the requested ``paths``, or None where it
+    cannot be vectorised (see :func:`decode_vectorised`). Every other message has the same
+    layout when it has the same length and the same values at ``prefixes``."""
     length = len(first)
     if not ros1 and (length < 4 or first[1] != 1):  # CDR_LE / PL_CDR_LE only
         return None
@@ -149,12 +161,7 @@ def decode_rows(
         return None
     if end > length:
         return None
-    buf = rows
-    for off in lay.prefixes:
-        col = buf[:, off:off + 4]
-        if not np.all(col == col[0]):
-            return None
-    out: dict[str, np.ndarray] = {}
+    leaves: dict[str, tuple[int, str, int]] = {}
     for p in paths:
         if "[]" in p:
             return None
@@ -163,11 +170,36 @@ def decode_rows(
             if p in lay.other or any(k.startswith(p + ".") for k in lay.leaves):
                 return None  # a string, sequence or struct: not a numeric leaf
             continue
-        off, typ, count = leaf
+        leaves[p] = leaf
+    return RowLayout(length, tuple(lay.prefixes), leaves)
+
+
+def column(typ: str, count: int, raw: np.ndarray, n: int) -> np.ndarray:
+    """A field's column from its bytes (``raw``: n values of ``typ``, ``count`` each)."""
+    vals = raw.view(DTYPES[typ])
+    out = vals.reshape(n, count) if count else vals.reshape(n)
+    return out.astype(bool) if typ == "bool" else out
+
+
+def decode_rows(
+    fielddefs: Mapping[str, Any], msgtype: str, rows: np.ndarray, paths: Sequence[str],
+    ros1: bool,
+) -> dict[str, np.ndarray] | None:
+    """:func:`decode_vectorised` of messages of one length given as the rows of an
+    (n_messages, length) uint8 array (what a reader that gathers them with numpy has)."""
+    if not len(rows):
+        return None
+    lay = row_layout(fielddefs, msgtype, rows[0].tobytes(), paths, ros1)
+    if lay is None:
+        return None
+    buf = rows
+    for off in lay.prefixes:
+        col = buf[:, off:off + 4]
+        if not np.all(col == col[0]):
+            return None
+    out: dict[str, np.ndarray] = {}
+    for p, (off, typ, count) in lay.leaves.items():
         size = SIZES[typ]
         block = np.ascontiguousarray(buf[:, off:off + size * max(count, 1)])
-        vals = block.view(DTYPES[typ])
-        out[p] = vals.reshape(len(rows), count) if count else vals.reshape(len(rows))
-        if typ == "bool":
-            out[p] = out[p].astype(bool)
+        out[p] = column(typ, count, block, len(rows))
     return out

@@ -21,7 +21,7 @@ from mcap.reader import make_reader
 from sttlog.bench.sensor_bag import SensorSpec, add_sensor_topics
 from sttlog.errors import LogError
 from sttlog.io import read_flightlog, summarize
-from sttlog.io.mcap import indexed
+from sttlog.io.mcap import fixed, indexed
 from sttlog.io.mcap.integrity import check_mcap
 from sttlog.io.mcap.summary_records import read_summary
 from sttlog.io.progress import reporting
@@ -206,6 +206,7 @@ def test_a_topic_of_changing_layout_goes_to_the_rust_reader(flight, monkeypatch)
 
     _d, src = flight
     monkeypatch.setattr(indexed, "_decode_blocks", lambda *a, **k: None)
+    monkeypatch.setattr(fixed, "row_layout", lambda *a, **k: None)
     monkeypatch.setattr(source, "PER_MESSAGE_MAX", 10)
     log = read_flightlog(src)
     assert log.read.role("pose").decoder.startswith("rerun")
@@ -236,3 +237,47 @@ def test_the_read_reports_its_progress(bags):
     assert seen[-1][1] == seen[-1][2] > 1  # ends at done == total (chunks)
     assert all(a[1] <= b[1] for a, b in itertools.pairwise(seen))
     read_flightlog(bags["zstd_crc"], engine="index")  # no reporter: nothing to call
+
+
+def _frame_id_changes(src, dst, topic="/wind", frame=b"odom"):
+    """A copy of ``src`` (zstd chunks of 64 kB) whose ``topic`` (Vector3Stamped) messages of
+    the second half name the 5-byte ``frame``: another payload length and field offsets."""
+    from mcap.writer import CompressionType, Writer
+
+    with open(src, "rb") as fh, open(dst, "wb") as out:
+        reader = make_reader(fh)
+        msgs = list(reader.iter_messages())
+        w = Writer(out, chunk_size=64 << 10, compression=CompressionType.ZSTD)
+        w.start()
+        sch_ids, ch_ids = {}, {}
+        n_topic = sum(ch.topic == topic for _s, ch, _m in msgs)
+        k = 0
+        for sch, ch, m in msgs:
+            if sch.id not in sch_ids:
+                sch_ids[sch.id] = w.register_schema(sch.name, sch.encoding, sch.data)
+            if ch.id not in ch_ids:
+                ch_ids[ch.id] = w.register_channel(ch.topic, ch.message_encoding,
+                                                   sch_ids[sch.id], ch.metadata)
+            data = m.data
+            if ch.topic == topic:
+                k += 1
+                if k > n_topic // 2:
+                    name = frame + b"\0"
+                    head = data[:12] + struct.pack("<I", len(name)) + name
+                    head += b"\0" * ((-(len(head) - 4)) % 8)
+                    data = head + data[-24:]
+            w.add_message(ch_ids[ch.id], m.log_time, data, m.publish_time, m.sequence)
+        w.finish()
+    return dst
+
+
+def test_a_layout_that_changes_midway_is_read_again_the_general_way(flight, tmp_path):
+    # the chunk-by-chunk gather of a fixed layout meets a longer frame id: that topic is
+    # read again (as raw payloads), the others keep their gathered columns
+    src = _frame_id_changes(flight[1], tmp_path / "frames.mcap")
+    got = read_flightlog(src)
+    ref = read_flightlog(src, engine="mcap_ros2")
+    assert got.read.role("pose").decoder == "mcap index + rosbags CDR (vectorised)"
+    assert got.read.role("wind").decoder == "mcap index + rosbags CDR"
+    pd.testing.assert_frame_equal(got.table, ref.table, check_exact=False, rtol=0, atol=1e-12)
+    assert got.read.role("wind").messages == ref.read.role("wind").messages > 10
