@@ -355,13 +355,16 @@ def _time_outliers(t: np.ndarray) -> np.ndarray:
         return bad
     ok = np.flatnonzero(~bad)
     tt = t[ok]
-    d = np.diff(np.sort(tt))
+    d = np.diff(tt)
+    in_order = bool(np.all(d >= 0))  # the usual case: no sort needed
+    if not in_order:
+        d = np.diff(np.sort(tt))
     pos = d[d > 0]
     period = float(np.median(pos)) if len(pos) else 0.0
     # clusters split at gaps far longer than any recording pause of the same log
-    order = np.argsort(tt, kind="stable")
+    order = np.arange(len(tt)) if in_order else np.argsort(tt, kind="stable")
     gap = max(3600.0, 1e4 * period)
-    cuts = np.flatnonzero(np.diff(tt[order]) > gap)
+    cuts = np.flatnonzero((d if in_order else np.diff(tt[order])) > gap)
     if len(cuts):
         bounds = np.concatenate([[0], cuts + 1, [len(tt)]])
         sizes = np.diff(bounds)
@@ -372,10 +375,39 @@ def _time_outliers(t: np.ndarray) -> np.ndarray:
     ok = np.flatnonzero(~bad)
     if len(ok) >= 5:
         tt = t[ok]
-        med = _median_filter(tt, 9)
         tol = max(20.0 * period, 1.0)
+        if _within(tt, 9, tol):
+            return bad
+        med = _median_filter(tt, 9)
         bad[ok[np.abs(tt - med) > tol]] = True
     return bad
+
+
+def _reach(x: np.ndarray, h: int) -> np.ndarray:
+    """Per sample, the farthest any value within ``h`` samples of it lies from it."""
+    lo, hi = x.copy(), x.copy()
+    for j in range(1, h + 1):
+        np.minimum(lo[:-j], x[j:], out=lo[:-j])
+        np.minimum(lo[j:], x[:-j], out=lo[j:])
+        np.maximum(hi[:-j], x[j:], out=hi[:-j])
+        np.maximum(hi[j:], x[:-j], out=hi[j:])
+    return np.maximum(x - lo, hi - x)
+
+
+def _within(x: np.ndarray, k: int, tol: float, y: np.ndarray | None = None) -> bool:
+    """Whether no sample of ``x`` (or of the 2-vector ``x, y``) can be farther than ``tol``
+    from the running median of width ``k`` around it (:func:`_median_filter`): that median
+    lies between the extremes of the window, so no farther than the farthest value within
+    ``k // 2`` samples. Then the median filter would flag nothing and is skipped (the usual
+    case). NaN anywhere: not decided here (False)."""
+    if len(x) < 3:
+        return False
+    h = k // 2
+    x = np.asarray(x, dtype=float)
+    reach = _reach(x, h)
+    if y is not None:
+        reach = np.hypot(reach, _reach(np.asarray(y, dtype=float), h))
+    return bool(np.all(reach <= tol * (1.0 - 1e-12)))  # NaN compares False
 
 
 def _jumps(t: np.ndarray, x: np.ndarray, y: np.ndarray, least: float, rate: float
@@ -390,6 +422,8 @@ def _jumps(t: np.ndarray, x: np.ndarray, y: np.ndarray, least: float, rate: floa
     pos = d[d > 0]
     period = float(np.median(pos)) if len(pos) else 0.0
     tol = max(least, rate * 4 * period)
+    if _within(x, 7, tol, y):
+        return np.zeros(n, dtype=bool)
     mx, my = _median_filter(x, 7), _median_filter(y, 7)
     with np.errstate(invalid="ignore"):
         return np.hypot(x - mx, y - my) > tol
@@ -458,7 +492,8 @@ def _screen_one(role: str, sig: Any, t_ns: np.ndarray, t0: int | None
             a = a.copy()
             a[bad] = np.nan
             vals[k] = a
-    o = np.argsort(t, kind="stable")
+    o = (slice(None) if len(t) < 2 or bool(np.all(np.diff(t) >= 0))
+         else np.argsort(t, kind="stable"))
     for (ka, kb), least, rate, what, cols in (
             (("x", "y"), JUMP_M, MAX_SPEED, f"a position jump of more than {JUMP_M:g} m",
              ("x", "y", "psi")),

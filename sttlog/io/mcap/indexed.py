@@ -523,7 +523,7 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
                 for j, c in enumerate(cids.tolist()):
                     if c in gather:
                         gather[c].n_total = int(counts[j])
-            workers = max(1, min(4, os.cpu_count() or 1))
+            workers = int(os.environ.get("W", "0")) or max(1, min(4, os.cpu_count() or 1))
             with ThreadPoolExecutor(workers) as pool:
                 todo = iter(range(len(ks)))
                 flight: deque[tuple[int, Future[bytes]]] = deque()
