@@ -64,6 +64,8 @@ INDEX_MIN_BYTES_PER_MESSAGE = 4096
 #: Wanted messages closer than this (bytes) in an uncompressed chunk are read in one piece
 #: (reading the gap costs about what another read call does).
 RUN_GAP = 32 * 1024
+#: Decompressed bytes of the chunks one thread task decompresses (compressed chunks).
+GROUP_BYTES = 4 << 20
 #: Bytes read past the last message of a piece before its length is known.
 SLACK = 1024
 #: Bytes of an uncompressed chunk's records read with its header, before the index says
@@ -523,44 +525,62 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
                 for j, c in enumerate(cids.tolist()):
                     if c in gather:
                         gather[c].n_total = int(counts[j])
-            workers = int(os.environ.get("W", "0")) or max(1, min(4, os.cpu_count() or 1))
+            # groups of chunks (GROUP_BYTES decompressed) per task: a few hand-overs
+            # between the threads, not two per chunk
+            groups: list[list[int]] = [[]]
+            room_g = 0
+            for n in range(len(ks)):
+                k = int(ks[n])
+                if groups[-1] and room_g + int(usize[k]) > GROUP_BYTES:
+                    groups.append([])
+                    room_g = 0
+                groups[-1].append(n)
+                room_g += int(usize[k])
+            workers = max(1, min(2, os.cpu_count() or 1))
             with ThreadPoolExecutor(workers) as pool:
-                todo = iter(range(len(ks)))
-                flight: deque[tuple[int, Future[bytes]]] = deque()
+                todo = iter(groups)
+                flight: deque[tuple[list[int], Future[list[Any]]]] = deque()
 
                 def submit() -> None:
-                    n = next(todo, None)
-                    if n is not None:
-                        k = int(ks[n])
-                        flight.append((n, pool.submit(_chunk_data, fh, p.name, chunks[k],
-                                                      int(base[k]), int(crc[k]))))
+                    g = next(todo, None)
+                    if g:
+                        jobs = [(chunks[int(ks[n])], int(base[ks[n]]), int(crc[ks[n]]))
+                                for n in g]
+                        flight.append((g, pool.submit(_group_data, fh, p.name, jobs)))
 
-                for _ in range(2 * workers):
+                for _ in range(workers + 1):
                     submit()
                 while flight:
-                    n, fut = flight.popleft()
-                    data = fut.result()
+                    g, fut = flight.popleft()
+                    datas = fut.result()
                     submit()
-                    k = int(ks[n])
-                    progress.report(stage, len(chunks) - n_whole + n, len(chunks))
-                    nread += chunks[k].compressed_size
-                    arr = np.frombuffer(data, dtype=np.uint8)
-                    if not gather:
-                        m = srt[lo_e[n] : hi_e[n]]
-                        st, ln = _records(p.name, arr, o[m], usize[k] - o[m], cid[m], t[m],
-                                          cs[kk[m]])
-                        for c in ids:
-                            mm = np.flatnonzero(cid[m] == c)
-                            by_cid[c][0].append(t[m][mm])
-                            by_cid[c][1].append(_compact(arr, st[mm], ln[mm]))
-                    else:
-                        bounds = np.searchsorted(key, k * len(cids) + np.arange(len(cids) + 1))
-                        for j, c in enumerate(cids.tolist()):
-                            m = by_ch[bounds[j] : bounds[j + 1]]
-                            if len(m):
-                                _take(p.name, arr, m, usize[k] - o[m], o, t, cid, cs[k],
-                                      c, gather.get(c), fielddefs, by_cid[c])
-                    del arr, data
+                    for i_g, n in enumerate(g[: len(datas)]):
+                        data = datas[i_g]
+                        datas[i_g] = None  # dropped as soon as gathered
+                        if isinstance(data, LogError):
+                            raise data
+                        k = int(ks[n])
+                        progress.report(stage, len(chunks) - n_whole + n, len(chunks))
+                        nread += chunks[k].compressed_size
+                        arr = np.frombuffer(data, dtype=np.uint8)
+                        if not gather:
+                            m = srt[lo_e[n] : hi_e[n]]
+                            st, ln = _records(p.name, arr, o[m], usize[k] - o[m], cid[m],
+                                              t[m], cs[kk[m]])
+                            for c in ids:
+                                mm = np.flatnonzero(cid[m] == c)
+                                by_cid[c][0].append(t[m][mm])
+                                by_cid[c][1].append(_compact(arr, st[mm], ln[mm]))
+                        else:
+                            bounds = np.searchsorted(key, k * len(cids)
+                                                     + np.arange(len(cids) + 1))
+                            for j, c in enumerate(cids.tolist()):
+                                m = by_ch[bounds[j] : bounds[j + 1]]
+                                if len(m):
+                                    _take(p.name, arr, m, usize[k] - o[m], o, t, cid, cs[k],
+                                          c, gather.get(c), fielddefs, by_cid[c])
+                        del arr, data
+                    del datas
     progress.report(stage, len(chunks), len(chunks))
     out: dict[str, RawTopic] = {}
     for c, topic in ids.items():
@@ -599,6 +619,19 @@ def _take(name: str, arr: np.ndarray, m: np.ndarray, room: np.ndarray, o: np.nda
     st, ln = _records(name, arr, o[m], room, cid[m], t[m], np.full(len(m), chunk_off))
     acc[0].append(t[m])
     acc[1].append(_compact(arr, st, ln))
+
+
+def _group_data(fh: Any, name: str, jobs: list[tuple[Any, int, int]]) -> list[Any]:
+    """:func:`_chunk_data` of each (chunk index, records offset, CRC) of ``jobs``: its bytes,
+    or the LogError that refuses it (raised by the reader when it gets there, in order)."""
+    out: list[Any] = []
+    for ci, base, crc in jobs:
+        try:
+            out.append(_chunk_data(fh, name, ci, base, crc))
+        except LogError as err:
+            out.append(err)
+            break
+    return out
 
 
 def _chunk_data(fh: Any, name: str, ci: Any, base: int, crc: int) -> bytes:

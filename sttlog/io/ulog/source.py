@@ -31,10 +31,13 @@ from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
 from sttlog.io.detect import Detected
 from sttlog.io.readinfo import ReadWarning, WarningKind
 from sttlog.io.summary import ChannelInfo, LogSummary
-from sttlog.io.ulog import channels, clock, derived
+from sttlog.io.ulog import channels, clock, derived, scan
 from sttlog.io.ulog.derived import MISSION_TOPICS, POSE_TOPIC
 
 ENGINE = "pyulog"
+#: Read the data section with the compiled scan (:mod:`sttlog.io.ulog.scan`); pyulog reads
+#: what it leaves. False: pyulog reads everything (the reference, for tests).
+FAST = True
 ODOM = "px4_msgs/msg/VehicleOdometry"
 CONTROLS = "px4_msgs/msg/ActuatorControls"
 
@@ -113,15 +116,11 @@ def _fields(raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 def ulog_cut_offset(buf: bytes) -> int | None:
     """Offset of a ULog message cut by the end of ``buf`` (None: the last one is whole).
 
-    Walks the message headers (uint16 size, uint8 type) after the 16-byte file header.
+    Walks the message headers (uint16 size, uint8 type) after the 16-byte file header
+    (compiled: :func:`sttlog.io.ulog.scan.cut_offset`).
     """
-    pos, n = 16, len(buf)
-    while pos + 3 <= n:
-        (size,) = struct.unpack_from("<H", buf, pos)
-        if pos + 3 + size > n:
-            return pos
-        pos += 3 + size
-    return pos if pos < n else None
+    cut = int(scan.cut_offset(np.frombuffer(buf, dtype=np.uint8)))
+    return None if cut < 0 else cut
 
 
 class NoProgress(Exception):
@@ -144,6 +143,12 @@ class _Bounded(io.BytesIO):
             raise NoProgress(f"pyulog made no progress near byte {self.tell()}")
         return out
 
+    end = 0  # where pyulog stopped reading, kept when it closes the file
+
+    def close(self) -> None:
+        self.end = self.tell()
+        super().close()
+
 
 @functools.lru_cache(maxsize=4)
 def _load_cached(path: str, mtime_ns: int, size: int) -> ULogFile:
@@ -152,6 +157,12 @@ def _load_cached(path: str, mtime_ns: int, size: int) -> ULogFile:
 
     buf = Path(path).read_bytes()
     try:
+        fast = scan.gather(buf, _Bounded(buf)) if FAST else None
+        if fast is not None:
+            return ULogFile(Path(path), {(name if multi == 0 else f"{name}.{multi}"):
+                                         _fields(fields) for name, multi, fields in fast.data},
+                            {k: float(v) for k, v in fast.initial_parameters.items()},
+                            fast.msg_info_dict, fast.cut_at, False, len(buf))
         with contextlib.redirect_stdout(io.StringIO()):  # pyulog prints its warnings
             ulog = ULog(_Bounded(buf))
     except NoProgress as err:
