@@ -117,9 +117,29 @@ def _dfreader(path: str, runs: int) -> dict[str, Any]:
     return {"seconds": times, "messages": n, "rss_before_mb": before, "peak_rss_mb": _rss_mb()}
 
 
+def _pyulog(path: str, runs: int) -> dict[str, Any]:
+    """pyulog's ULog: the whole file parsed into its numpy arrays (every topic)."""
+    import contextlib
+    import io
+
+    from pyulog import ULog
+
+    before = _now_mb()
+    times, n = [], 0
+    for _ in range(runs):
+        t = time.perf_counter()
+        with contextlib.redirect_stdout(io.StringIO()):
+            u = ULog(path)
+        n = sum(len(d.data["timestamp"]) for d in u.data_list)
+        times.append(time.perf_counter() - t)
+        del u
+    return {"seconds": times, "messages": n, "rss_before_mb": before, "peak_rss_mb": _rss_mb()}
+
+
 #: Baseline of each format (others: mcap_ros2) -> (worker mode, what it measures).
 BASELINES: dict[str, tuple[str, str]] = {
     "dataflash": ("dfreader", "pymavlink DFReader_binary + recv_msg over every message"),
+    "ulog": ("pyulog", "pyulog ULog(path): every topic's arrays"),
 }
 
 
@@ -179,8 +199,8 @@ def format_ingest_bench(r: dict[str, Any]) -> str:
     """Human-readable lines of :func:`run_ingest_bench`'s result."""
     name = r.get("baseline", "mcap_ros2")
     o, b = r["ours"], r[name]
-    label = {"mcap_ros2": "mcap_ros2 decoding", "dfreader": "DFReader per message"}.get(
-        name, name)
+    label = {"mcap_ros2": "mcap_ros2 decoding", "dfreader": "DFReader per message",
+             "pyulog": "pyulog ULog parse"}.get(name, name)
     return "\n".join([
         f"log: {r['log']} ({r['messages_in_log']} messages)",
         f"sttlog FlightLog build : {o['messages_per_s'] / 1e6:6.2f} M msg/s  "
@@ -199,5 +219,5 @@ if __name__ == "__main__":  # worker: python -m sttlog.bench.ingest MODE LOG RUN
     if mode == "ours":
         print(json.dumps(_ours(log_path, n_runs, sys.argv[4] if len(sys.argv) > 4 else None)))
     else:
-        fn = {"mcap_ros2": _mcap_ros2, "dfreader": _dfreader}[mode]
+        fn = {"mcap_ros2": _mcap_ros2, "dfreader": _dfreader, "pyulog": _pyulog}[mode]
         print(json.dumps(fn(log_path, n_runs)))

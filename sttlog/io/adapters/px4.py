@@ -70,7 +70,8 @@ def _px4_odometry(c: TopicColumns, cfg: ReadConfig, role: str) -> RoleSignal:
     if vel is not None:
         vframe = np.asarray(c.get("velocity_frame"), dtype=int)
         body = vframe == 3  # VELOCITY_FRAME_BODY_FRD (both generations)
-        v_w = np.where(body[:, None], frames.body_to_world(q, vel), vel)
+        v_w = (np.where(body[:, None], frames.body_to_world(q, vel), vel) if body.any()
+               else vel)  # float already (vec3): the same values, no rotation of them all
         vals["vx"], vals["vy"] = v_w[:, 0], v_w[:, 1]
         if np.any(body):
             notes.append("velocity in body FRD rotated into NED by q")

@@ -109,8 +109,25 @@ def _fields(raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
             out[k] = v
     for k, items in arrays.items():
         items.sort(key=lambda kv: kv[0])
-        out[k] = np.stack([v for _, v in items], axis=-1)
+        vs = [v for _, v in items]
+        out[k] = _side_by_side(vs)
     return out
+
+
+def _side_by_side(vs: list[np.ndarray]) -> np.ndarray:
+    """``np.stack(vs, axis=-1)``; where the columns are consecutive fields of one record
+    array (pyulog's, the scan's: ``q[0]``, ``q[1]``, ... one after the other in each row),
+    the same values as a view of it (no copy)."""
+    v0 = vs[0]
+    size = v0.dtype.itemsize
+    addr = [v.__array_interface__["data"][0] for v in vs]
+    if (v0.ndim == 1 and len(v0) and all(v.dtype == v0.dtype and v.shape == v0.shape
+                                         and v.strides == v0.strides for v in vs)
+            and all(b - a == size for a, b in zip(addr, addr[1:], strict=False))):
+        return np.lib.stride_tricks.as_strided(v0, shape=(len(v0), len(vs)),
+                                               strides=(v0.strides[0], size),
+                                               writeable=False)
+    return np.stack(vs, axis=-1)
 
 
 def ulog_cut_offset(buf: bytes) -> int | None:
