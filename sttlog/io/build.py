@@ -199,6 +199,11 @@ def build_table(signals: dict[str, RoleSignal], t_rel: dict[str, np.ndarray],
         table["airspeed"] = np.hypot(table["vx"] - table["wx"], table["vy"] - table["wy"])
         derived.append(Derived.AIRSPEED_DERIVED if wind is not None else Derived.NO_AIRSPEED)
 
-    df = pd.DataFrame({c: table[c] for c in COLUMNS})
+    # one float block, each column moved into it and dropped (pandas would consolidate a
+    # dict of columns into a copy of the whole table)
+    block = np.empty((len(COLUMNS), n))
+    for i, c in enumerate(COLUMNS):
+        block[i] = table.pop(c)
+    df = pd.DataFrame(block.T, columns=list(COLUMNS), copy=False)
     nan_rows = {str(c): int(v) for c, v in df.isna().sum().items() if v}
     return df, TableNotes(1.0 / period, tuple(derived), nan_rows)
