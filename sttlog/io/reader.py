@@ -221,6 +221,10 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
         else:
             sigs[role] = converted[key] = adapter.convert(cols, cfg, role)
 
+    # the decoded columns are done with: keep what the read info says of them, and let go
+    # of the arrays the signals do not hold
+    counts = {t: (len(c), c.engine) for t, c in decoded.items()}
+    del decoded, cols
     wp_sig = sigs.pop("waypoints", None)
     geo: dict[str, RoleSignal] = {r: sigs.pop(r) for r in ("home", "global") if r in sigs}
     if wp_sig is not None and "lat" in wp_sig.values:  # a latitude/longitude mission
@@ -241,15 +245,15 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
     roles: list[RoleInfo] = []
     for role, ch in choices.items():
         s = sigs.get(role, geo.get(role)) if role != "waypoints" else wp_sig
-        cols = decoded.get(ch.topic)
+        got = counts.get(ch.topic)
         tr = t_rel.get(role)
         roles.append(RoleInfo(
             role=role, topic=ch.topic, type=ch.schema, how=ch.how,
-            messages=len(cols) if cols is not None else 0,
+            messages=got[0] if got is not None else 0,
             rate_hz=(1.0 / p if tr is not None and np.isfinite(p := median_period(np.sort(tr)))
                      and p > 0 else None),
             clock=s.clock if s is not None else None,
-            decoder=cols.engine if cols is not None else None,
+            decoder=got[1] if got is not None else None,
             notes=tuple(s.notes) if s is not None else (),
         ))
     pose = choices["pose"]
@@ -268,7 +272,7 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
         decoding=tuple(str(n) for n in dec_notes) + tuple(clock_notes),
         summary_notes=tuple(summary.notes),
         warnings=tuple(warn),
-        messages_decoded=int(sum(len(c) for c in decoded.values())),
+        messages_decoded=int(sum(n for n, _e in counts.values())),
         px4=px4,
         ardupilot=ardupilot,
         stack=stack,

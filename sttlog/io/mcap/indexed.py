@@ -322,8 +322,9 @@ def _index_entries(pc: _Pieces, name: str, chunks: list[Any], ids: Mapping[int, 
     """The message index entries of channels ``ids`` in ``chunks`` (their records read into
     ``pc``), each record checked: per entry (chunk number, channel, log time, offset in the
     chunk's records)."""
-    found = [(k, c, off) for k, ci in enumerate(chunks)
-             for c, off in ci.message_index_offsets.items() if c in ids]
+    # by chunk, then channel: a channel's entries of a chunk one run
+    found = sorted((k, c, off) for k, ci in enumerate(chunks)
+                   for c, off in ci.message_index_offsets.items() if c in ids)
     kk, cc, pos = np.asarray(found, dtype=np.int64).reshape(-1, 3).T
     lo, hi = _index_ranges(chunks)
     cs = np.array([ci.chunk_start_offset for ci in chunks], dtype=np.int64)
@@ -516,11 +517,13 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
                 cids = np.array(sorted(ids), dtype=np.int64)
                 key = kk * len(cids) + np.searchsorted(cids, cid)
                 dk = np.diff(key)
-                if np.all((dk > 0) | ((dk == 0) & (np.diff(o) > 0))):
-                    by_ch = np.arange(len(key))
-                else:
+                by_ch: np.ndarray | None = None
+                if not np.all((dk > 0) | ((dk == 0) & (np.diff(o) > 0))):
                     by_ch = np.lexsort((o, key))
                     key = key[by_ch]
+                # where each (chunk, channel) run starts and ends
+                seg = np.searchsorted(key, np.arange(len(chunks) * len(cids) + 1))
+                del key, dk
                 counts = np.bincount(np.searchsorted(cids, cid), minlength=len(cids))
                 for j, c in enumerate(cids.tolist()):
                     if c in gather:
@@ -572,10 +575,10 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
                                 by_cid[c][0].append(t[m][mm])
                                 by_cid[c][1].append(_compact(arr, st[mm], ln[mm]))
                         else:
-                            bounds = np.searchsorted(key, k * len(cids)
-                                                     + np.arange(len(cids) + 1))
+                            bounds = seg[k * len(cids) : (k + 1) * len(cids) + 1].tolist()
                             for j, c in enumerate(cids.tolist()):
-                                m = by_ch[bounds[j] : bounds[j + 1]]
+                                m = (np.arange(bounds[j], bounds[j + 1]) if by_ch is None
+                                     else by_ch[bounds[j] : bounds[j + 1]])
                                 if len(m):
                                     _take(p.name, arr, m, usize[k] - o[m], o, t, cid, cs[k],
                                           c, gather.get(c), fielddefs, by_cid[c])

@@ -200,6 +200,8 @@ def check(summary: LogSummary, topics: Collection[str]) -> None:
 
 def _concat_files(parts: list[TopicColumns]) -> TopicColumns:
     first = parts[0]
+    if len(parts) == 1:
+        return first  # one file: its columns as they are (no copy)
     return join_parts(first.topic, first.schema, " + ".join(dict.fromkeys(p.engine for p in parts)),
                       [p.log_time for p in parts], [dict(p.arrays) for p in parts],
                       dict(first.first))
