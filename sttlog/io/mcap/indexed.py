@@ -609,7 +609,7 @@ def _take(name: str, arr: np.ndarray, m: np.ndarray, room: np.ndarray, o: np.nda
                                np.array([chunk_off]))
             ft.start(fielddefs, arr[int(st[0]) : int(st[0]) + int(_ln[0])].tobytes())
         if ft.layout is not None:
-            bad, code = ft.take(arr, o[m], room, t[m])
+            _bad, code = ft.take(arr, o[m], room, t[m])
             if code == fixed.CUT:
                 raise _damaged(name, chunk_off, "has a message record cut by its end")
             if code == fixed.GARBLED:

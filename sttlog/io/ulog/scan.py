@@ -53,7 +53,7 @@ def walk(buf: np.ndarray, start: int, handled: np.ndarray, d_count: np.ndarray,
     pos = start
     n_other = 0
     while pos + 3 <= n:
-        size = np.int64(buf[pos]) | (np.int64(buf[pos + 1]) << 8)
+        size = int(buf[pos]) | (int(buf[pos + 1]) << 8)
         typ = buf[pos + 2]
         if pos + 3 + size > n:
             return 1, pos, n_other
@@ -62,7 +62,7 @@ def walk(buf: np.ndarray, start: int, handled: np.ndarray, d_count: np.ndarray,
         if typ == 68:  # 'D'
             if size < 2:
                 return 2, pos, n_other
-            mid = np.int64(buf[pos + 3]) | (np.int64(buf[pos + 4]) << 8)
+            mid = int(buf[pos + 3]) | (int(buf[pos + 4]) << 8)
             if d_count[mid] == 0:
                 d_first[mid] = pos
             d_count[mid] += 1
@@ -82,9 +82,9 @@ def copy_data(buf: np.ndarray, start: int, stop: int, itemsize: np.ndarray,
     the first record whose data size pyulog rejects (outside itemsize..maxsize), or -1."""
     pos = start
     while pos < stop:
-        size = np.int64(buf[pos]) | (np.int64(buf[pos + 1]) << 8)
+        size = int(buf[pos]) | (int(buf[pos + 1]) << 8)
         if buf[pos + 2] == 68:
-            mid = np.int64(buf[pos + 3]) | (np.int64(buf[pos + 4]) << 8)
+            mid = int(buf[pos + 3]) | (int(buf[pos + 4]) << 8)
             k = itemsize[mid]
             if size - 2 < k or size - 2 > maxsize[mid]:
                 return pos
@@ -100,7 +100,7 @@ def cut_offset(buf: np.ndarray) -> int:
     """:func:`sttlog.io.ulog.source.ulog_cut_offset` compiled (-1 for None)."""
     pos, n = 16, buf.shape[0]
     while pos + 3 <= n:
-        size = np.int64(buf[pos]) | (np.int64(buf[pos + 1]) << 8)
+        size = int(buf[pos]) | (int(buf[pos + 1]) << 8)
         if pos + 3 + size > n:
             return pos
         pos += 3 + size

@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import io
+import itertools
 import os
 import re
 import struct
@@ -123,7 +124,7 @@ def _side_by_side(vs: list[np.ndarray]) -> np.ndarray:
     addr = [v.__array_interface__["data"][0] for v in vs]
     if (v0.ndim == 1 and len(v0) and all(v.dtype == v0.dtype and v.shape == v0.shape
                                          and v.strides == v0.strides for v in vs)
-            and all(b - a == size for a, b in zip(addr, addr[1:], strict=False))):
+            and all(b - a == size for a, b in itertools.pairwise(addr))):
         return np.lib.stride_tricks.as_strided(v0, shape=(len(v0), len(vs)),
                                                strides=(v0.strides[0], size),
                                                writeable=False)

@@ -10,7 +10,6 @@ import pytest
 
 from sttlog.io.ulog import scan, source
 from sttlog.sim import ulog_writer as uw
-
 from tests.realdata.realdata import real_file
 
 
