@@ -51,18 +51,24 @@ def resample(t_src: np.ndarray, cols: dict[str, np.ndarray], grid: np.ndarray,
     Samples are sorted and duplicate times dropped (first kept). NaN where the bracketing
     samples are more than ``max_gap`` s apart or the grid point is outside the samples.
     """
-    order = np.argsort(t_src, kind="stable")
-    ts = t_src[order]
-    keep = np.ones(len(ts), dtype=bool)
-    keep[1:] = np.diff(ts) > 0
-    ts = ts[keep]
+    pick: slice | np.ndarray
+    if len(t_src) > 1 and bool(np.all(np.diff(t_src) > 0)):
+        # in order, no duplicate (the usual case): nothing to sort or drop
+        ts, pick = t_src, slice(None)
+    else:
+        order = np.argsort(t_src, kind="stable")
+        ts = t_src[order]
+        keep = np.ones(len(ts), dtype=bool)
+        keep[1:] = np.diff(ts) > 0
+        ts = ts[keep]
+        pick = order[keep]
     n = len(ts)
     if n == 0:
         return {k: np.full(len(grid), np.nan) for k in cols}
     if n == len(grid) and np.max(np.abs(ts - grid)) <= 1e-9:
         # sampled on the grid already (same clock and rate as the pose): the values as they
         # are, which is what interpolation at the samples gives
-        return {k: np.asarray(v, dtype=float)[order][keep] for k, v in cols.items()}
+        return {k: np.array(np.asarray(v, dtype=float)[pick]) for k, v in cols.items()}
     idx = np.searchsorted(ts, grid, side="right")
     lo = np.clip(idx - 1, 0, n - 1)
     hi = np.clip(idx, 0, n - 1)
@@ -75,7 +81,7 @@ def resample(t_src: np.ndarray, cols: dict[str, np.ndarray], grid: np.ndarray,
     ok = (grid >= ts[0] - tol) & (grid <= ts[-1] + tol) & ((span <= max_gap) | exact)
     out = {}
     for k, v in cols.items():
-        s = np.asarray(v, dtype=float)[order][keep]
+        s = np.asarray(v, dtype=float)[pick]
         r = s[lo] + w * (s[hi] - s[lo])
         r[~ok] = np.nan
         out[k] = r

@@ -385,12 +385,20 @@ def _time_outliers(t: np.ndarray) -> np.ndarray:
 
 def _reach(x: np.ndarray, h: int) -> np.ndarray:
     """Per sample, the farthest any value within ``h`` samples of it lies from it."""
-    lo, hi = x.copy(), x.copy()
-    for j in range(1, h + 1):
-        np.minimum(lo[:-j], x[j:], out=lo[:-j])
-        np.minimum(lo[j:], x[:-j], out=lo[j:])
-        np.maximum(hi[:-j], x[j:], out=hi[:-j])
-        np.maximum(hi[j:], x[:-j], out=hi[j:])
+    d = np.diff(x)
+    if len(x) > 2 * h and bool(np.all(d >= 0)):  # in order (times): the window's ends
+        ahead = np.empty_like(x)
+        ahead[:-h] = x[h:] - x[:-h]
+        ahead[-h:] = x[-1] - x[-h:]
+        behind = np.empty_like(x)
+        behind[h:] = x[h:] - x[:-h]
+        behind[:h] = x[:h] - x[0]
+        return np.maximum(ahead, behind)
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d
+
+    # the edge value the filters repeat past the ends is in the shrunk window anyway
+    lo = minimum_filter1d(x, 2 * h + 1, mode="nearest")
+    hi = maximum_filter1d(x, 2 * h + 1, mode="nearest")
     return np.maximum(x - lo, hi - x)
 
 
@@ -399,15 +407,18 @@ def _within(x: np.ndarray, k: int, tol: float, y: np.ndarray | None = None) -> b
     from the running median of width ``k`` around it (:func:`_median_filter`): that median
     lies between the extremes of the window, so no farther than the farthest value within
     ``k // 2`` samples. Then the median filter would flag nothing and is skipped (the usual
-    case). NaN anywhere: not decided here (False)."""
+    case). NaN or inf anywhere: not decided here (False)."""
     if len(x) < 3:
         return False
     h = k // 2
     x = np.asarray(x, dtype=float)
+    y = None if y is None else np.asarray(y, dtype=float)
+    if not np.isfinite(x).all() or (y is not None and not np.isfinite(y).all()):
+        return False
     reach = _reach(x, h)
     if y is not None:
-        reach = np.hypot(reach, _reach(np.asarray(y, dtype=float), h))
-    return bool(np.all(reach <= tol * (1.0 - 1e-12)))  # NaN compares False
+        reach = np.hypot(reach, _reach(y, h))
+    return bool(np.all(reach <= tol * (1.0 - 1e-12)))
 
 
 def _jumps(t: np.ndarray, x: np.ndarray, y: np.ndarray, least: float, rate: float

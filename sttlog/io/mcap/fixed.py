@@ -37,7 +37,8 @@ def _u64(buf: np.ndarray, p: int) -> int:
         v |= np.uint64(buf[p + b]) << np.uint64(8 * b)
     if v >= np.uint64(1) << np.uint64(63):
         return -1  # no length or log time (ns) of a record is that big
-    return int(v)
+    out: int = np.int64(v)  # type: ignore[assignment]  # int(v) would go through a float
+    return out
 
 
 @njit(cache=True, nogil=True)
