@@ -394,11 +394,12 @@ def _reach(x: np.ndarray, h: int) -> np.ndarray:
         behind[h:] = x[h:] - x[:-h]
         behind[:h] = x[:h] - x[0]
         return np.maximum(ahead, behind)
-    from scipy.ndimage import maximum_filter1d, minimum_filter1d
-
-    # the edge value the filters repeat past the ends is in the shrunk window anyway
-    lo = minimum_filter1d(x, 2 * h + 1, mode="nearest")
-    hi = maximum_filter1d(x, 2 * h + 1, mode="nearest")
+    lo, hi = x.copy(), x.copy()
+    for j in range(1, h + 1):  # shifted copies: faster than scipy's filters at this width
+        np.minimum(lo[:-j], x[j:], out=lo[:-j])
+        np.minimum(lo[j:], x[:-j], out=lo[j:])
+        np.maximum(hi[:-j], x[j:], out=hi[:-j])
+        np.maximum(hi[j:], x[:-j], out=hi[j:])
     return np.maximum(x - lo, hi - x)
 
 
