@@ -47,6 +47,13 @@ def _now_mb() -> float:
     return now if now is not None else _rss_mb()
 
 
+def _log_mb(p: Path) -> float:
+    """Size of the log (a file, or a folder's files), MB."""
+    if p.is_dir():
+        return sum(f.stat().st_size for f in p.rglob("*") if f.is_file()) / 1e6
+    return p.stat().st_size / 1e6
+
+
 def _clear_parse_caches() -> None:
     """Drop the parsed-file caches (ULog, DataFlash) so every run reads and indexes the file,
     as a fresh process does."""
@@ -56,23 +63,43 @@ def _clear_parse_caches() -> None:
             mod._load_cached.cache_clear()
 
 
+def _warm_kernels() -> float:
+    """Load numba and the readers' compiled loops (from numba's cache), as the first read
+    would: MB of resident memory that takes (numba's JIT runtime: about 100 MB, a fixed
+    cost of the process, not of the log; the analysis loads it anyway for its planners)."""
+    import numpy as np
+
+    at = _now_mb()
+    from sttlog.io.mcap import fixed
+    from sttlog.io.ulog import scan
+
+    z = np.zeros(0, dtype=np.int64)
+    fixed.index_entries(np.zeros(16, dtype=np.uint8), z, z, z, z)
+    scan.cut_offset(np.zeros(16, dtype=np.uint8))
+    return _now_mb() - at
+
+
 def _ours(path: str, runs: int, config: str | None = None) -> dict[str, Any]:
     from sttlog.io import read_flightlog, summarize
     from sttlog.io.config import ReadConfig, load_config
 
     cfg = load_config(config) if config else ReadConfig()
+    jit = _warm_kernels()
     summary = summarize(path)
+    _clear_parse_caches()
     before = _now_mb()
-    times, n = [], 0
+    times, cpu, n = [], [], 0
     for _ in range(runs):
         _clear_parse_caches()
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         log = read_flightlog(path, config=cfg)
         times.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)  # all threads of the process
         n = log.read.messages_decoded
         del log
-    return {"seconds": times, "messages": n, "messages_in_log": summary.message_count,
-            "rss_before_mb": before, "peak_rss_mb": _rss_mb()}
+    return {"seconds": times, "cpu_seconds": cpu, "messages": n,
+            "messages_in_log": summary.message_count, "rss_before_mb": before,
+            "peak_rss_mb": _rss_mb(), "jit_runtime_mb": jit}
 
 
 def _mcap_ros2(path: str, runs: int) -> dict[str, Any]:
@@ -182,7 +209,13 @@ def run_ingest_bench(path: str | os.PathLike[str], runs: int = 5,
         "ours": {"what": "read_flightlog: summary, roles, decode, frames, uniform table",
                  "messages": ours["messages"], "runs": runs, "median_s": t_ours,
                  "all_s": ours["seconds"], "messages_per_s": rate_ours,
-                 "peak_rss_mb": ours["peak_rss_mb"], "rss_after_import_mb": ours["rss_before_mb"]},
+                 "median_cpu_s": statistics.median(ours["cpu_seconds"]),
+                 "messages_per_cpu_s": ours["messages"] / statistics.median(
+                     ours["cpu_seconds"]),
+                 "peak_rss_mb": ours["peak_rss_mb"], "rss_after_import_mb": ours["rss_before_mb"],
+                 "read_rss_mb": ours["peak_rss_mb"] - ours["rss_before_mb"],
+                 "jit_runtime_mb": ours["jit_runtime_mb"],
+                 "log_mb": _log_mb(p)},
         "baseline": mode,
         mode: {"what": what,
                       "messages": base["messages"], "runs": baseline_runs, "median_s": t_base,
@@ -202,10 +235,14 @@ def format_ingest_bench(r: dict[str, Any]) -> str:
     label = {"mcap_ros2": "mcap_ros2 decoding", "dfreader": "DFReader per message",
              "pyulog": "pyulog ULog parse"}.get(name, name)
     return "\n".join([
-        f"log: {r['log']} ({r['messages_in_log']} messages)",
+        f"log: {r['log']} ({r['messages_in_log']} messages, {o['log_mb']:.1f} MB)",
         f"sttlog FlightLog build : {o['messages_per_s'] / 1e6:6.2f} M msg/s  "
         f"(median {o['median_s']:.3f} s of {o['runs']}, {o['messages']} messages, "
         f"peak RSS {o['peak_rss_mb']:.0f} MB, {o['rss_after_import_mb']:.0f} MB after import)",
+        f"  per CPU second       : {o['messages_per_cpu_s'] / 1e6:6.2f} M msg/s  "
+        f"(median {o['median_cpu_s']:.3f} s CPU, all threads); the read raises RSS by "
+        f"{o['read_rss_mb']:.0f} MB = {o['read_rss_mb'] / o['log_mb']:.1f} x the log "
+        f"(numba's runtime, {o['jit_runtime_mb']:.0f} MB, counted with the imports)",
         f"{label:<23}: {b['messages_per_s'] / 1e6:6.3f} M msg/s  "
         f"(median {b['median_s']:.3f} s of {b['runs']}, {b['messages']} messages, "
         f"peak RSS {b['peak_rss_mb']:.0f} MB, {b['rss_after_import_mb']:.0f} MB after import)",
