@@ -153,25 +153,29 @@ class FixedTopic:
         self._arrays["dst"] = np.cumsum([0, *widths])[:-1].astype(np.int64)
         self._arrays["out"] = np.empty(self.n_total * sum(widths), dtype=np.uint8)
 
-    def take(self, buf: np.ndarray, pos: np.ndarray, room: np.ndarray, time: np.ndarray
-             ) -> tuple[int, int]:
-        """Gather the records at ``pos`` of the chunk ``buf`` (see :func:`gather_records`);
-        the earliest message's payload is kept."""
+    def take(self, buf: np.ndarray, pos: np.ndarray, room: np.ndarray, time: np.ndarray,
+             row0: int) -> tuple[int, int, tuple[int, bytes] | None]:
+        """Gather the records at ``pos`` of the chunk ``buf`` into rows from ``row0`` (see
+        :func:`gather_records`; thread-safe for disjoint rows): (bad record, status, the
+        earliest message's (log time, payload) where OK)."""
         a = self._arrays
         assert self.layout is not None
         bad, code = gather_records(buf, pos, room, self.channel, time, self.layout.length,
                                    a["checks"], a["ref"], a["src"], a["width"], a["dst"],
-                                   a["out"], self.n_total, self.rows)
+                                   a["out"], self.n_total, row0)
         if code != OK:
-            return int(bad), int(code)
+            return int(bad), int(code), None
         j = int(np.argmin(time))
-        if self.rows == 0 or int(time[j]) < self.first_time:
-            p = int(pos[j]) + RECORD_HEAD
-            self.first_time, self.first_payload = int(time[j]), buf[p : p + self.layout.length
-                                                                    ].tobytes()
-        self.rows += len(pos)
+        p = int(pos[j]) + RECORD_HEAD
+        return -1, OK, (int(time[j]), buf[p : p + self.layout.length].tobytes())
+
+    def accept(self, time: np.ndarray, first: tuple[int, bytes]) -> None:
+        """Count a chunk's gathered rows (in file order): their log times, and its earliest
+        message where it is the earliest yet."""
+        if self.rows == 0 or first[0] < self.first_time:
+            self.first_time, self.first_payload = first
+        self.rows += len(time)
         self.times.append(time)
-        return -1, OK
 
     def columns(self) -> dict[str, np.ndarray]:
         """The gathered fields as numpy columns (views of the topic's buffer)."""

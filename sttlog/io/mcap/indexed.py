@@ -540,15 +540,55 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
                 groups[-1].append(n)
                 room_g += int(usize[k])
             workers = max(1, min(2, os.cpu_count() or 1))
+            if gather:
+                # each fixed channel's layout from its first record, before the threads
+                lens = np.diff(seg).reshape(len(chunks), len(cids))
+                row0 = np.cumsum(lens, axis=0) - lens
+                cache: dict[int, np.ndarray] = {}
+                for j, c in enumerate(cids.tolist()):
+                    hold = np.flatnonzero(lens[:, j])
+                    if c not in gather or not len(hold):
+                        continue
+                    k0 = int(hold[0])
+                    if k0 not in cache:
+                        cache[k0] = np.frombuffer(_chunk_data(
+                            fh, p.name, chunks[k0], int(base[k0]), int(crc[k0])), np.uint8)
+                    e0 = seg[k0 * len(cids) + j]
+                    m0 = np.array([e0 if by_ch is None else by_ch[e0]])
+                    st, ln = _records(p.name, cache[k0], o[m0], usize[k0] - o[m0], cid[m0],
+                                      t[m0], cs[k0:k0 + 1])
+                    gather[c].start(fielddefs, cache[k0][int(st[0]) : int(st[0] + ln[0])
+                                                         ].tobytes())
+                del cache
             with ThreadPoolExecutor(workers) as pool:
                 todo = iter(groups)
                 flight: deque[tuple[list[int], Future[list[Any]]]] = deque()
 
+                def chunk_jobs(k: int) -> tuple[list[Any], bool]:
+                    """(the gathers of the fixed channels in chunk ``k``, whether the main
+                    thread needs its bytes: a channel read raw)."""
+                    jobs, raw = [], False
+                    bounds = seg[k * len(cids) : (k + 1) * len(cids) + 1].tolist()
+                    for j, c in enumerate(cids.tolist()):
+                        if bounds[j] == bounds[j + 1]:
+                            continue
+                        ft = gather.get(c)
+                        if ft is None or ft.layout is None:
+                            raw = True
+                            continue
+                        m = (np.arange(bounds[j], bounds[j + 1]) if by_ch is None
+                             else by_ch[bounds[j] : bounds[j + 1]])
+                        jobs.append((ft, o[m], usize[k] - o[m], t[m], int(row0[k, j])))
+                    return jobs, raw
+
                 def submit() -> None:
                     g = next(todo, None)
                     if g:
-                        jobs = [(chunks[int(ks[n])], int(base[ks[n]]), int(crc[ks[n]]))
-                                for n in g]
+                        jobs = []
+                        for n in g:
+                            k = int(ks[n])
+                            fx, raw = chunk_jobs(k) if gather else ([], True)
+                            jobs.append((chunks[k], int(base[k]), int(crc[k]), fx, raw))
                         flight.append((g, pool.submit(_group_data, fh, p.name, jobs)))
 
                 for _ in range(workers + 1):
@@ -558,15 +598,18 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
                     datas = fut.result()
                     submit()
                     for i_g, n in enumerate(g[: len(datas)]):
-                        data = datas[i_g]
+                        got = datas[i_g]
                         datas[i_g] = None  # dropped as soon as gathered
-                        if isinstance(data, LogError):
-                            raise data
+                        if isinstance(got, LogError):
+                            raise got
+                        data, results = got
                         k = int(ks[n])
                         progress.report(stage, len(chunks) - n_whole + n, len(chunks))
                         nread += chunks[k].compressed_size
-                        arr = np.frombuffer(data, dtype=np.uint8)
+                        ca = np.frombuffer(data, dtype=np.uint8) if data is not None else None
                         if not gather:
+                            assert ca is not None
+                            arr = ca
                             m = srt[lo_e[n] : hi_e[n]]
                             st, ln = _records(p.name, arr, o[m], usize[k] - o[m], cid[m],
                                               t[m], cs[kk[m]])
@@ -575,14 +618,24 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
                                 by_cid[c][0].append(t[m][mm])
                                 by_cid[c][1].append(_compact(arr, st[mm], ln[mm]))
                         else:
+                            done = {id(r[0]): r for r in results}
                             bounds = seg[k * len(cids) : (k + 1) * len(cids) + 1].tolist()
                             for j, c in enumerate(cids.tolist()):
+                                if bounds[j] == bounds[j + 1]:
+                                    continue
                                 m = (np.arange(bounds[j], bounds[j + 1]) if by_ch is None
                                      else by_ch[bounds[j] : bounds[j + 1]])
-                                if len(m):
-                                    _take(p.name, arr, m, usize[k] - o[m], o, t, cid, cs[k],
-                                          c, gather.get(c), fielddefs, by_cid[c])
-                        del arr, data
+                                ft = gather.get(c)
+                                if ft is not None and ft.layout is not None:
+                                    _accept(p.name, done[id(ft)], ft, t[m], cs[k], c)
+                                elif ft is None or not ft.failed:
+                                    assert ca is not None
+                                    room = usize[k] - o[m]
+                                    st, ln = _records(p.name, ca, o[m], room, cid[m], t[m],
+                                                      np.full(len(m), cs[k]))
+                                    by_cid[c][0].append(t[m])
+                                    by_cid[c][1].append(_compact(ca, st, ln))
+                        del ca, data, got
                     del datas
     progress.report(stage, len(chunks), len(chunks))
     out: dict[str, RawTopic] = {}
@@ -597,43 +650,42 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
     return out, IndexRead(len(chunks), len(summary.chunk_indexes), nread, size)
 
 
-def _take(name: str, arr: np.ndarray, m: np.ndarray, room: np.ndarray, o: np.ndarray,
-          t: np.ndarray, cid: np.ndarray, chunk_off: int, c: int, ft: FixedTopic | None,
-          fielddefs: Any, acc: tuple[list[np.ndarray], list[Any]]) -> None:
-    """The records ``m`` (index entries) of channel ``c`` in the decompressed chunk ``arr``:
-    gathered by ``ft`` (its layout fixed by the first of them) unless it cannot vectorise
-    them, else checked and compacted into ``acc`` (times, payload parts)."""
-    if ft is not None and not ft.failed:
-        if not ft.started:
-            st, _ln = _records(name, arr, o[m[:1]], room[:1], cid[m[:1]], t[m[:1]],
-                               np.array([chunk_off]))
-            ft.start(fielddefs, arr[int(st[0]) : int(st[0]) + int(_ln[0])].tobytes())
-        if ft.layout is not None:
-            _bad, code = ft.take(arr, o[m], room, t[m])
-            if code == fixed.CUT:
-                raise _damaged(name, chunk_off, "has a message record cut by its end")
-            if code == fixed.GARBLED:
-                raise _damaged(name, chunk_off, f"has a garbled message record of channel {c}")
-            if code == fixed.OTHER_LAYOUT:
-                ft.failed = True
-            return
-    if ft is not None and ft.failed:
+def _accept(name: str, result: tuple[Any, ...], ft: FixedTopic, times: np.ndarray,
+            chunk_off: int, c: int) -> None:
+    """The outcome of a chunk's gather of channel ``c`` (on a thread, :func:`_group_data`),
+    taken in file order: its rows counted, or the chunk refused (damaged), or the channel
+    marked ``failed`` (another layout: read again the general way)."""
+    if ft.failed:
         return
-    st, ln = _records(name, arr, o[m], room, cid[m], t[m], np.full(len(m), chunk_off))
-    acc[0].append(t[m])
-    acc[1].append(_compact(arr, st, ln))
+    _ft, _bad, code, first = result
+    if code == fixed.CUT:
+        raise _damaged(name, chunk_off, "has a message record cut by its end")
+    if code == fixed.GARBLED:
+        raise _damaged(name, chunk_off, f"has a garbled message record of channel {c}")
+    if code == fixed.OTHER_LAYOUT:
+        ft.failed = True
+        return
+    ft.accept(times, first)
 
 
-def _group_data(fh: Any, name: str, jobs: list[tuple[Any, int, int]]) -> list[Any]:
-    """:func:`_chunk_data` of each (chunk index, records offset, CRC) of ``jobs``: its bytes,
-    or the LogError that refuses it (raised by the reader when it gets there, in order)."""
+def _group_data(fh: Any, name: str, jobs: list[tuple[Any, ...]]) -> list[Any]:
+    """Per (chunk index, records offset, CRC, gathers, bytes wanted) of ``jobs``: the chunk
+    decompressed and checked (:func:`_chunk_data`), its fixed channels gathered (each
+    gather: (FixedTopic, record offsets, room, log times, first row); the compiled loop
+    releases the GIL), and (its bytes where wanted else None, the gathers' outcomes); or
+    the LogError that refuses it (raised by the reader when it gets there, in order)."""
     out: list[Any] = []
-    for ci, base, crc in jobs:
+    for ci, base, crc, gathers, wanted in jobs:
         try:
-            out.append(_chunk_data(fh, name, ci, base, crc))
+            data = _chunk_data(fh, name, ci, base, crc)
         except LogError as err:
             out.append(err)
             break
+        arr = np.frombuffer(data, dtype=np.uint8)
+        results = [(ft, *ft.take(arr, pos, room, time, r0)) for ft, pos, room, time, r0
+                   in gathers]
+        out.append((data if wanted else None, results))
+        del arr, data
     return out
 
 
