@@ -344,7 +344,9 @@ def _index_entries(pc: _Pieces, name: str, chunks: list[Any], ids: Mapping[int, 
     total = int(n.sum())
     time, off = np.empty(total, dtype=np.int64), np.empty(total, dtype=np.int64)
     fixed.index_entries(arr, at + 15, n, time, off)
-    return np.repeat(kk, n), np.repeat(cc, n), time, off
+    # chunk numbers and channel ids fit 32 bits: half the memory of the per-entry arrays
+    return (np.repeat(kk.astype(np.int32), n), np.repeat(cc.astype(np.int32), n), time,
+            off)
 
 
 def _locate(fh: Any, pos: np.ndarray, end: np.ndarray, first: _Pieces
@@ -576,7 +578,8 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
                         if ft is None or ft.layout is None:
                             raw = True
                             continue
-                        m = (np.arange(bounds[j], bounds[j + 1]) if by_ch is None
+                        # a slice where the entries are in order: views, not copies
+                        m = (slice(bounds[j], bounds[j + 1]) if by_ch is None
                              else by_ch[bounds[j] : bounds[j + 1]])
                         jobs.append((ft, o[m], usize[k] - o[m], t[m], int(row0[k, j])))
                     return jobs, raw
@@ -623,17 +626,17 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
                             for j, c in enumerate(cids.tolist()):
                                 if bounds[j] == bounds[j + 1]:
                                     continue
-                                m = (np.arange(bounds[j], bounds[j + 1]) if by_ch is None
-                                     else by_ch[bounds[j] : bounds[j + 1]])
+                                sel_m = (slice(bounds[j], bounds[j + 1]) if by_ch is None
+                                         else by_ch[bounds[j] : bounds[j + 1]])
                                 ft = gather.get(c)
                                 if ft is not None and ft.layout is not None:
-                                    _accept(p.name, done[id(ft)], ft, t[m], cs[k], c)
+                                    _accept(p.name, done[id(ft)], ft, t[sel_m], cs[k], c)
                                 elif ft is None or not ft.failed:
                                     assert ca is not None
-                                    room = usize[k] - o[m]
-                                    st, ln = _records(p.name, ca, o[m], room, cid[m], t[m],
-                                                      np.full(len(m), cs[k]))
-                                    by_cid[c][0].append(t[m])
+                                    room = usize[k] - o[sel_m]
+                                    st, ln = _records(p.name, ca, o[sel_m], room, cid[sel_m],
+                                                      t[sel_m], np.full(len(room), cs[k]))
+                                    by_cid[c][0].append(t[sel_m])
                                     by_cid[c][1].append(_compact(ca, st, ln))
                         del ca, data, got
                     del datas
