@@ -22,7 +22,7 @@ import numpy as np
 
 from sttlog import frames
 from sttlog.errors import LogError
-from sttlog.io.adapters.base import Adapter, RoleSignal, f64, log_time, signal
+from sttlog.io.adapters.base import Adapter, RoleSignal, body_to_world, f64, log_time, signal
 from sttlog.io.columns import FieldRequest, TopicColumns
 from sttlog.io.config import ReadConfig
 
@@ -43,7 +43,7 @@ def _yaw_rate(c: TopicColumns, roll: np.ndarray, pitch: np.ndarray, yaw: np.ndar
     gyro = np.stack([f64(c, k) for k in GYRO], axis=-1)
     notes.append("yaw rate: IMU GyrX..Z (rad/s, body FRD) rotated into NED by Roll, Pitch, "
                  "Yaw")
-    return frames.body_to_world(q, gyro)[:, 2]
+    return body_to_world(q, gyro)[:, 2]
 
 
 def _ekf(c: TopicColumns, cfg: ReadConfig, role: str) -> RoleSignal:

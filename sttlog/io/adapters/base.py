@@ -55,6 +55,24 @@ HDR = ("header.stamp.sec", "header.stamp.nanosec")
 FRAME = ("header.frame_id",)
 
 
+#: Rows rotated at a time by :func:`body_to_world`: bounds the rotation's temporaries (a
+#: dozen arrays of the rows) to a few MB whatever the log's length.
+ROTATE_ROWS = 1 << 16
+
+
+def body_to_world(q_xyzw: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """:func:`sttlog.frames.body_to_world` of (n, 4) quaternions and (n, 3) vectors, in
+    blocks of :data:`ROTATE_ROWS` rows (the same values: the rotation is row by row)."""
+    n = len(v)
+    if n <= ROTATE_ROWS:
+        return frames.body_to_world(q_xyzw, v)
+    out = np.empty((n, 3))
+    for a in range(0, n, ROTATE_ROWS):
+        out[a : a + ROTATE_ROWS] = frames.body_to_world(q_xyzw[a : a + ROTATE_ROWS],
+                                                        v[a : a + ROTATE_ROWS])
+    return out
+
+
 def f64(c: TopicColumns, path: str) -> np.ndarray:
     return np.asarray(c.get(path), dtype=float)
 

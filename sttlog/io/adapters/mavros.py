@@ -40,6 +40,7 @@ from sttlog.io.adapters.base import (
     HDR,
     Adapter,
     RoleSignal,
+    body_to_world,
     f64,
     header_time,
     log_time,
@@ -179,7 +180,7 @@ def _imu(c: TopicColumns, cfg: ReadConfig, role: str) -> RoleSignal:
         w_world = w
         notes.append("no orientation: body z rate taken as the world z rate (level flight)")
     else:
-        w_world = frames.body_to_world(q, w)
+        w_world = body_to_world(q, w)
     world = world_of(c, cfg)
     r = frames.enu_yaw_rate_to_psi_rate(w_world[:, 2]) if world == "enu" else w_world[:, 2]
     return signal(role, c, t, clock, {"r": r},

@@ -31,6 +31,7 @@ from sttlog.errors import LogError
 from sttlog.io.adapters.base import (
     Adapter,
     RoleSignal,
+    body_to_world,
     f64,
     px4_time,
     signal,
@@ -70,14 +71,14 @@ def _px4_odometry(c: TopicColumns, cfg: ReadConfig, role: str) -> RoleSignal:
     if vel is not None:
         vframe = np.asarray(c.get("velocity_frame"), dtype=int)
         body = vframe == 3  # VELOCITY_FRAME_BODY_FRD (both generations)
-        v_w = (np.where(body[:, None], frames.body_to_world(q, vel), vel) if body.any()
+        v_w = (np.where(body[:, None], body_to_world(q, vel), vel) if body.any()
                else vel)  # float already (vec3): the same values, no rotation of them all
         vals["vx"], vals["vy"] = v_w[:, 0], v_w[:, 1]
         if np.any(body):
             notes.append("velocity in body FRD rotated into NED by q")
     rate = vec3(c, "angular_velocity", ("rollspeed", "pitchspeed", "yawspeed"))
     if rate is not None:
-        vals["r"] = frames.body_to_world(q, rate)[:, 2]
+        vals["r"] = body_to_world(q, rate)[:, 2]
     notes.append(f"px4 NED/FRD, q (w, x, y, z); field generation "
                  f"{'>= 1.14 (position[3])' if new_gen else '<= 1.13 (x, y, z)'}")
     return signal(role, c, t, clock, vals, notes)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from sttlog import frames
 from sttlog.errors import LogError
 from sttlog.io.adapters.base import (
     FRAME,
@@ -19,6 +18,7 @@ from sttlog.io.adapters.base import (
     Adapter,
     Convert,
     RoleSignal,
+    body_to_world,
     f64,
     header_time,
     log_time,
@@ -58,14 +58,14 @@ def _pose_generic(prefix: str, with_twist: bool) -> Convert:
             v = np.stack([f64(c, f"twist.twist.linear.{k}") for k in "xyz"], axis=-1)
             w = np.stack([f64(c, f"twist.twist.angular.{k}") for k in "xyz"], axis=-1)
             if np.any(v != 0.0):
-                v_w = frames.body_to_world(q, v)
+                v_w = body_to_world(q, v)
                 vals["vx"], vals["vy"] = to_paper(world, v_w[:, 0], v_w[:, 1])
                 notes.append(f"twist in child frame {child!r} rotated by the attitude into "
                              "the world (nav_msgs/Odometry definition)")
             else:
                 notes.append("twist.linear all zero (not filled by the publisher): ignored")
             if np.any(w != 0.0):
-                w_w = frames.body_to_world(q, w)
+                w_w = body_to_world(q, w)
                 vals["r"] = -w_w[:, 2] if world == "enu" else w_w[:, 2]
             else:
                 notes.append("twist.angular all zero (not filled by the publisher): ignored")

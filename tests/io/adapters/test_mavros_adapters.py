@@ -163,3 +163,19 @@ def test_missing_rudder_settings_are_named(cfg, match):
 def test_scale_and_offset_still_map_a_pwm_rudder():
     m = surface_mapping(ReadConfig(rudder_scale=0.0007, rudder_offset=-1.05), "pwm", "x")
     assert m.to_rad(np.array([2000.0]))[0] == pytest.approx(0.35)
+
+
+def test_the_blockwise_rotation_gives_the_rotation_of_all_rows_bit_for_bit():
+    import numpy as np
+
+    from sttlog import frames
+    from sttlog.io.adapters import base
+
+    rng = np.random.default_rng(5)
+    n = 2 * base.ROTATE_ROWS + 123
+    q = rng.normal(size=(n, 4))
+    v = rng.normal(size=(n, 3)) * 30.0
+    got = base.body_to_world(q, v)
+    want = frames.body_to_world(q, v)
+    assert got.shape == want.shape
+    assert got.tobytes() == want.tobytes()
