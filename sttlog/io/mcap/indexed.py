@@ -15,7 +15,10 @@ so does the integrity scan before it. Here the file is read through its summary 
    chunk with a CRC (to check it).
 3. The messages are decoded from CDR with the type definitions of the file's own schema
    records (rosbags' typestore): vectorised where every message of a topic has one byte
-   layout (:mod:`sttlog.io.rosbag.vector`), else message by message.
+   layout (:mod:`sttlog.io.rosbag.vector`), else message by message. Where every chunk of
+   the role topics is read whole, a topic of one layout is gathered straight from each
+   decompressed chunk instead, on the decompression threads (:mod:`sttlog.io.mcap.fixed`:
+   only its requested fields are copied; its payloads are never compacted).
 
 What is checked (this path stands in for :func:`sttlog.io.mcap.integrity.check_mcap`, which
 would read every chunk): the summary section against the footer's CRC where the writer
