@@ -539,8 +539,17 @@ def screen(signals: dict[str, Any], t_abs: dict[str, np.ndarray]) -> Screened:
     sigs["pose"], times["pose"], found, t0 = _screen_one("pose", signals["pose"],
                                                          t_abs["pose"], None)
     said = {(f.topic, f.what) for f in found}
+    pose, t_pose = signals["pose"], t_abs["pose"]
     for role, sig in signals.items():
         if role != "pose":
+            if (sig.values is pose.values and t_abs[role] is t_pose and not found
+                    and not _time_outliers((np.asarray(t_pose, dtype=np.int64).astype(float)
+                                            - float(t0)) / 1e9).any()):
+                # the pose's own samples in another role (Odometry: pose and velocity), on
+                # the same clock, nothing left out of them: the pose's outcome, as the same
+                # screen of the same values and times would give it
+                sigs[role], times[role] = replace(sigs["pose"], role=role), times["pose"]
+                continue
             sigs[role], times[role], fs, _ = _screen_one(role, sig, t_abs[role], t0)
             # a topic in two roles (Odometry: pose and velocity) is said once
             found += [f for f in fs if (f.topic, f.what) not in said]

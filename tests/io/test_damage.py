@@ -209,6 +209,35 @@ def test_one_wild_timestamp_is_dropped_not_allocated(flight):
     assert len(table) == len(t_abs["pose"])  # the rows follow the samples
 
 
+@pytest.mark.parametrize("damage", [None, "jump", "wild_time"])
+def test_a_signal_in_two_roles_is_screened_as_twice(flight, damage):
+    # Odometry as pose and velocity: one signal object in two roles; the screen reuses the
+    # pose's outcome for the velocity only where that is what screening it again gives
+    from dataclasses import replace
+
+    sigs, t_abs = _signals(flight)
+    pose = sigs["pose"]
+    pose.values["vx"] = np.array(flight.measured.vx, float)
+    pose.values["vy"] = np.array(flight.measured.vy, float)
+    if damage == "jump":
+        pose.values["x"][400] += 3000.0
+    elif damage == "wild_time":
+        t_abs["pose"][300] += int(1e9 * 1e6)
+    shared = {**sigs, "velocity": replace(pose, role="velocity")}
+    apart = {**sigs, "velocity": replace(pose, role="velocity", values=dict(pose.values))}
+    t_shared = {**t_abs, "velocity": t_abs["pose"]}
+    t_apart = {**t_abs, "velocity": t_abs["pose"].copy()}
+    a, b = screen(shared, t_shared), screen(apart, t_apart)
+    assert [f.message() for f in a.found] == [f.message() for f in b.found]
+    assert len(a.found) == (0 if damage is None else 1)
+    for role in b.signals:
+        np.testing.assert_array_equal(a.t_abs[role], b.t_abs[role])
+        assert a.signals[role].role == b.signals[role].role == role
+        assert a.signals[role].values.keys() == b.signals[role].values.keys()
+        for k, v in b.signals[role].values.items():
+            assert np.asarray(a.signals[role].values[k]).tobytes() == np.asarray(v).tobytes()
+
+
 def test_a_span_far_longer_than_the_samples_is_refused_not_allocated(flight):
     sigs, t_abs = _signals(flight)
     t = (t_abs["pose"] - t_abs["pose"][0]) / 1e9
