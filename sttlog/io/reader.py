@@ -91,6 +91,11 @@ def _clock_offsets(sigs: dict[str, RoleSignal]) -> tuple[dict[str, np.ndarray], 
     return {r: (s.t_ns + offset if s.clock == "px4" else s.t_ns) for r, s in sigs.items()}, notes
 
 
+def _in_order(t: np.ndarray) -> bool:
+    """Whether the times are non-decreasing (then no sort is needed)."""
+    return len(t) < 2 or bool(np.all(np.diff(t) >= 0))
+
+
 def _in_window(decoded: dict[str, TopicColumns], choices: dict[str, RoleChoice],
                window: WindowInfo) -> dict[str, TopicColumns]:
     """The messages logged inside the window; of the waypoints topic, those up to the
@@ -250,7 +255,7 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
         roles.append(RoleInfo(
             role=role, topic=ch.topic, type=ch.schema, how=ch.how,
             messages=got[0] if got is not None else 0,
-            rate_hz=(1.0 / p if tr is not None and np.isfinite(p := median_period(np.sort(tr)))
+            rate_hz=(1.0 / p if tr is not None and np.isfinite(p := median_period(tr if _in_order(tr) else np.sort(tr)))
                      and p > 0 else None),
             clock=s.clock if s is not None else None,
             decoder=got[1] if got is not None else None,
