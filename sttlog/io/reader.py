@@ -252,10 +252,12 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
         s = sigs.get(role, geo.get(role)) if role != "waypoints" else wp_sig
         got = counts.get(ch.topic)
         tr = t_rel.get(role)
+        if tr is not None and not _in_order(tr):
+            tr = np.sort(tr)
         roles.append(RoleInfo(
             role=role, topic=ch.topic, type=ch.schema, how=ch.how,
             messages=got[0] if got is not None else 0,
-            rate_hz=(1.0 / p if tr is not None and np.isfinite(p := median_period(tr if _in_order(tr) else np.sort(tr)))
+            rate_hz=(1.0 / p if tr is not None and np.isfinite(p := median_period(tr))
                      and p > 0 else None),
             clock=s.clock if s is not None else None,
             decoder=got[1] if got is not None else None,
