@@ -155,7 +155,11 @@ def join_parts(
         if ragged and dense:
             raise LogError(f"{topic} {k}: variable-length in some parts of the log, fixed in "
                            "others")
-        arrays[k] = Ragged.concat(ragged) if ragged else np.concatenate(dense)
-    lt = np.concatenate(times) if times else np.zeros(0, dtype=np.int64)
+        if ragged:
+            arrays[k] = Ragged.concat(ragged)
+        else:  # one part (one file, one decode): as it is, no copy
+            arrays[k] = dense[0] if len(dense) == 1 else np.concatenate(dense)
+    lt = (times[0] if len(times) == 1 else np.concatenate(times)) if times else \
+        np.zeros(0, dtype=np.int64)
     return TopicColumns(topic, schema, lt.astype(np.int64, copy=False), arrays, first,
                         engine).sorted_by_time()

@@ -74,7 +74,10 @@ def body_to_world(q_xyzw: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def f64(c: TopicColumns, path: str) -> np.ndarray:
-    return np.asarray(c.get(path), dtype=float)
+    """The column as float64, contiguous: a column that is a strided view of a decoder's
+    buffer (several fields of a message side by side) is copied, so that the signal does not
+    hold the whole buffer."""
+    return np.ascontiguousarray(c.get(path), dtype=float)
 
 
 def header_time(c: TopicColumns, cfg: ReadConfig) -> tuple[np.ndarray, str, list[str]]:

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from sttlog.io.rosbag.vector import SIZES, RowLayout, column, row_layout
+from sttlog.io.rosbag.vector import DTYPES, SIZES, RowLayout, row_layout
 from sttlog.jit import njit
 
 #: Status codes of :func:`gather_records`.
@@ -147,8 +147,17 @@ class FixedTopic:
         self._arrays["ref"] = np.frombuffer(payload, dtype=np.uint8)
         # the encapsulation header (byte order) and every length prefix
         self._arrays["checks"] = np.array([0, *lay.prefixes], dtype=np.int64)
-        widths = [SIZES[typ] * max(count, 1) for _o, typ, count in lay.leaves.values()]
-        self._arrays["src"] = np.array([o for o, _t, _c in lay.leaves.values()], np.int64)
+        # the fields in runs of adjacent bytes (x, y, z; a quaternion; a twist): one copy per
+        # run and record, each run a (rows, width) block of the buffer
+        runs: list[list[int]] = []
+        for lo, hi in sorted((o, o + SIZES[typ] * max(count, 1))
+                             for o, typ, count in lay.leaves.values()):
+            if runs and lo <= runs[-1][1]:
+                runs[-1][1] = max(runs[-1][1], hi)
+            else:
+                runs.append([lo, hi])
+        widths = [hi - lo for lo, hi in runs]
+        self._arrays["src"] = np.array([lo for lo, _hi in runs], dtype=np.int64)
         self._arrays["width"] = np.array(widths, dtype=np.int64)
         self._arrays["dst"] = np.cumsum([0, *widths])[:-1].astype(np.int64)
         self._arrays["out"] = np.empty(self.n_total * sum(widths), dtype=np.uint8)
@@ -178,13 +187,18 @@ class FixedTopic:
         self.times.append(time)
 
     def columns(self) -> dict[str, np.ndarray]:
-        """The gathered fields as numpy columns (views of the topic's buffer)."""
+        """The gathered fields as numpy columns (views of their runs' blocks: strided where
+        a run holds several fields)."""
         assert self.layout is not None
         a, n = self._arrays, self.rows
+        runs = list(zip(a["src"].tolist(), a["width"].tolist(), a["dst"].tolist(),
+                        strict=True))
         out: dict[str, np.ndarray] = {}
-        for (path, (_o, typ, count)), d, w in zip(self.layout.leaves.items(),
-                                                  a["dst"].tolist(), a["width"].tolist(),
-                                                  strict=True):
-            at = d * self.n_total
-            out[path] = column(typ, count, a["out"][at : at + n * w], n)
+        for path, (o, typ, count) in self.layout.leaves.items():
+            lo, w, d = next(r for r in runs if r[0] <= o < r[0] + r[1])
+            block = a["out"][d * self.n_total : d * self.n_total + n * w].reshape(n, w)
+            raw = block[:, o - lo : o - lo + SIZES[typ] * max(count, 1)]
+            vals = raw.view(DTYPES[typ])
+            col = vals.reshape(n, count) if count else vals.reshape(n)
+            out[path] = col.astype(bool) if typ == "bool" else col
         return out
