@@ -8,6 +8,7 @@ in the inertial or the air-mass frame (eq. 79: x = x_tilde + w_x t, y = y_tilde 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -15,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sttlog.model import VehicleModel
-from sttlog.planning.kinematics import sample_schedule
+from sttlog.planning.kinematics import sample_schedule, sample_schedules
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -79,18 +80,36 @@ class Plan:
         wind = self.wind if frame == "inertial" else (0.0, 0.0)
         return sample_schedule(self.start, self.schedule, self.model, times, wind)
 
+    def sample_times(self, rate_hz: float = 10.0) -> NDArray[np.float64]:
+        """The times (s from the start) :meth:`sample` takes at ``rate_hz``: evenly spaced
+        from 0 to ``time_s``, both ends included, at least 2 (none when not converged)."""
+        if not self.converged:
+            return np.zeros(0)
+        n = max(2, int(np.ceil(self.time_s * rate_hz)) + 1)
+        return np.linspace(0.0, self.time_s, n)
+
+    def sample_arrays(
+        self, rate_hz: float = 10.0, frame: Frame = "inertial"
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`sample` as arrays, without pandas: t (n,) s, states (n, 3) as x, y (m),
+        psi (rad), delta_r (n,) rad; n = 0 when not converged."""
+        times = self.sample_times(rate_hz)
+        if times.size == 0:
+            return times, np.zeros((0, 3)), np.zeros(0)
+        states, delta = self.sample_at(times, frame)
+        return times, states, delta
+
     def sample(self, rate_hz: float = 10.0, frame: Frame = "inertial") -> pd.DataFrame:
         """Sample the path at ``rate_hz`` (the end point is always included).
 
-        Returns a DataFrame with columns t (s), x, y (m), psi (rad), delta_r (rad).
+        Returns a DataFrame with columns t (s), x, y (m), psi (rad), delta_r (rad)
+        (:meth:`sample_arrays` gives the same numbers as arrays).
         """
         import pandas as pd  # here: planning without sampling (`sttlog plan`) needs no pandas
 
         if not self.converged:
             return pd.DataFrame(columns=["t", "x", "y", "psi", "delta_r"])
-        n = max(2, int(np.ceil(self.time_s * rate_hz)) + 1)
-        times = np.linspace(0.0, self.time_s, n)
-        states, delta = self.sample_at(times, frame)
+        times, states, delta = self.sample_arrays(rate_hz, frame)
         return pd.DataFrame(
             {"t": times, "x": states[:, 0], "y": states[:, 1], "psi": states[:, 2],
              "delta_r": delta}
@@ -116,3 +135,27 @@ class Plan:
             out["reason"] = self.reason
         out.update(self.detail)
         return out
+
+
+def sample_plans(
+    plans: Sequence[Plan], rate_hz: float = 10.0
+) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+    """(t (n,) s, states (n, 3) as x, y, psi) of each plan at ``rate_hz``, inertial frame:
+    :meth:`Plan.sample_arrays` of every plan, the piecewise-constant ones
+    (:class:`Plan` itself, not a subclass with its own sampling) in one array pass
+    (:func:`~sttlog.planning.kinematics.sample_schedules`)."""
+    out: list[tuple[NDArray[np.float64], NDArray[np.float64]] | None] = [None] * len(plans)
+    batch = [i for i, p in enumerate(plans)
+             if type(p).sample_at is Plan.sample_at and p.converged]
+    times = [plans[i].sample_times(rate_hz) for i in batch]
+    got = sample_schedules([plans[i].start for i in batch],
+                           [plans[i].schedule for i in batch],
+                           [plans[i].model for i in batch], times,
+                           [plans[i].wind for i in batch])
+    for i, t, (states, _) in zip(batch, times, got, strict=True):
+        out[i] = (t, states)
+    for i, p in enumerate(plans):
+        if out[i] is None:
+            t, states, _ = p.sample_arrays(rate_hz)
+            out[i] = (t, states)
+    return [o for o in out if o is not None]

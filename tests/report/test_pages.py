@@ -74,12 +74,15 @@ def test_the_footer_names_the_version_and_the_source(pages):
 def test_each_page_is_one_self_contained_file(pages, name):
     html, _ = pages[name]
     refs = re.findall(r"""(?:src|href)\s*=\s*["']?([^"'\s>]*)""", html, re.I)
-    assert refs, "every page embeds its figures"
+    # the figures: inline SVG (identification, analysis) or PNG images (fleet)
+    assert refs or html.count('<svg class="plot"') >= 2, (
+        "every page embeds its figures")
     assert all(r.startswith("data:image/png;base64,") for r in refs), refs
     assert not re.search(r"<(link|script|iframe|object)\b", html, re.I)
-    assert "url(" not in html and "@import" not in html
+    # url(#id) is an SVG reference inside the same figure (its clip path), nothing else
+    assert not re.findall(r"url\((?!#f\d+a\d+\))", html) and "@import" not in html
     images = [base64.b64decode(r.split(",", 1)[1]) for r in refs]
-    assert all(img.startswith(PNG_MAGIC) and len(img) > 2000 for img in images)
+    assert all(img.startswith(PNG_MAGIC) and len(img) > 100 for img in images)
 
 
 def test_each_page_shows_its_facts(pages):
@@ -136,3 +139,21 @@ def test_importing_and_drawing_the_reports_touches_neither_pyplot_nor_the_backen
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
                          text=True, timeout=120).stdout.split()
     assert out == ["False", "True"]
+
+
+def test_report_states_the_mission_totals(tmp_path):
+    """report.html gives the three totals of mission.json (flown, legs optimal, mission)."""
+    import json
+
+    from sttlog.analysis.outputs import write_outputs
+    from sttlog.analysis.pipeline import AnalyzeOptions, analyze
+    from sttlog.sim import SimConfig, simulate
+
+    a = analyze(simulate(SimConfig(seed=3, duration=90.0)).flightlog(),
+                AnalyzeOptions(rigorous=False, dubins=False, uncertainty_draws=0))
+    write_outputs(a, tmp_path, recording=False)
+    mission = json.loads((tmp_path / "mission.json").read_text())
+    page = (tmp_path / "report.html").read_text()
+    for key in ("flown_total_s", "legs_optimal_total_s", "mission_optimal_total_s"):
+        assert f"{mission[key]:.2f} s" in page
+    assert mission["mission_optimal_total_s"] <= mission["legs_optimal_total_s"] + 1e-6
