@@ -65,7 +65,7 @@ def _clear_parse_caches() -> None:
 
 def _warm_kernels() -> float:
     """Load numba and the readers' compiled loops (from numba's cache), as the first read
-    would: MB of resident memory that takes (numba's JIT runtime: about 100 MB, a fixed
+    would: MB of resident memory that takes (numba's JIT runtime: about 30 MB, a fixed
     cost of the process, not of the log; the analysis loads it anyway for its planners)."""
     import numpy as np
 
