@@ -24,6 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import fft as sfft
 
+from sttlog.jit import njit
+
 FloatArray = NDArray[np.float64]
 
 
@@ -93,18 +95,49 @@ def scatter_rows(values: FloatArray, rows: NDArray[np.int64], n_rows: int) -> Fl
     return out
 
 
+#: :func:`long_run_sum` sums by prefix sums (a compiled O(n) loop) up to this span, by
+#: FFT above (the FFT's fixed cost, ~0.3 ms, dominates a 10 s window's sum).
+DIRECT_SUM_MAX = 20_000
+
+
+@njit(cache=True, nogil=True)
+def _triangle_long_run_sum(full: FloatArray, lags: int) -> FloatArray:
+    """``full^T smooth(full, lags)`` (m, m) in O(n): the Bartlett kernel of width L is a
+    box of L + 1 samples convolved with itself over L + 1, so ``smooth`` is two running
+    box sums (by prefix sums, zeros outside the span)."""
+    n, m = full.shape
+    L = max(lags, 0)
+    out = np.zeros((m, m))
+    s = np.zeros(n + 1)
+    c = np.zeros(n + L + 1)  # prefix sums of the first box sum, c1[q], q = -L .. n - 1
+    for a in range(m):
+        for i in range(n):
+            s[i + 1] = s[i] + full[i, a]
+        for q in range(-L, n):
+            hi = min(q + L, n - 1) + 1
+            lo = max(q, 0)
+            c[q + L + 1] = c[q + L] + (s[hi] - s[lo] if hi > lo else 0.0)
+        for k in range(n):
+            h = (c[k + L + 1] - c[k]) / (L + 1.0)
+            for b in range(m):
+                out[b, a] += full[k, b] * h
+    return out
+
+
 def long_run_sum(values: FloatArray, rows: NDArray[np.int64], n_rows: int,
                  lags: int) -> FloatArray:
     """``HAC(x, x)`` (m, m) of the (n, m) series ``values`` held at table ``rows``
-    (the sums run over the rows' span only)."""
+    (the sums run over the rows' span only; by prefix sums for a short span, else by FFT)."""
     rows = np.asarray(rows, dtype=np.int64)
+    v = np.asarray(values, dtype=float)
     if rows.size == 0:
-        v = np.asarray(values, dtype=float)
         return np.zeros((v.shape[1], v.shape[1]))
     lo = int(rows.min())
-    full = scatter_rows(values, rows - lo, int(rows.max()) - lo + 1)
-    h = smooth(full, lags)
-    out = full.T @ h
+    full = scatter_rows(v, rows - lo, int(rows.max()) - lo + 1)
+    if full.shape[0] <= DIRECT_SUM_MAX:
+        out = _triangle_long_run_sum(full, max(int(lags), 0))
+    else:
+        out = full.T @ smooth(full, lags)
     return 0.5 * (out + out.T)
 
 
@@ -128,17 +161,16 @@ def acf_lags(values: FloatArray, rows: NDArray[np.int64], n_rows: int, *,
     n = int(rows.size)
     if n < 8:
         return 1
+    cap = max(1, n // 4)
     full = scatter_rows(v - v.mean(axis=0), rows, n_rows)
     present = scatter_rows(np.ones(n), rows, n_rows)
-    size = 1 << math.ceil(math.log2(2 * n_rows))
-    fp = np.fft.rfft(present, size)
-    pairs = np.fft.irfft(fp * np.conj(fp), size)[:n_rows]
-    acov = np.zeros(n_rows)
-    for c in range(full.shape[1]):
-        f = np.fft.rfft(full[:, c], size)
-        acov += np.fft.irfft(f * np.conj(f), size)[:n_rows]
+    # lags up to cap only: a transform of n_rows + cap samples has no wrap-around there
+    size = sfft.next_fast_len(n_rows + cap + 1, real=True)
+    fp = sfft.rfft(present, size)
+    pairs = sfft.irfft(fp * np.conj(fp), size)[:cap + 1]
+    f = sfft.rfft(full, size, axis=0)
+    acov = sfft.irfft((f * np.conj(f)).sum(axis=1), size)[:cap + 1]
     with np.errstate(invalid="ignore", divide="ignore"):
         acf = (acov / np.maximum(pairs, 1.0)) / (acov[0] / max(pairs[0], 1.0))
-    cap = max(1, n // 4)
     below = np.flatnonzero((acf[1:cap + 1] < threshold) & (pairs[1:cap + 1] > 0.5 * n))
     return int(below[0] + 1) if below.size else cap

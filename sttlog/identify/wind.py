@@ -65,12 +65,15 @@ from sttlog.identify.windstats import (
     NAN_COV,
     SOURCE_LOGGED,
     Z95,
+    RowSpan,
     WindArrays,
     WindEstimate,
     as_cov2,
     constancy_test,
     segment_wind,
+    span_of,
 )
+from sttlog.jit import njit
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -103,7 +106,7 @@ def window_spans(t: FloatArray, fitted: BoolArray, window_s: float) -> list[tupl
     tf = t[np.asarray(fitted, dtype=bool)]
     spans: list[list[float]] = []
     for a, b in itertools.pairwise(edges):
-        n = int(((tf >= a) & (tf < b)).sum())
+        n = _count(tf, a, b)
         if spans and (n < MIN_WINDOW_SAMPLES or _count(tf, *spans[-1]) < MIN_WINDOW_SAMPLES):
             spans[-1][1] = b
         else:
@@ -115,7 +118,9 @@ def window_spans(t: FloatArray, fitted: BoolArray, window_s: float) -> list[tupl
 
 
 def _count(tf: FloatArray, a: float, b: float) -> int:
-    return int(((tf >= a) & (tf < b)).sum())
+    """Samples of the sorted ``tf`` in [a, b)."""
+    lo, hi = np.searchsorted(tf, [a, b], side="left")
+    return int(hi - lo)
 
 
 def _labels(t: FloatArray, spans: list[tuple[float, float]]) -> NDArray[np.int64]:
@@ -128,6 +133,13 @@ def _demean(x: FloatArray, labels: NDArray[np.int64], k: int) -> FloatArray:
     if k == 1:
         return x - x.mean(axis=0)
     flat = x.reshape(x.shape[0], -1)
+    if flat.shape[0] and np.all(labels[1:] >= labels[:-1]):
+        # the windows' labels follow the time order: each group is one run of rows
+        cuts = np.flatnonzero(np.diff(labels)) + 1
+        starts = np.concatenate([[0], cuts])
+        cnt = np.diff(np.concatenate([starts, [flat.shape[0]]]))
+        means = np.add.reduceat(flat, starts, axis=0) / cnt[:, None]
+        return (flat - np.repeat(means, cnt, axis=0)).reshape(x.shape)
     cnt = np.bincount(labels, minlength=k).astype(float)
     means = np.stack([np.bincount(labels, weights=flat[:, j], minlength=k)
                       for j in range(flat.shape[1])], axis=1) / np.maximum(cnt, 1.0)[:, None]
@@ -146,28 +158,48 @@ class _Data:
         return _Data(self.psi[m], self.d[m], self.v[m, 0], self.v[m, 1],
                      None if self.v_air is None else self.v_air[m])
 
-    def _u(self, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
-        vv = np.full(self.d.size, float(theta[2])) if self.v_air is None else self.v_air
-        phi = self.psi + float(theta[0]) * self.d + float(theta[1])
-        return vv, np.column_stack([np.cos(phi), np.sin(phi)])
+    def _vair(self) -> FloatArray:
+        return np.zeros(0) if self.v_air is None else self.v_air
 
     def e_only(self, theta: FloatArray) -> FloatArray:
         """Instantaneous wind e = v - V u(phi), (n, 2) m/s."""
-        vv, u = self._u(theta)
-        return self.v - vv[:, None] * u
+        e, _ = _wind_terms(self.psi, self.d, self.v, self._vair(), self.v_air is None,
+                           np.asarray(theta, dtype=float), False)
+        return e
 
     def e(self, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Instantaneous wind e = v - V u(phi) (n, 2) and de/dtheta (n, 2, p)."""
-        fit_v = self.v_air is None
-        vv, u = self._u(theta)
-        up = np.column_stack([-u[:, 1], u[:, 0]])
-        e = self.v - vv[:, None] * u
-        de = np.empty((self.d.size, 2, 3 if fit_v else 2))
-        de[:, :, 0] = -(vv * self.d)[:, None] * up
-        de[:, :, 1] = -vv[:, None] * up
-        if fit_v:
-            de[:, :, 2] = -u
-        return e, de
+        return _wind_terms(self.psi, self.d, self.v, self._vair(), self.v_air is None,
+                           np.asarray(theta, dtype=float), True)
+
+
+@njit(cache=True, nogil=True)
+def _wind_terms(psi: FloatArray, d: FloatArray, v: FloatArray, v_air: FloatArray,
+                fit_v: bool, theta: FloatArray, with_de: bool) -> tuple[FloatArray, FloatArray]:
+    """e = v - V u(phi), phi = psi + a_beta d + c_beta (eqs. 22-25), (n, 2) m/s, and
+    de/dtheta (n, 2, p) with u_perp = (-sin phi, cos phi): -V d u_perp, -V u_perp[, -u]
+    (one pass, each cosine and sine once; empty (0, 2, p) without ``with_de``).
+    V = theta[2] when ``fit_v``, else ``v_air``."""
+    n = psi.size
+    p = 3 if fit_v else 2
+    e = np.empty((n, 2))
+    de = np.empty((n if with_de else 0, 2, p))
+    for i in range(n):
+        vv = theta[2] if fit_v else v_air[i]
+        phi = psi[i] + theta[0] * d[i] + theta[1]
+        c = math.cos(phi)
+        s = math.sin(phi)
+        e[i, 0] = v[i, 0] - vv * c
+        e[i, 1] = v[i, 1] - vv * s
+        if with_de:
+            de[i, 0, 0] = (vv * d[i]) * s
+            de[i, 1, 0] = -(vv * d[i]) * c
+            de[i, 0, 1] = vv * s
+            de[i, 1, 1] = -vv * c
+            if fit_v:
+                de[i, 0, 2] = -c
+                de[i, 1, 2] = -s
+    return e, de
 
 
 def _start(data: _Data, labels: NDArray[np.int64], k: int) -> FloatArray:
@@ -328,7 +360,9 @@ def fit_flight_wind(
 def _arrays(all_data: _Data, rows_valid: NDArray[np.int64], fit_mask: BoolArray, t: FloatArray,
             n_rows: int, theta: FloatArray, rows_fit: NDArray[np.int64], h_fit_full: FloatArray,
             cov: FloatArray, lags: int) -> WindArrays:
-    sub = all_data.sub(np.isin(np.arange(n_rows), rows_valid))
+    valid = np.zeros(n_rows, dtype=bool)
+    valid[rows_valid] = True
+    sub = all_data.sub(valid)
     e, de = sub.e(theta)
     return WindArrays(rows=rows_valid, t=t[rows_valid], n_rows=n_rows, e=e, de=de,
                       h_theta=h_fit_full[rows_valid], cov_theta=cov, lags=lags,
@@ -336,16 +370,18 @@ def _arrays(all_data: _Data, rows_valid: NDArray[np.int64], fit_mask: BoolArray,
 
 
 def _span_masks(arr: WindArrays, spans: list[tuple[float, float]], *, fitted_only: bool
-                ) -> list[tuple[BoolArray, float, float]]:
+                ) -> list[tuple[RowSpan, float, float]]:
+    """The windows ``spans`` ([t0, t1), s) as row spans of ``arr`` (:func:`span_of`), with
+    the times of their first and last rows."""
     out = []
     for a, b in spans:
-        m = (arr.t >= a) & (arr.t < b)
-        if fitted_only:
-            m &= arr.fitted
-        elif (m & arr.fitted).sum() >= MIN_SEGMENT_FITTED:
-            m &= arr.fitted  # enough quasi-steady samples: the cleaner ones
-        if m.any():
-            out.append((m, float(arr.t[m][0]), float(arr.t[m][-1])))
+        lo, hi = (int(i) for i in np.searchsorted(arr.t, [a, b], side="left"))  # t sorted
+        if hi <= lo:
+            continue
+        sp = span_of(arr, lo, hi, fitted_only=fitted_only)
+        if sp.mask.any():
+            pos = sp.positions
+            out.append((sp, float(arr.t[pos[0]]), float(arr.t[pos[-1]])))
     return out
 
 
@@ -382,7 +418,8 @@ def _a_beta(data: _Data, labels: NDArray[np.int64], k: int, theta: FloatArray, r
 
 def logged_mean(t: FloatArray, wx: FloatArray, wy: FloatArray, rows: NDArray[np.int64],
                 n_rows: int) -> WindEstimate:
-    """Mean of the logged wind over table ``rows`` with the HAC variance of that mean."""
+    """Mean of the logged wind over table ``rows`` with the HAC variance of that mean
+    (``n_rows``: rows of the table; the HAC sums run over the span of ``rows`` only)."""
     w = np.column_stack([np.asarray(wx, float)[rows], np.asarray(wy, float)[rows]])
     ok = np.all(np.isfinite(w), axis=1)
     rows, w = rows[ok], w[ok]
@@ -391,11 +428,15 @@ def logged_mean(t: FloatArray, wx: FloatArray, wy: FloatArray, rows: NDArray[np.
         return WindEstimate(math.nan, math.nan, NAN_COV, SOURCE_LOGGED, n)
     mean = w.mean(axis=0)
     r = w - mean
-    present = np.zeros(n_rows, dtype=bool)
-    present[rows] = True
-    rho = max(lag1_autocorr(scatter_rows(r[:, c], rows, n_rows), present) for c in (0, 1))
+    # the sums only pair rows within the rows' span: index that span, not the whole log
+    lo = int(rows.min())
+    span = int(rows.max()) - lo + 1
+    local = rows - lo
+    present = np.zeros(span, dtype=bool)
+    present[local] = True
+    rho = max(lag1_autocorr(scatter_rows(r[:, c], local, span), present) for c in (0, 1))
     lags = andrews_lags(rho, n)
-    cov = long_run_sum(r, rows, n_rows, lags) / n**2
+    cov = long_run_sum(r, local, span, lags) / n**2
     tt = np.asarray(t, dtype=float)
     return WindEstimate(float(mean[0]), float(mean[1]), as_cov2(cov), SOURCE_LOGGED, n,
                         float(tt[rows[0]]), float(tt[rows[-1]]))
