@@ -355,13 +355,16 @@ def _time_outliers(t: np.ndarray) -> np.ndarray:
         return bad
     ok = np.flatnonzero(~bad)
     tt = t[ok]
-    d = np.diff(np.sort(tt))
+    d = np.diff(tt)
+    in_order = bool(np.all(d >= 0))  # the usual case: no sort needed
+    if not in_order:
+        d = np.diff(np.sort(tt))
     pos = d[d > 0]
     period = float(np.median(pos)) if len(pos) else 0.0
     # clusters split at gaps far longer than any recording pause of the same log
-    order = np.argsort(tt, kind="stable")
+    order = np.arange(len(tt)) if in_order else np.argsort(tt, kind="stable")
     gap = max(3600.0, 1e4 * period)
-    cuts = np.flatnonzero(np.diff(tt[order]) > gap)
+    cuts = np.flatnonzero((d if in_order else np.diff(tt[order])) > gap)
     if len(cuts):
         bounds = np.concatenate([[0], cuts + 1, [len(tt)]])
         sizes = np.diff(bounds)
@@ -372,10 +375,51 @@ def _time_outliers(t: np.ndarray) -> np.ndarray:
     ok = np.flatnonzero(~bad)
     if len(ok) >= 5:
         tt = t[ok]
-        med = _median_filter(tt, 9)
         tol = max(20.0 * period, 1.0)
+        if _within(tt, 9, tol):
+            return bad
+        med = _median_filter(tt, 9)
         bad[ok[np.abs(tt - med) > tol]] = True
     return bad
+
+
+def _reach(x: np.ndarray, h: int) -> np.ndarray:
+    """Per sample, the farthest any value within ``h`` samples of it lies from it."""
+    d = np.diff(x)
+    if len(x) > 2 * h and bool(np.all(d >= 0)):  # in order (times): the window's ends
+        ahead = np.empty_like(x)
+        ahead[:-h] = x[h:] - x[:-h]
+        ahead[-h:] = x[-1] - x[-h:]
+        behind = np.empty_like(x)
+        behind[h:] = x[h:] - x[:-h]
+        behind[:h] = x[:h] - x[0]
+        return np.maximum(ahead, behind)
+    lo, hi = x.copy(), x.copy()
+    for j in range(1, h + 1):  # shifted copies: faster than scipy's filters at this width
+        np.minimum(lo[:-j], x[j:], out=lo[:-j])
+        np.minimum(lo[j:], x[:-j], out=lo[j:])
+        np.maximum(hi[:-j], x[j:], out=hi[:-j])
+        np.maximum(hi[j:], x[:-j], out=hi[j:])
+    return np.maximum(x - lo, hi - x)
+
+
+def _within(x: np.ndarray, k: int, tol: float, y: np.ndarray | None = None) -> bool:
+    """Whether no sample of ``x`` (or of the 2-vector ``x, y``) can be farther than ``tol``
+    from the running median of width ``k`` around it (:func:`_median_filter`): that median
+    lies between the extremes of the window, so no farther than the farthest value within
+    ``k // 2`` samples. Then the median filter would flag nothing and is skipped (the usual
+    case). NaN or inf anywhere: not decided here (False)."""
+    if len(x) < 3:
+        return False
+    h = k // 2
+    x = np.asarray(x, dtype=float)
+    y = None if y is None else np.asarray(y, dtype=float)
+    if not np.isfinite(x).all() or (y is not None and not np.isfinite(y).all()):
+        return False
+    reach = _reach(x, h)
+    if y is not None:
+        reach = np.hypot(reach, _reach(y, h))
+    return bool(np.all(reach <= tol * (1.0 - 1e-12)))
 
 
 def _jumps(t: np.ndarray, x: np.ndarray, y: np.ndarray, least: float, rate: float
@@ -390,6 +434,8 @@ def _jumps(t: np.ndarray, x: np.ndarray, y: np.ndarray, least: float, rate: floa
     pos = d[d > 0]
     period = float(np.median(pos)) if len(pos) else 0.0
     tol = max(least, rate * 4 * period)
+    if _within(x, 7, tol, y):
+        return np.zeros(n, dtype=bool)
     mx, my = _median_filter(x, 7), _median_filter(y, 7)
     with np.errstate(invalid="ignore"):
         return np.hypot(x - mx, y - my) > tol
@@ -458,7 +504,8 @@ def _screen_one(role: str, sig: Any, t_ns: np.ndarray, t0: int | None
             a = a.copy()
             a[bad] = np.nan
             vals[k] = a
-    o = np.argsort(t, kind="stable")
+    o = (slice(None) if len(t) < 2 or bool(np.all(np.diff(t) >= 0))
+         else np.argsort(t, kind="stable"))
     for (ka, kb), least, rate, what, cols in (
             (("x", "y"), JUMP_M, MAX_SPEED, f"a position jump of more than {JUMP_M:g} m",
              ("x", "y", "psi")),
@@ -492,8 +539,17 @@ def screen(signals: dict[str, Any], t_abs: dict[str, np.ndarray]) -> Screened:
     sigs["pose"], times["pose"], found, t0 = _screen_one("pose", signals["pose"],
                                                          t_abs["pose"], None)
     said = {(f.topic, f.what) for f in found}
+    pose, t_pose = signals["pose"], t_abs["pose"]
     for role, sig in signals.items():
         if role != "pose":
+            if (sig.values is pose.values and t_abs[role] is t_pose and not found
+                    and not _time_outliers((np.asarray(t_pose, dtype=np.int64).astype(float)
+                                            - float(t0)) / 1e9).any()):
+                # the pose's own samples in another role (Odometry: pose and velocity), on
+                # the same clock, nothing left out of them: the pose's outcome, as the same
+                # screen of the same values and times would give it
+                sigs[role], times[role] = replace(sigs["pose"], role=role), times["pose"]
+                continue
             sigs[role], times[role], fs, _ = _screen_one(role, sig, t_abs[role], t0)
             # a topic in two roles (Odometry: pose and velocity) is said once
             found += [f for f in fs if (f.topic, f.what) not in said]

@@ -15,7 +15,10 @@ so does the integrity scan before it. Here the file is read through its summary 
    chunk with a CRC (to check it).
 3. The messages are decoded from CDR with the type definitions of the file's own schema
    records (rosbags' typestore): vectorised where every message of a topic has one byte
-   layout (:mod:`sttlog.io.rosbag.vector`), else message by message.
+   layout (:mod:`sttlog.io.rosbag.vector`), else message by message. Where every chunk of
+   the role topics is read whole, a topic of one layout is gathered straight from each
+   decompressed chunk instead, on the decompression threads (:mod:`sttlog.io.mcap.fixed`:
+   only its requested fields are copied; its payloads are never compacted).
 
 What is checked (this path stands in for :func:`sttlog.io.mcap.integrity.check_mcap`, which
 would read every chunk): the summary section against the footer's CRC where the writer
@@ -52,6 +55,8 @@ from numpy.lib.stride_tricks import sliding_window_view
 from sttlog.errors import LogError
 from sttlog.io import progress
 from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
+from sttlog.io.mcap import fixed
+from sttlog.io.mcap.fixed import FixedTopic
 
 ENGINE = "mcap index + rosbags CDR"
 
@@ -62,6 +67,8 @@ INDEX_MIN_BYTES_PER_MESSAGE = 4096
 #: Wanted messages closer than this (bytes) in an uncompressed chunk are read in one piece
 #: (reading the gap costs about what another read call does).
 RUN_GAP = 32 * 1024
+#: Decompressed bytes of the chunks one thread task decompresses (compressed chunks).
+GROUP_BYTES = 4 << 20
 #: Bytes read past the last message of a piece before its length is known.
 SLACK = 1024
 #: Bytes of an uncompressed chunk's records read with its header, before the index says
@@ -318,8 +325,9 @@ def _index_entries(pc: _Pieces, name: str, chunks: list[Any], ids: Mapping[int, 
     """The message index entries of channels ``ids`` in ``chunks`` (their records read into
     ``pc``), each record checked: per entry (chunk number, channel, log time, offset in the
     chunk's records)."""
-    found = [(k, c, off) for k, ci in enumerate(chunks)
-             for c, off in ci.message_index_offsets.items() if c in ids]
+    # by chunk, then channel: a channel's entries of a chunk one run
+    found = sorted((k, c, off) for k, ci in enumerate(chunks)
+                   for c, off in ci.message_index_offsets.items() if c in ids)
     kk, cc, pos = np.asarray(found, dtype=np.int64).reshape(-1, 3).T
     lo, hi = _index_ranges(chunks)
     cs = np.array([ci.chunk_start_offset for ci in chunks], dtype=np.int64)
@@ -336,11 +344,12 @@ def _index_entries(pc: _Pieces, name: str, chunks: list[Any], ids: Mapping[int, 
     if bad.any():
         raise _damaged_at(name, cs[kk], bad, "has a garbled message index record")
     n = nb // 16
-    first = np.repeat(at + 15, n)
-    j = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
-    e = first + 16 * j
-    return (np.repeat(kk, n), np.repeat(cc, n), _gather(arr, e, 8, "<u8"),
-            _gather(arr, e + 8, 8, "<u8"))
+    total = int(n.sum())
+    time, off = np.empty(total, dtype=np.int64), np.empty(total, dtype=np.int64)
+    fixed.index_entries(arr, at + 15, n, time, off)
+    # chunk numbers and channel ids fit 32 bits: half the memory of the per-entry arrays
+    return (np.repeat(kk.astype(np.int32), n), np.repeat(cc.astype(np.int32), n), time,
+            off)
 
 
 def _locate(fh: Any, pos: np.ndarray, end: np.ndarray, first: _Pieces
@@ -430,7 +439,8 @@ def _compact(arr: np.ndarray, starts: np.ndarray, lens: np.ndarray
     return arr[idx], first, lens
 
 
-def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, Any]
+def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, Any],
+             fixed: Mapping[int, FixedTopic] | None = None, fielddefs: Any = None,
              ) -> tuple[dict[str, RawTopic], IndexRead]:
     """The raw messages of ``topics`` of one MCAP file, read through its indexes.
 
@@ -438,6 +448,12 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
     in the others only the role topics' message records are read. Headers, index records
     and records are parsed for the whole file at once (numpy), so that the cost per chunk
     stays a read or two.
+
+    ``fixed`` (channel -> :class:`~sttlog.io.mcap.fixed.FixedTopic`, layouts from
+    ``fielddefs``): where every chunk of the role topics is read whole, the fields of these
+    channels are gathered from each chunk as it is decompressed (their RawTopic is then
+    empty); a channel whose first message cannot be vectorised is read raw as the others,
+    one whose layout changes is marked ``failed`` (read it again without ``fixed``).
 
     Raises
     ------
@@ -495,39 +511,138 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
             # compressed chunks, or chunks with a CRC: read, decompressed and checked whole,
             # on threads (zstd, lz4 and crc32 release the GIL), a few chunks in flight
             ks = np.flatnonzero(whole)
-            srt = np.lexsort((o, kk))  # entries by chunk, then offset
-            lo_e = np.searchsorted(kk[srt], ks, side="left")
-            hi_e = np.searchsorted(kk[srt], ks, side="right")
-            workers = max(1, min(4, os.cpu_count() or 1))
+            gather = dict(fixed) if fixed is not None and whole[kk].all() else {}
+            if not gather:
+                srt = np.lexsort((o, kk))  # entries by chunk, then offset
+                lo_e = np.searchsorted(kk[srt], ks, side="left")
+                hi_e = np.searchsorted(kk[srt], ks, side="right")
+            else:
+                # entries by chunk, channel, offset: a channel's records of a chunk a slice
+                # (the index lists them so: sorted only where it does not)
+                cids = np.array(sorted(ids), dtype=np.int64)
+                key = kk * len(cids) + np.searchsorted(cids, cid)
+                dk = np.diff(key)
+                by_ch: np.ndarray | None = None
+                if not np.all((dk > 0) | ((dk == 0) & (np.diff(o) > 0))):
+                    by_ch = np.lexsort((o, key))
+                    key = key[by_ch]
+                # where each (chunk, channel) run starts and ends
+                seg = np.searchsorted(key, np.arange(len(chunks) * len(cids) + 1))
+                del key, dk
+                counts = np.bincount(np.searchsorted(cids, cid), minlength=len(cids))
+                for j, c in enumerate(cids.tolist()):
+                    if c in gather:
+                        gather[c].n_total = int(counts[j])
+            # groups of chunks (GROUP_BYTES decompressed) per task: a few hand-overs
+            # between the threads, not two per chunk
+            groups: list[list[int]] = [[]]
+            room_g = 0
+            for n in range(len(ks)):
+                k = int(ks[n])
+                if groups[-1] and room_g + int(usize[k]) > GROUP_BYTES:
+                    groups.append([])
+                    room_g = 0
+                groups[-1].append(n)
+                room_g += int(usize[k])
+            workers = max(1, min(2, os.cpu_count() or 1))
+            if gather:
+                # each fixed channel's layout from its first record, before the threads
+                lens = np.diff(seg).reshape(len(chunks), len(cids))
+                row0 = np.cumsum(lens, axis=0) - lens
+                cache: dict[int, np.ndarray] = {}
+                for j, c in enumerate(cids.tolist()):
+                    hold = np.flatnonzero(lens[:, j])
+                    if c not in gather or not len(hold):
+                        continue
+                    k0 = int(hold[0])
+                    if k0 not in cache:
+                        cache[k0] = np.frombuffer(_chunk_data(
+                            fh, p.name, chunks[k0], int(base[k0]), int(crc[k0])), np.uint8)
+                    e0 = seg[k0 * len(cids) + j]
+                    m0 = np.array([e0 if by_ch is None else by_ch[e0]])
+                    st, ln = _records(p.name, cache[k0], o[m0], usize[k0] - o[m0], cid[m0],
+                                      t[m0], cs[k0:k0 + 1])
+                    gather[c].start(fielddefs, cache[k0][int(st[0]) : int(st[0] + ln[0])
+                                                         ].tobytes())
+                del cache
             with ThreadPoolExecutor(workers) as pool:
-                todo = iter(range(len(ks)))
-                flight: deque[tuple[int, Future[bytes]]] = deque()
+                todo = iter(groups)
+                flight: deque[tuple[list[int], Future[list[Any]]]] = deque()
+
+                def chunk_jobs(k: int) -> tuple[list[Any], bool]:
+                    """(the gathers of the fixed channels in chunk ``k``, whether the main
+                    thread needs its bytes: a channel read raw)."""
+                    jobs, raw = [], False
+                    bounds = seg[k * len(cids) : (k + 1) * len(cids) + 1].tolist()
+                    for j, c in enumerate(cids.tolist()):
+                        if bounds[j] == bounds[j + 1]:
+                            continue
+                        ft = gather.get(c)
+                        if ft is None or ft.layout is None:
+                            raw = True
+                            continue
+                        # a slice where the entries are in order: views, not copies
+                        m = (slice(bounds[j], bounds[j + 1]) if by_ch is None
+                             else by_ch[bounds[j] : bounds[j + 1]])
+                        jobs.append((ft, o[m], usize[k] - o[m], t[m], int(row0[k, j])))
+                    return jobs, raw
 
                 def submit() -> None:
-                    n = next(todo, None)
-                    if n is not None:
-                        k = int(ks[n])
-                        flight.append((n, pool.submit(_chunk_data, fh, p.name, chunks[k],
-                                                      int(base[k]), int(crc[k]))))
+                    g = next(todo, None)
+                    if g:
+                        jobs = []
+                        for n in g:
+                            k = int(ks[n])
+                            fx, raw = chunk_jobs(k) if gather else ([], True)
+                            jobs.append((chunks[k], int(base[k]), int(crc[k]), fx, raw))
+                        flight.append((g, pool.submit(_group_data, fh, p.name, jobs)))
 
-                for _ in range(2 * workers):
+                for _ in range(workers + 1):
                     submit()
                 while flight:
-                    n, fut = flight.popleft()
-                    data = fut.result()
+                    g, fut = flight.popleft()
+                    datas = fut.result()
                     submit()
-                    k = int(ks[n])
-                    progress.report(stage, len(chunks) - n_whole + n, len(chunks))
-                    nread += chunks[k].compressed_size
-                    m = srt[lo_e[n] : hi_e[n]]
-                    arr = np.frombuffer(data, dtype=np.uint8)
-                    st, ln = _records(p.name, arr, o[m], usize[k] - o[m], cid[m], t[m],
-                                      cs[kk[m]])
-                    for c in ids:
-                        mm = np.flatnonzero(cid[m] == c)
-                        by_cid[c][0].append(t[m][mm])
-                        by_cid[c][1].append(_compact(arr, st[mm], ln[mm]))
-                    del arr, data
+                    for i_g, n in enumerate(g[: len(datas)]):
+                        got = datas[i_g]
+                        datas[i_g] = None  # dropped as soon as gathered
+                        if isinstance(got, LogError):
+                            raise got
+                        data, results = got
+                        k = int(ks[n])
+                        progress.report(stage, len(chunks) - n_whole + n, len(chunks))
+                        nread += chunks[k].compressed_size
+                        ca = np.frombuffer(data, dtype=np.uint8) if data is not None else None
+                        if not gather:
+                            assert ca is not None
+                            arr = ca
+                            m = srt[lo_e[n] : hi_e[n]]
+                            st, ln = _records(p.name, arr, o[m], usize[k] - o[m], cid[m],
+                                              t[m], cs[kk[m]])
+                            for c in ids:
+                                mm = np.flatnonzero(cid[m] == c)
+                                by_cid[c][0].append(t[m][mm])
+                                by_cid[c][1].append(_compact(arr, st[mm], ln[mm]))
+                        else:
+                            done = {id(r[0]): r for r in results}
+                            bounds = seg[k * len(cids) : (k + 1) * len(cids) + 1].tolist()
+                            for j, c in enumerate(cids.tolist()):
+                                if bounds[j] == bounds[j + 1]:
+                                    continue
+                                sel_m = (slice(bounds[j], bounds[j + 1]) if by_ch is None
+                                         else by_ch[bounds[j] : bounds[j + 1]])
+                                ft = gather.get(c)
+                                if ft is not None and ft.layout is not None:
+                                    _accept(p.name, done[id(ft)], ft, t[sel_m], cs[k], c)
+                                elif ft is None or not ft.failed:
+                                    assert ca is not None
+                                    room = usize[k] - o[sel_m]
+                                    st, ln = _records(p.name, ca, o[sel_m], room, cid[sel_m],
+                                                      t[sel_m], np.full(len(room), cs[k]))
+                                    by_cid[c][0].append(t[sel_m])
+                                    by_cid[c][1].append(_compact(ca, st, ln))
+                        del ca, data, got
+                    del datas
     progress.report(stage, len(chunks), len(chunks))
     out: dict[str, RawTopic] = {}
     for c, topic in ids.items():
@@ -539,6 +654,45 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
             times, parts = np.concatenate([prev.log_time, times]), [*prev.parts, *parts]
         out[topic] = RawTopic(topic, sch.name if sch else "", times, tuple(parts))
     return out, IndexRead(len(chunks), len(summary.chunk_indexes), nread, size)
+
+
+def _accept(name: str, result: tuple[Any, ...], ft: FixedTopic, times: np.ndarray,
+            chunk_off: int, c: int) -> None:
+    """The outcome of a chunk's gather of channel ``c`` (on a thread, :func:`_group_data`),
+    taken in file order: its rows counted, or the chunk refused (damaged), or the channel
+    marked ``failed`` (another layout: read again the general way)."""
+    if ft.failed:
+        return
+    _ft, _bad, code, first = result
+    if code == fixed.CUT:
+        raise _damaged(name, chunk_off, "has a message record cut by its end")
+    if code == fixed.GARBLED:
+        raise _damaged(name, chunk_off, f"has a garbled message record of channel {c}")
+    if code == fixed.OTHER_LAYOUT:
+        ft.failed = True
+        return
+    ft.accept(times, first)
+
+
+def _group_data(fh: Any, name: str, jobs: list[tuple[Any, ...]]) -> list[Any]:
+    """Per (chunk index, records offset, CRC, gathers, bytes wanted) of ``jobs``: the chunk
+    decompressed and checked (:func:`_chunk_data`), its fixed channels gathered (each
+    gather: (FixedTopic, record offsets, room, log times, first row); the compiled loop
+    releases the GIL), and (its bytes where wanted else None, the gathers' outcomes); or
+    the LogError that refuses it (raised by the reader when it gets there, in order)."""
+    out: list[Any] = []
+    for ci, base, crc, gathers, wanted in jobs:
+        try:
+            data = _chunk_data(fh, name, ci, base, crc)
+        except LogError as err:
+            out.append(err)
+            break
+        arr = np.frombuffer(data, dtype=np.uint8)
+        results = [(ft, *ft.take(arr, pos, room, time, r0)) for ft, pos, room, time, r0
+                   in gathers]
+        out.append((data if wanted else None, results))
+        del arr, data
+    return out
 
 
 def _chunk_data(fh: Any, name: str, ci: Any, base: int, crc: int) -> bytes:
@@ -662,10 +816,40 @@ def decode(path: str | os.PathLike[str], summary: Any, requests: Mapping[str, Fi
     LogError
         A chunk of a role topic (or the summary) is damaged.
     """
-    raw, info = read_raw(path, summary, requests)
+    from sttlog.io.ros.collect import MISSING, get_path
+
+    ids = wanted_channels(summary, requests)
     try:
         store = typestore_for(summary, requests)
     except Exception:  # a definition rosbags cannot parse: every topic to the fallback
-        return {}, info
+        return {}, read_raw(path, summary, requests)[1]
+    per_topic: dict[str, list[int]] = {}
+    for c, topic in ids.items():
+        per_topic.setdefault(topic, []).append(c)
+    gather: dict[int, FixedTopic] = {}
+    for topic, cs in per_topic.items():
+        sch = summary.schemas.get(summary.channels[cs[0]].schema_id)
+        if len(cs) == 1 and sch is not None and sch.name in store.fielddefs:
+            gather[cs[0]] = FixedTopic(cs[0], sch.name, tuple(requests[topic].arrays))
+    raw, info = read_raw(path, summary, requests, gather, store.fielddefs)
+    out: dict[str, TopicColumns] = {}
+    again = [ids[c] for c, ft in gather.items() if ft.failed]
+    if again:  # a layout that changes: those topics the general way
+        more, _info = read_raw(path, summary, {t: requests[t] for t in again})
+        raw.update(more)
+    for c, ft in gather.items():
+        if ft.failed or ft.layout is None or not ft.rows:
+            continue
+        topic = ids[c]
+        req = requests[topic]
+        msg0 = store.deserialize_cdr(ft.first_payload, ft.schema)
+        first = {}
+        for f in req.first:
+            v = get_path(msg0, f.split("."))
+            first[f] = None if v is MISSING else v
+        out[topic] = join_parts(topic, schemas.get(topic) or ft.schema,
+                                ENGINE + " (vectorised)", ft.times, [ft.columns()], first)
+        raw.pop(topic, None)
     ok = {t: r for t, r in raw.items() if r.schema in store.fielddefs}
-    return decode_raw(ok, requests, schemas, store, per_message_max), info
+    out.update(decode_raw(ok, requests, schemas, store, per_message_max))
+    return out, info

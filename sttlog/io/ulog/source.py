@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import io
+import itertools
 import os
 import re
 import struct
@@ -31,10 +32,13 @@ from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
 from sttlog.io.detect import Detected
 from sttlog.io.readinfo import ReadWarning, WarningKind
 from sttlog.io.summary import ChannelInfo, LogSummary
-from sttlog.io.ulog import channels, clock, derived
+from sttlog.io.ulog import channels, clock, derived, scan
 from sttlog.io.ulog.derived import MISSION_TOPICS, POSE_TOPIC
 
 ENGINE = "pyulog"
+#: Read the data section with the compiled scan (:mod:`sttlog.io.ulog.scan`); pyulog reads
+#: what it leaves. False: pyulog reads everything (the reference, for tests).
+FAST = True
 ODOM = "px4_msgs/msg/VehicleOdometry"
 CONTROLS = "px4_msgs/msg/ActuatorControls"
 
@@ -106,22 +110,35 @@ def _fields(raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
             out[k] = v
     for k, items in arrays.items():
         items.sort(key=lambda kv: kv[0])
-        out[k] = np.stack([v for _, v in items], axis=-1)
+        vs = [v for _, v in items]
+        out[k] = _side_by_side(vs)
     return out
+
+
+def _side_by_side(vs: list[np.ndarray]) -> np.ndarray:
+    """``np.stack(vs, axis=-1)``; where the columns are consecutive fields of one record
+    array (pyulog's, the scan's: ``q[0]``, ``q[1]``, ... one after the other in each row),
+    the same values as a view of it (no copy)."""
+    v0 = vs[0]
+    size = v0.dtype.itemsize
+    addr = [v.__array_interface__["data"][0] for v in vs]
+    if (v0.ndim == 1 and len(v0) and all(v.dtype == v0.dtype and v.shape == v0.shape
+                                         and v.strides == v0.strides for v in vs)
+            and all(b - a == size for a, b in itertools.pairwise(addr))):
+        return np.lib.stride_tricks.as_strided(v0, shape=(len(v0), len(vs)),
+                                               strides=(v0.strides[0], size),
+                                               writeable=False)
+    return np.stack(vs, axis=-1)
 
 
 def ulog_cut_offset(buf: bytes) -> int | None:
     """Offset of a ULog message cut by the end of ``buf`` (None: the last one is whole).
 
-    Walks the message headers (uint16 size, uint8 type) after the 16-byte file header.
+    Walks the message headers (uint16 size, uint8 type) after the 16-byte file header
+    (compiled: :func:`sttlog.io.ulog.scan.cut_offset`).
     """
-    pos, n = 16, len(buf)
-    while pos + 3 <= n:
-        (size,) = struct.unpack_from("<H", buf, pos)
-        if pos + 3 + size > n:
-            return pos
-        pos += 3 + size
-    return pos if pos < n else None
+    cut = int(scan.cut_offset(np.frombuffer(buf, dtype=np.uint8)))
+    return None if cut < 0 else cut
 
 
 class NoProgress(Exception):
@@ -144,6 +161,12 @@ class _Bounded(io.BytesIO):
             raise NoProgress(f"pyulog made no progress near byte {self.tell()}")
         return out
 
+    end = 0  # where pyulog stopped reading, kept when it closes the file
+
+    def close(self) -> None:
+        self.end = self.tell()
+        super().close()
+
 
 @functools.lru_cache(maxsize=4)
 def _load_cached(path: str, mtime_ns: int, size: int) -> ULogFile:
@@ -152,6 +175,12 @@ def _load_cached(path: str, mtime_ns: int, size: int) -> ULogFile:
 
     buf = Path(path).read_bytes()
     try:
+        fast = scan.gather(buf, _Bounded(buf)) if FAST else None
+        if fast is not None:
+            return ULogFile(Path(path), {(name if multi == 0 else f"{name}.{multi}"):
+                                         _fields(fields) for name, multi, fields in fast.data},
+                            {k: float(v) for k, v in fast.initial_parameters.items()},
+                            fast.msg_info_dict, fast.cut_at, False, len(buf))
         with contextlib.redirect_stdout(io.StringIO()):  # pyulog prints its warnings
             ulog = ULog(_Bounded(buf))
     except NoProgress as err:
