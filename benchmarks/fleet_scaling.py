@@ -4,7 +4,8 @@ Not a test. Simulates ``--logs`` flights (default mission, ~3.5 min each, seeds 
 folder, then, ``--repeats`` times and interleaved so that drift of the machine hits all
 alike:
 
-* **serial**: a new Python process runs the fleet's own task function
+* **serial**: a new Python process, with the workers' one-thread environment, runs the
+  fleet's own task function
   (:func:`pipelines.fleet_task.run_log_task`) on every log, one after the other, without
   Dask: the logs' own analysis (imports and numba loading of the first log included, as on
   a fresh worker);
@@ -86,10 +87,14 @@ def serial_run(logs: tuple[Path, ...], out: Path, recording: bool) -> float:
     import subprocess
     import sys
 
+    from pipelines.fleet import ONE_THREAD_ENV
+    from sttlog.bench.startup import user_env
+
     root = Path(__file__).resolve().parents[1]
+    # the workers' environment: one thread for every numeric library (pipelines/fleet.py)
     res = subprocess.run([sys.executable, "-c", SERIAL, json.dumps([str(p) for p in logs]),
                           str(out), "1" if recording else "0"], cwd=root, check=True,
-                         capture_output=True, text=True)
+                         capture_output=True, text=True, env=user_env(**ONE_THREAD_ENV))
     r = json.loads(res.stdout.strip().splitlines()[-1])
     if r["bad"]:
         raise SystemExit(f"logs failed: {r['bad']}")

@@ -57,6 +57,7 @@ from sttlog.io import progress
 from sttlog.io.columns import FieldRequest, TopicColumns, join_parts
 from sttlog.io.mcap import fixed
 from sttlog.io.mcap.fixed import FixedTopic
+from sttlog.jit import available_workers
 
 ENGINE = "mcap index + rosbags CDR"
 
@@ -544,7 +545,7 @@ def read_raw(path: str | os.PathLike[str], summary: Any, topics: Mapping[str, An
                     room_g = 0
                 groups[-1].append(n)
                 room_g += int(usize[k])
-            workers = max(1, min(2, os.cpu_count() or 1))
+            workers = min(2, available_workers())
             if gather:
                 # each fixed channel's layout from its first record, before the threads
                 lens = np.diff(seg).reshape(len(chunks), len(cids))

@@ -52,6 +52,7 @@ from mcap.stream_reader import CRCValidationError, StreamReader, get_chunk_data_
 
 from sttlog.io import progress
 from sttlog.io.mcap.files import MCAP_MAGIC
+from sttlog.jit import available_workers
 
 MAGIC = MCAP_MAGIC
 OP_CHUNK = int(Opcode.CHUNK)
@@ -254,7 +255,7 @@ def scan_mcap(path: str | os.PathLike[str]) -> Integrity:
     are checked on a thread pool: decompression and CRC release the GIL)."""
     size = os.path.getsize(path)
     pending: list[tuple[int, Future[str | None]]] = []
-    with ThreadPoolExecutor(max(1, min(4, os.cpu_count() or 1))) as pool, \
+    with ThreadPoolExecutor(min(4, available_workers())) as pool, \
             open(path, "rb") as fh:
         walk = RecordWalk(fh, size)
         stage = f"checking {os.path.basename(path)}"

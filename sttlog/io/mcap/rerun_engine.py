@@ -24,6 +24,7 @@ os.environ.setdefault("RUST_LOG", "off")
 import rerun.chunk as rrc
 
 from sttlog.io.columns import Column, FieldRequest, Ragged, TopicColumns, join_parts
+from sttlog.jit import available_workers
 
 ENGINE = "rerun McapReader (ros2_reflection)"
 
@@ -199,7 +200,7 @@ def _time_slices(path: str | os.PathLike[str]) -> list[tuple[int, int] | None]:
 
     Only for large files whose summary is embedded (the chunk index makes a slice cheap).
     """
-    workers = min(os.cpu_count() or 1, 4)
+    workers = min(available_workers(), 4)
     if workers < 2 or os.path.getsize(path) < PARALLEL_MIN_BYTES:
         return [None]
     reader = rrc.McapReader(str(path), decoders=["ros2_reflection"], recover=True)
