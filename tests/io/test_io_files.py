@@ -151,7 +151,7 @@ def test_parallel_time_slices_give_the_same_table(whole, monkeypatch):
     from sttlog.io.mcap import rerun_engine as rerun_mcap
 
     monkeypatch.setattr(rerun_mcap, "PARALLEL_MIN_BYTES", 0)
-    monkeypatch.setattr(rerun_mcap.os, "cpu_count", lambda: 3)
+    monkeypatch.setattr(rerun_mcap, "available_workers", lambda: 3)
     assert len(rerun_mcap._time_slices(whole[0])) == 3
     log = read_flightlog(whole[0])
     pd.testing.assert_frame_equal(log.table, whole[1].table)
