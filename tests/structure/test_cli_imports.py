@@ -73,3 +73,15 @@ def test_the_analysis_pipeline_loads_neither_statsmodels_nor_scipy_stats_or_sign
                           cwd=ROOT, timeout=120, check=False)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout.strip().splitlines()[-1]) == []
+
+
+def test_reading_an_indexed_mcap_does_not_load_rerun():
+    """The Rust reader (rerun) is imported only for topics that need it: the shipped
+    sample's topics all have a fixed layout. (pyarrow comes with pandas.)"""
+    code = ("import json, sys; from sttlog.io import read_flightlog; "
+            "read_flightlog('sample_logs/demo.mcap'); "
+            "print(json.dumps(sorted(m for m in ('rerun',) if m in sys.modules)))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=ROOT, timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.strip().splitlines()[-1]) == []

@@ -207,6 +207,18 @@ def _concat_files(parts: list[TopicColumns]) -> TopicColumns:
                       dict(first.first))
 
 
+def _rust_decode(f: Path, requests: Mapping[str, FieldRequest], schemas: Mapping[str, str],
+                 notes: list[str]) -> dict[str, TopicColumns]:
+    """The Rust reader's columns of ``requests`` in ``f`` ({} and a note if it fails; the
+    caller decodes what is missing with mcap_ros2). Imports rerun only when called."""
+    from sttlog.io.mcap import rerun_engine
+
+    try:
+        return dict(rerun_engine.decode(f, requests, schemas))
+    except rerun_engine.EngineError as err:
+        notes.append(f"{f.name}: the Rust reader failed ({err}); decoded with mcap_ros2")
+        return {}
+
 def decode(
     summary: LogSummary, requests: Mapping[str, FieldRequest], schemas: Mapping[str, str],
     engine: str = "auto",
@@ -221,8 +233,9 @@ def decode(
     ``"mcap_ros2"``: the reference decoder only. Any file or topic the others cannot decode
     is decoded with mcap_ros2 (said in the notes).
     """
-    # the decoders load rerun, pyarrow and mcap_ros2: here, so that summarize() needs none
-    from sttlog.io.mcap import indexed, rerun_engine, ros2_decode
+    # the decoders load numba and mcap_ros2: here, so that summarize() needs none; the Rust
+    # reader (rerun, pyarrow: 0.35 s of imports) only where a topic needs it (_rust_decode)
+    from sttlog.io.mcap import indexed, ros2_decode
 
     if engine not in ENGINES:
         raise LogError(f"engine must be one of {ENGINES}, got {engine!r}")
@@ -253,22 +266,14 @@ def decode(
                 # topics of changing layout: the Rust reader, after the scan of every chunk
                 # (it reads them all)
                 check_mcap(f)
-                try:
-                    got.update(rerun_engine.decode(f, rest, schemas))
-                except rerun_engine.EngineError as err:
-                    notes.append(f"{f.name}: the Rust reader failed ({err}); decoded with "
-                                 "mcap_ros2")
+                got.update(_rust_decode(f, rest, schemas, notes))
         else:
             # refuse damaged chunks before any decoder sees them: the Rust reader can spin
             # forever on a garbled chunk, and either engine can return garbage from one. It
             # reads every chunk, whatever its topic filter, so every chunk is checked.
             check_mcap(f)
             if engine != "mcap_ros2":
-                try:
-                    got = rerun_engine.decode(f, requests, schemas)
-                except rerun_engine.EngineError as err:
-                    notes.append(f"{f.name}: the Rust reader failed ({err}); decoded with "
-                                 "mcap_ros2")
+                got = _rust_decode(f, requests, schemas, notes)
         # topics the first engine returned fewer messages of than the file holds (a type it
         # cannot reflect, chunks without message indexes, ...): decode those with mcap_ros2
         if engine != "mcap_ros2":
