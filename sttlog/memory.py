@@ -9,6 +9,9 @@ millisecond). Each stage then starts from what it really holds, and the peak of 
 analysis is the peak of its largest stage, not the sum of the stages' leftovers.
 
 On a C library without ``malloc_trim`` (macOS, musl) :func:`release` does nothing.
+
+Also here, for the benchmarks: this process's memory figures (:func:`status_mb`) and the
+reset of its peak (:func:`reset_peak`), both Linux.
 """
 
 from __future__ import annotations
@@ -45,3 +48,27 @@ def release() -> bool:
     """
     fn = _malloc_trim()
     return bool(fn(0)) if fn is not None else False
+
+
+def status_mb(key: str) -> float | None:
+    """A memory line of /proc/self/status (``VmHWM``: peak, ``VmRSS``: now), MB; None off
+    Linux."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith(key + ":"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        return None
+    return None
+
+
+def reset_peak() -> bool:
+    """Reset this process's peak RSS (``VmHWM``) to its current RSS (Linux >= 4.0, writing 5
+    to /proc/self/clear_refs); False where refused."""
+    try:
+        with open("/proc/self/clear_refs", "w") as fh:
+            fh.write("5")
+        return True
+    except OSError:
+        return False

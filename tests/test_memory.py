@@ -7,15 +7,13 @@ import sys
 import numpy as np
 import pytest
 
-from sttlog.memory import _malloc_trim, release
+from sttlog.memory import _malloc_trim, release, reset_peak, status_mb
 
 
 def _rss_mb() -> float:
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    raise AssertionError("no VmRSS")
+    rss = status_mb("VmRSS")
+    assert rss is not None, "no VmRSS in /proc/self/status"
+    return rss
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux") or _malloc_trim() is None,
@@ -34,3 +32,16 @@ def test_release_returns_fragmented_heap_memory():
     assert released
     assert before - after > 100.0, (before, after)
     assert sum(float(b[0]) for b in keep) == len(keep)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"),
+                    reason="/proc/self/status and clear_refs are Linux's")
+def test_reset_peak_lowers_the_high_water_mark_to_the_current_rss():
+    big = np.ones(200 * 2**20 // 8)  # 200 MB touched, then freed (mapped: back at once)
+    del big
+    before = status_mb("VmHWM")
+    assert reset_peak()
+    after = status_mb("VmHWM")
+    assert before is not None and after is not None
+    assert before - after > 150.0, (before, after)
+    assert after <= _rss_mb() + 5.0

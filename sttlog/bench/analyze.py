@@ -32,6 +32,7 @@ from typing import Any
 
 from sttlog.bench.startup import user_env
 from sttlog.errors import InputError
+from sttlog.memory import reset_peak, status_mb
 
 STAGES = ("load", "identify", "legs", "replan", "uncertainty", "mission", "report", "rerun")
 
@@ -47,28 +48,6 @@ CHILD = ("import atexit, sys\n"
          "sys.exit(main())\n")
 
 
-def _status_mb(key: str) -> float | None:
-    """A memory line of /proc/self/status (VmHWM, VmRSS), MB; None off Linux."""
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith(key + ":"):
-                    return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return None
-
-
-def _reset_peak() -> bool:
-    """Reset this process's peak RSS to its current RSS (Linux >= 4.0); False if refused."""
-    try:
-        with open("/proc/self/clear_refs", "w") as f:
-            f.write("5")
-        return True
-    except OSError:
-        return False
-
-
 class _StagePeaks:
     """Progress callback of :func:`analyze` that records each stage's peak RSS, MB."""
 
@@ -79,12 +58,12 @@ class _StagePeaks:
     def switch(self, stage: str | None) -> None:
         """Close the current stage (its peak) and start ``stage`` (reset the peak)."""
         if self.stage is not None:
-            hwm = _status_mb("VmHWM")
+            hwm = status_mb("VmHWM")
             if hwm is not None:
                 self.peaks[self.stage] = max(self.peaks.get(self.stage, 0.0), hwm)
         self.stage = stage
         if stage is not None:
-            _reset_peak()
+            reset_peak()
 
     def __call__(self, stage: str, done: int, total: int) -> None:
         if stage != self.stage:

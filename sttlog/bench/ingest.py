@@ -20,18 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from sttlog.errors import InputError, LogError
-
-
-def _status_mb(key: str) -> float | None:
-    """A memory line of /proc/self/status (VmHWM: peak, VmRSS: now), MB; None off Linux."""
-    try:
-        with open("/proc/self/status") as fh:
-            for line in fh:
-                if line.startswith(key + ":"):
-                    return int(line.split()[1]) / 1024.0
-    except OSError:
-        return None
-    return None
+from sttlog.memory import status_mb
 
 
 def _rss_mb() -> float:
@@ -39,11 +28,11 @@ def _rss_mb() -> float:
 
     VmHWM (reset by exec, unlike ru_maxrss, which a child inherits from its parent).
     """
-    hwm = _status_mb("VmHWM")
+    hwm = status_mb("VmHWM")
     return hwm if hwm is not None else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 def _now_mb() -> float:
-    now = _status_mb("VmRSS")
+    now = status_mb("VmRSS")
     return now if now is not None else _rss_mb()
 
 
