@@ -8,18 +8,14 @@ is about what gets imported and computed, not about time (`sttlog bench mission`
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from sttlog import jit
 from sttlog.planning import fast
+from tests.fresh import run_fresh
 
-ROOT = Path(__file__).resolve().parents[1]
 CASES = [[0.0, 0.0, 0.0, 100.0, 0.0, 0.0, 1.0, 0.0],
          [0.0, 0.0, 0.3, 40.0, -25.0, 2.5, -3.0, 2.0],  # short: CCC words compete
          [10.0, 5.0, -2.0, 900.0, 400.0, 1.0, 6.0, -4.0]]
@@ -47,11 +43,7 @@ COMPILED = hasattr(fast._solve_batch, "py_func")
 def test_a_fresh_process_loads_the_cached_kernel_without_numba_s_target_or_scipy():
     here = fast.solve_batch(np.array(CASES), 18.0, 0.42, -0.28)  # compiles and saves if cold
     assert (here[:, 0] >= 0).all()
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get(
-        "PYTHONPATH", "")])}
-    proc = subprocess.run([sys.executable, "-c", f"CASES = {CASES!r}\n{PROBE}"],
-                          capture_output=True, text=True, env=env, cwd=ROOT, timeout=300,
-                          check=False)
+    proc = run_fresh(f"CASES = {CASES!r}\n{PROBE}")
     assert proc.returncode == 0, proc.stderr
     got = json.loads(proc.stdout.strip().splitlines()[-1])
     assert got["light"] and got["hits"] == 1  # loaded from the cache the light way

@@ -2,10 +2,6 @@
 the library's, and one-line errors with exit status 2."""
 
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
@@ -13,6 +9,7 @@ from typer.testing import CliRunner
 from sttlog.cli import app
 from sttlog.model import VehicleModel
 from sttlog.planning.mission import plan_mission
+from tests.fresh import run_fresh
 
 runner = CliRunner()
 MODEL = ["--airspeed", "18", "--a-psi", "1.2", "--a-beta", "-0.8", "--delta-max", "0.35"]
@@ -104,12 +101,7 @@ def test_the_command_loads_no_library_it_does_not_plan_with(tmp_path):
     # ends without Python's teardown once its output is out
     argv = ["sttlog", "plan-mission", str(_csv(tmp_path, WAYPOINTS)), "--start", "0,0,0",
             "--wind", "3,-2", *MODEL, "--json"]
-    root = Path(__file__).resolve().parents[2]
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(root), os.environ.get(
-        "PYTHONPATH", "")])}
-    proc = subprocess.run([sys.executable, "-c", f"ARGV = {argv!r}\n{PROBE}"],
-                          capture_output=True, text=True, env=env, cwd=root, timeout=300,
-                          check=False)
+    proc = run_fresh(f"ARGV = {argv!r}\n{PROBE}")
     assert proc.returncode == 0, proc.stderr
     *printed, last = proc.stdout.strip().splitlines()
     got = json.loads(last)

@@ -7,12 +7,9 @@ gets imported, not about time (benchmarks/startup.py measures time).
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+from tests.fresh import run_fresh
+
 HEAVY = ("numpy", "pandas", "numba", "rerun", "dask", "distributed", "matplotlib", "scipy",
          "statsmodels", "pyarrow")
 
@@ -38,11 +35,7 @@ HELPS = [["--help"], *([c, "--help"] for c in ("analyze", "identify", "fleet", "
 
 
 def _probe() -> dict[str, list[str]]:
-    code = f"HEAVY = {HEAVY!r}\nHELPS = {HELPS!r}\n{PROBE}"
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get(
-        "PYTHONPATH", "")])}
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          env=env, cwd=ROOT, timeout=120, check=False)
+    proc = run_fresh(f"HEAVY = {HEAVY!r}\nHELPS = {HELPS!r}\n{PROBE}", timeout=120)
     assert proc.returncode == 0, proc.stderr
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
@@ -55,8 +48,7 @@ def test_importing_sttlog_cli_and_every_help_load_no_numerical_library():
 
 def test_the_probe_sees_a_heavy_import():
     code = "import sys, sttlog.cli, sttlog.planning.plan; print('numpy' in sys.modules)"
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          cwd=ROOT, timeout=120, check=False)
+    proc = run_fresh(code, timeout=120)
     assert proc.stdout.strip() == "True", proc.stderr
 
 
@@ -69,8 +61,7 @@ NOT_IN_ANALYSIS = ("statsmodels", "scipy.stats", "scipy.signal", "formulaic")
 def test_the_analysis_pipeline_loads_neither_statsmodels_nor_scipy_stats_or_signal():
     code = ("import json, sys; import sttlog.analysis.pipeline, sttlog.identify; "
             f"print(json.dumps(sorted(m for m in {NOT_IN_ANALYSIS!r} if m in sys.modules)))")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          cwd=ROOT, timeout=120, check=False)
+    proc = run_fresh(code, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout.strip().splitlines()[-1]) == []
 
@@ -81,7 +72,6 @@ def test_reading_an_indexed_mcap_does_not_load_rerun():
     code = ("import json, sys; from sttlog.io import read_flightlog; "
             "read_flightlog('sample_logs/demo.mcap'); "
             "print(json.dumps(sorted(m for m in ('rerun',) if m in sys.modules)))")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          cwd=ROOT, timeout=120, check=False)
+    proc = run_fresh(code, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout.strip().splitlines()[-1]) == []
