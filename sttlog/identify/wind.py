@@ -41,7 +41,6 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
 from scipy.special import chdtrc
 
 from sttlog.errors import IdentificationError
@@ -73,6 +72,7 @@ from sttlog.identify.windstats import (
     segment_wind,
     span_of,
 )
+from sttlog.identify.windsolve import normal_equations, residuals, solve, start_equations
 from sttlog.jit import njit
 
 FloatArray = NDArray[np.float64]
@@ -126,24 +126,6 @@ def _count(tf: FloatArray, a: float, b: float) -> int:
 def _labels(t: FloatArray, spans: list[tuple[float, float]]) -> NDArray[np.int64]:
     starts = np.array([a for a, _ in spans])
     return np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(spans) - 1)
-
-
-def _demean(x: FloatArray, labels: NDArray[np.int64], k: int) -> FloatArray:
-    """``x`` (n, ...) minus its mean over each label group."""
-    if k == 1:
-        return x - x.mean(axis=0)
-    flat = x.reshape(x.shape[0], -1)
-    if flat.shape[0] and np.all(labels[1:] >= labels[:-1]):
-        # the windows' labels follow the time order: each group is one run of rows
-        cuts = np.flatnonzero(np.diff(labels)) + 1
-        starts = np.concatenate([[0], cuts])
-        cnt = np.diff(np.concatenate([starts, [flat.shape[0]]]))
-        means = np.add.reduceat(flat, starts, axis=0) / cnt[:, None]
-        return (flat - np.repeat(means, cnt, axis=0)).reshape(x.shape)
-    cnt = np.bincount(labels, minlength=k).astype(float)
-    means = np.stack([np.bincount(labels, weights=flat[:, j], minlength=k)
-                      for j in range(flat.shape[1])], axis=1) / np.maximum(cnt, 1.0)[:, None]
-    return (flat - means[labels]).reshape(x.shape)
 
 
 class _Data:
@@ -203,18 +185,11 @@ def _wind_terms(psi: FloatArray, d: FloatArray, v: FloatArray, v_air: FloatArray
 
 
 def _start(data: _Data, labels: NDArray[np.int64], k: int) -> FloatArray:
-    """Closed-form start: to first order in the sideslip the model is linear."""
-    u = np.column_stack([np.cos(data.psi), np.sin(data.psi)])
-    up = np.column_stack([-u[:, 1], u[:, 0]])
-    if data.v_air is None:
-        cols = [u, data.d[:, None] * up, up]  # V, V a_beta, V c_beta
-        y = data.v
-    else:
-        va = data.v_air[:, None]
-        cols = [va * data.d[:, None] * up, va * up]  # a_beta, c_beta
-        y = data.v - va * u
-    X = np.stack([_demean(cl, labels, k).ravel() for cl in cols], axis=1)
-    sol, *_ = np.linalg.lstsq(X, _demean(y, labels, k).ravel(), rcond=None)
+    """Closed-form start: to first order in the sideslip the model is linear (its normal
+    equations, :func:`sttlog.identify.windsolve.start_equations`)."""
+    xtx, xty = start_equations(data.psi, data.d, data.v, data._vair(), data.v_air is None,
+                               labels, k)
+    sol, *_ = np.linalg.lstsq(xtx, xty, rcond=None)
     if data.v_air is None:
         V = float(sol[0])
         if not (math.isfinite(V) and V > 0.0):
@@ -226,43 +201,34 @@ def _start(data: _Data, labels: NDArray[np.int64], k: int) -> FloatArray:
 
 
 def _solve(data: _Data, labels: NDArray[np.int64], k: int, theta0: FloatArray,
-           loss: str = "linear", f_scale: float = 1.0) -> FloatArray:
-    def fun(th: FloatArray) -> FloatArray:
-        e = data.e_only(th)
-        return _demean(e, labels, k).ravel()
-
-    def jac(th: FloatArray) -> FloatArray:
-        _, de = data.e(th)
-        return _demean(de, labels, k).reshape(-1, th.size)
-
-    method = "lm" if loss == "linear" else "trf"
-    res = least_squares(fun, theta0, jac=jac, x_scale="jac", loss=loss, f_scale=f_scale,
-                        method=method)
-    if not res.success:
-        raise IdentificationError(f"the flight's wind fit did not converge: {res.message}")
-    return np.asarray(res.x, dtype=float)
+           huber_c: float = 0.0) -> FloatArray:
+    """theta minimising the projected residuals (least squares, or Huber's norm with
+    threshold ``huber_c`` m/s), :func:`sttlog.identify.windsolve.solve`."""
+    return solve(data.psi, data.d, data.v, data._vair(), data.v_air is None, labels, k,
+                 theta0, huber_c)
 
 
 def _covariance(data: _Data, rows: NDArray[np.int64], n_rows: int, labels: NDArray[np.int64],
                 k: int, theta: FloatArray, min_lags: int = 0
                 ) -> tuple[FloatArray, FloatArray, FloatArray, int]:
-    """Residuals (n, 2), influence of theta (n, p), HAC sandwich cov (p, p), bandwidth."""
-    e, de = data.e(theta)
-    r = _demean(e, labels, k)
-    jr = _demean(de, labels, k)
+    """Residuals (n, 2), smoothed influence of theta on the table's rows (n_rows, p), HAC
+    sandwich cov (p, p), bandwidth."""
+    fit_v = data.v_air is None
     p = theta.size
-    a = np.einsum("nci,ncj->ij", jr, jr)
-    g = np.einsum("nci,nc->ni", jr, r)
+    _, a, _ = normal_equations(data.psi, data.d, data.v, data._vair(), fit_v, theta, labels,
+                               k, 0.0)
     ainv = np.linalg.inv(a)
-    infl = -g @ ainv  # theta_hat - theta ~ sum_k infl_k
+    full = np.zeros((n_rows, p))  # theta_hat - theta ~ sum_k full_k
+    r = residuals(data.psi, data.d, data.v, data._vair(), fit_v, theta, labels, k, ainv,
+                  rows, full)
     present = np.zeros(n_rows, dtype=bool)
     present[rows] = True
     rho = max(lag1_autocorr(scatter_rows(r[:, c], rows, n_rows), present) for c in (0, 1))
     lags = max(andrews_lags(rho, rows.size), acf_lags(r, rows, n_rows), min_lags)
     lags = min(lags, max(1, rows.size // 2))
-    full = scatter_rows(infl, rows, n_rows)
     h = smooth(full, lags)
     cov = full.T @ h
+    del full
     n = rows.size
     cov = 0.5 * (cov + cov.T) * (2 * n) / max(2 * n - p - 2 * k, 1)
     return r, h, cov, lags
@@ -388,22 +354,26 @@ def _span_masks(arr: WindArrays, spans: list[tuple[float, float]], *, fitted_onl
 def _a_beta(data: _Data, labels: NDArray[np.int64], k: int, theta: FloatArray, r: FloatArray,
             cov: FloatArray, lags: int, lam: float) -> Coefficient:
     """a_beta of the joint fit as a Coefficient (EIV-corrected like the line fits)."""
-    vv = np.full(data.d.size, float(theta[2])) if data.v_air is None else data.v_air
+    vv = float(theta[2]) if data.v_air is None else data.v_air
     phi = data.psi + theta[0] * data.d + theta[1]
-    cross = (-np.sin(phi) * r[:, 0] + np.cos(phi) * r[:, 1]) / vv  # rad
-    sst = float(np.sum((data.v - data.v.mean(axis=0)) ** 2))
+    cross = (np.cos(phi) * r[:, 1] - np.sin(phi) * r[:, 0]) / vv  # rad
+    del phi
+    sst = sum(float(np.sum((data.v[:, c] - data.v[:, c].mean()) ** 2)) for c in (0, 1))
     r2 = 1.0 - float(np.sum(r**2)) / sst if sst > 0 else math.nan
-    scale = 1.4826 * float(np.median(np.abs(r - np.median(r, axis=0))))
+    dev = np.abs(r - np.array([_median(r[:, 0].copy()), _median(r[:, 1].copy())]))
+    scale = 1.4826 * _median(dev.ravel())
+    del dev
     robust = theta
     n_out = 0
     if scale > 0.0:
         try:
-            robust = _solve(data, labels, k, theta, loss="huber", f_scale=HUBER_T * scale)
+            robust = _solve(data, labels, k, theta, huber_c=HUBER_T * scale)
         except IdentificationError:
             robust = theta
-        er, _ = data.e(robust)
-        rr = _demean(er, labels, k)
-        n_out = int(np.sum(np.any(np.abs(rr) > OUTLIER_Z * scale, axis=1)))
+        rr = residuals(data.psi, data.d, data.v, data._vair(), data.v_air is None, robust,
+                       labels, k, np.zeros((0, 0)), np.zeros(0, dtype=np.int64),
+                       np.zeros((0, 0)))
+        n_out = int(np.count_nonzero(np.any(np.abs(rr) > OUTLIER_Z * scale, axis=1)))
     se = math.sqrt(max(cov[0, 0], 0.0))
     se_c = math.sqrt(max(cov[1, 1], 0.0))
     value = float(theta[0]) / lam
@@ -414,6 +384,20 @@ def _a_beta(data: _Data, labels: NDArray[np.int64], k: int, theta: FloatArray, r
                                          float(theta[1]) + Z95 * se_c),
         maxlags=lags, robust_value=float(robust[0]) / lam, n_outliers=n_out, attenuation=lam,
     )
+
+
+def _median(x: FloatArray) -> float:
+    """Median of the 1-d ``x``, partitioned in place (``x`` is scratch), as
+    ``np.median``."""
+    m = x.size
+    if m == 0:
+        return math.nan
+    half = m // 2
+    if m % 2:
+        x.partition(half)
+        return float(x[half])
+    x.partition((half - 1, half))
+    return float(np.mean(x[half - 1:half + 1]))
 
 
 def logged_mean(t: FloatArray, wx: FloatArray, wy: FloatArray, rows: NDArray[np.int64],
