@@ -33,6 +33,7 @@ from scipy.special import stdtrit
 
 from sttlog.errors import IdentificationError
 from sttlog.identify.hac import andrews_lags, smooth
+from sttlog.jit import njit
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -79,7 +80,60 @@ def hac_cov(X: FloatArray, fit: OLS, maxlags: int) -> FloatArray:
 
 
 def _mad(e: FloatArray) -> float:
-    return float(np.median(np.abs(e))) / _MAD_C
+    return _median_abs(e) / _MAD_C
+
+
+def _median_abs(e: FloatArray) -> float:
+    """``np.median(np.abs(e))`` with one scratch array, partitioned in place."""
+    a = np.abs(e)
+    m = a.size
+    half = m // 2
+    if m % 2:
+        a.partition(half)
+        return float(a[half])
+    a.partition((half - 1, half))
+    return float(np.mean(a[half - 1:half + 1]))
+
+
+@njit(cache=True, nogil=True)
+def _irls_equations(X: FloatArray, y: FloatArray, e: FloatArray, scale: float,
+                    t: float) -> tuple[FloatArray, FloatArray]:
+    """Weighted normal equations ``(X' W X, X' W y)``, W the Huber weights
+    ``min(1, t / |e / scale|)`` (one pass, no (n, k) temporaries)."""
+    n, k = X.shape
+    a_mat = np.zeros((k, k))
+    rhs = np.zeros(k)
+    for i in range(n):
+        a = abs(e[i] / scale)
+        w = 1.0 if a <= t else t / max(a, 1e-300)
+        for p in range(k):
+            xw = X[i, p] * w
+            rhs[p] += xw * y[i]
+            for q in range(k):
+                a_mat[p, q] += xw * X[i, q]
+    return a_mat, rhs
+
+
+@njit(cache=True, nogil=True)
+def _huber_residuals(X: FloatArray, y: FloatArray, b: FloatArray, e: FloatArray) -> None:
+    """``e = y - X b`` in place."""
+    n, k = X.shape
+    for i in range(n):
+        acc = 0.0
+        for p in range(k):
+            acc += X[i, p] * b[p]
+        e[i] = y[i] - acc
+
+
+@njit(cache=True, nogil=True)
+def _deviance(e: FloatArray, scale: float, t: float) -> float:
+    """Sum of Huber's norm of ``e / scale`` (threshold ``t``)."""
+    out = 0.0
+    for i in range(e.size):
+        z = e[i] / scale
+        a = abs(z)
+        out += 0.5 * z * z if a <= t else t * a - 0.5 * t * t
+    return out
 
 
 @dataclass(frozen=True)
@@ -94,34 +148,29 @@ class Huber:
 
 
 def huber(y: FloatArray, X: FloatArray, t: float = HUBER_T, tol: float = 1e-8,
-          maxiter: int = 50) -> Huber:
-    """Huber M-estimate by IRLS from the OLS start, MAD scale updated every step, stopped
-    when the sum of the norm (the deviance) changes by less than ``tol``; H1 covariance
-    (Huber 1981), as statsmodels' ``RLM(y, X, M=HuberT(t)).fit()``."""
-    X = np.asarray(X, dtype=float)
-    y = np.asarray(y, dtype=float)
+          maxiter: int = 50, first: OLS | None = None) -> Huber:
+    """Huber M-estimate by IRLS from the OLS start (``first``, if already fitted), MAD
+    scale updated every step, stopped when the sum of the norm (the deviance) changes by
+    less than ``tol``; H1 covariance (Huber 1981), as statsmodels'
+    ``RLM(y, X, M=HuberT(t)).fit()``. Each step is one compiled pass over the samples
+    (weights and the weighted normal equations: X has a few columns, X' W X is small and
+    well conditioned) and one median."""
+    X = np.ascontiguousarray(X, dtype=float)
+    y = np.ascontiguousarray(y, dtype=float)
     n = X.shape[0]
-    first = ols(y, X)
-    b, e = first.params, first.resid
+    first = ols(y, X) if first is None else first
+    b = first.params
+    e = np.array(first.resid, dtype=float)
     scale = _mad(e)
-
-    def deviance(z: FloatArray) -> float:
-        a = np.abs(z)
-        return float(np.where(a <= t, 0.5 * z * z, t * a - 0.5 * t * t).sum())
-
-    dev = [math.inf, deviance(e / scale) if scale > 0 else 0.0]
+    dev = [math.inf, _deviance(e, scale, t) if scale > 0 else 0.0]
     for _ in range(maxiter - 1):
         if scale == 0.0:
             break
-        a = np.abs(e / scale)
-        w = np.where(a <= t, 1.0, t / np.maximum(a, 1e-300))
-        # weighted normal equations: X has a few columns (a line: 2), X' W X is small and
-        # well conditioned, and an (n, p) least-squares solve per step costs more than the fit
-        xw = X * w[:, None]
-        b = np.asarray(np.linalg.solve(xw.T @ X, xw.T @ y), dtype=float)
-        e = y - X @ b
+        a_mat, rhs = _irls_equations(X, y, e, scale, t)
+        b = np.asarray(np.linalg.solve(a_mat, rhs), dtype=float)
+        _huber_residuals(X, y, b, e)
         scale = _mad(e)
-        dev.append(deviance(e / scale) if scale > 0 else 0.0)
+        dev.append(_deviance(e, scale, t) if scale > 0 else 0.0)
         if abs(dev[-1] - dev[-2]) <= tol:
             break
     rank = int(np.linalg.matrix_rank(X))
@@ -237,7 +286,7 @@ def fit_line(x: FloatArray, y: FloatArray, *, maxlags: int | None = None) -> Lin
     se = np.sqrt(np.maximum(np.diag(cov), 0.0))
     t_crit = float(stdtrit(fit.df_resid, 0.975))
     b = fit.params
-    rob = huber(y, X)
+    rob = huber(y, X, first=fit)
     rse = np.sqrt(np.maximum(np.diag(rob.cov), 0.0))
     scale = rob.scale if rob.scale > 0 else float("inf")
     tss = float(((y - y.mean()) ** 2).sum())

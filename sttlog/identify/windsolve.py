@@ -56,13 +56,11 @@ ARMIJO = 1e-4
 
 
 @njit(cache=True, nogil=True)
-def _terms(psi: float, d: float, v0: float, v1: float, vv: float, th0: float, th1: float,
-           fit_v: bool, de: FloatArray) -> tuple[float, float]:
-    """e = v - V u(phi) of one sample (eqs. 22-25) and de/dtheta into ``de`` (2, p), the
-    same arithmetic as :func:`sttlog.identify.wind._wind_terms`."""
-    phi = psi + th0 * d + th1
-    c = math.cos(phi)
-    s = math.sin(phi)
+def _terms(c: float, s: float, d: float, v0: float, v1: float, vv: float, fit_v: bool,
+           de: FloatArray) -> tuple[float, float]:
+    """e = v - V u(phi) of one sample (eqs. 22-25), ``c, s = cos phi, sin phi``, and
+    de/dtheta into ``de`` (2, p), the same arithmetic as
+    :func:`sttlog.identify.wind._wind_terms`."""
     de[0, 0] = (vv * d) * s
     de[1, 0] = -(vv * d) * c
     de[0, 1] = vv * s
@@ -75,9 +73,10 @@ def _terms(psi: float, d: float, v0: float, v1: float, vv: float, th0: float, th
 
 @njit(cache=True, nogil=True)
 def _window_means(psi: FloatArray, d: FloatArray, v: FloatArray, v_air: FloatArray,
-                  fit_v: bool, theta: FloatArray, labels: IntArray, k: int
+                  fit_v: bool, theta: FloatArray, labels: IntArray, k: int, cs: FloatArray
                   ) -> tuple[FloatArray, FloatArray]:
-    """Means of e (k, 2) and of de/dtheta (k, 2, p) over each window (label)."""
+    """Means of e (k, 2) and of de/dtheta (k, 2, p) over each window (label); cos phi and
+    sin phi of each sample into ``cs`` (n, 2), for the second pass."""
     p = 3 if fit_v else 2
     me = np.zeros((k, 2))
     mde = np.zeros((k, 2, p))
@@ -85,7 +84,12 @@ def _window_means(psi: FloatArray, d: FloatArray, v: FloatArray, v_air: FloatArr
     de = np.empty((2, p))
     for i in range(psi.size):
         vv = theta[2] if fit_v else v_air[i]
-        e0, e1 = _terms(psi[i], d[i], v[i, 0], v[i, 1], vv, theta[0], theta[1], fit_v, de)
+        phi = psi[i] + theta[0] * d[i] + theta[1]
+        c = math.cos(phi)
+        s = math.sin(phi)
+        cs[i, 0] = c
+        cs[i, 1] = s
+        e0, e1 = _terms(c, s, d[i], v[i, 0], v[i, 1], vv, fit_v, de)
         w = labels[i]
         cnt[w] += 1.0
         me[w, 0] += e0
@@ -111,7 +115,8 @@ def normal_equations(psi: FloatArray, d: FloatArray, v: FloatArray, v_air: Float
     docstring); ``huber_c`` > 0: Huber's norm with that threshold (m/s), else least
     squares. V = theta[2] when ``fit_v``, else ``v_air``."""
     p = 3 if fit_v else 2
-    me, mde = _window_means(psi, d, v, v_air, fit_v, theta, labels, k)
+    cs = np.empty((psi.size, 2))
+    me, mde = _window_means(psi, d, v, v_air, fit_v, theta, labels, k, cs)
     h = np.zeros((p, p))
     g = np.zeros(p)
     cost = 0.0
@@ -119,7 +124,7 @@ def normal_equations(psi: FloatArray, d: FloatArray, v: FloatArray, v_air: Float
     jj = np.empty(p)
     for i in range(psi.size):
         vv = theta[2] if fit_v else v_air[i]
-        e0, e1 = _terms(psi[i], d[i], v[i, 0], v[i, 1], vv, theta[0], theta[1], fit_v, de)
+        e0, e1 = _terms(cs[i, 0], cs[i, 1], d[i], v[i, 0], v[i, 1], vv, fit_v, de)
         w = labels[i]
         for c in range(2):
             r = (e0 if c == 0 else e1) - me[w, c]
@@ -148,7 +153,8 @@ def residuals(psi: FloatArray, d: FloatArray, v: FloatArray, v_air: FloatArray,
     (n_rows, p), also writes each sample's influence ``-hinv J_k^T r_k`` at its table row
     ``rows[k]`` (``hinv``: the inverse of H; the other rows are left as they are)."""
     p = 3 if fit_v else 2
-    me, mde = _window_means(psi, d, v, v_air, fit_v, theta, labels, k)
+    cs = np.empty((psi.size, 2))
+    me, mde = _window_means(psi, d, v, v_air, fit_v, theta, labels, k, cs)
     n = psi.size
     out = np.empty((n, 2))
     de = np.empty((2, p))
@@ -156,7 +162,7 @@ def residuals(psi: FloatArray, d: FloatArray, v: FloatArray, v_air: FloatArray,
     with_infl = influence.shape[0] > 0
     for i in range(n):
         vv = theta[2] if fit_v else v_air[i]
-        e0, e1 = _terms(psi[i], d[i], v[i, 0], v[i, 1], vv, theta[0], theta[1], fit_v, de)
+        e0, e1 = _terms(cs[i, 0], cs[i, 1], d[i], v[i, 0], v[i, 1], vv, fit_v, de)
         w = labels[i]
         r0 = e0 - me[w, 0]
         r1 = e1 - me[w, 1]
