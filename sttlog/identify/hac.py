@@ -9,8 +9,9 @@ Newey-West (Bartlett kernel) long-run sums::
 
     HAC(x, y) = sum_k sum_l w(|k - l|) x_k y_l^T,   w(j) = 1 - j / (L + 1) for j <= L
 
-computed as ``x^T smooth(y)`` with ``smooth`` a convolution by the kernel (FFT), so that a
-one-hour log at 50 Hz with a bandwidth of hundreds of samples stays cheap. The bandwidth
+computed as ``x^T smooth(y)`` with ``smooth`` a convolution by the kernel, made of two
+running box sums (O(N) whatever the bandwidth, no temporaries beyond the output), so that
+a ten-hour log at 50 Hz with a bandwidth of hundreds of samples stays cheap. The bandwidth
 ``L`` follows Andrews' (1991) AR(1) plug-in rule for the Bartlett kernel, never below the
 Newey-West rule of thumb (the rule :func:`sttlog.identify.fit.hac_maxlags` applies to the
 line fits).
@@ -66,25 +67,63 @@ def bartlett_weights(lags: int) -> FloatArray:
 
 
 def smooth(full: FloatArray, lags: int) -> FloatArray:
-    """``H_k = sum_{|j| <= L} w(j) X_{k+j}`` for each column of ``full`` ((N,) or (N, m))."""
+    """``H_k = sum_{|j| <= L} w(j) X_{k+j}`` for each column of ``full`` ((N,) or (N, m)),
+    zeros beyond the ends, in O(N) per column (:func:`_box_smooth`)."""
     x = np.asarray(full, dtype=float)
     flat = x.ndim == 1
     x2 = x[:, None] if flat else x
     if lags <= 0:
         return x.copy()
-    out = _convolve_same(x2, bartlett_weights(lags))
+    out = _box_smooth(np.ascontiguousarray(x2), int(lags))
     return out[:, 0] if flat else out
 
 
-def _convolve_same(x: FloatArray, ker: FloatArray) -> FloatArray:
-    """Columns of ``x`` (N, m) convolved with the odd-length, symmetric ``ker`` by FFT,
-    the N central samples (``scipy.signal.fftconvolve(x, ker[:, None], "same", axes=0)``;
-    scipy.signal itself is not imported: it loads scipy.stats, a third of a second)."""
-    n, k = x.shape[0], ker.size
-    size = sfft.next_fast_len(n + k - 1, real=True)
-    full = sfft.irfft(sfft.rfft(x, size, axis=0) * sfft.rfft(ker, size)[:, None], size, axis=0)
-    start = (k - 1) // 2
-    return np.asarray(full[start:start + n], dtype=float)
+@njit(cache=True, nogil=True)
+def _prefix(x: FloatArray, hi: FloatArray, lo: FloatArray) -> None:
+    """Compensated (Kahan-Babuska) prefix sums of ``x`` as ``hi + lo`` (length n + 1)."""
+    hi[0] = 0.0
+    lo[0] = 0.0
+    s = 0.0
+    comp = 0.0
+    for i in range(x.size):
+        t = s + x[i]
+        if abs(s) >= abs(x[i]):
+            comp += (s - t) + x[i]
+        else:
+            comp += (x[i] - t) + s
+        s = t
+        hi[i + 1] = s
+        lo[i + 1] = comp
+
+
+@njit(cache=True, nogil=True)
+def _box_smooth(x: FloatArray, lags: int) -> FloatArray:
+    """:func:`smooth` of the columns of ``x`` (n, m): the Bartlett kernel of width L is a
+    box of L + 1 samples convolved with itself over L + 1, so the smoothing is two running
+    box sums, each the difference of two prefix sums (compensated, so that a long series
+    keeps full precision); the same sums as :func:`_triangle_long_run_sum`."""
+    n, m = x.shape
+    L = lags
+    out = np.empty((n, m))
+    col = np.empty(n)
+    sh = np.empty(n + 1)
+    sl = np.empty(n + 1)
+    box = np.empty(n + L)  # box sums b[q] = sum x[max(q, 0) .. min(q + L, n - 1)], q >= -L
+    ch = np.empty(n + L + 1)
+    cl = np.empty(n + L + 1)
+    for a in range(m):
+        for i in range(n):
+            col[i] = x[i, a]
+        _prefix(col, sh, sl)
+        for q in range(-L, n):
+            top = min(q + L, n - 1) + 1
+            bot = max(q, 0)
+            box[q + L] = (sh[top] - sh[bot]) + (sl[top] - sl[bot]) if top > bot else 0.0
+        _prefix(box, ch, cl)
+        for k in range(n):
+            # H_k = sum_{q = k - L}^{k} b[q] / (L + 1)
+            out[k, a] = ((ch[k + L + 1] - ch[k]) + (cl[k + L + 1] - cl[k])) / (L + 1.0)
+    return out
 
 
 def scatter_rows(values: FloatArray, rows: NDArray[np.int64], n_rows: int) -> FloatArray:
@@ -141,6 +180,27 @@ def long_run_sum(values: FloatArray, rows: NDArray[np.int64], n_rows: int,
     return 0.5 * (out + out.T)
 
 
+def _autocov_sum(columns: list[FloatArray], rows: NDArray[np.int64], size: int,
+                 cap: int) -> FloatArray:
+    """Sum over ``columns`` (each (n,) at table ``rows``, zeros elsewhere) of their
+    autocovariance sums at lags 0 .. cap, by FFTs of length ``size``."""
+    power: FloatArray | None = None
+    for col in columns:
+        buf = np.zeros(size)
+        buf[rows] = col
+        f = sfft.rfft(buf, overwrite_x=True)
+        del buf
+        pw = np.square(f.real)
+        pw += np.square(f.imag)
+        del f
+        if power is None:
+            power = pw
+        else:
+            power += pw
+    assert power is not None
+    return np.asarray(sfft.irfft(power, size, overwrite_x=True)[:cap + 1], dtype=float)
+
+
 #: :func:`acf_lags`: the autocorrelation below which the residuals count as decorrelated.
 ACF_THRESHOLD = 0.05
 
@@ -162,14 +222,12 @@ def acf_lags(values: FloatArray, rows: NDArray[np.int64], n_rows: int, *,
     if n < 8:
         return 1
     cap = max(1, n // 4)
-    full = scatter_rows(v - v.mean(axis=0), rows, n_rows)
-    present = scatter_rows(np.ones(n), rows, n_rows)
-    # lags up to cap only: a transform of n_rows + cap samples has no wrap-around there
+    # lags up to cap only: a transform of n_rows + cap samples has no wrap-around there;
+    # one column at a time, transformed in place (a ten-hour log's series are ~15 MB each)
     size = sfft.next_fast_len(n_rows + cap + 1, real=True)
-    fp = sfft.rfft(present, size)
-    pairs = sfft.irfft(fp * np.conj(fp), size)[:cap + 1]
-    f = sfft.rfft(full, size, axis=0)
-    acov = sfft.irfft((f * np.conj(f)).sum(axis=1), size)[:cap + 1]
+    pairs = _autocov_sum([np.ones(n)], rows, size, cap)
+    acov = _autocov_sum([v[:, c] - v[:, c].mean() for c in range(v.shape[1])], rows, size,
+                        cap)
     with np.errstate(invalid="ignore", divide="ignore"):
         acf = (acov / np.maximum(pairs, 1.0)) / (acov[0] / max(pairs[0], 1.0))
     below = np.flatnonzero((acf[1:cap + 1] < threshold) & (pairs[1:cap + 1] > 0.5 * n))

@@ -59,6 +59,7 @@ from sttlog.identify.result import (
     FlightWind,
     WindComparison,
 )
+from sttlog.identify.windsolve import normal_equations, residuals, solve, start_equations
 from sttlog.identify.windstats import (
     MIN_SEGMENT_FITTED,
     NAN_COV,
@@ -72,7 +73,6 @@ from sttlog.identify.windstats import (
     segment_wind,
     span_of,
 )
-from sttlog.identify.windsolve import normal_equations, residuals, solve, start_equations
 from sttlog.jit import njit
 
 FloatArray = NDArray[np.float64]
@@ -129,58 +129,63 @@ def _labels(t: FloatArray, spans: list[tuple[float, float]]) -> NDArray[np.int64
 
 
 class _Data:
-    """The signals of the fit on some rows: heading, deflection, ground velocity, V."""
+    """The signals of the fit on its rows: heading, deflection, ground velocity, V."""
 
     def __init__(self, psi: FloatArray, d: FloatArray, vx: FloatArray, vy: FloatArray,
                  v_air: FloatArray | None) -> None:
         self.psi, self.d, self.v_air = psi, d, v_air
         self.v = np.column_stack([vx, vy])
 
-    def sub(self, m: BoolArray) -> _Data:
-        return _Data(self.psi[m], self.d[m], self.v[m, 0], self.v[m, 1],
-                     None if self.v_air is None else self.v_air[m])
-
     def _vair(self) -> FloatArray:
         return np.zeros(0) if self.v_air is None else self.v_air
 
-    def e_only(self, theta: FloatArray) -> FloatArray:
-        """Instantaneous wind e = v - V u(phi), (n, 2) m/s."""
-        e, _ = _wind_terms(self.psi, self.d, self.v, self._vair(), self.v_air is None,
-                           np.asarray(theta, dtype=float), False)
-        return e
 
-    def e(self, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Instantaneous wind e = v - V u(phi) (n, 2) and de/dtheta (n, 2, p)."""
-        return _wind_terms(self.psi, self.d, self.v, self._vair(), self.v_air is None,
-                           np.asarray(theta, dtype=float), True)
+class _Signals:
+    """The fit's signals on all the table's rows (no copies): heading psi (rad, unwrapped),
+    deflection d (rad), ground velocity vx, vy (m/s), logged V (m/s) or None."""
+
+    def __init__(self, psi: FloatArray, d: FloatArray, vx: FloatArray, vy: FloatArray,
+                 v_air: FloatArray | None) -> None:
+        self.psi, self.d, self.vx, self.vy, self.v_air = psi, d, vx, vy, v_air
+
+    def sub(self, rows: NDArray[np.int64]) -> _Data:
+        return _Data(self.psi[rows], self.d[rows], self.vx[rows], self.vy[rows],
+                     None if self.v_air is None else self.v_air[rows])
+
+    def e(self, theta: FloatArray, rows: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
+        """Instantaneous wind e = v - V u(phi) (n, 2) and de/dtheta (n, 2, p) at ``rows``."""
+        return _wind_terms(self.psi, self.d, self.vx, self.vy,
+                           np.zeros(0) if self.v_air is None else self.v_air,
+                           self.v_air is None, np.asarray(theta, dtype=float), rows)
 
 
 @njit(cache=True, nogil=True)
-def _wind_terms(psi: FloatArray, d: FloatArray, v: FloatArray, v_air: FloatArray,
-                fit_v: bool, theta: FloatArray, with_de: bool) -> tuple[FloatArray, FloatArray]:
+def _wind_terms(psi: FloatArray, d: FloatArray, vx: FloatArray, vy: FloatArray,
+                v_air: FloatArray, fit_v: bool, theta: FloatArray, rows: NDArray[np.int64]
+                ) -> tuple[FloatArray, FloatArray]:
     """e = v - V u(phi), phi = psi + a_beta d + c_beta (eqs. 22-25), (n, 2) m/s, and
     de/dtheta (n, 2, p) with u_perp = (-sin phi, cos phi): -V d u_perp, -V u_perp[, -u]
-    (one pass, each cosine and sine once; empty (0, 2, p) without ``with_de``).
+    at the table ``rows`` (one pass, each cosine and sine once).
     V = theta[2] when ``fit_v``, else ``v_air``."""
-    n = psi.size
+    n = rows.size
     p = 3 if fit_v else 2
     e = np.empty((n, 2))
-    de = np.empty((n if with_de else 0, 2, p))
-    for i in range(n):
+    de = np.empty((n, 2, p))
+    for j in range(n):
+        i = rows[j]
         vv = theta[2] if fit_v else v_air[i]
         phi = psi[i] + theta[0] * d[i] + theta[1]
         c = math.cos(phi)
         s = math.sin(phi)
-        e[i, 0] = v[i, 0] - vv * c
-        e[i, 1] = v[i, 1] - vv * s
-        if with_de:
-            de[i, 0, 0] = (vv * d[i]) * s
-            de[i, 1, 0] = -(vv * d[i]) * c
-            de[i, 0, 1] = vv * s
-            de[i, 1, 1] = -vv * c
-            if fit_v:
-                de[i, 0, 2] = -c
-                de[i, 1, 2] = -s
+        e[j, 0] = vx[i] - vv * c
+        e[j, 1] = vy[i] - vv * s
+        de[j, 0, 0] = (vv * d[i]) * s
+        de[j, 1, 0] = -(vv * d[i]) * c
+        de[j, 0, 1] = vv * s
+        de[j, 1, 1] = -vv * c
+        if fit_v:
+            de[j, 0, 2] = -c
+            de[j, 1, 2] = -s
     return e, de
 
 
@@ -278,9 +283,9 @@ def fit_flight_wind(
             "directions)")
     rows_valid = np.flatnonzero(valid)
     rows_fit = np.flatnonzero(fit_mask)
-    all_data = _Data(np.asarray(psi, float), np.asarray(delta_eff, float), np.asarray(vx, float),
-                     np.asarray(vy, float), v_air)
-    data = all_data.sub(fit_mask)
+    all_data = _Signals(np.asarray(psi, float), np.asarray(delta_eff, float),
+                        np.asarray(vx, float), np.asarray(vy, float), v_air)
+    data = all_data.sub(rows_fit)
     tt = np.asarray(t, dtype=float)
 
     spans = window_spans(tt[rows_valid], fit_mask[rows_valid], window_s)
@@ -323,13 +328,10 @@ def fit_flight_wind(
     )
 
 
-def _arrays(all_data: _Data, rows_valid: NDArray[np.int64], fit_mask: BoolArray, t: FloatArray,
+def _arrays(all_data: _Signals, rows_valid: NDArray[np.int64], fit_mask: BoolArray, t: FloatArray,
             n_rows: int, theta: FloatArray, rows_fit: NDArray[np.int64], h_fit_full: FloatArray,
             cov: FloatArray, lags: int) -> WindArrays:
-    valid = np.zeros(n_rows, dtype=bool)
-    valid[rows_valid] = True
-    sub = all_data.sub(valid)
-    e, de = sub.e(theta)
+    e, de = all_data.e(theta, rows_valid)
     return WindArrays(rows=rows_valid, t=t[rows_valid], n_rows=n_rows, e=e, de=de,
                       h_theta=h_fit_full[rows_valid], cov_theta=cov, lags=lags,
                       fitted=fit_mask[rows_valid])
