@@ -25,7 +25,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import chdtrc
 
-from sttlog.identify.hac import long_run_sum
+from sttlog.identify.hac import _triangle_long_run_sum
+from sttlog.jit import njit
 from sttlog.jsonsafe import json_num
 
 FloatArray = NDArray[np.float64]
@@ -50,25 +51,32 @@ def as_cov2(m: FloatArray) -> Cov2:
     return ((float(a[0, 0]), float(a[0, 1])), (float(a[1, 0]), float(a[1, 1])))
 
 
-def _psd(m: FloatArray) -> FloatArray:
-    """Symmetric part of ``m`` with negative eigenvalues clipped to 0."""
-    s = 0.5 * (m + m.T)
-    if not np.all(np.isfinite(s)):
-        return s
-    w, v = np.linalg.eigh(s)
-    return (v * np.maximum(w, 0.0)) @ v.T
+def _psd_many(m: FloatArray) -> FloatArray:
+    """The symmetric part of each (2, 2) matrix of ``m`` (K, 2, 2) with negative
+    eigenvalues clipped to 0 (non-finite ones: the symmetric part)."""
+    s = 0.5 * (m + np.swapaxes(m, 1, 2))
+    fin = np.all(np.isfinite(s), axis=(1, 2))
+    out = s.copy()
+    if fin.any():
+        w, v = np.linalg.eigh(s[fin])
+        out[fin] = (v * np.maximum(w, 0.0)[:, None, :]) @ np.swapaxes(v, 1, 2)
+    return out
 
 
-def _mahalanobis2(d: FloatArray, cov: FloatArray) -> float:
-    """``d^T pinv(cov) d`` of a symmetric PSD ``cov`` (eigenvalues below 1e-15 of the
-    largest count as zero, as ``np.linalg.pinv``'s cutoff); NaN if cov is not finite."""
-    if not np.all(np.isfinite(cov)):
-        return math.nan
-    w, v = np.linalg.eigh(cov)
-    top = float(np.max(np.abs(w))) if w.size else 0.0
-    keep = np.abs(w) > 1e-15 * top
-    proj = v.T @ d
-    return float(np.sum(proj[keep] ** 2 / w[keep])) if top > 0.0 else 0.0
+def _mahalanobis2_many(d: FloatArray, cov: FloatArray) -> FloatArray:
+    """``d^T pinv(cov) d`` of each row of ``d`` (K, 2) with each symmetric PSD ``cov``
+    (K, 2, 2) (eigenvalues below 1e-15 of the largest count as zero, as
+    ``np.linalg.pinv``'s cutoff); NaN where cov is not finite."""
+    out = np.full(d.shape[0], math.nan)
+    fin = np.all(np.isfinite(cov), axis=(1, 2))
+    if fin.any():
+        w, v = np.linalg.eigh(cov[fin])
+        top = np.max(np.abs(w), axis=1)
+        keep = np.abs(w) > 1e-15 * top[:, None]
+        proj = np.einsum("kji,kj->ki", v, d[fin])
+        q = np.where(keep, proj**2 / np.where(keep, w, 1.0), 0.0).sum(axis=1)
+        out[fin] = np.where(top > 0.0, q, 0.0)
+    return out
 
 
 @dataclass(frozen=True)
@@ -220,6 +228,99 @@ class WindArrays:
     fitted: BoolArray
 
 
+@njit(cache=True, nogil=True)
+def _segment_moments(e: FloatArray, de: FloatArray, h: FloatArray, rows: NDArray[np.int64],
+                     lo: NDArray[np.int64], hi: NDArray[np.int64], offs: NDArray[np.int64],
+                     mask: BoolArray, lags: int
+                     ) -> tuple[NDArray[np.int64], FloatArray, FloatArray, FloatArray,
+                                FloatArray]:
+    """Of each segment s (positions ``lo[s] .. hi[s] - 1`` held by ``mask[offs[s]:]``):
+    rows n, mean e (2,), ``HAC(r, r) / n^2`` (2, 2) of r = e - mean on the rows' span with
+    bandwidth ``min(lags, n // 2)``, mean de (2, p) and ``r^T h / n`` (2, p); zeros where
+    n < 2. One pass per segment, no copies of the arrays."""
+    k = lo.size
+    p = de.shape[2]
+    cnt = np.zeros(k, dtype=np.int64)
+    mean = np.zeros((k, 2))
+    lrv = np.zeros((k, 2, 2))
+    g = np.zeros((k, 2, p))
+    c = np.zeros((k, 2, p))
+    for s in range(k):
+        n = 0
+        m0 = 0.0
+        m1 = 0.0
+        rmin = 0
+        rmax = 0
+        for j in range(lo[s], hi[s]):
+            if mask[offs[s] + j - lo[s]]:
+                if n == 0:
+                    rmin = rows[j]
+                rmax = rows[j]
+                n += 1
+                m0 += e[j, 0]
+                m1 += e[j, 1]
+        cnt[s] = n
+        if n < 2:
+            continue
+        m0 /= n
+        m1 /= n
+        mean[s, 0] = m0
+        mean[s, 1] = m1
+        full = np.zeros((rmax - rmin + 1, 2))
+        for j in range(lo[s], hi[s]):
+            if mask[offs[s] + j - lo[s]]:
+                r0 = e[j, 0] - m0
+                r1 = e[j, 1] - m1
+                full[rows[j] - rmin, 0] = r0
+                full[rows[j] - rmin, 1] = r1
+                for a in range(p):
+                    g[s, 0, a] += de[j, 0, a]
+                    g[s, 1, a] += de[j, 1, a]
+                    c[s, 0, a] += r0 * h[j, a]
+                    c[s, 1, a] += r1 * h[j, a]
+        out = _triangle_long_run_sum(full, max(0, min(lags, n // 2)))
+        for a in range(2):
+            for b in range(2):
+                lrv[s, a, b] = 0.5 * (out[a, b] + out[b, a]) / (n * n)
+            for q in range(p):
+                g[s, a, q] /= n
+                c[s, a, q] /= n
+    return cnt, mean, lrv, g, c
+
+
+def _moments(arr: WindArrays, spans: Sequence[RowSpan]
+             ) -> tuple[NDArray[np.int64], FloatArray, FloatArray, FloatArray, FloatArray]:
+    """:func:`_segment_moments` of the ``spans`` of ``arr``."""
+    lo = np.array([sp.lo for sp in spans], dtype=np.int64)
+    hi = np.array([sp.hi for sp in spans], dtype=np.int64)
+    offs = np.concatenate([[0], np.cumsum(hi - lo)[:-1]]).astype(np.int64)
+    mask = (np.concatenate([sp.mask for sp in spans]) if spans
+            else np.zeros(0, dtype=bool)).astype(bool)
+    return _segment_moments(np.ascontiguousarray(arr.e), np.ascontiguousarray(arr.de),
+                            np.ascontiguousarray(arr.h_theta),
+                            np.ascontiguousarray(arr.rows, dtype=np.int64), lo, hi, offs,
+                            mask, int(arr.lags))
+
+
+def segment_winds(arr: WindArrays, segments: Sequence[tuple[Segment, float, float]], *,
+                  source: str = SOURCE_FLIGHT) -> list[WindEstimate]:
+    """:func:`segment_wind` of each ``(segment, t_start, t_end)``, in one pass."""
+    spans = [as_span(m) for m, _, _ in segments]
+    if not spans:
+        return []
+    n, mean, lrv, g, c = _moments(arr, spans)
+    gt = np.swapaxes(g, 1, 2)
+    cov = _psd_many(lrv + g @ arr.cov_theta @ gt + c @ gt + g @ np.swapaxes(c, 1, 2))
+    out = []
+    for i, (_, a, b) in enumerate(segments):
+        if n[i] < 2:
+            out.append(WindEstimate(math.nan, math.nan, NAN_COV, source, int(n[i]), a, b))
+        else:
+            out.append(WindEstimate(float(mean[i, 0]), float(mean[i, 1]), as_cov2(cov[i]),
+                                    source, int(n[i]), a, b))
+    return out
+
+
 def segment_wind(arr: WindArrays, mask: Segment, *, source: str = SOURCE_FLIGHT,
                  t_start: float = math.nan, t_end: float = math.nan) -> WindEstimate:
     """Mean instantaneous wind over the rows ``mask`` (of ``arr.rows``: a mask over them
@@ -229,21 +330,7 @@ def segment_wind(arr: WindArrays, mask: Segment, *, source: str = SOURCE_FLIGHT,
     segment's demeaned e, G the mean of de/dtheta, S = cov(theta) and C the segment's
     cross-covariance with theta. NaN when the segment holds fewer than 2 rows.
     """
-    sp = as_span(mask)
-    n = sp.n
-    if n < 2:
-        return WindEstimate(math.nan, math.nan, NAN_COV, source, n, t_start, t_end)
-    lo, hi, k = sp.lo, sp.hi, sp.mask
-    es = arr.e[lo:hi][k]
-    mean = es.mean(axis=0)
-    r = es - mean
-    lags = max(0, min(arr.lags, n // 2))
-    lrv = long_run_sum(r, arr.rows[lo:hi][k], arr.n_rows, lags) / n**2
-    g = arr.de[lo:hi][k].mean(axis=0)  # (2, p)
-    c = r.T @ arr.h_theta[lo:hi][k] / n  # (2, p)
-    cov = lrv + g @ arr.cov_theta @ g.T + c @ g.T + g @ c.T
-    return WindEstimate(float(mean[0]), float(mean[1]), as_cov2(_psd(cov)), source, n,
-                        t_start, t_end)
+    return segment_winds(arr, [(mask, t_start, t_end)], source=source)[0]
 
 
 @dataclass(frozen=True)
@@ -314,29 +401,31 @@ def constancy_test(arr: WindArrays, segments: Sequence[tuple[Segment, float, flo
     segs = [s for s in segs if s[0].n >= 2]
     if len(segs) < 2:
         return ConstancyTest((), 0.0, 0, 1.0, alpha, True, over)
-    union = np.zeros(len(arr.rows), dtype=bool)
-    for sp, _, _ in segs:
-        union[sp.lo:sp.hi] |= sp.mask
-    n_all = int(union.sum())
-    w_all = arr.e[union].mean(axis=0)
-    g_all = arr.de[union].mean(axis=0)
-    out = []
-    total = 0.0
-    for sp, a, b in segs:
-        n = sp.n
-        lo, hi, k = sp.lo, sp.hi, sp.mask
-        es = arr.e[lo:hi][k]
-        mean = es.mean(axis=0)
-        r = es - mean
-        lags = max(0, min(arr.lags, n // 2))
-        lrv = long_run_sum(r, arr.rows[lo:hi][k], arr.n_rows, lags) / n**2
-        dg = arr.de[lo:hi][k].mean(axis=0) - g_all
-        cov = _psd(lrv * (1.0 - n / n_all) + dg @ arr.cov_theta @ dg.T)
-        d = mean - w_all
-        chi2 = _mahalanobis2(d, cov)
-        total += chi2
-        out.append(SegmentTest(float(a), float(b), n, (float(d[0]), float(d[1])), chi2,
-                               float(chdtrc(2, chi2))))
+    spans = [sp for sp, _, _ in segs]
+    n, mean, lrv, g, _ = _moments(arr, spans)
+    order = np.argsort([sp.lo for sp in spans], kind="stable")
+    los = np.array([spans[i].lo for i in order])
+    his = np.array([spans[i].hi for i in order])
+    if np.all(los[1:] >= his[:-1]):  # disjoint: the union's means from the segments'
+        n_all = int(n.sum())
+        w_all = (n[:, None] * mean).sum(axis=0) / n_all
+        g_all = (n[:, None, None] * g).sum(axis=0) / n_all
+    else:
+        union = np.zeros(len(arr.rows), dtype=bool)
+        for sp in spans:
+            union[sp.lo:sp.hi] |= sp.mask
+        n_all = int(union.sum())
+        w_all = arr.e[union].mean(axis=0)
+        g_all = arr.de[union].mean(axis=0)
+    dg = g - g_all
+    cov = _psd_many(lrv * (1.0 - n / n_all)[:, None, None]
+                    + dg @ arr.cov_theta @ np.swapaxes(dg, 1, 2))
+    d = mean - w_all
+    chi2 = _mahalanobis2_many(d, cov)
+    pv = chdtrc(2, chi2)
+    out = [SegmentTest(float(a), float(b), int(n[i]), (float(d[i, 0]), float(d[i, 1])),
+                       float(chi2[i]), float(pv[i])) for i, (_, a, b) in enumerate(segs)]
+    total = float(np.sum(chi2))
     dof = 2 * (len(segs) - 1)
     p = float(chdtrc(dof, total))
     return ConstancyTest(tuple(out), float(total), dof, p, alpha, bool(p >= alpha), over)
