@@ -10,12 +10,15 @@ deflection, V_k the logged airspeed or, where none is logged, one fitted V, and 
 of the sample's window s (one window: a constant wind). As the heading swings through the
 turns, the constant wind and the rotating air velocity separate.
 
-Fit: nonlinear least squares (``scipy.optimize.least_squares``, analytic Jacobian) over
-theta = (a_beta, c_beta[, V]) with the winds profiled out: for a given theta the best wind
-of a window is the window's mean of ``e_k = v_k - V_k u(phi_k)`` (variable projection), so
-a one-hour log with a hundred windows is still a 2- or 3-parameter problem. The start is
-closed-form: to first order in the sideslip, ``v = V u(psi) + (V a_beta delta + V c_beta)
-u_perp(psi) + w`` is linear in (V, V a_beta, V c_beta, w), solved by linear least squares.
+Fit: nonlinear least squares over theta = (a_beta, c_beta[, V]) with the winds profiled
+out: for a given theta the best wind of a window is the window's mean of
+``e_k = v_k - V_k u(phi_k)`` (variable projection), so a one-hour log with a hundred windows
+is still a 2- or 3-parameter problem. It is solved on its normal equations by Newton steps
+(:mod:`sttlog.identify.windsolve`: each evaluation two compiled passes over the samples,
+never the (2n, p) Jacobian; the Huber refit the same way), to tolerances stricter than
+``scipy.optimize.least_squares``' defaults, which it replaced. The start is closed-form:
+to first order in the sideslip, ``v = V u(psi) + (V a_beta delta + V c_beta) u_perp(psi)
++ w`` is linear in (V, V a_beta, V c_beta, w), solved by linear least squares.
 
 Intervals: HAC (Newey-West, Bartlett kernel) sandwich covariance ``A^-1 Omega A^-1`` of
 theta, with A = J^T J of the projected residuals and Omega the long-run sum of the scores
@@ -71,6 +74,7 @@ from sttlog.identify.windstats import (
     as_cov2,
     constancy_test,
     segment_wind,
+    segment_winds,
     span_of,
 )
 from sttlog.jit import njit
@@ -307,8 +311,7 @@ def fit_flight_wind(
         model = WIND_PER_WINDOW
     wind = segment_wind(arrays, arrays.fitted, t_start=float(tt[rows_fit[0]]),
                         t_end=float(tt[rows_fit[-1]]))
-    windows = tuple(segment_wind(arrays, m, t_start=a, t_end=b)
-                    for m, a, b in _span_masks(arrays, spans, fitted_only=False))
+    windows = tuple(segment_winds(arrays, _span_masks(arrays, spans, fitted_only=False)))
 
     a_beta = _a_beta(data, labels, k, theta, r, cov, lags, attenuation)
     fit_v = v_air is None
