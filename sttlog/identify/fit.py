@@ -59,14 +59,30 @@ class OLS:
     df_resid: int
 
 
+#: :func:`ols` solves the normal equations when ``cond(X'X)`` is below this (b then good to
+#: ~1e-10 relative), else it takes the pseudo-inverse.
+NORMAL_COND_MAX = 1e6
+
+
 def ols(y: FloatArray, X: FloatArray) -> OLS:
-    """Ordinary least squares by the pseudo-inverse (statsmodels' ``OLS(y, X).fit()``)."""
+    """Ordinary least squares (statsmodels' ``OLS(y, X).fit()``, which takes the
+    pseudo-inverse): by the normal equations when X is well conditioned (a few columns:
+    ``X'X`` is small, and the SVD of a tall X costs more than the rest of the fit, with two
+    copies of X), by the pseudo-inverse otherwise."""
     X = np.asarray(X, dtype=float)
     y = np.asarray(y, dtype=float)
-    pinv = np.linalg.pinv(X)
-    b = pinv @ y
-    rank = int(np.linalg.matrix_rank(X))
-    return OLS(b, y - X @ b, pinv @ pinv.T, int(y.size - rank))
+    xtx = X.T @ X
+    w = np.linalg.eigvalsh(xtx) if np.all(np.isfinite(xtx)) else np.zeros(1)
+    if w.size and w[0] > 0.0 and w[-1] < NORMAL_COND_MAX * w[0]:
+        xtx_inv = np.linalg.inv(xtx)
+        b = xtx_inv @ (X.T @ y)
+        rank = X.shape[1]
+    else:
+        pinv = np.linalg.pinv(X)
+        b = pinv @ y
+        xtx_inv = pinv @ pinv.T
+        rank = int(np.linalg.matrix_rank(X))
+    return OLS(b, y - X @ b, xtx_inv, int(y.size - rank))
 
 
 def hac_cov(X: FloatArray, fit: OLS, maxlags: int) -> FloatArray:
@@ -173,7 +189,7 @@ def huber(y: FloatArray, X: FloatArray, t: float = HUBER_T, tol: float = 1e-8,
         dev.append(_deviance(e, scale, t) if scale > 0 else 0.0)
         if abs(dev[-1] - dev[-2]) <= tol:
             break
-    rank = int(np.linalg.matrix_rank(X))
+    rank = n - first.df_resid
     if scale > 0:
         z = e / scale
         inside = (np.abs(z) <= t).astype(float)

@@ -79,50 +79,43 @@ def smooth(full: FloatArray, lags: int) -> FloatArray:
 
 
 @njit(cache=True, nogil=True)
-def _prefix(x: FloatArray, hi: FloatArray, lo: FloatArray) -> None:
-    """Compensated (Kahan-Babuska) prefix sums of ``x`` as ``hi + lo`` (length n + 1)."""
-    hi[0] = 0.0
-    lo[0] = 0.0
-    s = 0.0
-    comp = 0.0
-    for i in range(x.size):
-        t = s + x[i]
-        if abs(s) >= abs(x[i]):
-            comp += (s - t) + x[i]
-        else:
-            comp += (x[i] - t) + s
-        s = t
-        hi[i + 1] = s
-        lo[i + 1] = comp
+def _add(s: float, comp: float, x: float) -> tuple[float, float]:
+    """``s + x`` with Neumaier's compensation ``comp`` carried along."""
+    t = s + x
+    if abs(s) >= abs(x):
+        comp += (s - t) + x
+    else:
+        comp += (x - t) + s
+    return t, comp
 
 
 @njit(cache=True, nogil=True)
 def _box_smooth(x: FloatArray, lags: int) -> FloatArray:
     """:func:`smooth` of the columns of ``x`` (n, m): the Bartlett kernel of width L is a
     box of L + 1 samples convolved with itself over L + 1, so the smoothing is two running
-    box sums, each the difference of two prefix sums (compensated, so that a long series
-    keeps full precision); the same sums as :func:`_triangle_long_run_sum`."""
+    box sums (the second over the last L + 1 values of the first, held in a ring), both
+    compensated so that a long series keeps full precision; the same sums as
+    :func:`_triangle_long_run_sum`, with O(L) scratch."""
     n, m = x.shape
     L = lags
     out = np.empty((n, m))
-    col = np.empty(n)
-    sh = np.empty(n + 1)
-    sl = np.empty(n + 1)
-    box = np.empty(n + L)  # box sums b[q] = sum x[max(q, 0) .. min(q + L, n - 1)], q >= -L
-    ch = np.empty(n + L + 1)
-    cl = np.empty(n + L + 1)
+    ring = np.zeros(L + 1)
     for a in range(m):
-        for i in range(n):
-            col[i] = x[i, a]
-        _prefix(col, sh, sl)
+        s1, c1 = 0.0, 0.0  # b[q] = sum x[max(q, 0) .. min(q + L, n - 1)]
+        s2, c2 = 0.0, 0.0  # sum b[q - L .. q]
         for q in range(-L, n):
-            top = min(q + L, n - 1) + 1
-            bot = max(q, 0)
-            box[q + L] = (sh[top] - sh[bot]) + (sl[top] - sl[bot]) if top > bot else 0.0
-        _prefix(box, ch, cl)
-        for k in range(n):
-            # H_k = sum_{q = k - L}^{k} b[q] / (L + 1)
-            out[k, a] = ((ch[k + L + 1] - ch[k]) + (cl[k + L + 1] - cl[k])) / (L + 1.0)
+            if q + L <= n - 1:
+                s1, c1 = _add(s1, c1, x[q + L, a])
+            if q >= 1:
+                s1, c1 = _add(s1, c1, -x[q - 1, a])
+            bq = s1 + c1
+            slot = (q + L) % (L + 1)
+            if q >= 1:
+                s2, c2 = _add(s2, c2, -ring[slot])  # b[q - L - 1] leaves
+            ring[slot] = bq
+            s2, c2 = _add(s2, c2, bq)
+            if q >= 0:
+                out[q, a] = (s2 + c2) / (L + 1.0)
     return out
 
 

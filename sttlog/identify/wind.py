@@ -297,10 +297,12 @@ def fit_flight_wind(
     theta = _solve(data, one, 1, _start(data, one, 1))
     r, h, cov, lags = _covariance(data, rows_fit, n_rows, one, 1, theta)
     arrays = _arrays(all_data, rows_valid, fit_mask, tt, n_rows, theta, rows_fit, h, cov, lags)
+    del h  # (n_rows, p): the arrays hold it on their rows
     test = constancy_test(arrays, _span_masks(arrays, spans, fitted_only=True), alpha=alpha,
                           over="windows")
     model, labels, k = WIND_CONSTANT, one, 1
     if not test.constant:
+        del arrays, r  # the constant fit's, before the per-window fit makes its own
         labels = _labels(tt[rows_fit], spans)
         k = len(spans)
         theta = _solve(data, labels, k, _start(data, labels, k))
@@ -308,6 +310,7 @@ def fit_flight_wind(
         r, h, cov, lags = _covariance(data, rows_fit, n_rows, labels, k, theta, min_lags=win)
         arrays = _arrays(all_data, rows_valid, fit_mask, tt, n_rows, theta, rows_fit, h, cov,
                          lags)
+        del h
         model = WIND_PER_WINDOW
     wind = segment_wind(arrays, arrays.fitted, t_start=float(tt[rows_fit[0]]),
                         t_end=float(tt[rows_fit[-1]]))
