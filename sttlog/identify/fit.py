@@ -95,20 +95,52 @@ def hac_cov(X: FloatArray, fit: OLS, maxlags: int) -> FloatArray:
     return np.asarray(fit.xtx_inv @ S @ fit.xtx_inv.T, dtype=float)
 
 
-def _mad(e: FloatArray) -> float:
-    return _median_abs(e) / _MAD_C
+def _mad(e: FloatArray, guess: float = 0.0) -> float:
+    return _median_abs(e, guess * _MAD_C) / _MAD_C
 
 
-def _median_abs(e: FloatArray) -> float:
-    """``np.median(np.abs(e))`` with one scratch array, partitioned in place."""
-    a = np.abs(e)
-    m = a.size
+#: :func:`_median_abs` looks for the median within this relative band around its guess.
+MEDIAN_BAND = 0.03
+
+
+@njit(cache=True, nogil=True)
+def _abs_band(e: FloatArray, lo: float, hi: float) -> tuple[int, FloatArray]:
+    """How many ``|e|`` are below ``lo``, and those in ``[lo, hi]``."""
+    below = 0
+    inside = 0
+    for i in range(e.size):
+        a = abs(e[i])
+        if a < lo:
+            below += 1
+        elif a <= hi:
+            inside += 1
+    out = np.empty(inside)
+    j = 0
+    for i in range(e.size):
+        a = abs(e[i])
+        if lo <= a <= hi:
+            out[j] = a
+            j += 1
+    return below, out
+
+
+def _median_abs(e: FloatArray, guess: float = 0.0) -> float:
+    """``np.median(np.abs(e))``, exactly. With a ``guess`` near it (the previous step's,
+    in IRLS), only the values within :data:`MEDIAN_BAND` of the guess are partitioned when
+    the median's ranks fall among them (one compiled pass counts the values below); else
+    one scratch array of them all, partitioned in place."""
+    m = e.size
     half = m // 2
-    if m % 2:
-        a.partition(half)
-        return float(a[half])
-    a.partition((half - 1, half))
-    return float(np.mean(a[half - 1:half + 1]))
+    ranks = [half] if m % 2 else [half - 1, half]
+    if guess > 0.0 and math.isfinite(guess):
+        below, band = _abs_band(e, guess * (1.0 - MEDIAN_BAND), guess * (1.0 + MEDIAN_BAND))
+        if below <= ranks[0] and ranks[-1] < below + band.size:
+            local = [k - below for k in ranks]
+            band.partition(local)
+            return float(band[local[0]]) if m % 2 else float(np.mean(band[local]))
+    a = np.abs(e)
+    a.partition(ranks)
+    return float(a[half]) if m % 2 else float(np.mean(a[half - 1:half + 1]))
 
 
 @njit(cache=True, nogil=True)
@@ -185,7 +217,7 @@ def huber(y: FloatArray, X: FloatArray, t: float = HUBER_T, tol: float = 1e-8,
         a_mat, rhs = _irls_equations(X, y, e, scale, t)
         b = np.asarray(np.linalg.solve(a_mat, rhs), dtype=float)
         _huber_residuals(X, y, b, e)
-        scale = _mad(e)
+        scale = _mad(e, scale)
         dev.append(_deviance(e, scale, t) if scale > 0 else 0.0)
         if abs(dev[-1] - dev[-2]) <= tol:
             break

@@ -117,31 +117,49 @@ def normal_equations(psi: FloatArray, d: FloatArray, v: FloatArray, v_air: Float
     p = 3 if fit_v else 2
     cs = np.empty((psi.size, 2))
     me, mde = _window_means(psi, d, v, v_air, fit_v, theta, labels, k, cs)
-    h = np.zeros((p, p))
-    g = np.zeros(p)
+    # scalar accumulators (kept in registers); the third parameter's are zeros without V
+    h00 = h01 = h02 = h11 = h12 = h22 = 0.0
+    g0 = g1 = g2 = 0.0
     cost = 0.0
-    de = np.empty((2, p))
-    jj = np.empty(p)
     for i in range(psi.size):
         vv = theta[2] if fit_v else v_air[i]
-        e0, e1 = _terms(cs[i, 0], cs[i, 1], d[i], v[i, 0], v[i, 1], vv, fit_v, de)
+        c = cs[i, 0]
+        s = cs[i, 1]
         w = labels[i]
-        for c in range(2):
-            r = (e0 if c == 0 else e1) - me[w, c]
-            for a in range(p):
-                jj[a] = de[c, a] - mde[w, c, a]
+        vd = vv * d[i]
+        for comp in range(2):
+            if comp == 0:
+                r = (v[i, 0] - vv * c) - me[w, 0]
+                j0 = vd * s - mde[w, 0, 0]
+                j1 = vv * s - mde[w, 0, 1]
+                j2 = (-c - mde[w, 0, 2]) if fit_v else 0.0
+            else:
+                r = (v[i, 1] - vv * s) - me[w, 1]
+                j0 = -vd * c - mde[w, 1, 0]
+                j1 = -vv * c - mde[w, 1, 1]
+                j2 = (-s - mde[w, 1, 2]) if fit_v else 0.0
             ar = abs(r)
             if huber_c > 0.0 and ar > huber_c:
                 cost += huber_c * ar - 0.5 * huber_c * huber_c
                 psi_r = huber_c if r > 0.0 else -huber_c
-                for a in range(p):
-                    g[a] += jj[a] * psi_r
+                g0 += j0 * psi_r
+                g1 += j1 * psi_r
+                g2 += j2 * psi_r
             else:
                 cost += 0.5 * r * r
-                for a in range(p):
-                    g[a] += jj[a] * r
-                    for b in range(p):
-                        h[a, b] += jj[a] * jj[b]
+                g0 += j0 * r
+                g1 += j1 * r
+                g2 += j2 * r
+                h00 += j0 * j0
+                h01 += j0 * j1
+                h02 += j0 * j2
+                h11 += j1 * j1
+                h12 += j1 * j2
+                h22 += j2 * j2
+    full_h = np.array([[h00, h01, h02], [h01, h11, h12], [h02, h12, h22]])
+    full_g = np.array([g0, g1, g2])
+    h = np.ascontiguousarray(full_h[:p, :p])
+    g = np.ascontiguousarray(full_g[:p])
     return cost, h, g
 
 
