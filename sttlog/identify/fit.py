@@ -74,7 +74,7 @@ def ols(y: FloatArray, X: FloatArray) -> OLS:
     xtx = X.T @ X
     w = np.linalg.eigvalsh(xtx) if np.all(np.isfinite(xtx)) else np.zeros(1)
     if w.size and w[0] > 0.0 and w[-1] < NORMAL_COND_MAX * w[0]:
-        xtx_inv = np.linalg.inv(xtx)
+        xtx_inv = np.asarray(np.linalg.inv(xtx), dtype=float)
         b = xtx_inv @ (X.T @ y)
         rank = X.shape[1]
     else:
