@@ -105,23 +105,18 @@ MEDIAN_BAND = 0.03
 
 @njit(cache=True, nogil=True)
 def _abs_band(e: FloatArray, lo: float, hi: float) -> tuple[int, FloatArray]:
-    """How many ``|e|`` are below ``lo``, and those in ``[lo, hi]``."""
+    """How many ``|e|`` are below ``lo``, and those in ``[lo, hi]`` (one pass)."""
     below = 0
     inside = 0
+    out = np.empty(e.size)
     for i in range(e.size):
         a = abs(e[i])
         if a < lo:
             below += 1
         elif a <= hi:
+            out[inside] = a
             inside += 1
-    out = np.empty(inside)
-    j = 0
-    for i in range(e.size):
-        a = abs(e[i])
-        if lo <= a <= hi:
-            out[j] = a
-            j += 1
-    return below, out
+    return below, out[:inside].copy()
 
 
 def _median_abs(e: FloatArray, guess: float = 0.0) -> float:

@@ -62,7 +62,7 @@ from sttlog.identify.result import (
     FlightWind,
     WindComparison,
 )
-from sttlog.identify.windsolve import normal_equations, residuals, solve, start_equations
+from sttlog.identify.windsolve import covariance_terms, residuals, solve, start_equations
 from sttlog.identify.windstats import (
     MIN_SEGMENT_FITTED,
     NAN_COV,
@@ -224,12 +224,9 @@ def _covariance(data: _Data, rows: NDArray[np.int64], n_rows: int, labels: NDArr
     sandwich cov (p, p), bandwidth."""
     fit_v = data.v_air is None
     p = theta.size
-    _, a, _ = normal_equations(data.psi, data.d, data.v, data._vair(), fit_v, theta, labels,
-                               k, 0.0)
-    ainv = np.linalg.inv(a)
     full = np.zeros((n_rows, p))  # theta_hat - theta ~ sum_k full_k
-    r = residuals(data.psi, data.d, data.v, data._vair(), fit_v, theta, labels, k, ainv,
-                  rows, full)
+    _, r = covariance_terms(data.psi, data.d, data.v, data._vair(), fit_v, theta, labels, k,
+                            rows, full)
     present = np.zeros(n_rows, dtype=bool)
     present[rows] = True
     rho = max(lag1_autocorr(scatter_rows(r[:, c], rows, n_rows), present) for c in (0, 1))

@@ -114,14 +114,23 @@ def normal_equations(psi: FloatArray, d: FloatArray, v: FloatArray, v_air: Float
     """Objective F, Newton matrix H (p, p) and gradient g (p,) at ``theta`` (module
     docstring); ``huber_c`` > 0: Huber's norm with that threshold (m/s), else least
     squares. V = theta[2] when ``fit_v``, else ``v_air``."""
-    p = 3 if fit_v else 2
     cs = np.empty((psi.size, 2))
     me, mde = _window_means(psi, d, v, v_air, fit_v, theta, labels, k, cs)
+    return _accumulate(d, v, v_air, fit_v, theta, labels, huber_c, cs, me, mde)
+
+
+@njit(cache=True, nogil=True)
+def _accumulate(d: FloatArray, v: FloatArray, v_air: FloatArray, fit_v: bool,
+                theta: FloatArray, labels: IntArray, huber_c: float, cs: FloatArray,
+                me: FloatArray, mde: FloatArray) -> tuple[float, FloatArray, FloatArray]:
+    """The second pass of :func:`normal_equations` (cos, sin and the windows' means
+    given)."""
+    p = 3 if fit_v else 2
     # scalar accumulators (kept in registers); the third parameter's are zeros without V
     h00 = h01 = h02 = h11 = h12 = h22 = 0.0
     g0 = g1 = g2 = 0.0
     cost = 0.0
-    for i in range(psi.size):
+    for i in range(d.size):
         vv = theta[2] if fit_v else v_air[i]
         c = cs[i, 0]
         s = cs[i, 1]
@@ -164,16 +173,65 @@ def normal_equations(psi: FloatArray, d: FloatArray, v: FloatArray, v_air: Float
 
 
 @njit(cache=True, nogil=True)
+def _inverse(a: FloatArray) -> FloatArray:
+    """Inverse of a 2x2 or 3x3 matrix by its cofactors."""
+    p = a.shape[0]
+    out = np.empty((p, p))
+    if p == 2:
+        det = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
+        out[0, 0] = a[1, 1] / det
+        out[0, 1] = -a[0, 1] / det
+        out[1, 0] = -a[1, 0] / det
+        out[1, 1] = a[0, 0] / det
+        return out
+    for i in range(3):
+        for j in range(3):
+            r0, r1 = (j + 1) % 3, (j + 2) % 3
+            c0, c1 = (i + 1) % 3, (i + 2) % 3
+            out[i, j] = a[r0, c0] * a[r1, c1] - a[r0, c1] * a[r1, c0]
+    det = a[0, 0] * out[0, 0] + a[0, 1] * out[1, 0] + a[0, 2] * out[2, 0]
+    for i in range(3):
+        for j in range(3):
+            out[i, j] /= det
+    return out
+
+
+@njit(cache=True, nogil=True)
+def covariance_terms(psi: FloatArray, d: FloatArray, v: FloatArray, v_air: FloatArray,
+                     fit_v: bool, theta: FloatArray, labels: IntArray, k: int,
+                     rows: IntArray, influence: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """What the sandwich covariance needs at the fitted ``theta``, in three passes with one
+    cosine and sine per sample: ``A = J^T J`` (p, p), and the residuals r (n, 2); each
+    sample's influence ``-A^-1 J_k^T r_k`` written at its table row ``rows[k]`` of
+    ``influence`` (n_rows, p)."""
+    cs = np.empty((psi.size, 2))
+    me, mde = _window_means(psi, d, v, v_air, fit_v, theta, labels, k, cs)
+    _, a, _ = _accumulate(d, v, v_air, fit_v, theta, labels, 0.0, cs, me, mde)
+    r = _residuals(d, v, v_air, fit_v, theta, labels, _inverse(a), rows, influence, cs, me,
+                   mde)
+    return a, r
+
+
+@njit(cache=True, nogil=True)
 def residuals(psi: FloatArray, d: FloatArray, v: FloatArray, v_air: FloatArray,
               fit_v: bool, theta: FloatArray, labels: IntArray, k: int, hinv: FloatArray,
               rows: IntArray, influence: FloatArray) -> FloatArray:
     """Projected residuals r (n, 2) at ``theta``; with a non-empty ``influence``
     (n_rows, p), also writes each sample's influence ``-hinv J_k^T r_k`` at its table row
     ``rows[k]`` (``hinv``: the inverse of H; the other rows are left as they are)."""
-    p = 3 if fit_v else 2
     cs = np.empty((psi.size, 2))
     me, mde = _window_means(psi, d, v, v_air, fit_v, theta, labels, k, cs)
-    n = psi.size
+    return _residuals(d, v, v_air, fit_v, theta, labels, hinv, rows, influence, cs, me, mde)
+
+
+@njit(cache=True, nogil=True)
+def _residuals(d: FloatArray, v: FloatArray, v_air: FloatArray, fit_v: bool,
+               theta: FloatArray, labels: IntArray, hinv: FloatArray, rows: IntArray,
+               influence: FloatArray, cs: FloatArray, me: FloatArray, mde: FloatArray
+               ) -> FloatArray:
+    """The second pass of :func:`residuals` (cos, sin and the windows' means given)."""
+    p = 3 if fit_v else 2
+    n = d.size
     out = np.empty((n, 2))
     de = np.empty((2, p))
     score = np.empty(p)

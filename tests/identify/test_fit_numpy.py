@@ -101,3 +101,14 @@ def test_first_order_lag_equals_scipy_lfilter() -> None:
         ref[i0:i1] = lfilter(b, [1, -a], u[i0:i1], zi=lfilter_zi(b, [1, -a]) * u[i0])[0]
     np.testing.assert_allclose(apply_lag(u, dt, tau, "first-order"), ref, rtol=1e-13,
                                atol=1e-15)
+
+
+def test_median_of_abs_with_a_guess_is_numpys_median() -> None:
+    from sttlog.identify.fit import _median_abs
+
+    rng = np.random.default_rng(5)
+    for n in (1, 2, 3, 10, 1001, 20000, 20001):
+        e = rng.standard_normal(n)
+        ref = float(np.median(np.abs(e)))
+        for guess in (0.0, ref, 1.01 * ref, 0.99 * ref, 1.5 * ref, 0.5 * ref):
+            assert _median_abs(e, guess) == ref

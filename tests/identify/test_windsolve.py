@@ -112,6 +112,17 @@ def test_residuals_and_influence_match_numpy():
     want = -np.einsum("nci,nc->ni", jm, r) @ np.linalg.inv(a)
     assert infl[rows] == pytest.approx(want, rel=1e-8, abs=1e-12)
     assert np.all(infl[::2] == 7.0)  # other rows untouched
+    infl2 = np.full((6001, 3), 7.0)
+    a2, r2 = ws.covariance_terms(psi, d, v, np.zeros(0), True, theta, labels, k, rows, infl2)
+    assert a2 == pytest.approx(a, rel=1e-10)
+    assert np.array_equal(r2, out)
+    assert infl2 == pytest.approx(infl, rel=1e-9, abs=1e-12)
+
+
+def test_the_small_inverse_is_numpys():
+    m = np.random.default_rng(4).normal(size=(3, 3))
+    for a in (m @ m.T + np.eye(3), (m @ m.T)[:2, :2] + np.eye(2)):
+        assert ws._inverse(a) == pytest.approx(np.linalg.inv(a), rel=1e-12, abs=1e-14)
 
 
 def test_singular_equations_fail_with_an_identification_error():
