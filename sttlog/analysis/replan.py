@@ -14,9 +14,9 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from sttlog.analysis.legs import Leg
+from sttlog.analysis.polyline import distances_to_polyline
 from sttlog.errors import SttlogError
 from sttlog.model import VehicleModel
 from sttlog.planning.fast import plan_fast
@@ -26,8 +26,6 @@ from sttlog.planning.plan import Plan
 #: against: the flown positions' distances are to the segments between them, so the
 #: chord error is at most step^2 / (8 rho), 1 cm for the paper's rho = 50 m.
 DEVIATION_STEP_M = 2.0
-#: Nearest vertices whose two adjacent segments are searched for each flown position.
-_DEVIATION_NEIGHBOURS = 2
 
 
 @dataclass(frozen=True)
@@ -69,16 +67,6 @@ class LegResult:
         return self.fast
 
 
-def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance (m) of points p (n, 2) to the segments [a, b] (n, 2 each)."""
-    ab = b - a
-    den = np.einsum("ij,ij->i", ab, ab)
-    t = np.where(den > 0.0, np.einsum("ij,ij->i", p - a, ab) / np.where(den > 0.0, den, 1.0),
-                 0.0)
-    foot = a + np.clip(t, 0.0, 1.0)[:, None] * ab
-    return np.hypot(p[:, 0] - foot[:, 0], p[:, 1] - foot[:, 1])
-
-
 def _switch_times(plan: Plan) -> np.ndarray:
     """Times (s) at which ``plan``'s control switches: its segments' ends, or a rigorous
     plan's arcs' starts."""
@@ -95,8 +83,8 @@ def _deviation(plan: Plan, xy: np.ndarray, airspeed: float) -> tuple[float, floa
 
     The path is sampled every :data:`DEVIATION_STEP_M` of ground track (at most) and at
     its control switches (the corners the sideslip kink makes), and each position's
-    distance is to the polyline: the nearest point on the segments next to its
-    :data:`_DEVIATION_NEIGHBOURS` nearest vertices (a KD-tree query).
+    distance is to that polyline (:func:`~sttlog.analysis.polyline.distances_to_polyline`,
+    exact).
     """
     pts = xy[np.isfinite(xy).all(axis=1)] if len(xy) else xy
     if not plan.converged or len(pts) == 0:
@@ -106,16 +94,7 @@ def _deviation(plan: Plan, xy: np.ndarray, airspeed: float) -> tuple[float, floa
     # the control switches too: the sideslip kink (a_beta delta_r) is a corner of the track
     times = np.union1d(np.linspace(0.0, plan.time_s, n), _switch_times(plan))
     states, _ = plan.sample_at(times)
-    verts = np.ascontiguousarray(states[:, :2])
-    k = min(_DEVIATION_NEIGHBOURS, len(verts))
-    _, idx = cKDTree(verts).query(pts, k=k)
-    idx = np.asarray(idx).reshape(len(pts), k)
-    best = np.full(len(pts), np.inf)
-    for j in range(k):
-        i = idx[:, j]
-        for lo in (np.maximum(i - 1, 0), i):
-            hi = np.minimum(lo + 1, len(verts) - 1)
-            best = np.minimum(best, _segment_distance(pts, verts[lo], verts[hi]))
+    best = distances_to_polyline(pts, states[:, :2])
     return float(np.mean(best)), float(np.max(best))
 
 

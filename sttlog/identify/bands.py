@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import chdtrc
 
+from sttlog.distributions import chi2_sf
 from sttlog.errors import IdentificationError
 from sttlog.identify.fit import fit_line, hac_cov, hac_maxlags, ols
 from sttlog.jsonsafe import json_num
@@ -184,7 +184,7 @@ def fit_bands(airspeed: FloatArray, delta_eff: FloatArray, psi_dot: FloatArray,
     def wald(r: FloatArray) -> float:
         val = float(r @ b)
         var = float(r @ cov @ r)
-        return float(chdtrc(1, val * val / var)) if var > 0 else math.nan
+        return chi2_sf(val * val / var, 1) if var > 0 else math.nan
 
     p_c = wald(np.array([0.0, 1.0, 0.0]))
     p_p = wald(np.array([1.0, -vm, 0.0]))

@@ -29,8 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import stdtrit
 
+from sttlog.distributions import Z95, t_quantile
 from sttlog.errors import IdentificationError
 from sttlog.identify.hac import andrews_lags, smooth
 
@@ -43,8 +43,6 @@ OUTLIER_Z = 4.0
 HUBER_T = 1.345
 #: Normal quantile 0.75: MAD / this is the normal-consistent scale.
 _MAD_C = 0.6744897501960817
-#: Two-sided 95 % normal quantile.
-Z95 = 1.959963984540054
 
 
 @dataclass(frozen=True)
@@ -235,7 +233,7 @@ def fit_line(x: FloatArray, y: FloatArray, *, maxlags: int | None = None) -> Lin
         rho = float(e[1:] @ e[:-1] / (e @ e)) if float(e @ e) > 0 else 0.0
     cov = hac_cov(X, fit, lags)
     se = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    t_crit = float(stdtrit(fit.df_resid, 0.975))
+    t_crit = t_quantile(float(fit.df_resid), 0.975)
     b = fit.params
     rob = huber(y, X)
     rse = np.sqrt(np.maximum(np.diag(rob.cov), 0.0))

@@ -22,7 +22,6 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import fft as sfft
 
 from sttlog.jit import njit
 
@@ -76,13 +75,32 @@ def smooth(full: FloatArray, lags: int) -> FloatArray:
     return out[:, 0] if flat else out
 
 
+def _fast_len(n: int) -> int:
+    """The smallest 5-smooth length (2^a 3^b 5^c) >= n: a real FFT's fast sizes, as
+    ``scipy.fft.next_fast_len(n, real=True)`` (numpy's FFT is used: scipy.fft costs a
+    fifth of a second of start-up)."""
+    best = 1 << max(0, (n - 1).bit_length())
+    p5 = 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            m = p35
+            while m < n:
+                m *= 2
+            best = min(best, m)
+            p35 *= 3
+        p5 *= 5
+    return best
+
+
 def _convolve_same(x: FloatArray, ker: FloatArray) -> FloatArray:
     """Columns of ``x`` (N, m) convolved with the odd-length, symmetric ``ker`` by FFT,
     the N central samples (``scipy.signal.fftconvolve(x, ker[:, None], "same", axes=0)``;
     scipy.signal itself is not imported: it loads scipy.stats, a third of a second)."""
     n, k = x.shape[0], ker.size
-    size = sfft.next_fast_len(n + k - 1, real=True)
-    full = sfft.irfft(sfft.rfft(x, size, axis=0) * sfft.rfft(ker, size)[:, None], size, axis=0)
+    size = _fast_len(n + k - 1)
+    full = np.fft.irfft(np.fft.rfft(x, size, axis=0) * np.fft.rfft(ker, size)[:, None], size,
+                        axis=0)
     start = (k - 1) // 2
     return np.asarray(full[start:start + n], dtype=float)
 
@@ -165,11 +183,11 @@ def acf_lags(values: FloatArray, rows: NDArray[np.int64], n_rows: int, *,
     full = scatter_rows(v - v.mean(axis=0), rows, n_rows)
     present = scatter_rows(np.ones(n), rows, n_rows)
     # lags up to cap only: a transform of n_rows + cap samples has no wrap-around there
-    size = sfft.next_fast_len(n_rows + cap + 1, real=True)
-    fp = sfft.rfft(present, size)
-    pairs = sfft.irfft(fp * np.conj(fp), size)[:cap + 1]
-    f = sfft.rfft(full, size, axis=0)
-    acov = sfft.irfft((f * np.conj(f)).sum(axis=1), size)[:cap + 1]
+    size = _fast_len(n_rows + cap + 1)
+    fp = np.fft.rfft(present, size)
+    pairs = np.fft.irfft(fp * np.conj(fp), size)[:cap + 1]
+    f = np.fft.rfft(full, size, axis=0)
+    acov = np.fft.irfft((f * np.conj(f)).sum(axis=1), size)[:cap + 1]
     with np.errstate(invalid="ignore", divide="ignore"):
         acf = (acov / np.maximum(pairs, 1.0)) / (acov[0] / max(pairs[0], 1.0))
     below = np.flatnonzero((acf[1:cap + 1] < threshold) & (pairs[1:cap + 1] > 0.5 * n))

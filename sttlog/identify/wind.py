@@ -42,8 +42,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
-from scipy.special import chdtrc
 
+from sttlog.distributions import Z95, chi2_sf
 from sttlog.errors import IdentificationError
 from sttlog.identify.hac import (
     acf_lags,
@@ -64,7 +64,6 @@ from sttlog.identify.windstats import (
     MIN_SEGMENT_FITTED,
     NAN_COV,
     SOURCE_LOGGED,
-    Z95,
     RowSpan,
     WindArrays,
     WindEstimate,
@@ -447,5 +446,5 @@ def compare(flight: WindEstimate, logged: WindEstimate) -> WindComparison:
     d = np.array([flight.north - logged.north, flight.east - logged.east])
     cov = flight.cov_matrix + logged.cov_matrix
     chi2 = float(d @ np.linalg.pinv(cov) @ d) if np.all(np.isfinite(cov)) else math.nan
-    p = float(chdtrc(2, chi2)) if math.isfinite(chi2) else math.nan
+    p = chi2_sf(chi2, 2) if math.isfinite(chi2) else math.nan
     return WindComparison((float(d[0]), float(d[1])), chi2, p, bool(p >= 0.05))

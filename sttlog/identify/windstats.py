@@ -23,15 +23,13 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import chdtrc
 
+from sttlog.distributions import Z95, chi2_sf
 from sttlog.identify.hac import long_run_sum
 from sttlog.jsonsafe import json_num
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
-#: Two-sided 95% normal quantile.
-Z95 = 1.959963984540054
 #: Covariance of a wind estimate, ((nn, ne), (en, ee)), m^2/s^2.
 Cov2 = tuple[tuple[float, float], tuple[float, float]]
 NAN_COV: Cov2 = ((math.nan, math.nan), (math.nan, math.nan))
@@ -336,7 +334,7 @@ def constancy_test(arr: WindArrays, segments: Sequence[tuple[Segment, float, flo
         chi2 = _mahalanobis2(d, cov)
         total += chi2
         out.append(SegmentTest(float(a), float(b), n, (float(d[0]), float(d[1])), chi2,
-                               float(chdtrc(2, chi2))))
+                               chi2_sf(chi2, 2)))
     dof = 2 * (len(segs) - 1)
-    p = float(chdtrc(dof, total))
+    p = chi2_sf(float(total), dof)  # dof >= 2: two segments at least
     return ConstancyTest(tuple(out), float(total), dof, p, alpha, bool(p >= alpha), over)

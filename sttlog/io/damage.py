@@ -43,6 +43,7 @@ import numpy as np
 import yaml
 
 from sttlog.errors import LogError, SttlogError
+from sttlog.jit import njit
 
 # ------------------------------------------------------------------ what is opened
 _KINDS = ((stat.S_ISFIFO, "a named pipe (FIFO)"), (stat.S_ISCHR, "a character device"),
@@ -317,32 +318,65 @@ class Implausible:
                 f"{where}: left out (implausible: damaged bytes?)")
 
 
+@njit(cache=True, nogil=True)
+def _running_median(x: np.ndarray, h: int) -> np.ndarray:
+    """Median of the finite values of each window ``x[i-h : i+h+1]`` (clipped at the ends),
+    the mean of the two middle ones when their count is even; NaN where there is none.
+
+    O(n k) time for the window k = 2h + 1 and O(k) memory: the window's finite values are
+    kept sorted in a small buffer, one insertion and one removal per step.
+    """
+    n = x.size
+    out = np.empty(n)
+    buf = np.empty(2 * h + 1)
+    c = 0  # finite values in buf, sorted
+    for j in range(min(h, n)):  # the first window's right half, before its centre moves
+        v = x[j]
+        if math.isfinite(v):
+            p = c
+            while p > 0 and buf[p - 1] > v:
+                buf[p] = buf[p - 1]
+                p -= 1
+            buf[p] = v
+            c += 1
+    for i in range(n):
+        j = i + h
+        if j < n:  # the value entering at the right
+            v = x[j]
+            if math.isfinite(v):
+                p = c
+                while p > 0 and buf[p - 1] > v:
+                    buf[p] = buf[p - 1]
+                    p -= 1
+                buf[p] = v
+                c += 1
+        j = i - h - 1
+        if j >= 0:  # the value leaving at the left
+            v = x[j]
+            if math.isfinite(v):
+                p = 0
+                while buf[p] != v:
+                    p += 1
+                for q in range(p, c - 1):
+                    buf[q] = buf[q + 1]
+                c -= 1
+        if c == 0:
+            out[i] = math.nan
+        elif c % 2:
+            out[i] = buf[c // 2]
+        else:
+            out[i] = 0.5 * (buf[c // 2 - 1] + buf[c // 2])
+    return out
+
+
 def _median_filter(x: np.ndarray, k: int) -> np.ndarray:
-    """Running median of odd width ``k`` (edges: the window shrinks)."""
+    """Running median of odd width ``k`` (edges: the window shrinks; NaN values are left
+    out of their windows)."""
     n = len(x)
     if n < 3:
-        return x.copy()
+        return np.array(x, dtype=float)
     k = min(k, n if n % 2 else n - 1)
-    h = k // 2
-    x = np.asarray(x, dtype=float)
-    if n > 4 * k and not np.isnan(x).any():
-        # no NaN (the usual case): scipy's median filter inside, the shrinking windows of
-        # the edges below (an odd window of finite values: the middle value, exactly)
-        from scipy.ndimage import median_filter
-
-        out_in: np.ndarray = median_filter(x, size=k, mode="nearest")
-        out_in[:h] = _median_filter(x[: 2 * h + 1], k)[:h]
-        out_in[-h:] = _median_filter(x[-(2 * h + 1):], k)[-h:]
-        return out_in
-    pad = np.concatenate([np.full(h, np.nan), x, np.full(h, np.nan)])
-    # nanmedian of each window, by sorting the (n, k) windows (NaN sorts last): numpy's
-    # nanmedian along an axis goes through masked arrays, 20x slower on a 1-hour log
-    win = np.sort(np.lib.stride_tricks.sliding_window_view(pad, k), axis=1)
-    c = k - np.isnan(win).sum(axis=1)  # finite values per window
-    lo = np.take_along_axis(win, np.maximum(c - 1, 0)[:, None] // 2, axis=1)[:, 0]
-    hi = np.take_along_axis(win, (c // 2)[:, None].clip(0, k - 1), axis=1)[:, 0]
-    out: np.ndarray = np.where(c > 0, (lo + hi) / 2.0, np.nan)
-    return out
+    return np.asarray(_running_median(np.ascontiguousarray(x, dtype=float), k // 2))
 
 
 def _time_outliers(t: np.ndarray) -> np.ndarray:

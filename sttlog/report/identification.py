@@ -16,11 +16,12 @@ from typing import Any
 
 import numpy as np
 
+from sttlog.distributions import Z95
 from sttlog.errors import SttlogError
 from sttlog.flightlog import FlightLog
 from sttlog.identify.core import identify, log_regressors
 from sttlog.identify.result import Identification
-from sttlog.identify.windstats import Z95, WindEstimate
+from sttlog.identify.windstats import WindEstimate
 from sttlog.report import identification_figures as figures
 from sttlog.report.page import Section, macros, render_page, report_css, write_page
 

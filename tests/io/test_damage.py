@@ -329,7 +329,8 @@ def test_the_rust_reader_does_not_repeat_a_warning_in_colour():
 
 
 def test_the_running_median_equals_numpys_nanmedian_of_each_window():
-    # the screen's running median sorts the windows; numpy's nanmedian is the reference
+    # the screen's running median (a compiled sorted-buffer kernel); numpy's nanmedian of
+    # each window is the reference
     import warnings
 
     from sttlog.io.damage import _median_filter
@@ -338,7 +339,7 @@ def test_the_running_median_equals_numpys_nanmedian_of_each_window():
     for i in range(300):
         n = int(rng.integers(3, 200))
         x = rng.normal(size=n) * 10.0 ** rng.integers(-3, 6)
-        if i % 2:  # with NaN (the windows sorted), else without (scipy's median filter)
+        if i % 2:  # with NaN (left out of their windows), else without
             x[rng.random(n) < rng.random() * 0.6] = np.nan
         for k in (7, 9):
             kk = min(k, n if n % 2 else n - 1)
@@ -347,6 +348,22 @@ def test_the_running_median_equals_numpys_nanmedian_of_each_window():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 ref = np.nanmedian(np.lib.stride_tricks.sliding_window_view(pad, kk), axis=1)
             np.testing.assert_array_equal(_median_filter(x, k), ref)
+
+
+def test_the_running_median_of_a_long_series_equals_scipys_median_filter():
+    # a long series (100,000 samples: the buffer's insertions and removals over many
+    # steps); scipy.ndimage is the reference inside, the shrinking windows at the ends
+    from scipy.ndimage import median_filter
+
+    from sttlog.io.damage import _median_filter
+
+    x = np.cumsum(np.random.default_rng(4).normal(size=100_000))
+    x[::97] = x[::97].round()  # ties
+    for k in (7, 9):
+        h = k // 2
+        got = _median_filter(x, k)
+        np.testing.assert_array_equal(got[h:-h], median_filter(x, size=k)[h:-h])
+        assert got[0] == np.median(x[: h + 1]) and got[-1] == np.median(x[-h - 1:])
 
 
 def test_a_bag_read_with_fewer_messages_than_its_index_counts_warns(flight, tmp_path,
