@@ -147,69 +147,75 @@ def build_table(signals: dict[str, RoleSignal], t_rel: dict[str, np.ndarray],
             f"{MAX_ROWS_PER_SAMPLE} per sample): a damaged timestamp, or [timebase] rate_hz "
             "far above the topic's rate", setting="timebase.rate_hz")
     n = math.floor(rows) + 1
-    grid = np.arange(n) * period
+    # the table's one float block, allocated first: each column is written into its row as
+    # it is resampled and its temporaries go at once (a dict of columns copied into a block
+    # at the end would hold the table twice; pandas would consolidate a dict into a copy)
+    block = np.empty((len(COLUMNS), n))
+    table: dict[str, np.ndarray] = {c: block[i] for i, c in enumerate(COLUMNS)}
+
+    def put(cols: dict[str, np.ndarray]) -> None:
+        for k, v in cols.items():
+            table[k][:] = v
+
+    grid = table["t"]
+    grid[:] = np.arange(n) * period
     derived: list[Derived] = []
-    table: dict[str, np.ndarray] = {"t": grid}
 
     pv = dict(pose.values)
     pv["psi"] = unwrap(pv["psi"])  # before interpolation, in time order
-    table.update(resample(tp, {k: pv[k] for k in ("x", "y", "psi")}, grid,
-                          _threshold(tp, cfg)))
+    put(resample(tp, {k: pv[k] for k in ("x", "y", "psi")}, grid, _threshold(tp, cfg)))
+    del pv
 
     vel = signals.get("velocity")
     if vel is not None and "vx" in vel.values:
         tv = t_rel["velocity"]
-        table.update(resample(tv, {"vx": vel.values["vx"], "vy": vel.values["vy"]}, grid,
-                              _threshold(tv, cfg)))
+        put(resample(tv, {"vx": vel.values["vx"], "vy": vel.values["vy"]}, grid,
+                     _threshold(tv, cfg)))
     else:
         keep = np.ones(len(tp), dtype=bool)
         keep[1:] = np.diff(tp) > 0
         ts = tp[keep]
-        vx = np.gradient(pv["x"][keep], ts)
-        vy = np.gradient(pv["y"][keep], ts)
-        table.update(resample(ts, {"vx": vx, "vy": vy}, grid, _threshold(ts, cfg)))
+        vx = np.gradient(pose.values["x"][keep], ts)
+        vy = np.gradient(pose.values["y"][keep], ts)
+        put(resample(ts, {"vx": vx, "vy": vy}, grid, _threshold(ts, cfg)))
+        del keep, ts, vx, vy
         derived.append(Derived.VELOCITY_DIFFERENTIATED)
 
     rate_src = next((s for s in (signals.get("velocity"), pose, signals.get("yaw_rate"))
                      if s is not None and "r" in s.values), None)
     if rate_src is not None:
         tr = t_rel[rate_src.role]
-        table.update(resample(tr, {"r": rate_src.values["r"]}, grid, _threshold(tr, cfg)))
+        put(resample(tr, {"r": rate_src.values["r"]}, grid, _threshold(tr, cfg)))
     else:
-        table["r"] = np.gradient(table["psi"], grid) if n > 1 else np.full(n, np.nan)
+        table["r"][:] = np.gradient(table["psi"], grid) if n > 1 else np.nan
         derived.append(Derived.YAW_RATE_DERIVED)
 
     wind = signals.get("wind")
     if wind is not None:
         tw = t_rel["wind"]
-        table.update(resample(tw, {"wx": wind.values["wx"], "wy": wind.values["wy"]}, grid,
-                              _threshold(tw, cfg)))
+        put(resample(tw, {"wx": wind.values["wx"], "wy": wind.values["wy"]}, grid,
+                     _threshold(tw, cfg)))
     else:
-        table["wx"] = table["wy"] = np.full(n, np.nan)
+        table["wx"][:] = np.nan
+        table["wy"][:] = np.nan
         derived.append(Derived.NO_WIND)
 
     rud = signals.get("rudder")
     if rud is not None:
         tr = t_rel["rudder"]
-        table.update(resample(tr, {"delta_r": rud.values["delta_r"]}, grid, _threshold(tr, cfg)))
+        put(resample(tr, {"delta_r": rud.values["delta_r"]}, grid, _threshold(tr, cfg)))
     else:
-        table["delta_r"] = np.full(n, np.nan)
+        table["delta_r"][:] = np.nan
         derived.append(Derived.NO_RUDDER)
 
     air = signals.get("airspeed")
     if air is not None:
         ta = t_rel["airspeed"]
-        table.update(resample(ta, {"airspeed": air.values["airspeed"]}, grid,
-                              _threshold(ta, cfg)))
+        put(resample(ta, {"airspeed": air.values["airspeed"]}, grid, _threshold(ta, cfg)))
     else:
-        table["airspeed"] = np.hypot(table["vx"] - table["wx"], table["vy"] - table["wy"])
+        np.hypot(table["vx"] - table["wx"], table["vy"] - table["wy"], out=table["airspeed"])
         derived.append(Derived.AIRSPEED_DERIVED if wind is not None else Derived.NO_AIRSPEED)
 
-    # one float block, each column moved into it and dropped (pandas would consolidate a
-    # dict of columns into a copy of the whole table)
-    block = np.empty((len(COLUMNS), n))
-    for i, c in enumerate(COLUMNS):
-        block[i] = table.pop(c)
     df = pd.DataFrame(block.T, columns=list(COLUMNS), copy=False)
     nan_rows = {str(c): int(v) for c, v in df.isna().sum().items() if v}
     return df, TableNotes(1.0 / period, tuple(derived), nan_rows)

@@ -209,8 +209,14 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
 
     sigs: dict[str, RoleSignal] = {}
     converted: dict[tuple[str, int], RoleSignal] = {}  # Odometry as pose and velocity: once
+    counts = {t: (len(c), c.engine) for t, c in decoded.items()}  # for the read info
+    last_use = {ch.topic: role for role, ch in choices.items()}
+    cols = None
     for role, ch in choices.items():
-        cols = decoded.get(ch.topic)
+        # a topic's decoded columns go once its last role is converted (a long log's
+        # columns are several times its table)
+        cols = (decoded.pop(ch.topic, None) if last_use[ch.topic] == role
+                else decoded.get(ch.topic))
         if cols is None or len(cols) == 0:
             if role in cfg.required:
                 raise LogError(f"{role} topic {ch.topic} ({ch.schema}) has no decodable "
@@ -226,10 +232,7 @@ def _read(summary: LogSummary, choices: dict[str, RoleChoice], cfg: ReadConfig, 
         else:
             sigs[role] = converted[key] = adapter.convert(cols, cfg, role)
 
-    # the decoded columns are done with: keep what the read info says of them, and let go
-    # of the arrays the signals do not hold
-    counts = {t: (len(c), c.engine) for t, c in decoded.items()}
-    del decoded, cols
+    del decoded, cols  # what no role took (a topic's other fields)
     wp_sig = sigs.pop("waypoints", None)
     geo: dict[str, RoleSignal] = {r: sigs.pop(r) for r in ("home", "global") if r in sigs}
     if wp_sig is not None and "lat" in wp_sig.values:  # a latitude/longitude mission
