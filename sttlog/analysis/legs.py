@@ -112,17 +112,49 @@ class LegCut:
 _EXIT_FACTOR = 1.5  # hysteresis: a visit ends when the distance exceeds 1.5 x the radius
 
 
-def _entries(d: np.ndarray, radius: float, from_row: int) -> tuple[int, int] | None:
+class _Distances:
+    """Distances (m) of the flown positions from one waypoint, computed block by block as
+    the passage search reaches them (a long log's n x waypoints distances are never held
+    at once)."""
+
+    def __init__(self, x: np.ndarray, y: np.ndarray, wx: float, wy: float) -> None:
+        self.x, self.y, self.wx, self.wy = x, y, wx, wy
+
+    def __len__(self) -> int:
+        return len(self.x)
+
+    def __getitem__(self, s: slice) -> np.ndarray:
+        d: np.ndarray = np.hypot(self.x[s] - self.wx, self.y[s] - self.wy)
+        return d
+
+
+def _first(d: _Distances, start: int, radius: float, inside: bool) -> int | None:
+    """First row >= ``start`` where ``d < radius`` (``inside``) or not (NaN counts as not),
+    None if there is none. Scans forward in doubling blocks, so finding a row costs its
+    distance from ``start``, not the rest of the log (a long log's passages would
+    otherwise cost the log's length each: quadratic)."""
+    n = len(d)
+    i, step = start, 4096
+    while i < n:
+        j = min(i + step, n)
+        below = d[i:j] < radius
+        hit = np.flatnonzero(below if inside else ~below)
+        if hit.size:
+            return i + int(hit[0])
+        i, step = j, step * 2
+    return None
+
+
+def _entries(d: _Distances, radius: float, from_row: int) -> tuple[int, int] | None:
     """First visit at rows >= from_row: from entering the radius until leaving 1.5 x it.
 
     The hysteresis keeps position noise at the rim from splitting one visit in two.
     """
-    inside = np.flatnonzero(d[from_row:] < radius)
-    if inside.size == 0:
+    first = _first(d, from_row, radius, inside=True)
+    if first is None:
         return None
-    first = from_row + int(inside[0])
-    out = np.flatnonzero(~(d[first:] < _EXIT_FACTOR * radius))
-    last = first + int(out[0]) - 1 if out.size else len(d) - 1
+    out = _first(d, first, _EXIT_FACTOR * radius, inside=False)
+    last = out - 1 if out is not None else len(d) - 1
     return first, last
 
 
@@ -136,7 +168,7 @@ def find_passages(
     flight comes within ``radius`` of first (a time window that starts mid-mission).
     """
     n_wp = len(waypoints)
-    dists = [np.hypot(x - wx, y - wy) for wx, wy in waypoints]
+    dists = [_Distances(x, y, float(wx), float(wy)) for wx, wy in waypoints]
     passages: list[Passage] = []
     missed: list[int] = []
     row = 0
@@ -159,8 +191,8 @@ def find_passages(
             continue
         first, last = hit
         seg = dists[k][first : last + 1]
-        best = first + int(np.nanargmin(seg))
-        passages.append(Passage(k, best, float(t[best]), float(dists[k][best])))
+        best = int(np.nanargmin(seg))
+        passages.append(Passage(k, first + best, float(t[first + best]), float(seg[best])))
         misses_in_a_row = 0
         row = last + 1
         k = nxt

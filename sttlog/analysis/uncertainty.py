@@ -23,7 +23,7 @@ How
 the legs' errors are correlated, and the total's interval accounts for it); each leg draws
 its own winds. All legs x draws are planned in one compiled loop
 (:func:`sttlog.planning.fast.solve_batch_models`, ~10 us a plan), split over threads where
-cores are free (:func:`solve_cases`). The fast planner's
+cores are free, in blocks of legs (:func:`solve_cases`). The fast planner's
 times are shifted by the leg's (optimal - fast) gap at the point estimate, so that the
 interval is that of the optimal time the leg reports (rigorous where it converged). The
 95 % intervals are the 2.5th and 97.5th percentiles of the draws that could be planned;
@@ -33,9 +33,8 @@ same analysis gives the same intervals.
 
 from __future__ import annotations
 
-import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -65,20 +64,48 @@ BAND_PATHS = 20
 MIN_CASES_PER_THREAD = 2000
 
 
+#: Most cases one task of the Monte Carlo builds and plans at once: a long log's legs x
+#: draws (a 10-h log: a million cases, 88 MB of inputs) are planned in blocks of legs, so
+#: only the (legs, draws, 5) solutions are held whole.
+BLOCK_CASES = 50_000
+
+
+def _solve_blocks(make: Callable[[int, int], FloatArray], out: FloatArray, per_row: int,
+                  workers: int | None) -> None:
+    """``out[i0:i1] = solve_batch_models(make(i0, i1))`` over blocks of rows of ``out``
+    (each row ``per_row`` cases: a leg's draws), in ``workers`` threads (None: the cores
+    available). Each case is planned alone, so the result does not depend on the blocks
+    or the threads."""
+    n = out.shape[0]
+    if n == 0:
+        return
+    step = max(1, BLOCK_CASES // max(per_row, 1))
+    w = available_workers() if workers is None else max(1, int(workers))
+    w = min(w, max(1, n * per_row // MIN_CASES_PER_THREAD))
+    if w > 1:  # at least one block per thread
+        step = min(step, math.ceil(n / w))
+    blocks = [(i, min(i + step, n)) for i in range(0, n, step)]
+
+    def one(ab: tuple[int, int]) -> None:
+        i0, i1 = ab
+        out[i0:i1] = np.asarray(solve_batch_models(make(i0, i1))).reshape(out[i0:i1].shape)
+
+    if w <= 1:
+        for ab in blocks:
+            one(ab)
+        return
+    with ThreadPoolExecutor(max_workers=w, thread_name_prefix="montecarlo") as pool:
+        list(pool.map(one, blocks))
+
+
 def solve_cases(cases: FloatArray, workers: int | None = None) -> FloatArray:
     """(n, 11) cases -> (n, 5) solutions (:func:`sttlog.planning.fast.solve_batch_models`),
-    split in contiguous chunks over ``workers`` threads (None: the cores available). Each
-    case is planned alone, so the result does not depend on the split."""
+    in blocks over ``workers`` threads (None: the cores available). Each case is planned
+    alone, so the result does not depend on the split."""
     cases = np.ascontiguousarray(cases, dtype=float)
-    w = available_workers() if workers is None else max(1, int(workers))
-    w = min(w, max(1, len(cases) // MIN_CASES_PER_THREAD))
-    if w <= 1:
-        return np.asarray(solve_batch_models(cases))
-    bounds = np.linspace(0, len(cases), w + 1).astype(int)
-    with ThreadPoolExecutor(max_workers=w, thread_name_prefix="montecarlo") as pool:
-        parts = list(pool.map(lambda ab: solve_batch_models(cases[ab[0]:ab[1]]),
-                              itertools.pairwise(bounds)))
-    return np.concatenate(parts, axis=0)
+    out = np.empty((len(cases), 5))
+    _solve_blocks(lambda a, b: cases[a:b], out, 1, workers)
+    return out
 
 
 @dataclass(frozen=True)
@@ -222,16 +249,21 @@ def propagate(
     kink = models[:, 2] * models[:, 3] * np.sign(models[:, 1])  # VehicleModel.kink
     omega = np.abs(models[:, 1]) * models[:, 3]  # VehicleModel.turn_rate
     wind_draws = np.empty((n_legs, n_draws, 2))
-    cases = np.empty((n_legs, n_draws, 11))
-    for i, (r, w) in enumerate(zip(results, winds, strict=True)):
+    for i, w in enumerate(winds):  # in leg order: the draws do not depend on the blocks
         wind_draws[i] = _draw_winds(w, n_draws, rng)
-        cases[i, :, 0:3] = r.leg.start
-        cases[i, :, 3:6] = r.leg.end
-        cases[i, :, 6:8] = wind_draws[i]
-        cases[i, :, 8] = models[:, 0]
-        cases[i, :, 9] = omega
-        cases[i, :, 10] = kink
-    sol = solve_cases(cases.reshape(-1, 11), workers).reshape(n_legs, n_draws, 5)
+    ends = np.array([(*r.leg.start, *r.leg.end) for r in results], dtype=float)
+
+    def leg_cases(i0: int, i1: int) -> FloatArray:
+        cases = np.empty((i1 - i0, n_draws, 11))
+        cases[:, :, 0:6] = ends[i0:i1, None, :]
+        cases[:, :, 6:8] = wind_draws[i0:i1]
+        cases[:, :, 8] = models[:, 0]
+        cases[:, :, 9] = omega
+        cases[:, :, 10] = kink
+        return cases.reshape(-1, 11)
+
+    sol = np.empty((n_legs, n_draws, 5))
+    _solve_blocks(leg_cases, sol, n_draws, workers)
     times = np.where(sol[:, :, 0] >= 0, sol[:, :, 1], np.nan)
     legs = []
     lost_draws = []

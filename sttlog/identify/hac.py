@@ -113,11 +113,6 @@ def scatter_rows(values: FloatArray, rows: NDArray[np.int64], n_rows: int) -> Fl
     return out
 
 
-#: :func:`long_run_sum` sums by prefix sums (a compiled O(n) loop) up to this span, by
-#: FFT above (the FFT's fixed cost, ~0.3 ms, dominates a 10 s window's sum).
-DIRECT_SUM_MAX = 20_000
-
-
 @njit(cache=True, nogil=True)
 def _triangle_long_run_sum(full: FloatArray, lags: int) -> FloatArray:
     """``full^T smooth(full, lags)`` (m, m) in O(n): the Bartlett kernel of width L is a
@@ -145,17 +140,23 @@ def _triangle_long_run_sum(full: FloatArray, lags: int) -> FloatArray:
 def long_run_sum(values: FloatArray, rows: NDArray[np.int64], n_rows: int,
                  lags: int) -> FloatArray:
     """``HAC(x, x)`` (m, m) of the (n, m) series ``values`` held at table ``rows``
-    (the sums run over the rows' span only; by prefix sums for a short span, else by FFT)."""
+    (the sums run over the rows' span only, by prefix sums)."""
     rows = np.asarray(rows, dtype=np.int64)
     v = np.asarray(values, dtype=float)
     if rows.size == 0:
         return np.zeros((v.shape[1], v.shape[1]))
     lo = int(rows.min())
-    full = scatter_rows(v, rows - lo, int(rows.max()) - lo + 1)
-    if full.shape[0] <= DIRECT_SUM_MAX:
-        out = _triangle_long_run_sum(full, max(int(lags), 0))
-    else:
-        out = full.T @ smooth(full, lags)
+    return long_run_sum_of_series(scatter_rows(v, rows - lo, int(rows.max()) - lo + 1), lags)
+
+
+def long_run_sum_of_series(full: FloatArray, lags: int) -> FloatArray:
+    """``HAC(x, x)`` (m, m) of an (n, m) series on consecutive rows (zeros for rows
+    without a sample): ``full^T smooth(full, lags)``, symmetrised.
+
+    By prefix sums at every length: O(n m^2) time and no memory beyond ``full``, 4-6x
+    faster than the FFT smoothing on a 10-h log's 1.8 M rows (which also needs the
+    complex spectra, several times the series)."""
+    out = _triangle_long_run_sum(np.ascontiguousarray(full, dtype=float), max(int(lags), 0))
     return 0.5 * (out + out.T)
 
 

@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sttlog.identify.core import DELTA_MAX_OBSERVED, DELTA_MAX_PERCENTILE
-from sttlog.identify.hac import long_run_sum
+from sttlog.identify.hac import long_run_sum_of_series
 from sttlog.identify.result import Identification
 from sttlog.jit import njit
 from sttlog.jsonsafe import json_num
@@ -79,22 +79,26 @@ class JointCoefficients:
         }
 
 
-def _bartlett_lrv(g: FloatArray, lags: int) -> FloatArray:
-    """Long-run covariance sum of g_t g_{t-k}' with Bartlett weights (not divided by n)."""
-    n = len(g)
-    return long_run_sum(g, np.arange(n), n, max(0, min(lags, n - 1)))
-
-
 def slope_correlation(x: FloatArray, y1: FloatArray, y2: FloatArray, lags: int) -> float:
     """Correlation of the OLS slopes of y1 on x and y2 on x (same samples, time order),
-    from the stacked Bartlett HAC sandwich (module docstring)."""
+    from the stacked Bartlett HAC sandwich (module docstring).
+
+    The scores ``g = (e1, x e1, e2, x e2)`` are the one (n, 4) array formed (a 10-h log:
+    58 MB); the design matrix [1, x] enters only through its sums.
+    """
     x = np.asarray(x, float)
-    X = np.column_stack([np.ones_like(x), x])
-    xtx_inv = np.linalg.inv(X.T @ X)
-    e1 = y1 - X @ (xtx_inv @ (X.T @ y1))
-    e2 = y2 - X @ (xtx_inv @ (X.T @ y2))
-    g = np.column_stack([e1, x * e1, e2, x * e2])
-    omega = _bartlett_lrv(g, lags)
+    n = x.size
+    sx = float(x.sum())
+    xtx_inv = np.linalg.inv(np.array([[float(n), sx], [sx, float(x @ x)]]))
+    g = np.empty((n, 4))
+    for j, y in ((0, np.asarray(y1, float)), (2, np.asarray(y2, float))):
+        c0, c1 = xtx_inv @ np.array([float(y.sum()), float(x @ y)])
+        e = g[:, j]
+        np.multiply(x, -c1, out=e)
+        e += y
+        e -= c0  # the residual y - c0 - c1 x
+        np.multiply(x, e, out=g[:, j + 1])
+    omega = long_run_sum_of_series(g, max(0, min(lags, n - 1)))
     B = np.zeros((4, 4))
     B[:2, :2] = xtx_inv
     B[2:, 2:] = xtx_inv
