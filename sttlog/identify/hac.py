@@ -23,7 +23,6 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import fft as sfft
 
 from sttlog.jit import njit
 
@@ -117,6 +116,24 @@ def _box_smooth(x: FloatArray, lags: int) -> FloatArray:
             if q >= 0:
                 out[q, a] = (s2 + c2) / (L + 1.0)
     return out
+def _fast_len(n: int) -> int:
+    """The smallest 5-smooth length (2^a 3^b 5^c) >= n: a real FFT's fast sizes, as
+    ``scipy.fft.next_fast_len(n, real=True)`` (numpy's FFT is used: scipy.fft costs a
+    fifth of a second of start-up)."""
+    best = 1 << max(0, (n - 1).bit_length())
+    p5 = 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            m = p35
+            while m < n:
+                m *= 2
+            best = min(best, m)
+            p35 *= 3
+        p5 *= 5
+    return best
+
+
 
 
 def scatter_rows(values: FloatArray, rows: NDArray[np.int64], n_rows: int) -> FloatArray:
@@ -125,11 +142,6 @@ def scatter_rows(values: FloatArray, rows: NDArray[np.int64], n_rows: int) -> Fl
     out = np.zeros((n_rows, *v.shape[1:]))
     out[rows] = v
     return out
-
-
-#: :func:`long_run_sum` sums by prefix sums (a compiled O(n) loop) up to this span, by
-#: FFT above (the FFT's fixed cost, ~0.3 ms, dominates a 10 s window's sum).
-DIRECT_SUM_MAX = 20_000
 
 
 @njit(cache=True, nogil=True)
@@ -159,17 +171,23 @@ def _triangle_long_run_sum(full: FloatArray, lags: int) -> FloatArray:
 def long_run_sum(values: FloatArray, rows: NDArray[np.int64], n_rows: int,
                  lags: int) -> FloatArray:
     """``HAC(x, x)`` (m, m) of the (n, m) series ``values`` held at table ``rows``
-    (the sums run over the rows' span only; by prefix sums for a short span, else by FFT)."""
+    (the sums run over the rows' span only, by prefix sums)."""
     rows = np.asarray(rows, dtype=np.int64)
     v = np.asarray(values, dtype=float)
     if rows.size == 0:
         return np.zeros((v.shape[1], v.shape[1]))
     lo = int(rows.min())
-    full = scatter_rows(v, rows - lo, int(rows.max()) - lo + 1)
-    if full.shape[0] <= DIRECT_SUM_MAX:
-        out = _triangle_long_run_sum(full, max(int(lags), 0))
-    else:
-        out = full.T @ smooth(full, lags)
+    return long_run_sum_of_series(scatter_rows(v, rows - lo, int(rows.max()) - lo + 1), lags)
+
+
+def long_run_sum_of_series(full: FloatArray, lags: int) -> FloatArray:
+    """``HAC(x, x)`` (m, m) of an (n, m) series on consecutive rows (zeros for rows
+    without a sample): ``full^T smooth(full, lags)``, symmetrised.
+
+    By prefix sums at every length: O(n m^2) time and no memory beyond ``full``, 4-6x
+    faster than the FFT smoothing on a 10-h log's 1.8 M rows (which also needs the
+    complex spectra, several times the series)."""
+    out = _triangle_long_run_sum(np.ascontiguousarray(full, dtype=float), max(int(lags), 0))
     return 0.5 * (out + out.T)
 
 
@@ -181,7 +199,7 @@ def _autocov_sum(columns: list[FloatArray], rows: NDArray[np.int64], size: int,
     for col in columns:
         buf = np.zeros(size)
         buf[rows] = col
-        f = sfft.rfft(buf, overwrite_x=True)
+        f = np.fft.rfft(buf)
         del buf
         pw = np.square(f.real)
         pw += np.square(f.imag)
@@ -191,7 +209,7 @@ def _autocov_sum(columns: list[FloatArray], rows: NDArray[np.int64], size: int,
         else:
             power += pw
     assert power is not None
-    return np.asarray(sfft.irfft(power, size, overwrite_x=True)[:cap + 1], dtype=float)
+    return np.asarray(np.fft.irfft(power, size)[:cap + 1], dtype=float)
 
 
 #: :func:`acf_lags`: the autocorrelation below which the residuals count as decorrelated.
@@ -216,8 +234,8 @@ def acf_lags(values: FloatArray, rows: NDArray[np.int64], n_rows: int, *,
         return 1
     cap = max(1, n // 4)
     # lags up to cap only: a transform of n_rows + cap samples has no wrap-around there;
-    # one column at a time, transformed in place (a ten-hour log's series are ~15 MB each)
-    size = sfft.next_fast_len(n_rows + cap + 1, real=True)
+    # one column at a time (a ten-hour log's series are ~15 MB each)
+    size = _fast_len(n_rows + cap + 1)
     pairs = _autocov_sum([np.ones(n)], rows, size, cap)
     acov = _autocov_sum([v[:, c] - v[:, c].mean() for c in range(v.shape[1])], rows, size,
                         cap)

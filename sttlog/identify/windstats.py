@@ -23,16 +23,14 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import chdtrc
 
+from sttlog.distributions import Z95, chi2_sf
 from sttlog.identify.hac import _triangle_long_run_sum
 from sttlog.jit import njit
 from sttlog.jsonsafe import json_num
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
-#: Two-sided 95% normal quantile.
-Z95 = 1.959963984540054
 #: Covariance of a wind estimate, ((nn, ne), (en, ee)), m^2/s^2.
 Cov2 = tuple[tuple[float, float], tuple[float, float]]
 NAN_COV: Cov2 = ((math.nan, math.nan), (math.nan, math.nan))
@@ -422,10 +420,10 @@ def constancy_test(arr: WindArrays, segments: Sequence[tuple[Segment, float, flo
                     + dg @ arr.cov_theta @ np.swapaxes(dg, 1, 2))
     d = mean - w_all
     chi2 = _mahalanobis2_many(d, cov)
-    pv = chdtrc(2, chi2)
+    pv = [chi2_sf(float(c), 2) for c in chi2]
     out = [SegmentTest(float(a), float(b), int(n[i]), (float(d[i, 0]), float(d[i, 1])),
                        float(chi2[i]), float(pv[i])) for i, (_, a, b) in enumerate(segs)]
     total = float(np.sum(chi2))
     dof = 2 * (len(segs) - 1)
-    p = float(chdtrc(dof, total))
+    p = chi2_sf(float(total), dof)  # dof >= 2: two segments at least
     return ConstancyTest(tuple(out), float(total), dof, p, alpha, bool(p >= alpha), over)
