@@ -138,21 +138,29 @@ def _median_abs(e: FloatArray, guess: float = 0.0) -> float:
 
 @njit(cache=True, nogil=True)
 def _irls_equations(X: FloatArray, y: FloatArray, e: FloatArray, scale: float,
-                    t: float) -> tuple[FloatArray, FloatArray]:
+                    t: float) -> tuple[FloatArray, FloatArray, float]:
     """Weighted normal equations ``(X' W X, X' W y)``, W the Huber weights
-    ``min(1, t / |e / scale|)`` (one pass, no (n, k) temporaries)."""
+    ``min(1, t / |e / scale|)``, and the deviance (the sum of Huber's norm of e / scale)
+    in one pass, no (n, k) temporaries."""
     n, k = X.shape
     a_mat = np.zeros((k, k))
     rhs = np.zeros(k)
+    dev = 0.0
     for i in range(n):
-        a = abs(e[i] / scale)
-        w = 1.0 if a <= t else t / max(a, 1e-300)
+        z = e[i] / scale
+        a = abs(z)
+        if a <= t:
+            w = 1.0
+            dev += 0.5 * z * z
+        else:
+            w = t / max(a, 1e-300)
+            dev += t * a - 0.5 * t * t
         for p in range(k):
             xw = X[i, p] * w
             rhs[p] += xw * y[i]
             for q in range(k):
                 a_mat[p, q] += xw * X[i, q]
-    return a_mat, rhs
+    return a_mat, rhs, dev
 
 
 @njit(cache=True, nogil=True)
@@ -164,17 +172,6 @@ def _huber_residuals(X: FloatArray, y: FloatArray, b: FloatArray, e: FloatArray)
         for p in range(k):
             acc += X[i, p] * b[p]
         e[i] = y[i] - acc
-
-
-@njit(cache=True, nogil=True)
-def _deviance(e: FloatArray, scale: float, t: float) -> float:
-    """Sum of Huber's norm of ``e / scale`` (threshold ``t``)."""
-    out = 0.0
-    for i in range(e.size):
-        z = e[i] / scale
-        a = abs(z)
-        out += 0.5 * z * z if a <= t else t * a - 0.5 * t * t
-    return out
 
 
 @dataclass(frozen=True)
@@ -194,8 +191,8 @@ def huber(y: FloatArray, X: FloatArray, t: float = HUBER_T, tol: float = 1e-8,
     scale updated every step, stopped when the sum of the norm (the deviance) changes by
     less than ``tol``; H1 covariance (Huber 1981), as statsmodels'
     ``RLM(y, X, M=HuberT(t)).fit()``. Each step is one compiled pass over the samples
-    (weights and the weighted normal equations: X has a few columns, X' W X is small and
-    well conditioned) and one median."""
+    (weights, the weighted normal equations and the deviance: X has a few columns, X' W X
+    is small and well conditioned), the residuals and one median."""
     X = np.ascontiguousarray(X, dtype=float)
     y = np.ascontiguousarray(y, dtype=float)
     n = X.shape[0]
@@ -203,15 +200,21 @@ def huber(y: FloatArray, X: FloatArray, t: float = HUBER_T, tol: float = 1e-8,
     b = first.params
     e = np.array(first.resid, dtype=float)
     scale = _mad(e)
-    dev = [math.inf, _deviance(e, scale, t) if scale > 0 else 0.0]
+    # each pass makes the next step's equations and the deviance of the current residuals
+    a_mat, rhs, dev0 = (_irls_equations(X, y, e, scale, t) if scale > 0
+                        else (np.eye(X.shape[1]), np.zeros(X.shape[1]), 0.0))
+    dev = [math.inf, dev0]
     for _ in range(maxiter - 1):
         if scale == 0.0:
             break
-        a_mat, rhs = _irls_equations(X, y, e, scale, t)
         b = np.asarray(np.linalg.solve(a_mat, rhs), dtype=float)
         _huber_residuals(X, y, b, e)
         scale = _mad(e, scale)
-        dev.append(_deviance(e, scale, t) if scale > 0 else 0.0)
+        if scale > 0:
+            a_mat, rhs, dev_j = _irls_equations(X, y, e, scale, t)
+        else:
+            dev_j = 0.0
+        dev.append(dev_j)
         if abs(dev[-1] - dev[-2]) <= tol:
             break
     rank = n - first.df_resid
