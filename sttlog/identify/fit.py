@@ -146,6 +146,30 @@ def _irls_equations(X: FloatArray, y: FloatArray, e: FloatArray, scale: float,
     a_mat = np.zeros((k, k))
     rhs = np.zeros(k)
     dev = 0.0
+    if k == 2:  # a line: the sums in scalars (registers), the same arithmetic
+        a00 = a01 = a10 = a11 = r0 = r1 = 0.0
+        for i in range(n):
+            z = e[i] / scale
+            a = abs(z)
+            if a <= t:
+                w = 1.0
+                dev += 0.5 * z * z
+            else:
+                w = t / max(a, 1e-300)
+                dev += t * a - 0.5 * t * t
+            x0 = X[i, 0]
+            x1 = X[i, 1]
+            xw0 = x0 * w
+            xw1 = x1 * w
+            r0 += xw0 * y[i]
+            r1 += xw1 * y[i]
+            a00 += xw0 * x0
+            a01 += xw0 * x1
+            a10 += xw1 * x0
+            a11 += xw1 * x1
+        a_mat[0, 0], a_mat[0, 1], a_mat[1, 0], a_mat[1, 1] = a00, a01, a10, a11
+        rhs[0], rhs[1] = r0, r1
+        return a_mat, rhs, dev
     for i in range(n):
         z = e[i] / scale
         a = abs(z)
