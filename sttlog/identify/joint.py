@@ -130,9 +130,12 @@ def _block_percentile(high: FloatArray, cum: NDArray[np.int64], starts: NDArray[
     k = lo - (n - h)  # rank of the lower neighbour among the high values
     if k < 0:
         return math.nan
-    vals = np.sort(buf[:h])
-    hi = min(k + 1, h - 1)
-    return float(vals[k] + (vals[hi] - vals[k]) * (pos - lo))
+    # the k-th and the next value of the sorted high values, by selection (O(h), not a
+    # sort): after the partition vals[k] is in place and every later value is >= it
+    vals = np.partition(buf[:h], k)
+    v_k = vals[k]
+    v_next = np.min(vals[k + 1:h]) if k + 1 < h else v_k
+    return float(v_k + (v_next - v_k) * (pos - lo))
 
 
 def delta_max_stderr(delta_r: FloatArray, dt: float, noise_std: float,
@@ -157,7 +160,7 @@ def delta_max_stderr(delta_r: FloatArray, dt: float, noise_std: float,
     n_blocks = math.ceil(n / block)
     rng = np.random.default_rng(seed)
     cut = float(np.percentile(a, PREFILTER_PERCENTILE))
-    above = a > cut
+    above = a >= cut  # ties at the cut too (a surface held at its stop): see below
     high = a[above]
     cum = np.concatenate([[0], np.cumsum(above)]).astype(np.int64)
     buf = np.empty(n)

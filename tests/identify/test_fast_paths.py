@@ -87,10 +87,15 @@ def test_long_run_sum_is_the_bartlett_smoothed_sum(n, lags):
     assert np.allclose(got, 0.5 * (ref + ref.T), rtol=1e-10, atol=1e-9)
 
 
-@pytest.mark.parametrize("n", [300, 20_000])
-def test_delta_max_bootstrap_is_the_whole_resample_percentile(n):
+@pytest.mark.parametrize(("n", "held"), [(300, False), (20_000, False), (20_000, True)])
+def test_delta_max_bootstrap_is_the_whole_resample_percentile(n, held):
+    # held: the surface at its stop for 5 % of the samples (ties at the 99th percentile,
+    # which the prefilter must keep)
     rng = np.random.default_rng(n)
     d = np.clip(rng.normal(0.0, 0.2, n), -0.3, 0.3) + rng.normal(0.0, 0.003, n)
+    if held:
+        d = np.clip(rng.normal(0.0, 0.18, n), -0.3, 0.3)
+        assert np.mean(np.abs(d) == 0.3) > 0.02
     d[::97] = np.nan
     got = delta_max_stderr(d, 0.02, 0.003, seed=4)
     a = np.abs(d)
