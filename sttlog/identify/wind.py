@@ -18,7 +18,8 @@ is still a 2- or 3-parameter problem. It is solved on its normal equations by Ne
 never the (2n, p) Jacobian; the Huber refit the same way), to tolerances stricter than
 ``scipy.optimize.least_squares``' defaults, which it replaced. The start is closed-form:
 to first order in the sideslip, ``v = V u(psi) + (V a_beta delta + V c_beta) u_perp(psi)
-+ w`` is linear in (V, V a_beta, V c_beta, w), solved by linear least squares.
++ w`` is linear in (V, V a_beta, V c_beta, w), solved by linear least squares; the fit
+with one wind per window starts from the constant-wind fit's theta.
 
 Intervals: HAC (Newey-West, Bartlett kernel) sandwich covariance ``A^-1 Omega A^-1`` of
 theta, with A = J^T J of the projected residuals and Omega the long-run sum of the scores
@@ -301,7 +302,7 @@ def fit_flight_wind(
         del arrays, r  # the constant fit's, before the per-window fit makes its own
         labels = _labels(tt[rows_fit], spans)
         k = len(spans)
-        theta = _solve(data, labels, k, _start(data, labels, k))
+        theta = _solve(data, labels, k, theta)  # from the constant fit: the same model
         win = round(window_s / float(np.median(np.diff(tt)))) if tt.size > 1 else 0
         r, h, cov, lags = _covariance(data, rows_fit, n_rows, labels, k, theta, min_lags=win)
         arrays = _arrays(all_data, rows_valid, fit_mask, tt, n_rows, theta, rows_fit, h, cov,
