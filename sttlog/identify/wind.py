@@ -359,12 +359,9 @@ def _span_masks(arr: WindArrays, spans: list[tuple[float, float]], *, fitted_onl
 def _a_beta(data: _Data, labels: NDArray[np.int64], k: int, theta: FloatArray, r: FloatArray,
             cov: FloatArray, lags: int, lam: float) -> Coefficient:
     """a_beta of the joint fit as a Coefficient (EIV-corrected like the line fits)."""
-    vv = float(theta[2]) if data.v_air is None else data.v_air
-    phi = data.psi + theta[0] * data.d + theta[1]
-    cross = (np.cos(phi) * r[:, 1] - np.sin(phi) * r[:, 0]) / vv  # rad
-    del phi
+    cross_ms = _cross_ms(data.psi, data.d, data._vair(), data.v_air is None, theta, r)
     sst = sum(float(np.sum((data.v[:, c] - data.v[:, c].mean()) ** 2)) for c in (0, 1))
-    r2 = 1.0 - float(np.sum(r**2)) / sst if sst > 0 else math.nan
+    r2 = 1.0 - float(np.vdot(r, r)) / sst if sst > 0 else math.nan
     dev = np.abs(r - np.array([_median(r[:, 0].copy()), _median(r[:, 1].copy())]))
     scale = 1.4826 * _median(dev.ravel())
     del dev
@@ -378,17 +375,41 @@ def _a_beta(data: _Data, labels: NDArray[np.int64], k: int, theta: FloatArray, r
         rr = residuals(data.psi, data.d, data.v, data._vair(), data.v_air is None, robust,
                        labels, k, np.zeros((0, 0)), np.zeros(0, dtype=np.int64),
                        np.zeros((0, 0)))
-        n_out = int(np.count_nonzero(np.any(np.abs(rr) > OUTLIER_Z * scale, axis=1)))
+        n_out = _count_outliers(rr, OUTLIER_Z * scale)
     se = math.sqrt(max(cov[0, 0], 0.0))
     se_c = math.sqrt(max(cov[1, 1], 0.0))
     value = float(theta[0]) / lam
     return Coefficient(
         value=value, ci95=(value - Z95 * se / lam, value + Z95 * se / lam), stderr=se / lam,
-        r2=r2, rmse=float(np.sqrt(np.mean(cross**2))), n=int(data.d.size),
+        r2=r2, rmse=math.sqrt(cross_ms), n=int(data.d.size),
         trim=float(theta[1]), trim_ci95=(float(theta[1]) - Z95 * se_c,
                                          float(theta[1]) + Z95 * se_c),
         maxlags=lags, robust_value=float(robust[0]) / lam, n_outliers=n_out, attenuation=lam,
     )
+
+
+@njit(cache=True, nogil=True)
+def _cross_ms(psi: FloatArray, d: FloatArray, v_air: FloatArray, fit_v: bool,
+              theta: FloatArray, r: FloatArray) -> float:
+    """Mean square of the residuals across the air velocity, divided by V (rad^2): the
+    sideslip error ``(cos phi r_east - sin phi r_north) / V``."""
+    acc = 0.0
+    for i in range(psi.size):
+        vv = theta[2] if fit_v else v_air[i]
+        phi = psi[i] + theta[0] * d[i] + theta[1]
+        c = (math.cos(phi) * r[i, 1] - math.sin(phi) * r[i, 0]) / vv
+        acc += c * c
+    return acc / max(psi.size, 1)
+
+
+@njit(cache=True, nogil=True)
+def _count_outliers(r: FloatArray, limit: float) -> int:
+    """Rows of ``r`` (n, 2) with a component beyond ``limit`` in size."""
+    out = 0
+    for i in range(r.shape[0]):
+        if abs(r[i, 0]) > limit or abs(r[i, 1]) > limit:
+            out += 1
+    return out
 
 
 def _median(x: FloatArray) -> float:
@@ -411,12 +432,15 @@ def logged_mean(t: FloatArray, wx: FloatArray, wy: FloatArray, rows: NDArray[np.
     (``n_rows``: rows of the table; the HAC sums run over the span of ``rows`` only)."""
     w = np.column_stack([np.asarray(wx, float)[rows], np.asarray(wy, float)[rows]])
     ok = np.all(np.isfinite(w), axis=1)
-    rows, w = rows[ok], w[ok]
+    if not ok.all():
+        rows, w = rows[ok], w[ok]
+    del ok
     n = int(rows.size)
     if n < 2:
         return WindEstimate(math.nan, math.nan, NAN_COV, SOURCE_LOGGED, n)
     mean = w.mean(axis=0)
-    r = w - mean
+    r = w
+    r -= mean  # in place: w is this function's own copy
     # the sums only pair rows within the rows' span: index that span, not the whole log
     lo = int(rows.min())
     span = int(rows.max()) - lo + 1
