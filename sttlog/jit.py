@@ -36,8 +36,10 @@ a command that only plans (``sttlog plan-mission``) loads no scipy; a later
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
+from collections.abc import Iterator
 from typing import Any
 
 _python = bool(os.environ.get("STTLOG_NO_JIT"))
@@ -70,18 +72,25 @@ def available_workers() -> int:
     return cores
 
 
-def _import_numba() -> None:
-    """Import numba without its import of scipy (module docstring)."""
-    if "numba" in sys.modules:
-        return
+@contextlib.contextmanager
+def _scipy_hidden() -> Iterator[None]:
+    """``import scipy`` fails inside the block (unless scipy is imported already)."""
     hide = "scipy" not in sys.modules
     if hide:
         sys.modules["scipy"] = None  # type: ignore[assignment]  # "import scipy" fails
     try:
-        import numba  # noqa: F401
+        yield
     finally:
         if hide and "scipy" in sys.modules and sys.modules["scipy"] is None:
             del sys.modules["scipy"]
+
+
+def _import_numba() -> None:
+    """Import numba without its import of scipy (module docstring)."""
+    if "numba" in sys.modules:
+        return
+    with _scipy_hidden():
+        import numba  # noqa: F401
 
 
 def _kernel_cache() -> Any:
@@ -102,7 +111,12 @@ def _kernel_cache() -> Any:
 
             def load_overload(self, sig: Any, target_context: Any) -> Any:
                 rtsys.initialize(target_context)
-                with self._guard_against_spurious_io_errors():
+                # a kernel whose code calls numba's numpy overloads rebuilds their module,
+                # numba.np.arraymath, which imports scipy.linalg to look for BLAS (module
+                # docstring): scipy hidden, it finds none, which only np.cov/np.corrcoef
+                # inside a kernel would use (no kernel does: a structure test checks that
+                # no kernel calls BLAS); a later compile of np.dot would import it itself
+                with _scipy_hidden(), self._guard_against_spurious_io_errors():
                     return self._load_overload(sig, target_context)
 
         _kernel_cache_cls = _KernelCache

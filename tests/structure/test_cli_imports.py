@@ -52,16 +52,31 @@ def test_the_probe_sees_a_heavy_import():
     assert proc.stdout.strip() == "True", proc.stderr
 
 
-#: Modules the analysis pipeline must not load: each costs start-up of every `sttlog analyze`
-#: and is not needed (the fits are numpy, sttlog/identify/fit.py; chi-square and t
-#: quantiles come from scipy.special; the filters and the FFT convolution are written out).
-NOT_IN_ANALYSIS = ("statsmodels", "scipy.stats", "scipy.signal", "formulaic")
+#: Modules an analysis must not load: each costs start-up of every `sttlog analyze` and is
+#: not needed (the fits and the wind solver are numpy and compiled kernels; chi-square and t
+#: come from sttlog/distributions.py; the filters, FFT convolution, running median and the
+#: polyline distance are written out). scipy.special alone costs a fifth of a second.
+NOT_IN_ANALYSIS = ("statsmodels", "scipy", "formulaic")
+
+ANALYSIS_PROBE = """
+import json, sys, tempfile
+from sttlog.analysis.outputs import write_outputs
+from sttlog.analysis.pipeline import analyze
+from sttlog.io import read_flightlog
+a = analyze(read_flightlog("sample_logs/demo.mcap"))
+with tempfile.TemporaryDirectory() as tmp:
+    write_outputs(a, tmp, recording=False)
+print(json.dumps(sorted(m for m in NOT_IN_ANALYSIS if m in sys.modules)))
+"""
 
 
-def test_the_analysis_pipeline_loads_neither_statsmodels_nor_scipy_stats_or_signal():
-    code = ("import json, sys; import sttlog.analysis.pipeline, sttlog.identify; "
-            f"print(json.dumps(sorted(m for m in {NOT_IN_ANALYSIS!r} if m in sys.modules)))")
-    proc = run_fresh(code, timeout=120)
+def test_an_analysis_loads_neither_statsmodels_nor_scipy():
+    # twice: the first run may compile kernels (a fresh clone), and numba's compiler loads
+    # scipy.linalg; the second loads them from the cache, as every later run does
+    code = f"NOT_IN_ANALYSIS = {NOT_IN_ANALYSIS!r}\n{ANALYSIS_PROBE}"
+    first = run_fresh(code, timeout=600)
+    assert first.returncode == 0, first.stderr
+    proc = run_fresh(code, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout.strip().splitlines()[-1]) == []
 
