@@ -32,9 +32,11 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from functools import cache
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
@@ -52,6 +54,14 @@ from sttlog.identify.regressors import (
 from sttlog.identify.windstats import Z95
 from sttlog.planning.mission import MissionPlan
 from sttlog.planning.plan import Plan, sample_plans
+from sttlog.report.rerun_chunks import (
+    Chunks,
+    Paths,
+    components,
+    line_strips,
+    one_row,
+    unit_rows,
+)
 
 TIMELINE = "flight_time"
 COLORS = {
@@ -77,14 +87,19 @@ _WIND_ARROW_S = 10.0  # a wind arrow is the drift over this many seconds, m
 # Negative radii are UI points (constant on screen at any zoom), positive ones metres.
 
 
-def to_view(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Paper frame (x north, y east) -> Rerun 2D view (right = east, down = south)."""
-    return np.column_stack([np.asarray(y, float), -np.asarray(x, float)])
+def to_view(x: np.ndarray, y: np.ndarray, dtype: type = float) -> np.ndarray:
+    """Paper frame (x north, y east) -> Rerun 2D view (right = east, down = south), (n, 2)
+    of ``dtype`` (float32: as Rerun stores positions), written straight into the result."""
+    x, y = np.asarray(x), np.asarray(y)
+    out = np.empty((len(x), 2), dtype=dtype)
+    out[:, 0] = y
+    np.negative(x, out=out[:, 1], casting="unsafe")
+    return out
 
 
 def _heading_view(psi: np.ndarray, length: float) -> np.ndarray:
-    # a unit vector along psi (cos psi north, sin psi east) in view coordinates
-    return length * np.column_stack([np.sin(psi), -np.cos(psi)])
+    # a vector of ``length`` along psi (cos psi north, sin psi east) in view coordinates
+    return to_view(length * np.cos(psi), length * np.sin(psi), np.float32)
 
 
 DESCRIPTION = """# sttlog analysis
@@ -138,73 +153,77 @@ def blueprint() -> rrb.Blueprint:
     )
 
 
-def _times(t: np.ndarray) -> list[rr.TimeColumn]:
-    return [rr.TimeColumn(TIMELINE, duration=t)]
-
-
-def _log_static(rec: rr.RecordingStream, waypoints: np.ndarray, legs: Sequence[Leg]) -> None:
-    rec.log("description", rr.TextDocument(DESCRIPTION, media_type=rr.MediaType.MARKDOWN),
-            static=True)
+def _log_static(out: Chunks, waypoints: np.ndarray, legs: Sequence[Leg]) -> None:
+    out.static("description", components(rr.TextDocument(DESCRIPTION,
+                                                      media_type=rr.MediaType.MARKDOWN)))
     wp = np.asarray(waypoints, dtype=float).reshape(-1, 2)
     if len(wp):
-        rec.log("world/waypoints", rr.Points2D(
+        out.static("world/waypoints", components(rr.Points2D(
             to_view(wp[:, 0], wp[:, 1]), radii=-5.0, colors=COLORS["waypoints"],
             draw_order=DRAW_ORDER["points"],
-            labels=[f"WP{i}" for i in range(len(wp))], show_labels=True), static=True)
+            labels=[f"WP{i}" for i in range(len(wp))], show_labels=True)))
     if legs:
         mid = np.array([[(lg.start[0] + lg.end[0]) / 2, (lg.start[1] + lg.end[1]) / 2]
                         for lg in legs])
         w = np.array([lg.wind for lg in legs]) * _WIND_ARROW_S
-        rec.log("world/wind", rr.Arrows2D(
+        out.static("world/wind", components(rr.Arrows2D(
             origins=to_view(mid[:, 0], mid[:, 1]), vectors=to_view(w[:, 0], w[:, 1]),
-            colors=COLORS["wind"], radii=-1.5), static=True)
+            colors=COLORS["wind"], radii=-1.5)))
 
 
-def _log_flown(rec: rr.RecordingStream, log: FlightLog) -> None:
+_STRIPS = rr.LineStrips2D.descriptor_strips()
+_LABELS = rr.LineStrips2D.descriptor_labels()
+_POSITIONS = rr.Points2D.descriptor_positions()
+_ORIGINS = rr.Arrows2D.descriptor_origins()
+_VECTORS = rr.Arrows2D.descriptor_vectors()
+_SCALARS = rr.Scalars.descriptor_scalars()
+
+
+def _log_flown(out: Chunks, log: FlightLog) -> None:
     tab = log.table
     t = tab["t"].to_numpy(float)
     x, y, psi = (tab[c].to_numpy(float) for c in ("x", "y", "psi"))
     ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(t)
-    xy = to_view(x[ok], y[ok])
-    rec.log("world/flown", rr.LineStrips2D([xy], colors=COLORS["flown"], radii=-1.0,
-                                           draw_order=DRAW_ORDER["flown"]), static=True)
-    rec.log("world/flown/vehicle", rr.Points2D.from_fields(
-        colors=COLORS["vehicle"], radii=-5.0, draw_order=DRAW_ORDER["points"]), static=True)
-    rec.send_columns("world/flown/vehicle", indexes=_times(t[ok]),
-                     columns=rr.Points2D.columns(positions=xy))
+    xy = to_view(x[ok], y[ok], np.float32)
+    out.static("world/flown", [one_row(_STRIPS, line_strips([xy])), *components(
+        rr.LineStrips2D.from_fields(colors=COLORS["flown"], radii=-1.0,
+                                    draw_order=DRAW_ORDER["flown"]))])
+    out.static("world/flown/vehicle", components(rr.Points2D.from_fields(
+        colors=COLORS["vehicle"], radii=-5.0, draw_order=DRAW_ORDER["points"])))
+    out.columns("world/flown/vehicle", TIMELINE, t[ok], [(_POSITIONS, xy)])
+    del xy
     okh = ok & np.isfinite(psi)
-    rec.log("world/flown/heading", rr.Arrows2D.from_fields(colors=COLORS["vehicle"],
-                                                           radii=-1.5), static=True)
-    rec.send_columns(
-        "world/flown/heading", indexes=_times(t[okh]),
-        columns=rr.Arrows2D.columns(origins=to_view(x[okh], y[okh]),
-                                    vectors=_heading_view(psi[okh], 30.0)))
+    out.static("world/flown/heading", components(rr.Arrows2D.from_fields(
+        colors=COLORS["vehicle"], radii=-1.5)))
+    out.columns("world/flown/heading", TIMELINE, t[okh],
+                 [(_ORIGINS, to_view(x[okh], y[okh], np.float32)),
+                  (_VECTORS, _heading_view(psi[okh], 30.0))])
     wx, wy = tab["wx"].to_numpy(float), tab["wy"].to_numpy(float)
     okw = ok & np.isfinite(wx) & np.isfinite(wy)
     if okw.any():
-        rec.log("world/flown/wind", rr.Arrows2D.from_fields(colors=COLORS["wind"],
-                                                            radii=-1.5), static=True)
-        rec.send_columns(
-            "world/flown/wind", indexes=_times(t[okw]),
-            columns=rr.Arrows2D.columns(
-                origins=to_view(x[okw], y[okw]),
-                vectors=to_view(wx[okw] * _WIND_ARROW_S, wy[okw] * _WIND_ARROW_S)))
+        out.static("world/flown/wind", components(rr.Arrows2D.from_fields(
+            colors=COLORS["wind"], radii=-1.5)))
+        out.columns("world/flown/wind", TIMELINE, t[okw],
+                     [(_ORIGINS, to_view(x[okw], y[okw], np.float32)),
+                      (_VECTORS, to_view(wx[okw] * _WIND_ARROW_S, wy[okw] * _WIND_ARROW_S,
+                                         np.float32))])
 
 
-def _styles() -> dict[str, tuple[rr.LineStrips2D, rr.Points2D]]:
+@cache
+def _styles() -> dict[str, tuple[list[rr.ComponentColumn], list[rr.ComponentColumn]]]:
     """Per plan kind: the line's and the vehicle's constant components, converted once and
-    logged beside each leg's own strip (a Rerun log call then converts only the strip)."""
+    sent beside each leg's own strip and label."""
     out = {}
-    for kind in ("fast", "optimal", "dubins"):
+    for kind in ("fast", "optimal", "dubins", "mission"):
         out[kind] = (
-            rr.LineStrips2D.from_fields(colors=COLORS[kind], radii=-1.5, show_labels=False,
-                                        draw_order=DRAW_ORDER[kind]),
-            rr.Points2D.from_fields(colors=COLORS[kind], radii=-4.0,
-                                    draw_order=DRAW_ORDER["points"]))
-    out["band"] = (rr.LineStrips2D.from_fields(colors=COLORS["band"], radii=-0.75,
-                                               show_labels=False,
-                                               draw_order=DRAW_ORDER["band"]),
-                   rr.Points2D.from_fields())
+            components(rr.LineStrips2D.from_fields(
+                colors=COLORS[kind], radii=-1.5, show_labels=False,
+                draw_order=DRAW_ORDER[kind])),
+            components(rr.Points2D.from_fields(colors=COLORS[kind], radii=-4.0,
+                                               draw_order=DRAW_ORDER["points"])))
+    out["band"] = (components(rr.LineStrips2D.from_fields(
+        colors=COLORS["band"], radii=-0.75, show_labels=False,
+        draw_order=DRAW_ORDER["band"])), [])
     return out
 
 
@@ -212,23 +231,35 @@ def _drawable(plan: Plan | None) -> bool:
     return plan is not None and plan.converged and plan.time_s > 0.0
 
 
-def _log_plan(rec: rr.RecordingStream, path: str, t: np.ndarray, states: np.ndarray,
-              t0: float, style: tuple[rr.LineStrips2D, rr.Points2D], label: str) -> None:
-    """A planned path (``states`` at ``t`` s of the plan) as a line and its vehicle moving
-    on the timeline from ``t0`` (s of the log) on."""
-    xy = to_view(states[:, 0], states[:, 1])
+def _log_paths(out: Chunks, paths: Sequence[str], labels: Sequence[str],
+               styles: Sequence[tuple[list[rr.ComponentColumn], list[rr.ComponentColumn]]],
+               xy: np.ndarray, lengths: Sequence[int], t: np.ndarray) -> None:
+    """Planned paths (view points ``xy`` of all paths one after the other, ``lengths`` per
+    path, at ``t`` s of the log), each a line (``paths[i]``) and its vehicle moving on the
+    timeline (``paths[i]/vehicle``)."""
+    conv = Paths(xy, lengths, t)
     # the label shows on hover and in the selection panel, not drawn over the map
-    rec.log(path, rr.LineStrips2D.from_fields(strips=[xy], labels=[label]), style[0],
-            static=True)
-    rec.log(f"{path}/vehicle", style[1], static=True)
-    rec.send_columns(f"{path}/vehicle", indexes=_times(t0 + t),
-                     columns=rr.Points2D.columns(positions=xy))
+    for i, (path, label, (line, vehicle)) in enumerate(zip(
+            paths, unit_rows(_LABELS, labels), styles, strict=True)):
+        out.static(path, [conv.strip(_STRIPS, i), label, *line])
+        out.static(f"{path}/vehicle", vehicle)
+        out.temporal(f"{path}/vehicle", conv.times(TIMELINE, i),
+                     [conv.points(_POSITIONS, i)], conv.length(i))
 
 
-def _log_legs(rec: rr.RecordingStream, results: Sequence[LegResult], rate_hz: float,
-              uncertainty: Uncertainty | None = None) -> None:
+def _states_view(sampled: Sequence[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """The sampled paths' points one after the other, (N, 2) float32 in view coordinates."""
+    if not sampled:
+        return np.zeros((0, 2), np.float32)
+    st = np.concatenate([s for _, s in sampled])
+    return to_view(st[:, 0], st[:, 1], np.float32)
+
+
+def _log_legs(out: Chunks, results: Sequence[LegResult],
+              rate_hz: float, uncertainty: Uncertainty | None = None) -> None:
     """Each leg's fast, optimal and Dubins plans and its band of Monte Carlo paths; every
-    path of every leg sampled in one pass (:func:`~sttlog.planning.plan.sample_plans`)."""
+    path of every leg sampled in one pass (:func:`~sttlog.planning.plan.sample_plans`) and
+    converted in one (:class:`~sttlog.report.rerun_chunks.Paths`)."""
     intervals = {li.index: li for li in uncertainty.legs} if uncertainty is not None else {}
     styles = _styles()
     lines: list[tuple[str, Plan, float, str, str]] = []  # path, plan, t0, kind, label
@@ -253,22 +284,24 @@ def _log_legs(rec: rr.RecordingStream, results: Sequence[LegResult], rate_hz: fl
         if r.dubins is not None and _drawable(r.dubins):
             lines.append((f"world/legs/{i}/dubins", r.dubins, t0, "dubins",
                           f"leg {i} Dubins {r.dubins.time_s:.2f} s"))
-    sampled = (sample_plans([ln[1] for ln in lines], rate_hz)
-               + sample_plans([p for b in bands for p in b[1]], BAND_RATE_HZ))
-    for (path, _plan, t0, kind, label), (t, states) in zip(lines, sampled, strict=False):
-        _log_plan(rec, path, t, states, t0, styles[kind], label)
-    j = len(lines)
-    for path, plans, label in bands:
-        strips = [to_view(st[:, 0], st[:, 1]) for _, st in sampled[j:j + len(plans)]]
-        j += len(plans)
-        if strips:
-            rec.log(path, rr.LineStrips2D.from_fields(strips=strips,
-                                                      labels=[label] * len(strips)),
-                    styles["band"][0], static=True)
+    sampled = sample_plans([ln[1] for ln in lines], rate_hz)
+    if lines:
+        t = np.concatenate([ln[2] + ts for ln, (ts, _) in zip(lines, sampled, strict=True)])
+        _log_paths(out, [ln[0] for ln in lines], [ln[4] for ln in lines],
+                   [styles[ln[3]] for ln in lines], _states_view(sampled),
+                   [len(ts) for ts, _ in sampled], t)
+    drawn = sample_plans([p for b in bands for p in b[1]], BAND_RATE_HZ)
+    kept = [(path, label, len(plans)) for path, plans, label in bands if plans]
+    if kept:
+        conv = Paths(_states_view(drawn), [len(ts) for ts, _ in drawn],
+                     groups=np.cumsum([0, *[n for _, _, n in kept]]))
+        for j, (path, label, n) in enumerate(kept):
+            out.static(path, [conv.strip(_STRIPS, j), one_row(_LABELS, pa.array([label] * n)),
+                              *styles["band"][0]])
 
 
-def _log_mission(rec: rr.RecordingStream, mission: MissionPlan | None, t0: float,
-                 rate_hz: float) -> None:
+def _log_mission(out: Chunks, mission: MissionPlan | None,
+                 t0: float, rate_hz: float) -> None:
     """The mission optimum as one line, and its vehicle from ``t0`` (s of the log) on."""
     if mission is None:
         return
@@ -277,24 +310,17 @@ def _log_mission(rec: rr.RecordingStream, mission: MissionPlan | None, t0: float
         return
     offsets = np.cumsum([0.0, *[p.time_s for p in mission.legs if p.converged][:-1]])
     t = np.concatenate([ts + o for (ts, _), o in zip(parts, offsets, strict=True)])
-    xy = np.concatenate([to_view(st[:, 0], st[:, 1]) for _, st in parts])
-    label = f"mission optimum {mission.time_s:.2f} s (headings free)"
-    rec.log("world/mission", rr.LineStrips2D([xy], colors=COLORS["mission"], radii=-1.5,
-                                             labels=[label], show_labels=False,
-                                             draw_order=DRAW_ORDER["mission"]), static=True)
-    rec.log("world/mission/vehicle", rr.Points2D.from_fields(
-        colors=COLORS["mission"], radii=-4.0, draw_order=DRAW_ORDER["points"]), static=True)
-    rec.send_columns("world/mission/vehicle", indexes=_times(t0 + t),
-                     columns=rr.Points2D.columns(positions=xy))
+    _log_paths(out, ["world/mission"], [f"mission optimum {mission.time_s:.2f} s (headings free)"],
+               [_styles()["mission"]], _states_view(parts), [len(t)], t0 + t)
 
 
-def _series(rec: rr.RecordingStream, path: str, t: np.ndarray, v: np.ndarray, name: str,
-            color) -> None:
+def _series(out: Chunks, path: str, t: np.ndarray,
+            v: np.ndarray, name: str, color) -> None:
     ok = np.isfinite(v) & np.isfinite(t)
     if not ok.any():
         return
-    rec.log(path, rr.SeriesLines(colors=color, names=name), static=True)
-    rec.send_columns(path, indexes=_times(t[ok]), columns=rr.Scalars.columns(scalars=v[ok]))
+    out.static(path, components(rr.SeriesLines(colors=color, names=name)))
+    out.columns(path, TIMELINE, t[ok], [(_SCALARS, v[ok])])
 
 
 #: psi_dot_source of the regressors -> (entity under signals/psi_dot, series name)
@@ -318,17 +344,18 @@ def signal_regressors(log: FlightLog, ident) -> Regressors:
     return log_regressors(log)
 
 
-def _log_signals(rec: rr.RecordingStream, log: FlightLog, ident) -> None:
+def _log_signals(out: Chunks, log: FlightLog,
+                 ident) -> None:
     tab = log.table
     t = tab["t"].to_numpy(float)
-    _series(rec, "signals/delta_r", t, tab["delta_r"].to_numpy(float), "delta_r",
+    _series(out, "signals/delta_r", t, tab["delta_r"].to_numpy(float), "delta_r",
             COLORS["fast"])
     reg = signal_regressors(log, ident)
     delta_eff = reg.delta_r
     if ident is not None and ident.data is not None:
         delta_eff = ident.data.delta_eff
     entity, name = psi_dot_series(reg)
-    _series(rec, f"signals/psi_dot/{entity}", reg.t, reg.psi_dot, name, COLORS["flown"])
+    _series(out, f"signals/psi_dot/{entity}", reg.t, reg.psi_dot, name, COLORS["flown"])
     beta = reg.beta
     beta_name = "measured"
     if ident is not None and ident.data is not None and ident.data.beta is not None:
@@ -336,15 +363,15 @@ def _log_signals(rec: rr.RecordingStream, log: FlightLog, ident) -> None:
         if reg.beta is None:
             beta_name = "with the flight's own wind"
     if beta is not None:
-        _series(rec, "signals/beta/measured", reg.t, beta, beta_name, COLORS["flown"])
+        _series(out, "signals/beta/measured", reg.t, beta, beta_name, COLORS["flown"])
     if ident is None:
         return
     trim = ident.trim or {}
-    _series(rec, "signals/psi_dot/predicted", reg.t,
+    _series(out, "signals/psi_dot/predicted", reg.t,
             ident.a_psi.value * delta_eff + (trim.get("psi_dot") or 0.0),
             "a_psi * delta_r", COLORS["optimal"])
     if ident.a_beta is not None and beta is not None:
-        _series(rec, "signals/beta/predicted", reg.t,
+        _series(out, "signals/beta/predicted", reg.t,
                 ident.a_beta.value * delta_eff + (trim.get("beta") or 0.0),
                 "a_beta * delta_r", COLORS["optimal"])
 
@@ -356,15 +383,15 @@ def _steps(spans: Sequence[tuple[float, float, float]]) -> tuple[np.ndarray, np.
     return t, y
 
 
-def _log_wind(rec: rr.RecordingStream, log: FlightLog, results: Sequence[LegResult],
-              ident) -> None:
+def _log_wind(out: Chunks, log: FlightLog,
+              results: Sequence[LegResult], ident) -> None:
     """The wind history: logged, the flight's own per window (95% band), per leg."""
     tab = log.table
     t = tab["t"].to_numpy(float)
     fw = getattr(ident, "flight_wind", None) if ident is not None else None
     for comp, col, name in ((0, "wx", "north"), (1, "wy", "east")):
         base = f"signals/wind/{name}"
-        _series(rec, f"{base}/logged", t, tab[col].to_numpy(float), f"{name}: logged",
+        _series(out, f"{base}/logged", t, tab[col].to_numpy(float), f"{name}: logged",
                 COLORS["flown"])
         if fw is not None and fw.windows:
             ws = [w for w in fw.windows if np.isfinite(w.value[comp])]
@@ -373,34 +400,38 @@ def _log_wind(rec: rr.RecordingStream, log: FlightLog, results: Sequence[LegResu
                                     ("flight_hi95", 1.0, "flight's own, 95% high")):
                 ts, ys = _steps([(w.t_start, w.t_end, w.value[comp] + off * Z95 * w.std[comp])
                                  for w in ws])
-                _series(rec, f"{base}/{key}", ts, ys, f"{name}: {label}", COLORS["optimal"])
+                _series(out, f"{base}/{key}", ts, ys, f"{name}: {label}", COLORS["optimal"])
         if results:
             ts, ys = _steps([(r.leg.t_start, r.leg.t_end, r.leg.wind[comp]) for r in results])
-            _series(rec, f"{base}/leg", ts, ys, f"{name}: leg (re-planned in)", COLORS["wind"])
-def _log_speeds(rec: rr.RecordingStream, log: FlightLog) -> None:
+            _series(out, f"{base}/leg", ts, ys, f"{name}: leg (re-planned in)", COLORS["wind"])
+
+
+def _log_speeds(out: Chunks, log: FlightLog) -> None:
     """Wind speed beside airspeed and ground speed, m/s."""
     tab = log.table
     t = tab["t"].to_numpy(float)
     ground = np.hypot(tab["vx"].to_numpy(float), tab["vy"].to_numpy(float))
     wind = np.hypot(tab["wx"].to_numpy(float), tab["wy"].to_numpy(float))
-    _series(rec, "signals/speed/airspeed", t, tab["airspeed"].to_numpy(float), "airspeed",
+    _series(out, "signals/speed/airspeed", t, tab["airspeed"].to_numpy(float), "airspeed",
             COLORS["vehicle"])
-    _series(rec, "signals/speed/ground", t, ground, "ground speed", COLORS["flown"])
-    _series(rec, "signals/speed/wind", t, wind, "wind speed", COLORS["wind"])
+    _series(out, "signals/speed/ground", t, ground, "ground speed", COLORS["flown"])
+    _series(out, "signals/speed/wind", t, wind, "wind speed", COLORS["wind"])
 
 
 def _fill(rec: rr.RecordingStream, log: FlightLog, results: Sequence[LegResult], ident,
           plan_rate_hz: float, waypoints: np.ndarray | None = None,
           uncertainty: Uncertainty | None = None,
           mission: MissionPlan | None = None) -> rr.RecordingStream:
-    _log_static(rec, log.waypoints if waypoints is None else waypoints,
+    out = Chunks(rec)  # sent together at the end, a long series piece by piece at once
+    _log_static(out, log.waypoints if waypoints is None else waypoints,
                 [r.leg for r in results])
-    _log_flown(rec, log)
-    _log_legs(rec, results, plan_rate_hz, uncertainty)
-    _log_mission(rec, mission, results[0].leg.t_start if results else 0.0, plan_rate_hz)
-    _log_signals(rec, log, ident)
-    _log_wind(rec, log, results, ident)
-    _log_speeds(rec, log)
+    _log_flown(out, log)
+    _log_legs(out, results, plan_rate_hz, uncertainty)
+    _log_mission(out, mission, results[0].leg.t_start if results else 0.0, plan_rate_hz)
+    _log_signals(out, log, ident)
+    _log_wind(out, log, results, ident)
+    _log_speeds(out, log)
+    out.send()
     return rec
 
 
