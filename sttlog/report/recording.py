@@ -31,11 +31,12 @@ This display mapping is the only frame change here (see :func:`to_view`).
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import cache
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
@@ -55,7 +56,9 @@ from sttlog.identify.windstats import Z95
 from sttlog.planning.mission import MissionPlan
 from sttlog.planning.plan import Plan, sample_plans
 from sttlog.report.rerun_chunks import (
+    MAX_ROWS,
     Chunks,
+    Component,
     Paths,
     components,
     line_strips,
@@ -83,15 +86,18 @@ DRAW_ORDER = {"flown": 10.0, "band": 15.0, "dubins": 20.0, "fast": 30.0, "missio
 #: than the planned paths' (an arc of radius 60 m at 20 m/s drawn with 10 m chords is off
 #: by at most 0.2 m; about 20 paths per leg, a fifth of the points of 10 Hz).
 BAND_RATE_HZ = 2.0
+#: Legs sampled, converted and sent together (a 10-hour log has about 1,000 legs; a block's
+#: samples, before they are float32 Arrow arrays, take about 50 MB).
+LEG_BLOCK = 100
 _WIND_ARROW_S = 10.0  # a wind arrow is the drift over this many seconds, m
 # Negative radii are UI points (constant on screen at any zoom), positive ones metres.
 
 
-def to_view(x: np.ndarray, y: np.ndarray, dtype: type = float) -> np.ndarray:
+def to_view(x: np.ndarray, y: np.ndarray, dtype: npt.DTypeLike = float) -> np.ndarray:
     """Paper frame (x north, y east) -> Rerun 2D view (right = east, down = south), (n, 2)
     of ``dtype`` (float32: as Rerun stores positions), written straight into the result."""
     x, y = np.asarray(x), np.asarray(y)
-    out = np.empty((len(x), 2), dtype=dtype)
+    out: np.ndarray = np.empty((len(x), 2), dtype=dtype)
     out[:, 0] = y
     np.negative(x, out=out[:, 1], casting="unsafe")
     return out
@@ -179,12 +185,26 @@ _VECTORS = rr.Arrows2D.descriptor_vectors()
 _SCALARS = rr.Scalars.descriptor_scalars()
 
 
+def _view_points(x: np.ndarray, y: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    """The rows ``ok`` of (x, y) in view coordinates, float32, converted a piece at a time
+    (no full-length float64 copies of a long log)."""
+    out = np.empty((int(np.count_nonzero(ok)), 2), dtype=np.float32)
+    j = 0
+    for a in range(0, len(ok), MAX_ROWS):
+        sl = slice(a, a + MAX_ROWS)
+        m = ok[sl]
+        k = int(np.count_nonzero(m))
+        out[j:j + k] = to_view(x[sl][m], y[sl][m], np.float32)
+        j += k
+    return out
+
+
 def _log_flown(out: Chunks, log: FlightLog) -> None:
     tab = log.table
     t = tab["t"].to_numpy(float)
     x, y, psi = (tab[c].to_numpy(float) for c in ("x", "y", "psi"))
     ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(t)
-    xy = to_view(x[ok], y[ok], np.float32)
+    xy = _view_points(x, y, ok)
     out.static("world/flown", [one_row(_STRIPS, line_strips([xy])), *components(
         rr.LineStrips2D.from_fields(colors=COLORS["flown"], radii=-1.0,
                                     draw_order=DRAW_ORDER["flown"]))])
@@ -193,20 +213,28 @@ def _log_flown(out: Chunks, log: FlightLog) -> None:
     out.columns("world/flown/vehicle", TIMELINE, t[ok], [(_POSITIONS, xy)])
     del xy
     okh = ok & np.isfinite(psi)
+
+    def heading(sl: slice) -> tuple[np.ndarray, list[Component]]:
+        m = okh[sl]
+        return t[sl][m], [(_ORIGINS, to_view(x[sl][m], y[sl][m], np.float32)),
+                          (_VECTORS, _heading_view(psi[sl][m], 30.0))]
+
     out.static("world/flown/heading", components(rr.Arrows2D.from_fields(
         colors=COLORS["vehicle"], radii=-1.5)))
-    out.columns("world/flown/heading", TIMELINE, t[okh],
-                 [(_ORIGINS, to_view(x[okh], y[okh], np.float32)),
-                  (_VECTORS, _heading_view(psi[okh], 30.0))])
+    out.series("world/flown/heading", TIMELINE, len(t), heading)
     wx, wy = tab["wx"].to_numpy(float), tab["wy"].to_numpy(float)
     okw = ok & np.isfinite(wx) & np.isfinite(wy)
+
+    def wind(sl: slice) -> tuple[np.ndarray, list[Component]]:
+        m = okw[sl]
+        return t[sl][m], [(_ORIGINS, to_view(x[sl][m], y[sl][m], np.float32)),
+                          (_VECTORS, to_view(wx[sl][m] * _WIND_ARROW_S,
+                                             wy[sl][m] * _WIND_ARROW_S, np.float32))]
+
     if okw.any():
         out.static("world/flown/wind", components(rr.Arrows2D.from_fields(
             colors=COLORS["wind"], radii=-1.5)))
-        out.columns("world/flown/wind", TIMELINE, t[okw],
-                     [(_ORIGINS, to_view(x[okw], y[okw], np.float32)),
-                      (_VECTORS, to_view(wx[okw] * _WIND_ARROW_S, wy[okw] * _WIND_ARROW_S,
-                                         np.float32))])
+        out.series("world/flown/wind", TIMELINE, len(t), wind)
 
 
 @cache
@@ -257,14 +285,26 @@ def _states_view(sampled: Sequence[tuple[np.ndarray, np.ndarray]]) -> np.ndarray
 
 def _log_legs(out: Chunks, results: Sequence[LegResult],
               rate_hz: float, uncertainty: Uncertainty | None = None) -> None:
-    """Each leg's fast, optimal and Dubins plans and its band of Monte Carlo paths; every
-    path of every leg sampled in one pass (:func:`~sttlog.planning.plan.sample_plans`) and
-    converted in one (:class:`~sttlog.report.rerun_chunks.Paths`)."""
+    """Each leg's fast, optimal and Dubins plans and its band of Monte Carlo paths, in
+    blocks of :data:`LEG_BLOCK` legs: every path of a block sampled in one pass
+    (:func:`~sttlog.planning.plan.sample_plans`), converted in one
+    (:class:`~sttlog.report.rerun_chunks.Paths`) and sent before the next block is
+    sampled."""
     intervals = {li.index: li for li in uncertainty.legs} if uncertainty is not None else {}
+    for a in range(0, len(results), LEG_BLOCK):
+        if a:
+            out.flush()  # the previous block written: memory for one block at a time
+        _log_leg_block(out, results, range(a, min(len(results), a + LEG_BLOCK)), rate_hz,
+                       uncertainty, intervals)
+
+
+def _log_leg_block(out: Chunks, results: Sequence[LegResult], block: range, rate_hz: float,
+                   uncertainty: Uncertainty | None, intervals: dict) -> None:
     styles = _styles()
     lines: list[tuple[str, Plan, float, str, str]] = []  # path, plan, t0, kind, label
     bands: list[tuple[str, list[Plan], str]] = []  # path, drawn plans, label
-    for k, r in enumerate(results):
+    for k in block:
+        r = results[k]
         i, t0 = r.leg.index, r.leg.t_start
         if _drawable(r.fast):
             lines.append((f"world/legs/{i}/fast", r.fast, t0, "fast",
@@ -290,6 +330,7 @@ def _log_legs(out: Chunks, results: Sequence[LegResult],
         _log_paths(out, [ln[0] for ln in lines], [ln[4] for ln in lines],
                    [styles[ln[3]] for ln in lines], _states_view(sampled),
                    [len(ts) for ts, _ in sampled], t)
+    del sampled
     drawn = sample_plans([p for b in bands for p in b[1]], BAND_RATE_HZ)
     kept = [(path, label, len(plans)) for path, plans, label in bands if plans]
     if kept:
@@ -298,6 +339,7 @@ def _log_legs(out: Chunks, results: Sequence[LegResult],
         for j, (path, label, n) in enumerate(kept):
             out.static(path, [conv.strip(_STRIPS, j), one_row(_LABELS, pa.array([label] * n)),
                               *styles["band"][0]])
+    out.send()
 
 
 def _log_mission(out: Chunks, mission: MissionPlan | None,
@@ -315,12 +357,27 @@ def _log_mission(out: Chunks, mission: MissionPlan | None,
 
 
 def _series(out: Chunks, path: str, t: np.ndarray,
-            v: np.ndarray, name: str, color) -> None:
-    ok = np.isfinite(v) & np.isfinite(t)
+            v: np.ndarray | Callable[[slice], np.ndarray], name: str, color,
+            finite: np.ndarray | None = None) -> None:
+    """The finite rows of ``v`` at ``t`` (s) as a time series. ``v``: an array like ``t``, or
+    a function of a row slice giving those rows (computed a piece at a time) whose finite
+    rows are those of ``finite``."""
+    if callable(v):
+        values = v
+        probe = v(slice(None)) if finite is None else finite
+    else:
+        arr = np.asarray(v)
+        values, probe = (lambda sl: arr[sl]), arr
+    ok = np.isfinite(probe) & np.isfinite(t)
     if not ok.any():
         return
     out.static(path, components(rr.SeriesLines(colors=color, names=name)))
-    out.columns(path, TIMELINE, t[ok], [(_SCALARS, v[ok])])
+
+    def piece(sl: slice) -> tuple[np.ndarray, list[Component]]:
+        m = ok[sl]
+        return t[sl][m], [(_SCALARS, np.asarray(values(sl), dtype=float)[m])]
+
+    out.series(path, TIMELINE, len(t), piece)
 
 
 #: psi_dot_source of the regressors -> (entity under signals/psi_dot, series name)
@@ -367,13 +424,15 @@ def _log_signals(out: Chunks, log: FlightLog,
     if ident is None:
         return
     trim = ident.trim or {}
+    a_psi, c_psi = ident.a_psi.value, trim.get("psi_dot") or 0.0
     _series(out, "signals/psi_dot/predicted", reg.t,
-            ident.a_psi.value * delta_eff + (trim.get("psi_dot") or 0.0),
-            "a_psi * delta_r", COLORS["optimal"])
+            lambda sl: a_psi * delta_eff[sl] + c_psi, "a_psi * delta_r", COLORS["optimal"],
+            finite=a_psi * delta_eff + c_psi)
     if ident.a_beta is not None and beta is not None:
+        a_beta, c_beta = ident.a_beta.value, trim.get("beta") or 0.0
         _series(out, "signals/beta/predicted", reg.t,
-                ident.a_beta.value * delta_eff + (trim.get("beta") or 0.0),
-                "a_beta * delta_r", COLORS["optimal"])
+                lambda sl: a_beta * delta_eff[sl] + c_beta, "a_beta * delta_r",
+                COLORS["optimal"], finite=a_beta * delta_eff + c_beta)
 
 
 def _steps(spans: Sequence[tuple[float, float, float]]) -> tuple[np.ndarray, np.ndarray]:
@@ -410,12 +469,14 @@ def _log_speeds(out: Chunks, log: FlightLog) -> None:
     """Wind speed beside airspeed and ground speed, m/s."""
     tab = log.table
     t = tab["t"].to_numpy(float)
-    ground = np.hypot(tab["vx"].to_numpy(float), tab["vy"].to_numpy(float))
-    wind = np.hypot(tab["wx"].to_numpy(float), tab["wy"].to_numpy(float))
+    vx, vy, wx, wy = (tab[c].to_numpy(float) for c in ("vx", "vy", "wx", "wy"))
     _series(out, "signals/speed/airspeed", t, tab["airspeed"].to_numpy(float), "airspeed",
             COLORS["vehicle"])
-    _series(out, "signals/speed/ground", t, ground, "ground speed", COLORS["flown"])
-    _series(out, "signals/speed/wind", t, wind, "wind speed", COLORS["wind"])
+    # |v| and |w| a piece at a time; finite where both components are
+    _series(out, "signals/speed/ground", t, lambda sl: np.hypot(vx[sl], vy[sl]),
+            "ground speed", COLORS["flown"], finite=vx + vy)
+    _series(out, "signals/speed/wind", t, lambda sl: np.hypot(wx[sl], wy[sl]),
+            "wind speed", COLORS["wind"], finite=wx + wy)
 
 
 def _fill(rec: rr.RecordingStream, log: FlightLog, results: Sequence[LegResult], ident,

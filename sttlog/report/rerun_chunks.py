@@ -21,7 +21,7 @@ arrow vectors), float32 as Rerun stores them; strings stay strings.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from functools import cache
 
 import numpy as np
@@ -29,14 +29,21 @@ import pyarrow as pa
 import rerun as rr
 from rerun.chunk import Chunk
 
-#: Rows per chunk of a long series: bounds the memory a series needs while it is sent.
-MAX_ROWS = 200_000
+#: Rows per chunk of a series: bounds the memory a piece needs while Rerun encodes it.
+MAX_ROWS = 50_000
+#: A series of more rows is flushed after each piece (a 10-hour log's 1.8 M rows would
+#: otherwise wait in Rerun's queue); a shorter one is encoded while we convert the next.
+LONG_ROWS = 400_000
 
 #: Temporal rows that, once made, are sent at once.
 SEND_ROWS = 20_000
 
 #: A component of one entity: its descriptor and its values (numpy or Arrow).
 Component = tuple[rr.ComponentDescriptor, np.ndarray | pa.Array]
+
+
+#: Rows of a series: slice -> (times s, [(descriptor, values)]) of the rows kept.
+Piece = Callable[[slice], tuple[np.ndarray, Sequence[Component]]]
 
 
 @cache
@@ -134,7 +141,8 @@ class Paths:
     path per row)."""
 
     def __init__(self, xy: np.ndarray, lengths: Sequence[int],
-                 t_s: np.ndarray | None = None, groups: Sequence[int] | None = None) -> None:
+                 t_s: np.ndarray | None = None,
+                 groups: Sequence[int] | np.ndarray | None = None) -> None:
         self.offsets = np.concatenate([[0], np.cumsum(lengths, dtype=np.int64)]).astype(
             np.int32)
         if len(xy) != self.offsets[-1] or (t_s is not None and len(t_s) != len(xy)):
@@ -179,9 +187,11 @@ class Chunks:
     temporal rows are waiting (Rerun encodes them for the file while we make the next),
     and at :meth:`send`; a long series piece by piece (:meth:`columns`)."""
 
-    def __init__(self, rec: rr.RecordingStream, max_rows: int = MAX_ROWS) -> None:
+    def __init__(self, rec: rr.RecordingStream, max_rows: int = MAX_ROWS,
+                 long_rows: int = LONG_ROWS) -> None:
         self.rec = rec
         self.max_rows = max(1, int(max_rows))
+        self.long_rows = int(long_rows)
         self._pending: list[Chunk] = []
         self._rows = 0
 
@@ -194,24 +204,30 @@ class Chunks:
                 columns: Sequence[Component]) -> None:
         """Rows at ``t_s`` (s, a duration timeline) of entity ``path``, one value of each
         component array (len(t_s) rows each) per row, as ``rec.send_columns(path,
-        [rr.TimeColumn(timeline, duration=t_s)], ...)``. More than ``max_rows`` rows: in
-        pieces of ``max_rows``, each converted just before it is sent and flushed after
-        it."""
+        [rr.TimeColumn(timeline, duration=t_s)], ...)`` (:meth:`series` of arrays)."""
         t_s = np.asarray(t_s, dtype=np.float64)
-        n = len(t_s)
         for _, v in columns:
-            if len(v) != n:
-                raise ValueError(f"{path}: a column of {len(v)} rows for {n} times")
+            if len(v) != len(t_s):
+                raise ValueError(f"{path}: a column of {len(v)} rows for {len(t_s)} times")
+        self.series(path, timeline, len(t_s),
+                    lambda sl: (t_s[sl], [(d, v[sl]) for d, v in columns]))
+
+    def series(self, path: str, timeline: str, n: int, piece: Piece) -> None:
+        """Entity ``path``'s rows made piece by piece: ``piece(rows)`` gives, for the slice
+        ``rows`` of ``range(n)`` (at most ``max_rows`` long), the times (s) and component
+        arrays of the rows it keeps (one value per row). Each piece is converted just
+        before it is sent; a series of more than ``long_rows`` is flushed after each."""
         for a in range(0, n, self.max_rows):
-            b = min(n, a + self.max_rows)
-            unit = np.arange(b - a + 1, dtype=np.int32)
-            self._pending.append(Chunk.from_columns(
-                path, [_Times(timeline, _durations(t_s[a:b]))],
-                [_Rows(d, _rows(_arrow(v[a:b]), unit)) for d, v in columns]))
-            self._rows += b - a
-            if n > self.max_rows:
-                self.send()
-                self.rec.flush()
+            t_s, columns = piece(slice(a, min(n, a + self.max_rows)))
+            k = len(t_s)
+            if k:
+                unit = np.arange(k + 1, dtype=np.int32)
+                self._pending.append(Chunk.from_columns(
+                    path, [_Times(timeline, _durations(t_s))],
+                    [_Rows(d, _rows(_arrow(v), unit)) for d, v in columns]))
+                self._rows += k
+            if n > self.long_rows:
+                self.flush()
             elif self._rows >= SEND_ROWS:
                 self.send()
 
@@ -229,3 +245,8 @@ class Chunks:
         if self._pending:
             self.rec.send_chunks(self._pending)
         self._pending, self._rows = [], 0
+
+    def flush(self) -> None:
+        """Send, and wait until the sinks have written everything sent."""
+        self.send()
+        self.rec.flush()
