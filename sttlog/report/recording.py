@@ -483,15 +483,17 @@ def _fill(rec: rr.RecordingStream, log: FlightLog, results: Sequence[LegResult],
           plan_rate_hz: float, waypoints: np.ndarray | None = None,
           uncertainty: Uncertainty | None = None,
           mission: MissionPlan | None = None) -> rr.RecordingStream:
-    out = Chunks(rec)  # sent together at the end, a long series piece by piece at once
+    out = Chunks(rec)
     _log_static(out, log.waypoints if waypoints is None else waypoints,
                 [r.leg for r in results])
+    # the full-rate series first: Rerun encodes them for the file (its own thread) while
+    # the legs' paths are sampled
     _log_flown(out, log)
-    _log_legs(out, results, plan_rate_hz, uncertainty)
-    _log_mission(out, mission, results[0].leg.t_start if results else 0.0, plan_rate_hz)
     _log_signals(out, log, ident)
     _log_wind(out, log, results, ident)
     _log_speeds(out, log)
+    _log_legs(out, results, plan_rate_hz, uncertainty)
+    _log_mission(out, mission, results[0].leg.t_start if results else 0.0, plan_rate_hz)
     out.send()
     return rec
 
