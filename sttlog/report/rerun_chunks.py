@@ -77,6 +77,8 @@ def _arrow(values: np.ndarray | pa.Array) -> pa.Array:
     v = np.asarray(values)
     if v.ndim == 2:
         return vec2(v)
+    if v.dtype.kind in "OUS":
+        return pa.array(v.tolist(), pa.string())
     return pa.array(np.asarray(v, dtype=np.float64))
 
 

@@ -156,3 +156,73 @@ def test_wind_speed_is_beside_airspeed_and_ground_speed(recorded):
     np.testing.assert_allclose(np.sort(got), np.sort(wind[np.isfinite(wind)]), rtol=1e-6)
     ground = _col(temporal["/signals/speed/ground"], "Scalars:scalars")
     assert len(ground) == np.isfinite(np.hypot(tab["vx"], tab["vy"])).sum()
+
+
+def _secs(values: list) -> np.ndarray:
+    return np.array([v.total_seconds() for v in values])
+
+
+def test_every_legs_plans_are_there_with_their_samples(recorded):
+    """Each drawable plan of every leg: its line holds the plan sampled at 10 Hz
+    (sample_arrays, ends included) in the view mapping, and its vehicle the same points at
+    the leg's start + the sample times; each band the drawn plans at 2 Hz."""
+    from sttlog.report.recording import BAND_RATE_HZ
+
+    a, _, static, temporal = recorded
+    seen = 0
+    for k, r in enumerate(a.results):
+        i = r.leg.index
+        for kind, plan in (("fast", r.fast), ("optimal", r.optimal), ("dubins", r.dubins)):
+            path = f"/world/legs/{i}/{kind}"
+            if plan is None or not plan.converged or plan.time_s <= 0.0:
+                assert path not in static
+                continue
+            ts, states, _ = plan.sample_arrays(10.0)
+            want = _view(states[:, 0], states[:, 1])
+            (strip,) = _col(static[path], "LineStrips2D:strips")[0]
+            assert len(strip) == len(ts) >= 2
+            np.testing.assert_allclose(np.array(strip), want, atol=1e-3)
+            (label,) = _col(static[path], "LineStrips2D:labels")[0]
+            assert label.startswith(f"leg {i} {'Dubins' if kind == 'dubins' else kind}")
+            assert f"{plan.time_s:.2f} s" in label
+            veh = temporal[f"{path}/vehicle"]
+            secs = _secs(_col(veh, "flight_time"))
+            np.testing.assert_allclose(secs, r.leg.t_start + ts, atol=1e-6)
+            pos = np.array([p[0] for p in _col(veh, "Points2D:positions")])
+            np.testing.assert_allclose(pos, want, atol=1e-3)
+            seen += 1
+        drawn = [p for p in a.uncertainty.band(k) if p.converged and p.time_s > 0.0]
+        (strips,) = _col(static[f"/world/legs/{i}/band"], "LineStrips2D:strips")
+        assert [len(s) for s in strips] == [len(p.sample_times(BAND_RATE_HZ)) for p in drawn]
+        for s, p in zip(strips, drawn, strict=True):
+            _, st, _ = p.sample_arrays(BAND_RATE_HZ)
+            np.testing.assert_allclose(np.array(s), _view(st[:, 0], st[:, 1]), atol=1e-3)
+    assert seen >= 2 * len(a.results)
+
+
+def test_the_constant_styles_are_static_beside_each_path(recorded):
+    """Colours, radii and draw orders as the module's tables give them, on every leg's line
+    and vehicle (static, one row each)."""
+    import rerun as rr
+
+    from sttlog.report.recording import COLORS, DRAW_ORDER
+
+    def rgba(c):
+        return rr.components.ColorBatch([c]).as_arrow_array().to_pylist()[0]
+
+    _, _, static, _ = recorded
+    legs = {p.split("/")[3] for p in static if p.startswith("/world/legs/")}
+    assert legs
+    for i in legs:
+        for kind in ("fast", "optimal", "dubins"):
+            line, veh = static[f"/world/legs/{i}/{kind}"], static[f"/world/legs/{i}/{kind}/vehicle"]
+            assert _col(line, "LineStrips2D:colors") == [[rgba(COLORS[kind])]]
+            assert _col(line, "LineStrips2D:radii") == [[-1.5]]
+            assert _col(line, "LineStrips2D:draw_order") == [[DRAW_ORDER[kind]]]
+            assert _col(line, "LineStrips2D:show_labels") == [[False]]
+            assert _col(veh, "Points2D:colors") == [[rgba(COLORS[kind])]]
+            assert _col(veh, "Points2D:radii") == [[-4.0]]
+            assert _col(veh, "Points2D:draw_order") == [[DRAW_ORDER["points"]]]
+        band = static[f"/world/legs/{i}/band"]
+        assert _col(band, "LineStrips2D:colors") == [[rgba(COLORS["band"])]]
+        assert _col(band, "LineStrips2D:draw_order") == [[DRAW_ORDER["band"]]]
