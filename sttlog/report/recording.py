@@ -86,8 +86,9 @@ DRAW_ORDER = {"flown": 10.0, "band": 15.0, "dubins": 20.0, "fast": 30.0, "missio
 #: than the planned paths' (an arc of radius 60 m at 20 m/s drawn with 10 m chords is off
 #: by at most 0.2 m; about 20 paths per leg, a fifth of the points of 10 Hz).
 BAND_RATE_HZ = 2.0
-#: Legs sampled, converted and sent together (a 10-hour log has about 1,000 legs; a block's
-#: samples, before they are float32 Arrow arrays, take about 50 MB).
+#: Legs sampled, converted and sent together: sampling all 998 legs of a 10-hour log at
+#: once took 440 MB at its peak (float64 samples and their temporaries), a block of 100
+#: about a tenth of that.
 LEG_BLOCK = 100
 _WIND_ARROW_S = 10.0  # a wind arrow is the drift over this many seconds, m
 # Negative radii are UI points (constant on screen at any zoom), positive ones metres.
