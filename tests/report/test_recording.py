@@ -166,7 +166,7 @@ def test_every_legs_plans_are_there_with_their_samples(recorded):
     """Each drawable plan of every leg: its line holds the plan sampled at 10 Hz
     (sample_arrays, ends included) in the view mapping, and its vehicle the same points at
     the leg's start + the sample times; each band the drawn plans at 2 Hz."""
-    from sttlog.report.recording import BAND_RATE_HZ
+    from sttlog.report.recording_paths import BAND_RATE_HZ
 
     a, _, static, temporal = recorded
     seen = 0
