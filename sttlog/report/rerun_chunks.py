@@ -7,13 +7,16 @@ without their per-call conversion of archetypes, which dominated the recording o
 one-hour log (about a thousand calls for the legs' paths, 0.6 ms each). Each component
 here is one Arrow array converted from numpy once; a chunk is made with
 :meth:`rerun.chunk.Chunk.from_columns` (the columnar API ``send_columns`` uses; no
-indexes: static) and all of them go out in one :meth:`~rerun.RecordingStream.send_chunks`
-call (:class:`Chunks`).
+indexes: static) and they go out in few :meth:`~rerun.RecordingStream.send_chunks` calls
+(:class:`Chunks`: whenever :data:`SEND_ROWS` temporal rows wait, so that Rerun's encoding
+thread works while the next are made).
 
-A long series (more than :data:`MAX_ROWS` rows; a 10-hour, 50 Hz log has 1.8 M per
-column) is converted and sent in pieces of :data:`MAX_ROWS` rows with a blocking flush
-after each, so that neither our float32 copies nor Rerun's queue of chunks waiting for
-the file hold more than a piece at a time.
+A series is converted and sent in pieces of :data:`MAX_ROWS` rows (no full-length copy
+of a column); one of more than :data:`LONG_ROWS` rows (a 10-hour, 50 Hz log has 1.8 M per
+column) with a blocking flush after each piece, so that Rerun's queue of chunks waiting
+for the file holds no more than a piece: the file sink encodes about 12 M rows/s in one
+thread, slower than they are made, and without the flushes the queue grew by 40 MB per
+series of the 10-hour log.
 
 Values: 1-D arrays are Rerun scalars (float64); (n, 2) arrays are 2D vectors (positions,
 arrow vectors), float32 as Rerun stores them; strings stay strings.
