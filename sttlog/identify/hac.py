@@ -9,8 +9,9 @@ Newey-West (Bartlett kernel) long-run sums::
 
     HAC(x, y) = sum_k sum_l w(|k - l|) x_k y_l^T,   w(j) = 1 - j / (L + 1) for j <= L
 
-computed as ``x^T smooth(y)`` with ``smooth`` a convolution by the kernel (FFT), so that a
-one-hour log at 50 Hz with a bandwidth of hundreds of samples stays cheap. The bandwidth
+computed as ``x^T smooth(y)`` with ``smooth`` a convolution by the kernel, made of two
+running box sums (O(N) whatever the bandwidth, no temporaries beyond the output), so that
+a ten-hour log at 50 Hz with a bandwidth of hundreds of samples stays cheap. The bandwidth
 ``L`` follows Andrews' (1991) AR(1) plug-in rule for the Bartlett kernel, never below the
 Newey-West rule of thumb (the rule :func:`sttlog.identify.fit.hac_maxlags` applies to the
 line fits).
@@ -65,16 +66,56 @@ def bartlett_weights(lags: int) -> FloatArray:
 
 
 def smooth(full: FloatArray, lags: int) -> FloatArray:
-    """``H_k = sum_{|j| <= L} w(j) X_{k+j}`` for each column of ``full`` ((N,) or (N, m))."""
+    """``H_k = sum_{|j| <= L} w(j) X_{k+j}`` for each column of ``full`` ((N,) or (N, m)),
+    zeros beyond the ends, in O(N) per column (:func:`_box_smooth`)."""
     x = np.asarray(full, dtype=float)
     flat = x.ndim == 1
     x2 = x[:, None] if flat else x
     if lags <= 0:
         return x.copy()
-    out = _convolve_same(x2, bartlett_weights(lags))
+    out = _box_smooth(np.ascontiguousarray(x2), int(lags))
     return out[:, 0] if flat else out
 
 
+@njit(cache=True, nogil=True)
+def _add(s: float, comp: float, x: float) -> tuple[float, float]:
+    """``s + x`` with Neumaier's compensation ``comp`` carried along."""
+    t = s + x
+    if abs(s) >= abs(x):
+        comp += (s - t) + x
+    else:
+        comp += (x - t) + s
+    return t, comp
+
+
+@njit(cache=True, nogil=True)
+def _box_smooth(x: FloatArray, lags: int) -> FloatArray:
+    """:func:`smooth` of the columns of ``x`` (n, m): the Bartlett kernel of width L is a
+    box of L + 1 samples convolved with itself over L + 1, so the smoothing is two running
+    box sums (the second over the last L + 1 values of the first, held in a ring), both
+    compensated so that a long series keeps full precision; the same sums as
+    :func:`_triangle_long_run_sum`, with O(L) scratch."""
+    n, m = x.shape
+    L = lags
+    out = np.empty((n, m))
+    ring = np.zeros(L + 1)
+    for a in range(m):
+        s1, c1 = 0.0, 0.0  # b[q] = sum x[max(q, 0) .. min(q + L, n - 1)]
+        s2, c2 = 0.0, 0.0  # sum b[q - L .. q]
+        for q in range(-L, n):
+            if q + L <= n - 1:
+                s1, c1 = _add(s1, c1, x[q + L, a])
+            if q >= 1:
+                s1, c1 = _add(s1, c1, -x[q - 1, a])
+            bq = s1 + c1
+            slot = (q + L) % (L + 1)
+            if q >= 1:
+                s2, c2 = _add(s2, c2, -ring[slot])  # b[q - L - 1] leaves
+            ring[slot] = bq
+            s2, c2 = _add(s2, c2, bq)
+            if q >= 0:
+                out[q, a] = (s2 + c2) / (L + 1.0)
+    return out
 def _fast_len(n: int) -> int:
     """The smallest 5-smooth length (2^a 3^b 5^c) >= n: a real FFT's fast sizes, as
     ``scipy.fft.next_fast_len(n, real=True)`` (numpy's FFT is used: scipy.fft costs a
@@ -93,16 +134,6 @@ def _fast_len(n: int) -> int:
     return best
 
 
-def _convolve_same(x: FloatArray, ker: FloatArray) -> FloatArray:
-    """Columns of ``x`` (N, m) convolved with the odd-length, symmetric ``ker`` by FFT,
-    the N central samples (``scipy.signal.fftconvolve(x, ker[:, None], "same", axes=0)``;
-    scipy.signal itself is not imported: it loads scipy.stats, a third of a second)."""
-    n, k = x.shape[0], ker.size
-    size = _fast_len(n + k - 1)
-    full = np.fft.irfft(np.fft.rfft(x, size, axis=0) * np.fft.rfft(ker, size)[:, None], size,
-                        axis=0)
-    start = (k - 1) // 2
-    return np.asarray(full[start:start + n], dtype=float)
 
 
 def scatter_rows(values: FloatArray, rows: NDArray[np.int64], n_rows: int) -> FloatArray:
@@ -160,6 +191,27 @@ def long_run_sum_of_series(full: FloatArray, lags: int) -> FloatArray:
     return 0.5 * (out + out.T)
 
 
+def _autocov_sum(columns: list[FloatArray], rows: NDArray[np.int64], size: int,
+                 cap: int) -> FloatArray:
+    """Sum over ``columns`` (each (n,) at table ``rows``, zeros elsewhere) of their
+    autocovariance sums at lags 0 .. cap, by FFTs of length ``size``."""
+    power: FloatArray | None = None
+    for col in columns:
+        buf = np.zeros(size)
+        buf[rows] = col
+        f = np.fft.rfft(buf)
+        del buf
+        pw = np.square(f.real)
+        pw += np.square(f.imag)
+        del f
+        if power is None:
+            power = pw
+        else:
+            power += pw
+    assert power is not None
+    return np.asarray(np.fft.irfft(power, size)[:cap + 1], dtype=float)
+
+
 #: :func:`acf_lags`: the autocorrelation below which the residuals count as decorrelated.
 ACF_THRESHOLD = 0.05
 
@@ -181,14 +233,12 @@ def acf_lags(values: FloatArray, rows: NDArray[np.int64], n_rows: int, *,
     if n < 8:
         return 1
     cap = max(1, n // 4)
-    full = scatter_rows(v - v.mean(axis=0), rows, n_rows)
-    present = scatter_rows(np.ones(n), rows, n_rows)
-    # lags up to cap only: a transform of n_rows + cap samples has no wrap-around there
+    # lags up to cap only: a transform of n_rows + cap samples has no wrap-around there;
+    # one column at a time (a ten-hour log's series are ~15 MB each)
     size = _fast_len(n_rows + cap + 1)
-    fp = np.fft.rfft(present, size)
-    pairs = np.fft.irfft(fp * np.conj(fp), size)[:cap + 1]
-    f = np.fft.rfft(full, size, axis=0)
-    acov = np.fft.irfft((f * np.conj(f)).sum(axis=1), size)[:cap + 1]
+    pairs = _autocov_sum([np.ones(n)], rows, size, cap)
+    acov = _autocov_sum([v[:, c] - v[:, c].mean() for c in range(v.shape[1])], rows, size,
+                        cap)
     with np.errstate(invalid="ignore", divide="ignore"):
         acf = (acov / np.maximum(pairs, 1.0)) / (acov[0] / max(pairs[0], 1.0))
     below = np.flatnonzero((acf[1:cap + 1] < threshold) & (pairs[1:cap + 1] > 0.5 * n))
