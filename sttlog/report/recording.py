@@ -33,9 +33,12 @@ chunks built by :mod:`sttlog.report.rerun_chunks`.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import socket
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from urllib.parse import urlsplit
 
 import numpy as np
 import rerun as rr
@@ -44,6 +47,8 @@ import rerun.blueprint as rrb
 from sttlog.analysis.legs import Leg
 from sttlog.analysis.replan import LegResult
 from sttlog.analysis.uncertainty import Uncertainty
+from sttlog.distributions import Z95
+from sttlog.errors import InputError
 from sttlog.flightlog import FlightLog
 from sttlog.identify.core import log_regressors
 from sttlog.identify.regressors import (
@@ -52,7 +57,6 @@ from sttlog.identify.regressors import (
     PSI_DOT_MIXED,
     Regressors,
 )
-from sttlog.identify.windstats import Z95
 from sttlog.planning.mission import MissionPlan
 from sttlog.report.recording_paths import (
     COLORS,
@@ -365,6 +369,35 @@ def save_recording(
     start.
     """
     target = Path(path)
+    fill = (log, results, ident, 10.0, waypoints, uncertainty, mission)
+    unreachable = _unreachable(connect) if connect else None
+    _write(target, recording_id, spawn, None if unreachable else connect, fill)
+    if unreachable:
+        # Rerun's gRPC client waits for a viewer that is not there (a flush never returns):
+        # the file is written without the stream, then the user is told
+        raise InputError(
+            f"the Rerun viewer at {connect} cannot be reached ({unreachable}); {target} was "
+            f"written: open it with `rerun {target}`, or start the viewer (`rerun`) before "
+            "streaming to it", setting="connect")
+    return target
+
+
+def _unreachable(url: str, timeout_s: float = 3.0) -> str | None:
+    """Why a Rerun gRPC URL (``rerun+http://HOST:PORT/proxy``) cannot be streamed to, or
+    None when its host accepts a TCP connection within ``timeout_s``."""
+    u = urlsplit(url.removeprefix("rerun+"))
+    if u.scheme not in ("http", "https") or not u.hostname:
+        return "not a URL of the form rerun+http://HOST:PORT/proxy"
+    port = u.port or (443 if u.scheme == "https" else 80)
+    try:
+        with socket.create_connection((u.hostname, port), timeout=timeout_s):
+            return None
+    except OSError as err:
+        return f"{u.hostname}:{port}: {err.strerror or err}"
+
+
+def _write(target: Path, recording_id: str | None, spawn: bool, connect: str | None,
+           fill: tuple) -> None:
     tmp = target.with_name(f".{target.name}.tmp")
     rec = rr.RecordingStream("sttlog", recording_id=recording_id)
     sinks: list = [rr.FileSink(str(tmp))]
@@ -375,11 +408,12 @@ def save_recording(
         sinks.append(rr.GrpcSink(connect))
     rec.set_sinks(*sinks, default_blueprint=blueprint())
     try:
-        _fill(rec, log, results, ident, 10.0, waypoints, uncertainty, mission)
+        _fill(rec, *fill)
         rec.flush()
         rec.disconnect()
         os.replace(tmp, target)
     except BaseException:
+        with contextlib.suppress(Exception):
+            rec.disconnect()
         tmp.unlink(missing_ok=True)
         raise
-    return target

@@ -5,6 +5,7 @@ start to its end."""
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 import sys
@@ -226,3 +227,24 @@ def test_the_constant_styles_are_static_beside_each_path(recorded):
         band = static[f"/world/legs/{i}/band"]
         assert _col(band, "LineStrips2D:colors") == [[rgba(COLORS["band"])]]
         assert _col(band, "LineStrips2D:draw_order") == [[DRAW_ORDER["band"]]]
+
+
+def test_a_viewer_that_is_not_running_is_a_clear_error_and_the_file_is_written(
+        recorded, tmp_path):
+    # Rerun's gRPC client would wait for ever on a flush to a viewer that is not there
+    import socket
+
+    from sttlog.errors import InputError
+
+    a, _, _, _ = recorded
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    url = f"rerun+http://127.0.0.1:{port}/proxy"
+    path = tmp_path / "recording.rrd"
+    with pytest.raises(InputError, match=re.escape(f"viewer at {url} cannot be reached")) as err:
+        save_recording(path, a.log, a.results, a.identification, connect=url)
+    assert err.value.setting == "connect" and str(path) in str(err.value)
+    assert path.stat().st_size > 100_000 and not list(tmp_path.glob(".*.tmp"))
+    with pytest.raises(InputError, match="not a URL"):
+        save_recording(tmp_path / "r2.rrd", a.log, a.results, connect="localhost:9876")
