@@ -42,6 +42,8 @@ from typing import Any
 
 _python = bool(os.environ.get("STTLOG_NO_JIT"))
 _kernel_cache_cls: Any = None
+#: Every kernel made by :func:`njit` with ``cache=True`` so far (see :func:`load_cached`).
+_cached_kernels: list[Any] = []
 
 
 def use_python() -> None:
@@ -133,7 +135,49 @@ def njit(**options: Any) -> Any:
     decorate = numba_njit(**options)
     if not options.get("cache"):
         return decorate
-    return lambda f: _light_cache(decorate(f))
+
+    def cached(f: Any) -> Any:
+        dispatcher = _light_cache(decorate(f))
+        _cached_kernels.append(dispatcher)
+        return dispatcher
+
+    return cached
+
+
+def load_cached() -> int:
+    """Load now every compiled version in numba's cache of every kernel made by
+    :func:`njit` with ``cache=True`` in the modules imported so far, without calling them.
+
+    A kernel's first call loads its machine code from the cache (or compiles it); this does
+    those loads up front, e.g. when a fleet worker starts (pipelines/fleet_warm.py), so
+    that its first log does not pay them. Only versions whose cache entry matches the
+    kernel's current code and this machine are loaded (a stale entry would be compiled
+    anew, which is the first call's business). Any failure of a kernel is skipped: the
+    kernel then loads, or compiles, at its first call as it would have.
+
+    Returns
+    -------
+    int
+        Compiled versions loaded (0 when the kernels run as plain Python).
+    """
+    if _python:
+        return 0
+    loaded = 0
+    for dispatcher in tuple(_cached_kernels):
+        try:
+            cache = dispatcher._cache
+            index = cache._cache_file._load_index()
+            codegen = dispatcher.targetctx.codegen()
+            for key in index:
+                sig = key[0]
+                if tuple(sig) in dispatcher.overloads or key != cache._index_key(sig,
+                                                                                codegen):
+                    continue
+                dispatcher.compile(sig)
+                loaded += 1
+        except Exception:  # an optimisation only: the first call loads it instead
+            continue
+    return loaded
 
 
 def light_loaded(dispatcher: Any) -> bool:
