@@ -5,17 +5,22 @@ folder, then, ``--repeats`` times and interleaved so that drift of the machine h
 alike:
 
 * **serial**: a new Python process, with the workers' one-thread environment, runs the
-  fleet's own task function
-  (:func:`pipelines.fleet_task.run_log_task`) on every log, one after the other, without
-  Dask: the logs' own analysis (imports and numba loading of the first log included, as on
-  a fresh worker);
+  fleet's own task function (:func:`pipelines.fleet_task.run_log_task`) on every log, one
+  after the other, without Dask. With the warm-up (the default) the process first runs the
+  workers' warm-up (:func:`pipelines.fleet_warm.warm_worker`, timed apart), as a fleet
+  worker does; without it, the first log pays the imports and numba's kernel loads;
 * for each worker count, the fleet pipeline on a fresh LocalCluster (1 thread per worker),
-  into an empty output folder: end to end (cluster start-up included) and the tasks alone
-  (submit to last row).
+  into an empty output folder, timed in phases: **start-up** (the cluster), **warm-up**
+  (:func:`pipelines.fleet.warm_workers`: every worker imports the analysis and loads its
+  kernels, all at once), **tasks** (first submit to last row) and **end to end** (all of it,
+  the cluster's shut-down included); and the worker processes' CPU time in each phase
+  (start-up + warm-up + tasks: a busy machine stretches the wall-clock times, much less
+  the CPU times).
 
 It prints the medians, the **per-log overhead** of Dask, ``(tasks with 1 worker - serial) /
-N``, and the **scaling**, tasks with 1 worker / tasks with 2 workers. The load average before
-each run is printed with it.
+N``, and the **scaling**, 1 worker / 2 workers, end to end and of the tasks alone. With
+``--warm-up both`` each run is made with and without the warm-up, interleaved. The load
+average before each run is printed with it.
 
     .venv/bin/python benchmarks/fleet_scaling.py --logs 8 --workers 1,2 --repeats 3
 """
@@ -46,44 +51,71 @@ def make_logs(folder: Path, n: int) -> tuple[Path, ...]:
     return tuple(paths)
 
 
-def one_run(logs: tuple[Path, ...], workers: int, out: Path, recording: bool
-            ) -> dict[str, float]:
-    """One fleet run on a new LocalCluster; wall-clock seconds."""
-    from pipelines.fleet import FleetSpec, fleet_client, plan_tasks, run_fleet, run_meta
+def one_run(logs: tuple[Path, ...], workers: int, out: Path, recording: bool,
+            warm: bool = True) -> dict[str, float]:
+    """One fleet run on a new LocalCluster; wall-clock seconds of each phase, and the
+    worker processes' CPU seconds."""
+    from pipelines.fleet import (
+        FleetSpec,
+        fleet_client,
+        plan_tasks,
+        run_fleet,
+        run_meta,
+        warm_workers,
+    )
     from sttlog.analysis.pipeline import AnalyzeOptions
 
     spec = FleetSpec(out_dir=out, options=AnalyzeOptions(), recording=recording)
     t0 = time.perf_counter()
     with fleet_client(None, workers, dashboard_address=":0") as client:
         t1 = time.perf_counter()
-        rows = run_fleet(client, plan_tasks(logs, spec), out, run_meta(spec, client))
+        cpu = [sum(client.run(time.process_time).values())]  # the workers' CPU so far
+        if warm:
+            reports = warm_workers(client, recording)
+            failed = [r.error for r in reports if not r.ok]
+            if failed:
+                raise SystemExit(f"warm-up failed: {failed}")
         t2 = time.perf_counter()
-    t3 = time.perf_counter()
+        cpu.append(sum(client.run(time.process_time).values()))
+        rows = run_fleet(client, plan_tasks(logs, spec), out, run_meta(spec, client))
+        t3 = time.perf_counter()
+        cpu.append(sum(client.run(time.process_time).values()))
+    t4 = time.perf_counter()
     bad = [r.name for r in rows if not r.ok]
     if bad:
         raise SystemExit(f"logs failed: {bad}")
-    return {"total_s": t3 - t0, "startup_s": t1 - t0, "tasks_s": t2 - t1,
-            "task_sum_s": sum(r.wall_time_s or 0.0 for r in rows)}
+    return {"total_s": t4 - t0, "startup_s": t1 - t0, "warmup_s": t2 - t1,
+            "tasks_s": t3 - t2, "task_sum_s": sum(r.wall_time_s or 0.0 for r in rows),
+            "worker_cpu_s": cpu[2], "cpu_startup_s": cpu[0], "cpu_warmup_s": cpu[1] - cpu[0],
+            "cpu_tasks_s": cpu[2] - cpu[1]}
 
 
-#: Python code of the serial baseline: argv[1] = JSON list of log paths, argv[2] = out folder.
+#: Python code of the serial baseline: argv[1] = JSON list of log paths, argv[2] = out folder,
+#: argv[3] = "1": recordings, argv[4] = "1": the workers' warm-up first (timed apart).
 SERIAL = """
 import json, sys, time
 from pathlib import Path
 from pipelines.fleet import FleetSpec, plan_tasks
 from pipelines.fleet_task import run_log_task
+from pipelines.fleet_warm import warm_worker
 logs = tuple(Path(p) for p in json.loads(sys.argv[1]))
-tasks = plan_tasks(logs, FleetSpec(out_dir=Path(sys.argv[2]), recording=sys.argv[3] == "1"))
+recording = sys.argv[3] == "1"
+tasks = plan_tasks(logs, FleetSpec(out_dir=Path(sys.argv[2]), recording=recording))
 t0 = time.perf_counter()
-rows = [run_log_task(t) for t in tasks]
+if sys.argv[4] == "1":
+    assert warm_worker(recording).ok
 t1 = time.perf_counter()
+rows = [run_log_task(t) for t in tasks]
+t2 = time.perf_counter()
 bad = [r.name for r in rows if not r.ok]
-print(json.dumps({"serial_s": t1 - t0, "bad": bad}))
+print(json.dumps({"serial_s": t2 - t1, "warmup_s": t1 - t0, "bad": bad}))
 """
 
 
-def serial_run(logs: tuple[Path, ...], out: Path, recording: bool) -> float:
-    """Wall-clock seconds of the logs' analyses one after the other in a new process."""
+def serial_run(logs: tuple[Path, ...], out: Path, recording: bool, warm: bool = True
+               ) -> float:
+    """Wall-clock seconds of the logs' analyses one after the other in a new process
+    (after the workers' warm-up, with ``warm``)."""
     import subprocess
     import sys
 
@@ -93,12 +125,17 @@ def serial_run(logs: tuple[Path, ...], out: Path, recording: bool) -> float:
     root = Path(__file__).resolve().parents[1]
     # the workers' environment: one thread for every numeric library (pipelines/fleet.py)
     res = subprocess.run([sys.executable, "-c", SERIAL, json.dumps([str(p) for p in logs]),
-                          str(out), "1" if recording else "0"], cwd=root, check=True,
-                         capture_output=True, text=True, env=user_env(**ONE_THREAD_ENV))
+                          str(out), "1" if recording else "0", "1" if warm else "0"],
+                         cwd=root, check=True, capture_output=True, text=True,
+                         env=user_env(**ONE_THREAD_ENV))
     r = json.loads(res.stdout.strip().splitlines()[-1])
     if r["bad"]:
         raise SystemExit(f"logs failed: {r['bad']}")
     return float(r["serial_s"])
+
+
+def _median(runs: list[dict[str, float]]) -> dict[str, float]:
+    return {k: statistics.median(r[k] for r in runs) for k in runs[0]}
 
 
 def main() -> None:
@@ -106,6 +143,9 @@ def main() -> None:
     ap.add_argument("--logs", type=int, default=8)
     ap.add_argument("--workers", default="1,2", help="comma-separated worker counts")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--warm-up", choices=("on", "off", "both"), default="on",
+                    help="warm the workers before the first log (the fleet's default), "
+                    "not, or both, interleaved")
     ap.add_argument("--folder", type=Path, default=None,
                     help="where the simulated logs are kept (default: a temporary folder)")
     ap.add_argument("--no-recording", action="store_true", help="skip recording.rrd")
@@ -113,47 +153,60 @@ def main() -> None:
     args = ap.parse_args()
 
     tmp = Path(tempfile.mkdtemp(prefix="sttlog_fleet_bench_"))
+    modes = {"on": (True,), "off": (False,), "both": (True, False)}[args.warm_up]
+    rec = not args.no_recording
     try:
         logs = make_logs(args.folder or tmp / "logs", args.logs)
         counts = [int(w) for w in args.workers.split(",")]
-        runs: dict[int, list[dict[str, float]]] = {w: [] for w in counts}
-        serial: list[float] = []
+        runs: dict[str, list[dict[str, float]]] = {}
+        serial: dict[str, list[float]] = {}
         for rep in range(args.repeats):
-            load = os.getloadavg()[0]
-            out = tmp / f"out_serial_{rep}"
-            serial.append(serial_run(logs, out, recording=not args.no_recording))
-            shutil.rmtree(out)
-            print(f"repeat {rep + 1}: serial (no Dask): {serial[-1]:.2f} s "
-                  f"(load average before {load:.2f})", flush=True)
-            for w in counts:  # interleaved, so drift of the machine hits both alike
-                out = tmp / f"out_{w}_{rep}"
-                load = os.getloadavg()[0]  # other work on the machine skews the figures
-                r = one_run(logs, w, out, recording=not args.no_recording)
-                r["loadavg_1min_before"] = load
-                runs[w].append(r)
-                print(f"repeat {rep + 1}: {w} worker(s): total {r['total_s']:.2f} s "
-                      f"(start-up {r['startup_s']:.2f} s, tasks {r['tasks_s']:.2f} s, "
-                      f"sum of task times {r['task_sum_s']:.2f} s; load average before "
-                      f"{load:.2f})", flush=True)
+            for warm in modes:
+                tag = "warm" if warm else "cold"
+                load = os.getloadavg()[0]
+                out = tmp / f"out_serial_{rep}"
+                serial.setdefault(tag, []).append(serial_run(logs, out, rec, warm))
                 shutil.rmtree(out)
-        med = {w: {k: statistics.median(r[k] for r in rs) for k in rs[0]}
-               for w, rs in runs.items()}
-        ser = statistics.median(serial)
+                print(f"repeat {rep + 1} ({tag}): serial (no Dask): {serial[tag][-1]:.2f} s "
+                      f"(load average before {load:.2f})", flush=True)
+                for w in counts:  # interleaved, so drift of the machine hits all alike
+                    out = tmp / f"out_{w}_{rep}"
+                    load = os.getloadavg()[0]  # other work on the machine skews the figures
+                    r = one_run(logs, w, out, rec, warm)
+                    r["loadavg_1min_before"] = load
+                    runs.setdefault(f"{tag}_{w}", []).append(r)
+                    print(f"repeat {rep + 1} ({tag}): {w} worker(s): total {r['total_s']:.2f} s "
+                          f"(start-up {r['startup_s']:.2f} s, warm-up {r['warmup_s']:.2f} s, "
+                          f"tasks {r['tasks_s']:.2f} s, sum of task times "
+                          f"{r['task_sum_s']:.2f} s; workers' CPU {r['cpu_startup_s']:.2f} + "
+                          f"{r['cpu_warmup_s']:.2f} + {r['cpu_tasks_s']:.2f} s; "
+                          f"load average before {load:.2f})", flush=True)
+                    shutil.rmtree(out)
+        med = {k: _median(rs) for k, rs in runs.items()}
         print(f"\n{args.logs} logs, median of {args.repeats}:")
-        print(f"  serial (no Dask): {ser:.2f} s ({ser / args.logs:.2f} s per log)")
-        for w in counts:
-            m = med[w]
-            print(f"  {w} worker(s): total {m['total_s']:.2f} s, tasks {m['tasks_s']:.2f} s")
-        if 1 in med:
-            over = (med[1]["tasks_s"] - ser) / args.logs
-            print(f"  Dask overhead per log (1 worker tasks - serial) / N: {over:.3f} s")
-        if len(counts) >= 2:
-            a, b = counts[0], counts[1]
-            print(f"  ratio {a}/{b} workers: total {med[a]['total_s'] / med[b]['total_s']:.2f}, "
-                  f"tasks {med[a]['tasks_s'] / med[b]['tasks_s']:.2f}")
+        for warm in modes:
+            tag = "warm" if warm else "cold"
+            ser = statistics.median(serial[tag])
+            print(f"  {'with' if warm else 'without'} the warm-up:")
+            print(f"    serial (no Dask): {ser:.2f} s ({ser / args.logs:.2f} s per log)")
+            for w in counts:
+                m = med[f"{tag}_{w}"]
+                print(f"    {w} worker(s): end to end {m['total_s']:.2f} s (start-up "
+                      f"{m['startup_s']:.2f} s, warm-up {m['warmup_s']:.2f} s, tasks "
+                      f"{m['tasks_s']:.2f} s); workers' CPU {m['cpu_startup_s']:.2f} + "
+                      f"{m['cpu_warmup_s']:.2f} + {m['cpu_tasks_s']:.2f} s")
+            if 1 in counts:
+                over = (med[f"{tag}_1"]["tasks_s"] - ser) / args.logs
+                print(f"    Dask overhead per log (1 worker tasks - serial) / N: {over:.3f} s")
+            if len(counts) >= 2:
+                a, b = med[f"{tag}_{counts[0]}"], med[f"{tag}_{counts[1]}"]
+                print(f"    ratio {counts[0]}/{counts[1]} workers: end to end "
+                      f"{a['total_s'] / b['total_s']:.2f}, tasks "
+                      f"{a['tasks_s'] / b['tasks_s']:.2f}")
         if args.json is not None:
-            args.json.write_text(json.dumps({"logs": args.logs, "runs": runs, "serial_s": serial,
-                                             "median": med}, indent=2) + "\n")
+            args.json.write_text(json.dumps({"logs": args.logs, "runs": runs,
+                                             "serial_s": serial, "median": med},
+                                            indent=2) + "\n")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

@@ -5,6 +5,9 @@ Stages, each a small function::
     expand_logs(patterns)                     -> log paths          (pipelines.fleet_inputs)
     plan_tasks(paths, spec)                   -> LogTask per log
     fleet_client(scheduler, workers)          -> dask.distributed Client (local or remote)
+    warm_workers(client, recording)           -> every worker imports the analysis and loads
+                                                 its numba kernels, all at once, before the
+                                                 first log (pipelines.fleet_warm)
     run_fleet(client, tasks, out_dir)         -> FleetRow per log, as the tasks finish;
                                                  fleet.csv / fleet.json rewritten each time
     write_fleet_report(rows, out_dir, meta)   -> fleet_report.html
@@ -40,6 +43,7 @@ from pipelines.fleet_task import (
     settings_fingerprint,
     write_record,
 )
+from pipelines.fleet_warm import WarmReport, warm_workers
 from pipelines.fleet_watch import DEFAULT_HANG_TIMEOUT_S, HangWatch, Stuck
 
 __all__ = [
@@ -50,12 +54,14 @@ __all__ = [
     "FILES",
     "ONE_THREAD_ENV",
     "FleetSpec",
+    "WarmReport",
     "default_workers",
     "exit_status",
     "expand_logs",
     "fleet_client",
     "plan_tasks",
     "run_fleet",
+    "warm_workers",
     "write_fleet_report",
     "write_fleet_tables",
 ]

@@ -96,7 +96,7 @@ class WarmReport:
 
     def to_json(self) -> dict[str, Any]:
         """Strict-JSON record (fleet.json's ``warm_up``)."""
-        return {"ok": self.ok, "wall_s": round(self.wall_s, 4), "cpu_s": round(self.cpu_s, 4),
+        return {"ok": self.ok, "wall_s": self.wall_s, "cpu_s": self.cpu_s,
                 "modules": self.modules, "kernels": self.kernels, "error": self.error,
                 "worker": self.worker}
 
@@ -161,15 +161,17 @@ class WarmUp(WorkerPlugin):
 
     name = "sttlog-fleet-warm-up"
 
-    def __init__(self, recording: bool = True) -> None:
+    def __init__(self, recording: bool = True, modules: tuple[str, ...] | None = None
+                 ) -> None:
         self.recording = recording
+        self.modules = modules
         self.report: WarmReport | None = None
 
     async def setup(self, worker: Any) -> None:
         address = str(getattr(worker, "address", ""))
         try:
             self.report = await asyncio.get_running_loop().run_in_executor(
-                None, warm_worker, self.recording, None, address)
+                None, warm_worker, self.recording, self.modules, address)
         except Exception as err:  # the thread could not run: the logs warm themselves
             self.report = _failed(f"{type(err).__name__}: {err}", address)
         try:
@@ -183,16 +185,16 @@ def _failed(error: str, worker: str = "") -> WarmReport:
                       worker=worker)
 
 
-def _worker_report() -> dict[str, Any] | None:
-    """On a worker: its warm-up's report (None: no warm-up ran or it is not done)."""
-    from distributed import get_worker
-
-    plugin = get_worker().plugins.get(WarmUp.name)
+def _worker_report(dask_worker: Any) -> dict[str, Any] | None:
+    """On a worker (``Client.run`` passes it): its warm-up's report (None: no warm-up ran
+    or it is not done)."""
+    plugin = dask_worker.plugins.get(WarmUp.name)
     report = getattr(plugin, "report", None)
     return None if report is None else report.to_json()
 
 
-def warm_workers(client: Any, recording: bool = True) -> tuple[WarmReport, ...]:
+def warm_workers(client: Any, recording: bool = True, modules: tuple[str, ...] | None = None
+                 ) -> tuple[WarmReport, ...]:
     """Warm every worker of ``client``'s cluster (all at once) and register the warm-up
     for the workers that join later; returns once every current worker is warm.
 
@@ -201,6 +203,8 @@ def warm_workers(client: Any, recording: bool = True) -> tuple[WarmReport, ...]:
     client : distributed.Client
     recording : bool
         The run writes recordings (also import rerun).
+    modules : tuple of str, optional
+        What to import (default: :data:`MODULES`, see :func:`warm_worker`).
 
     Returns
     -------
@@ -210,7 +214,7 @@ def warm_workers(client: Any, recording: bool = True) -> tuple[WarmReport, ...]:
         raises: a failed warm-up costs a worker's first log its imports, no more.
     """
     try:
-        client.register_plugin(WarmUp(recording), name=WarmUp.name)
+        client.register_plugin(WarmUp(recording, modules), name=WarmUp.name)
         docs = client.run(_worker_report)
     except Exception as err:
         return (_failed(f"warm-up: {type(err).__name__}: {err}"),)

@@ -88,6 +88,7 @@ def fleet_command(
     Exit status 0: all ok; 1: some logs failed (partial); 2: bad usage or input.
     """
     from rich.console import Console
+    from rich.markup import escape
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -106,6 +107,7 @@ def fleet_command(
         plan_tasks,
         run_fleet,
         run_meta,
+        warm_workers,
         write_fleet_report,
         write_fleet_tables,
     )
@@ -134,7 +136,13 @@ def fleet_command(
         where = scheduler or f"local cluster, {n_workers} worker(s) x 1 thread"
         err.print(f"{len(tasks)} log(s) on {where}", soft_wrap=True)
         err.print(f"dashboard: {client.dashboard_link}", soft_wrap=True)
-        meta = run_meta(spec, client)
+        warm = warm_workers(client, spec.recording)
+        for w in warm:
+            if not w.ok:  # a speed-up only: the worker's first log imports what it needs
+                where = escape(w.worker or "the cluster")
+                err.print(f"[yellow]warm-up failed[/yellow] on {where}: "
+                          f"{escape(w.error or '')}", soft_wrap=True)
+        meta = run_meta(spec, client, warm_up=[w.to_json() for w in warm])
         with Progress(TextColumn("logs"), BarColumn(), MofNCompleteColumn(),
                       TimeElapsedColumn(), console=err, transient=False,
                       disable=not sys.stderr.isatty()) as bar:

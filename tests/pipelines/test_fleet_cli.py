@@ -12,6 +12,7 @@ import pytest
 from typer.testing import CliRunner
 
 from pipelines.fleet import EXIT_PARTIAL, EXIT_USAGE
+from pipelines.fleet_warm import MODULES, RECORDING_MODULES
 from sttlog.cli import app
 from sttlog.cli.options import load_log
 from sttlog.errors import LogError
@@ -87,6 +88,9 @@ def test_fleet_json_holds_the_same_rows_and_the_counts(fleet_run):
     doc = json.loads((out / "fleet.json").read_text())
     assert doc["counts"] == {"logs": 4, "ok": 3, "failed": 1, "skipped": 0}
     assert doc["complete"] is True and doc["workers"] == 2 and doc["threads"] == 2
+    # both workers warmed before their first log (pipelines/fleet_warm.py)
+    assert [w["ok"] for w in doc["warm_up"]] == [True, True], doc["warm_up"]
+    assert {w["modules"] for w in doc["warm_up"]} == {len(MODULES) + len(RECORDING_MODULES)}
     by_name = {r["name"]: r for r in doc["logs"]}
     for name in FLIGHTS:
         assert by_name[name]["a_beta"] == pytest.approx(float(rows[name]["a_beta"]), rel=1e-12)
