@@ -18,9 +18,12 @@ alike:
   the CPU times).
 
 It prints the medians, the **per-log overhead** of Dask, ``(tasks with 1 worker - serial) /
-N``, and the **scaling**, 1 worker / 2 workers, end to end and of the tasks alone. With
-``--warm-up both`` each run is made with and without the warm-up, interleaved. The load
-average before each run is printed with it.
+N`` and ``(tasks with 1 worker - the sum of the tasks' own times) / N`` (the time a log
+spends outside its own task function: scheduling, the round trips, fetching the row; the
+first figure also holds the difference between a worker and a plain process, and more of
+the machine's noise), and the **scaling**, 1 worker / 2 workers, end to end and of the
+tasks alone. With ``--warm-up both`` each run is made with and without the warm-up,
+interleaved. The load average before each run is printed with it.
 
     .venv/bin/python benchmarks/fleet_scaling.py --logs 8 --workers 1,2 --repeats 3
 """
@@ -196,8 +199,11 @@ def main() -> None:
                       f"{m['tasks_s']:.2f} s); workers' CPU {m['cpu_startup_s']:.2f} + "
                       f"{m['cpu_warmup_s']:.2f} + {m['cpu_tasks_s']:.2f} s")
             if 1 in counts:
-                over = (med[f"{tag}_1"]["tasks_s"] - ser) / args.logs
-                print(f"    Dask overhead per log (1 worker tasks - serial) / N: {over:.3f} s")
+                one = med[f"{tag}_1"]
+                over = (one["tasks_s"] - ser) / args.logs
+                own = (one["tasks_s"] - one["task_sum_s"]) / args.logs
+                print(f"    Dask overhead per log, 1 worker: (tasks - serial) / N {over:.3f} s; "
+                      f"(tasks - sum of the tasks' own times) / N {own:.3f} s")
             if len(counts) >= 2:
                 a, b = med[f"{tag}_{counts[0]}"], med[f"{tag}_{counts[1]}"]
                 print(f"    ratio {counts[0]}/{counts[1]} workers: end to end "

@@ -371,10 +371,14 @@ def run_fleet(
     token = uuid.uuid4().hex[:8]
     by_key: dict[str, int] = {}
     futures = []
-    for i, t in enumerate(tasks):
+    sizes = [_log_size(t.path) for t in tasks]
+    # largest first, in the priorities and in the order of submission (the scheduler may
+    # hand the first task out before it has seen the others): the run ends on short logs
+    for i in sorted(range(len(tasks)), key=lambda j: -sizes[j]):
+        t = tasks[i]
         fut = client.submit(run_tracked, task_function, t,
                             key=f"sttlog-fleet-{token}-{i}-{t.name}", pure=False,
-                            priority=_log_size(t.path), retries=retries)
+                            priority=sizes[i], retries=retries)
         by_key[fut.key] = i
         futures.append(fut)
     rows: list[FleetRow | None] = [None] * len(tasks)
