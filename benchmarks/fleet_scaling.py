@@ -208,7 +208,9 @@ def main() -> None:
                 a, b = med[f"{tag}_{counts[0]}"], med[f"{tag}_{counts[1]}"]
                 print(f"    ratio {counts[0]}/{counts[1]} workers: end to end "
                       f"{a['total_s'] / b['total_s']:.2f}, tasks "
-                      f"{a['tasks_s'] / b['tasks_s']:.2f}")
+                      f"{a['tasks_s'] / b['tasks_s']:.2f}; workers' CPU in the tasks "
+                      f"{b['cpu_tasks_s'] / a['cpu_tasks_s']:.2f} times that of "
+                      f"{counts[0]} (1.00: the logs' work divides evenly)")
         if args.json is not None:
             args.json.write_text(json.dumps({"logs": args.logs, "runs": runs,
                                              "serial_s": serial, "median": med},
