@@ -325,7 +325,10 @@ def run_fleet(
 ) -> tuple[FleetRow, ...]:
     """Run one task per log on ``client``; gather the rows as they finish.
 
-    The largest logs are submitted first (shorter tail). While the run goes on, DIR/fleet.csv
+    The driver hands the cluster one task per thread of its workers and the next as one
+    finishes, largest log first (shorter tail; no log queued on a worker behind a long or a
+    hung one: Dask queues a small fleet's tasks on the workers at once, worker-saturation
+    holding back only groups of more than twice the threads). While the run goes on, DIR/fleet.csv
     and DIR/fleet.json are rewritten with the rows so far after a finished task, at most
     every :data:`TABLES_INTERVAL_S` (or ten times a rewrite's own time: a rewrite costs
     O(rows), so a fleet of thousands would otherwise spend O(rows^2) on them), and always
@@ -370,17 +373,23 @@ def run_fleet(
         client.subscribe_topic(PROGRESS_TOPIC, watch.event)
     token = uuid.uuid4().hex[:8]
     by_key: dict[str, int] = {}
-    futures = []
     sizes = [_log_size(t.path) for t in tasks]
-    # largest first, in the priorities and in the order of submission (the scheduler may
-    # hand the first task out before it has seen the others): the run ends on short logs
-    for i in sorted(range(len(tasks)), key=lambda j: -sizes[j]):
+    # largest first, so that the run ends on short logs; the driver hands the cluster one
+    # task per free thread (below): Dask queues small fleets' tasks on the workers at once
+    # (only groups of more than twice the threads are held back by worker-saturation), and
+    # a log queued on a worker waits there behind a long log, or dies with a hung one
+    queue = sorted(range(len(tasks)), key=lambda j: -sizes[j])
+    queue.reverse()  # popped from the end
+
+    def submit() -> Any:
+        i = queue.pop()
         t = tasks[i]
         fut = client.submit(run_tracked, task_function, t,
                             key=f"sttlog-fleet-{token}-{i}-{t.name}", pure=False,
                             priority=sizes[i], retries=retries)
         by_key[fut.key] = i
-        futures.append(fut)
+        return fut
+
     rows: list[FleetRow | None] = [None] * len(tasks)
     hung: dict[str, str] = {}
     poll = 1.0 if watch is None else min(1.0, max(0.05, watch.timeout_s / 10))
@@ -393,13 +402,22 @@ def run_fleet(
     t0 = time.perf_counter()
     next_write = t0  # the first finished log is written at once
     done = 0
-    pending = set(futures)
+    pending = {submit() for _ in range(min(len(queue), _threads(client)))}
     try:
-        while pending:
-            try:
-                finished, pending = wait(pending, timeout=poll, return_when="FIRST_COMPLETED")
-            except TimeoutError:
+        while pending or queue:
+            if pending:
+                try:
+                    finished, pending = wait(pending, timeout=poll,
+                                             return_when="FIRST_COMPLETED")
+                except TimeoutError:
+                    finished = set()
+            else:
                 finished = set()
+            if queue and (finished or not pending):
+                # the threads now (workers join and leave); one task each
+                free = _threads(client) - len(pending)
+                pending |= {submit() for _ in range(min(len(queue), max(free,
+                                                                        int(not pending))))}
             for fut in sorted(finished, key=lambda f: by_key[f.key]):
                 i = by_key[fut.key]
                 if watch is not None:
@@ -434,6 +452,14 @@ def run_fleet(
             with contextlib.suppress(Exception):
                 client.unsubscribe_topic(PROGRESS_TOPIC)
     return tuple(r for r in rows if r is not None)
+
+
+def _threads(client: Any) -> int:
+    """Threads of the cluster's workers now (at least 1: a task then waits for a worker)."""
+    try:
+        return max(1, sum(int(n) for n in client.nthreads().values()))
+    except Exception:  # the scheduler busy: one task at a time until it answers
+        return 1
 
 
 def _watch_loop(client: Any, watch: HangWatch, hung: dict[str, str], stop: threading.Event,

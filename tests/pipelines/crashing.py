@@ -34,3 +34,10 @@ def hang_or_analyse(task: LogTask):
     if BLOCK_MARK in task.name:
         threading.Event().wait()
     return run_log_task(task)
+
+
+def quick_row(task: LogTask):
+    """A failed row at once (no analysis): for tests of how the tasks are handed out."""
+    from pipelines.fleet_row import failed_row
+
+    return failed_row(task.name, task.path, None, "not analysed (test)")

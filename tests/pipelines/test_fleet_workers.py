@@ -48,7 +48,8 @@ def test_a_worker_crash_is_a_failed_row_and_the_other_logs_finish(fleet_logs, tm
                          task_function=crashing.crash_or_analyse)
     by_name = {r.name: r for r in rows}
     assert [r.name for r in rows] == ["sortie_a", "sortie_b"]
-    assert by_name["sortie_a"].ok and by_name["sortie_a"].a_psi is not None
+    assert by_name["sortie_a"].ok and by_name["sortie_a"].a_psi is not None, \
+        by_name["sortie_a"].reason
     crashed = by_name["sortie_b"]
     assert crashed.status == "failed"
     assert crashed.reason.startswith("worker crashed: KilledWorker")
@@ -82,7 +83,8 @@ def test_logs_that_hang_their_worker_are_failed_after_the_hang_timeout(fleet_log
         worker.join(300)  # a guard against a hung test, not a timing assertion
         assert not worker.is_alive(), "the hung logs were never failed"
     by_name = {r.name: r for r in rows}
-    assert by_name["sortie_a"].ok and by_name["sortie_a"].a_psi is not None
+    assert by_name["sortie_a"].ok and by_name["sortie_a"].a_psi is not None, \
+        by_name["sortie_a"].reason
     for name in ("sortie_b", "sortie_c"):
         hung = by_name[name]
         assert hung.status == "failed", hung
@@ -96,3 +98,34 @@ def test_logs_that_hang_their_worker_are_failed_after_the_hang_timeout(fleet_log
 def test_the_local_cluster_never_restarts_a_worker_for_a_late_heartbeat(cluster_client):
     assert cluster_client.run_on_scheduler(lambda dask_scheduler: dask_scheduler.worker_ttl) \
         is None
+
+
+def test_the_driver_hands_out_one_task_per_thread_largest_log_first(cluster_client,
+                                                                    fleet_logs, tmp_path):
+    """Dask would queue a small fleet's tasks on the workers at once (a group of fewer than
+    twice the threads is not held back by worker-saturation), where a log waits behind a
+    long one or dies with a hung one; the driver hands out one per free thread instead."""
+    cloudpickle.register_pickle_by_value(crashing)
+    names = ("sortie_a", "sortie_b", "sortie_c", "sortie_x")
+    logs = expand_logs([str(fleet_logs.path(n)) for n in names])
+    spec = FleetSpec(out_dir=tmp_path, recording=False)
+    seen = cluster_client.run_on_scheduler(
+        lambda dask_scheduler: len(dask_scheduler.transition_log))
+    rows = run_fleet(cluster_client, plan_tasks(logs, spec), tmp_path,
+                     run_meta(spec, cluster_client), task_function=crashing.quick_row)
+    assert [r.name for r in rows] == list(names)
+    log = cluster_client.run_on_scheduler(
+        lambda dask_scheduler: [(str(t[0]), t[1], t[2]) for t in
+                                list(dask_scheduler.transition_log)[seen:]
+                                if str(t[0]).startswith("sttlog-fleet-")])
+    running, most, started = 0, 0, []
+    for key, start, finish in log:
+        if finish == "processing":
+            running += 1
+            started.append(key.rsplit("-", 1)[1])
+        if start == "processing":
+            running -= 1
+        most = max(most, running)
+    assert 1 <= most <= 2  # never more than the cluster's threads
+    sizes = {n: fleet_logs.path(n).stat().st_size for n in names}
+    assert started == sorted(names, key=lambda n: -sizes[n])
