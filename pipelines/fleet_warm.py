@@ -3,12 +3,12 @@
 A fresh worker spends about 1 s of CPU on its first log that later logs do not: importing
 the analysis (sttlog's modules, scipy, pandas, rerun, ...) and loading numba's cached
 machine code of the kernels (identification, planners, the MCAP chunk decoder). On a fleet
-of short logs that fixed cost is a large part of a worker's time, and it is paid one worker
-after the other when a worker's first log waits for its imports while the other worker is
-already busy. :class:`WarmUp` is a Dask worker plugin whose setup runs :func:`warm_worker`
-on every worker of the cluster, in parallel, before the fleet submits its first log; a
-worker that joins later (a nanny's restart, a scaled-up cluster) runs it when it registers,
-before it reads its first task from the scheduler.
+of short logs that fixed cost is a large part of each worker's time, and inside the tasks
+it hides how the logs' own work divides between the workers. :class:`WarmUp` is a Dask
+worker plugin whose setup runs :func:`warm_worker` on every worker of the cluster, all at
+once, before the fleet submits its first log; a worker that joins later (a nanny's
+restart, a scaled-up cluster) runs it when it registers, before it reads its first task
+from the scheduler. Then every log's task is the log's own work (docs/fleet.md, Scaling).
 
 A warm-up is only a speed-up: whatever fails in it is caught and reported
 (:class:`WarmReport`, also a Dask event on :data:`WARM_TOPIC`), and the worker runs its

@@ -127,3 +127,10 @@ def test_warm_workers_warm_each_worker_and_a_failed_warm_up_loses_no_log(
     assert all(r.modules == len(MODULES) for r in reports)
     imported = cluster_client.run(lambda: all(m in sys.modules for m in MODULES))
     assert list(imported.values()) == [True, True]
+
+
+def test_the_cached_kernels_load_once():
+    from sttlog.jit import load_cached
+
+    assert load_cached() >= 0
+    assert load_cached() == 0  # every cached version is loaded: nothing left to load
