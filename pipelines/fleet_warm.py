@@ -1,6 +1,6 @@
 """Warm a fleet worker before it takes a log: the analysis' imports and numba kernels.
 
-A fresh worker spends about 1 s of CPU on its first log that later logs do not: importing
+A fresh worker spends 2-3 s of CPU on its first log that later logs do not: importing
 the analysis (sttlog's modules, scipy, pandas, rerun, ...) and loading numba's cached
 machine code of the kernels (identification, planners, the MCAP chunk decoder). On a fleet
 of short logs that fixed cost is a large part of each worker's time, and inside the tasks
