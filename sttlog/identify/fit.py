@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 from sttlog.distributions import Z95, t_quantile
 from sttlog.errors import IdentificationError
 from sttlog.identify.hac import andrews_lags, smooth
+from sttlog.jit import njit
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -56,14 +57,30 @@ class OLS:
     df_resid: int
 
 
+#: :func:`ols` solves the normal equations when ``cond(X'X)`` is below this (b then good to
+#: ~1e-10 relative), else it takes the pseudo-inverse.
+NORMAL_COND_MAX = 1e6
+
+
 def ols(y: FloatArray, X: FloatArray) -> OLS:
-    """Ordinary least squares by the pseudo-inverse (statsmodels' ``OLS(y, X).fit()``)."""
+    """Ordinary least squares (statsmodels' ``OLS(y, X).fit()``, which takes the
+    pseudo-inverse): by the normal equations when X is well conditioned (a few columns:
+    ``X'X`` is small, and the SVD of a tall X costs more than the rest of the fit, with two
+    copies of X), by the pseudo-inverse otherwise."""
     X = np.asarray(X, dtype=float)
     y = np.asarray(y, dtype=float)
-    pinv = np.linalg.pinv(X)
-    b = pinv @ y
-    rank = int(np.linalg.matrix_rank(X))
-    return OLS(b, y - X @ b, pinv @ pinv.T, int(y.size - rank))
+    xtx = X.T @ X
+    w = np.linalg.eigvalsh(xtx) if np.all(np.isfinite(xtx)) else np.zeros(1)
+    if w.size and w[0] > 0.0 and w[-1] < NORMAL_COND_MAX * w[0]:
+        xtx_inv = np.asarray(np.linalg.inv(xtx), dtype=float)
+        b = xtx_inv @ (X.T @ y)
+        rank = X.shape[1]
+    else:
+        pinv = np.linalg.pinv(X)
+        b = pinv @ y
+        xtx_inv = pinv @ pinv.T
+        rank = int(np.linalg.matrix_rank(X))
+    return OLS(b, y - X @ b, xtx_inv, int(y.size - rank))
 
 
 def hac_cov(X: FloatArray, fit: OLS, maxlags: int) -> FloatArray:
@@ -76,8 +93,109 @@ def hac_cov(X: FloatArray, fit: OLS, maxlags: int) -> FloatArray:
     return np.asarray(fit.xtx_inv @ S @ fit.xtx_inv.T, dtype=float)
 
 
-def _mad(e: FloatArray) -> float:
-    return float(np.median(np.abs(e))) / _MAD_C
+def _mad(e: FloatArray, guess: float = 0.0) -> float:
+    return _median_abs(e, guess * _MAD_C) / _MAD_C
+
+
+#: :func:`_median_abs` looks for the median within this relative band around its guess.
+MEDIAN_BAND = 0.03
+
+
+@njit(cache=True, nogil=True)
+def _abs_band(e: FloatArray, lo: float, hi: float) -> tuple[int, FloatArray]:
+    """How many ``|e|`` are below ``lo``, and those in ``[lo, hi]`` (one pass)."""
+    below = 0
+    inside = 0
+    out = np.empty(e.size)
+    for i in range(e.size):
+        a = abs(e[i])
+        if a < lo:
+            below += 1
+        elif a <= hi:
+            out[inside] = a
+            inside += 1
+    return below, out[:inside].copy()
+
+
+def _median_abs(e: FloatArray, guess: float = 0.0) -> float:
+    """``np.median(np.abs(e))``, exactly. With a ``guess`` near it (the previous step's,
+    in IRLS), only the values within :data:`MEDIAN_BAND` of the guess are partitioned when
+    the median's ranks fall among them (one compiled pass counts the values below); else
+    one scratch array of them all, partitioned in place."""
+    m = e.size
+    half = m // 2
+    ranks = [half] if m % 2 else [half - 1, half]
+    if guess > 0.0 and math.isfinite(guess):
+        below, band = _abs_band(e, guess * (1.0 - MEDIAN_BAND), guess * (1.0 + MEDIAN_BAND))
+        if below <= ranks[0] and ranks[-1] < below + band.size:
+            local = [k - below for k in ranks]
+            band.partition(local)
+            return float(band[local[0]]) if m % 2 else float(np.mean(band[local]))
+    a = np.abs(e)
+    a.partition(ranks)
+    return float(a[half]) if m % 2 else float(np.mean(a[half - 1:half + 1]))
+
+
+@njit(cache=True, nogil=True)
+def _irls_equations(X: FloatArray, y: FloatArray, e: FloatArray, scale: float,
+                    t: float) -> tuple[FloatArray, FloatArray, float]:
+    """Weighted normal equations ``(X' W X, X' W y)``, W the Huber weights
+    ``min(1, t / |e / scale|)``, and the deviance (the sum of Huber's norm of e / scale)
+    in one pass, no (n, k) temporaries."""
+    n, k = X.shape
+    a_mat = np.zeros((k, k))
+    rhs = np.zeros(k)
+    dev = 0.0
+    if k == 2:  # a line: the sums in scalars (registers), the same arithmetic
+        a00 = a01 = a10 = a11 = r0 = r1 = 0.0
+        for i in range(n):
+            z = e[i] / scale
+            a = abs(z)
+            if a <= t:
+                w = 1.0
+                dev += 0.5 * z * z
+            else:
+                w = t / max(a, 1e-300)
+                dev += t * a - 0.5 * t * t
+            x0 = X[i, 0]
+            x1 = X[i, 1]
+            xw0 = x0 * w
+            xw1 = x1 * w
+            r0 += xw0 * y[i]
+            r1 += xw1 * y[i]
+            a00 += xw0 * x0
+            a01 += xw0 * x1
+            a10 += xw1 * x0
+            a11 += xw1 * x1
+        a_mat[0, 0], a_mat[0, 1], a_mat[1, 0], a_mat[1, 1] = a00, a01, a10, a11
+        rhs[0], rhs[1] = r0, r1
+        return a_mat, rhs, dev
+    for i in range(n):
+        z = e[i] / scale
+        a = abs(z)
+        if a <= t:
+            w = 1.0
+            dev += 0.5 * z * z
+        else:
+            w = t / max(a, 1e-300)
+            dev += t * a - 0.5 * t * t
+        for p in range(k):
+            xw = X[i, p] * w
+            rhs[p] += xw * y[i]
+            for q in range(k):
+                a_mat[p, q] += xw * X[i, q]
+    return a_mat, rhs, dev
+
+
+@njit(cache=True, nogil=True)
+def _huber_residuals(X: FloatArray, y: FloatArray, b: FloatArray, e: FloatArray) -> None:
+    """``e = y - X b`` in place."""
+    n, k = X.shape
+    for i in range(n):
+        acc = 0.0
+        for p in range(k):
+            acc += X[i, p] * b[p]
+        e[i] = y[i] - acc
 
 
 @dataclass(frozen=True)
@@ -92,37 +210,38 @@ class Huber:
 
 
 def huber(y: FloatArray, X: FloatArray, t: float = HUBER_T, tol: float = 1e-8,
-          maxiter: int = 50) -> Huber:
-    """Huber M-estimate by IRLS from the OLS start, MAD scale updated every step, stopped
-    when the sum of the norm (the deviance) changes by less than ``tol``; H1 covariance
-    (Huber 1981), as statsmodels' ``RLM(y, X, M=HuberT(t)).fit()``."""
-    X = np.asarray(X, dtype=float)
-    y = np.asarray(y, dtype=float)
+          maxiter: int = 50, first: OLS | None = None) -> Huber:
+    """Huber M-estimate by IRLS from the OLS start (``first``, if already fitted), MAD
+    scale updated every step, stopped when the sum of the norm (the deviance) changes by
+    less than ``tol``; H1 covariance (Huber 1981), as statsmodels'
+    ``RLM(y, X, M=HuberT(t)).fit()``. Each step is one compiled pass over the samples
+    (weights, the weighted normal equations and the deviance: X has a few columns, X' W X
+    is small and well conditioned), the residuals and one median."""
+    X = np.ascontiguousarray(X, dtype=float)
+    y = np.ascontiguousarray(y, dtype=float)
     n = X.shape[0]
-    first = ols(y, X)
-    b, e = first.params, first.resid
+    first = ols(y, X) if first is None else first
+    b = first.params
+    e = np.array(first.resid, dtype=float)
     scale = _mad(e)
-
-    def deviance(z: FloatArray) -> float:
-        a = np.abs(z)
-        return float(np.where(a <= t, 0.5 * z * z, t * a - 0.5 * t * t).sum())
-
-    dev = [math.inf, deviance(e / scale) if scale > 0 else 0.0]
+    # each pass makes the next step's equations and the deviance of the current residuals
+    a_mat, rhs, dev0 = (_irls_equations(X, y, e, scale, t) if scale > 0
+                        else (np.eye(X.shape[1]), np.zeros(X.shape[1]), 0.0))
+    dev = [math.inf, dev0]
     for _ in range(maxiter - 1):
         if scale == 0.0:
             break
-        a = np.abs(e / scale)
-        w = np.where(a <= t, 1.0, t / np.maximum(a, 1e-300))
-        # weighted normal equations: X has a few columns (a line: 2), X' W X is small and
-        # well conditioned, and an (n, p) least-squares solve per step costs more than the fit
-        xw = X * w[:, None]
-        b = np.asarray(np.linalg.solve(xw.T @ X, xw.T @ y), dtype=float)
-        e = y - X @ b
-        scale = _mad(e)
-        dev.append(deviance(e / scale) if scale > 0 else 0.0)
+        b = np.asarray(np.linalg.solve(a_mat, rhs), dtype=float)
+        _huber_residuals(X, y, b, e)
+        scale = _mad(e, scale)
+        if scale > 0:
+            a_mat, rhs, dev_j = _irls_equations(X, y, e, scale, t)
+        else:
+            dev_j = 0.0
+        dev.append(dev_j)
         if abs(dev[-1] - dev[-2]) <= tol:
             break
-    rank = int(np.linalg.matrix_rank(X))
+    rank = n - first.df_resid
     if scale > 0:
         z = e / scale
         inside = (np.abs(z) <= t).astype(float)
@@ -235,7 +354,7 @@ def fit_line(x: FloatArray, y: FloatArray, *, maxlags: int | None = None) -> Lin
     se = np.sqrt(np.maximum(np.diag(cov), 0.0))
     t_crit = t_quantile(float(fit.df_resid), 0.975)
     b = fit.params
-    rob = huber(y, X)
+    rob = huber(y, X, first=fit)
     rse = np.sqrt(np.maximum(np.diag(rob.cov), 0.0))
     scale = rob.scale if rob.scale > 0 else float("inf")
     tss = float(((y - y.mean()) ** 2).sum())

@@ -10,12 +10,16 @@ deflection, V_k the logged airspeed or, where none is logged, one fitted V, and 
 of the sample's window s (one window: a constant wind). As the heading swings through the
 turns, the constant wind and the rotating air velocity separate.
 
-Fit: nonlinear least squares (``scipy.optimize.least_squares``, analytic Jacobian) over
-theta = (a_beta, c_beta[, V]) with the winds profiled out: for a given theta the best wind
-of a window is the window's mean of ``e_k = v_k - V_k u(phi_k)`` (variable projection), so
-a one-hour log with a hundred windows is still a 2- or 3-parameter problem. The start is
-closed-form: to first order in the sideslip, ``v = V u(psi) + (V a_beta delta + V c_beta)
-u_perp(psi) + w`` is linear in (V, V a_beta, V c_beta, w), solved by linear least squares.
+Fit: nonlinear least squares over theta = (a_beta, c_beta[, V]) with the winds profiled
+out: for a given theta the best wind of a window is the window's mean of
+``e_k = v_k - V_k u(phi_k)`` (variable projection), so a one-hour log with a hundred windows
+is still a 2- or 3-parameter problem. It is solved on its normal equations by Newton steps
+(:mod:`sttlog.identify.windsolve`: each evaluation two compiled passes over the samples,
+never the (2n, p) Jacobian; the Huber refit the same way), to tolerances stricter than
+``scipy.optimize.least_squares``' defaults, which it replaced. The start is closed-form:
+to first order in the sideslip, ``v = V u(psi) + (V a_beta delta + V c_beta) u_perp(psi)
++ w`` is linear in (V, V a_beta, V c_beta, w), solved by linear least squares; the fit
+with one wind per window starts from the constant-wind fit's theta.
 
 Intervals: HAC (Newey-West, Bartlett kernel) sandwich covariance ``A^-1 Omega A^-1`` of
 theta, with A = J^T J of the projected residuals and Omega the long-run sum of the scores
@@ -41,7 +45,6 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
 
 from sttlog.distributions import Z95, chi2_sf
 from sttlog.errors import IdentificationError
@@ -60,6 +63,7 @@ from sttlog.identify.result import (
     FlightWind,
     WindComparison,
 )
+from sttlog.identify.windsolve import covariance_terms, residuals, solve, start_equations
 from sttlog.identify.windstats import (
     MIN_SEGMENT_FITTED,
     NAN_COV,
@@ -70,6 +74,7 @@ from sttlog.identify.windstats import (
     as_cov2,
     constancy_test,
     segment_wind,
+    segment_winds,
     span_of,
 )
 from sttlog.jit import njit
@@ -127,93 +132,73 @@ def _labels(t: FloatArray, spans: list[tuple[float, float]]) -> NDArray[np.int64
     return np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(spans) - 1)
 
 
-def _demean(x: FloatArray, labels: NDArray[np.int64], k: int) -> FloatArray:
-    """``x`` (n, ...) minus its mean over each label group."""
-    if k == 1:
-        return x - x.mean(axis=0)
-    flat = x.reshape(x.shape[0], -1)
-    if flat.shape[0] and np.all(labels[1:] >= labels[:-1]):
-        # the windows' labels follow the time order: each group is one run of rows
-        cuts = np.flatnonzero(np.diff(labels)) + 1
-        starts = np.concatenate([[0], cuts])
-        cnt = np.diff(np.concatenate([starts, [flat.shape[0]]]))
-        means = np.add.reduceat(flat, starts, axis=0) / cnt[:, None]
-        return (flat - np.repeat(means, cnt, axis=0)).reshape(x.shape)
-    cnt = np.bincount(labels, minlength=k).astype(float)
-    means = np.stack([np.bincount(labels, weights=flat[:, j], minlength=k)
-                      for j in range(flat.shape[1])], axis=1) / np.maximum(cnt, 1.0)[:, None]
-    return (flat - means[labels]).reshape(x.shape)
-
-
 class _Data:
-    """The signals of the fit on some rows: heading, deflection, ground velocity, V."""
+    """The signals of the fit on its rows: heading, deflection, ground velocity, V."""
 
     def __init__(self, psi: FloatArray, d: FloatArray, vx: FloatArray, vy: FloatArray,
                  v_air: FloatArray | None) -> None:
         self.psi, self.d, self.v_air = psi, d, v_air
         self.v = np.column_stack([vx, vy])
 
-    def sub(self, m: BoolArray) -> _Data:
-        return _Data(self.psi[m], self.d[m], self.v[m, 0], self.v[m, 1],
-                     None if self.v_air is None else self.v_air[m])
-
     def _vair(self) -> FloatArray:
         return np.zeros(0) if self.v_air is None else self.v_air
 
-    def e_only(self, theta: FloatArray) -> FloatArray:
-        """Instantaneous wind e = v - V u(phi), (n, 2) m/s."""
-        e, _ = _wind_terms(self.psi, self.d, self.v, self._vair(), self.v_air is None,
-                           np.asarray(theta, dtype=float), False)
-        return e
 
-    def e(self, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Instantaneous wind e = v - V u(phi) (n, 2) and de/dtheta (n, 2, p)."""
-        return _wind_terms(self.psi, self.d, self.v, self._vair(), self.v_air is None,
-                           np.asarray(theta, dtype=float), True)
+class _Signals:
+    """The fit's signals on all the table's rows (no copies): heading psi (rad, unwrapped),
+    deflection d (rad), ground velocity vx, vy (m/s), logged V (m/s) or None."""
+
+    def __init__(self, psi: FloatArray, d: FloatArray, vx: FloatArray, vy: FloatArray,
+                 v_air: FloatArray | None) -> None:
+        self.psi, self.d, self.vx, self.vy, self.v_air = psi, d, vx, vy, v_air
+
+    def sub(self, rows: NDArray[np.int64]) -> _Data:
+        return _Data(self.psi[rows], self.d[rows], self.vx[rows], self.vy[rows],
+                     None if self.v_air is None else self.v_air[rows])
+
+    def e(self, theta: FloatArray, rows: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
+        """Instantaneous wind e = v - V u(phi) (n, 2) and de/dtheta (n, 2, p) at ``rows``."""
+        return _wind_terms(self.psi, self.d, self.vx, self.vy,
+                           np.zeros(0) if self.v_air is None else self.v_air,
+                           self.v_air is None, np.asarray(theta, dtype=float), rows)
 
 
 @njit(cache=True, nogil=True)
-def _wind_terms(psi: FloatArray, d: FloatArray, v: FloatArray, v_air: FloatArray,
-                fit_v: bool, theta: FloatArray, with_de: bool) -> tuple[FloatArray, FloatArray]:
+def _wind_terms(psi: FloatArray, d: FloatArray, vx: FloatArray, vy: FloatArray,
+                v_air: FloatArray, fit_v: bool, theta: FloatArray, rows: NDArray[np.int64]
+                ) -> tuple[FloatArray, FloatArray]:
     """e = v - V u(phi), phi = psi + a_beta d + c_beta (eqs. 22-25), (n, 2) m/s, and
     de/dtheta (n, 2, p) with u_perp = (-sin phi, cos phi): -V d u_perp, -V u_perp[, -u]
-    (one pass, each cosine and sine once; empty (0, 2, p) without ``with_de``).
+    at the table ``rows`` (one pass, each cosine and sine once).
     V = theta[2] when ``fit_v``, else ``v_air``."""
-    n = psi.size
+    n = rows.size
     p = 3 if fit_v else 2
     e = np.empty((n, 2))
-    de = np.empty((n if with_de else 0, 2, p))
-    for i in range(n):
+    de = np.empty((n, 2, p))
+    for j in range(n):
+        i = rows[j]
         vv = theta[2] if fit_v else v_air[i]
         phi = psi[i] + theta[0] * d[i] + theta[1]
         c = math.cos(phi)
         s = math.sin(phi)
-        e[i, 0] = v[i, 0] - vv * c
-        e[i, 1] = v[i, 1] - vv * s
-        if with_de:
-            de[i, 0, 0] = (vv * d[i]) * s
-            de[i, 1, 0] = -(vv * d[i]) * c
-            de[i, 0, 1] = vv * s
-            de[i, 1, 1] = -vv * c
-            if fit_v:
-                de[i, 0, 2] = -c
-                de[i, 1, 2] = -s
+        e[j, 0] = vx[i] - vv * c
+        e[j, 1] = vy[i] - vv * s
+        de[j, 0, 0] = (vv * d[i]) * s
+        de[j, 1, 0] = -(vv * d[i]) * c
+        de[j, 0, 1] = vv * s
+        de[j, 1, 1] = -vv * c
+        if fit_v:
+            de[j, 0, 2] = -c
+            de[j, 1, 2] = -s
     return e, de
 
 
 def _start(data: _Data, labels: NDArray[np.int64], k: int) -> FloatArray:
-    """Closed-form start: to first order in the sideslip the model is linear."""
-    u = np.column_stack([np.cos(data.psi), np.sin(data.psi)])
-    up = np.column_stack([-u[:, 1], u[:, 0]])
-    if data.v_air is None:
-        cols = [u, data.d[:, None] * up, up]  # V, V a_beta, V c_beta
-        y = data.v
-    else:
-        va = data.v_air[:, None]
-        cols = [va * data.d[:, None] * up, va * up]  # a_beta, c_beta
-        y = data.v - va * u
-    X = np.stack([_demean(cl, labels, k).ravel() for cl in cols], axis=1)
-    sol, *_ = np.linalg.lstsq(X, _demean(y, labels, k).ravel(), rcond=None)
+    """Closed-form start: to first order in the sideslip the model is linear (its normal
+    equations, :func:`sttlog.identify.windsolve.start_equations`)."""
+    xtx, xty = start_equations(data.psi, data.d, data.v, data._vair(), data.v_air is None,
+                               labels, k)
+    sol, *_ = np.linalg.lstsq(xtx, xty, rcond=None)
     if data.v_air is None:
         V = float(sol[0])
         if not (math.isfinite(V) and V > 0.0):
@@ -225,43 +210,31 @@ def _start(data: _Data, labels: NDArray[np.int64], k: int) -> FloatArray:
 
 
 def _solve(data: _Data, labels: NDArray[np.int64], k: int, theta0: FloatArray,
-           loss: str = "linear", f_scale: float = 1.0) -> FloatArray:
-    def fun(th: FloatArray) -> FloatArray:
-        e = data.e_only(th)
-        return _demean(e, labels, k).ravel()
-
-    def jac(th: FloatArray) -> FloatArray:
-        _, de = data.e(th)
-        return _demean(de, labels, k).reshape(-1, th.size)
-
-    method = "lm" if loss == "linear" else "trf"
-    res = least_squares(fun, theta0, jac=jac, x_scale="jac", loss=loss, f_scale=f_scale,
-                        method=method)
-    if not res.success:
-        raise IdentificationError(f"the flight's wind fit did not converge: {res.message}")
-    return np.asarray(res.x, dtype=float)
+           huber_c: float = 0.0) -> FloatArray:
+    """theta minimising the projected residuals (least squares, or Huber's norm with
+    threshold ``huber_c`` m/s), :func:`sttlog.identify.windsolve.solve`."""
+    return solve(data.psi, data.d, data.v, data._vair(), data.v_air is None, labels, k,
+                 theta0, huber_c)
 
 
 def _covariance(data: _Data, rows: NDArray[np.int64], n_rows: int, labels: NDArray[np.int64],
                 k: int, theta: FloatArray, min_lags: int = 0
                 ) -> tuple[FloatArray, FloatArray, FloatArray, int]:
-    """Residuals (n, 2), influence of theta (n, p), HAC sandwich cov (p, p), bandwidth."""
-    e, de = data.e(theta)
-    r = _demean(e, labels, k)
-    jr = _demean(de, labels, k)
+    """Residuals (n, 2), smoothed influence of theta on the table's rows (n_rows, p), HAC
+    sandwich cov (p, p), bandwidth."""
+    fit_v = data.v_air is None
     p = theta.size
-    a = np.einsum("nci,ncj->ij", jr, jr)
-    g = np.einsum("nci,nc->ni", jr, r)
-    ainv = np.linalg.inv(a)
-    infl = -g @ ainv  # theta_hat - theta ~ sum_k infl_k
+    full = np.zeros((n_rows, p))  # theta_hat - theta ~ sum_k full_k
+    _, r = covariance_terms(data.psi, data.d, data.v, data._vair(), fit_v, theta, labels, k,
+                            rows, full)
     present = np.zeros(n_rows, dtype=bool)
     present[rows] = True
     rho = max(lag1_autocorr(scatter_rows(r[:, c], rows, n_rows), present) for c in (0, 1))
     lags = max(andrews_lags(rho, rows.size), acf_lags(r, rows, n_rows), min_lags)
     lags = min(lags, max(1, rows.size // 2))
-    full = scatter_rows(infl, rows, n_rows)
     h = smooth(full, lags)
     cov = full.T @ h
+    del full
     n = rows.size
     cov = 0.5 * (cov + cov.T) * (2 * n) / max(2 * n - p - 2 * k, 1)
     return r, h, cov, lags
@@ -311,9 +284,9 @@ def fit_flight_wind(
             "directions)")
     rows_valid = np.flatnonzero(valid)
     rows_fit = np.flatnonzero(fit_mask)
-    all_data = _Data(np.asarray(psi, float), np.asarray(delta_eff, float), np.asarray(vx, float),
-                     np.asarray(vy, float), v_air)
-    data = all_data.sub(fit_mask)
+    all_data = _Signals(np.asarray(psi, float), np.asarray(delta_eff, float),
+                        np.asarray(vx, float), np.asarray(vy, float), v_air)
+    data = all_data.sub(rows_fit)
     tt = np.asarray(t, dtype=float)
 
     spans = window_spans(tt[rows_valid], fit_mask[rows_valid], window_s)
@@ -321,22 +294,24 @@ def fit_flight_wind(
     theta = _solve(data, one, 1, _start(data, one, 1))
     r, h, cov, lags = _covariance(data, rows_fit, n_rows, one, 1, theta)
     arrays = _arrays(all_data, rows_valid, fit_mask, tt, n_rows, theta, rows_fit, h, cov, lags)
+    del h  # (n_rows, p): the arrays hold it on their rows
     test = constancy_test(arrays, _span_masks(arrays, spans, fitted_only=True), alpha=alpha,
                           over="windows")
     model, labels, k = WIND_CONSTANT, one, 1
     if not test.constant:
+        del arrays, r  # the constant fit's, before the per-window fit makes its own
         labels = _labels(tt[rows_fit], spans)
         k = len(spans)
-        theta = _solve(data, labels, k, _start(data, labels, k))
+        theta = _solve(data, labels, k, theta)  # from the constant fit: the same model
         win = round(window_s / float(np.median(np.diff(tt)))) if tt.size > 1 else 0
         r, h, cov, lags = _covariance(data, rows_fit, n_rows, labels, k, theta, min_lags=win)
         arrays = _arrays(all_data, rows_valid, fit_mask, tt, n_rows, theta, rows_fit, h, cov,
                          lags)
+        del h
         model = WIND_PER_WINDOW
     wind = segment_wind(arrays, arrays.fitted, t_start=float(tt[rows_fit[0]]),
                         t_end=float(tt[rows_fit[-1]]))
-    windows = tuple(segment_wind(arrays, m, t_start=a, t_end=b)
-                    for m, a, b in _span_masks(arrays, spans, fitted_only=False))
+    windows = tuple(segment_winds(arrays, _span_masks(arrays, spans, fitted_only=False)))
 
     a_beta = _a_beta(data, labels, k, theta, r, cov, lags, attenuation)
     fit_v = v_air is None
@@ -356,13 +331,10 @@ def fit_flight_wind(
     )
 
 
-def _arrays(all_data: _Data, rows_valid: NDArray[np.int64], fit_mask: BoolArray, t: FloatArray,
+def _arrays(all_data: _Signals, rows_valid: NDArray[np.int64], fit_mask: BoolArray, t: FloatArray,
             n_rows: int, theta: FloatArray, rows_fit: NDArray[np.int64], h_fit_full: FloatArray,
             cov: FloatArray, lags: int) -> WindArrays:
-    valid = np.zeros(n_rows, dtype=bool)
-    valid[rows_valid] = True
-    sub = all_data.sub(valid)
-    e, de = sub.e(theta)
+    e, de = all_data.e(theta, rows_valid)
     return WindArrays(rows=rows_valid, t=t[rows_valid], n_rows=n_rows, e=e, de=de,
                       h_theta=h_fit_full[rows_valid], cov_theta=cov, lags=lags,
                       fitted=fit_mask[rows_valid])
@@ -387,32 +359,71 @@ def _span_masks(arr: WindArrays, spans: list[tuple[float, float]], *, fitted_onl
 def _a_beta(data: _Data, labels: NDArray[np.int64], k: int, theta: FloatArray, r: FloatArray,
             cov: FloatArray, lags: int, lam: float) -> Coefficient:
     """a_beta of the joint fit as a Coefficient (EIV-corrected like the line fits)."""
-    vv = np.full(data.d.size, float(theta[2])) if data.v_air is None else data.v_air
-    phi = data.psi + theta[0] * data.d + theta[1]
-    cross = (-np.sin(phi) * r[:, 0] + np.cos(phi) * r[:, 1]) / vv  # rad
-    sst = float(np.sum((data.v - data.v.mean(axis=0)) ** 2))
-    r2 = 1.0 - float(np.sum(r**2)) / sst if sst > 0 else math.nan
-    scale = 1.4826 * float(np.median(np.abs(r - np.median(r, axis=0))))
+    cross_ms = _cross_ms(data.psi, data.d, data._vair(), data.v_air is None, theta, r)
+    sst = sum(float(np.sum((data.v[:, c] - data.v[:, c].mean()) ** 2)) for c in (0, 1))
+    r2 = 1.0 - float(np.vdot(r, r)) / sst if sst > 0 else math.nan
+    dev = np.abs(r - np.array([_median(r[:, 0].copy()), _median(r[:, 1].copy())]))
+    scale = 1.4826 * _median(dev.ravel())
+    del dev
     robust = theta
     n_out = 0
     if scale > 0.0:
         try:
-            robust = _solve(data, labels, k, theta, loss="huber", f_scale=HUBER_T * scale)
+            robust = _solve(data, labels, k, theta, huber_c=HUBER_T * scale)
         except IdentificationError:
             robust = theta
-        er, _ = data.e(robust)
-        rr = _demean(er, labels, k)
-        n_out = int(np.sum(np.any(np.abs(rr) > OUTLIER_Z * scale, axis=1)))
+        rr = residuals(data.psi, data.d, data.v, data._vair(), data.v_air is None, robust,
+                       labels, k, np.zeros((0, 0)), np.zeros(0, dtype=np.int64),
+                       np.zeros((0, 0)))
+        n_out = _count_outliers(rr, OUTLIER_Z * scale)
     se = math.sqrt(max(cov[0, 0], 0.0))
     se_c = math.sqrt(max(cov[1, 1], 0.0))
     value = float(theta[0]) / lam
     return Coefficient(
         value=value, ci95=(value - Z95 * se / lam, value + Z95 * se / lam), stderr=se / lam,
-        r2=r2, rmse=float(np.sqrt(np.mean(cross**2))), n=int(data.d.size),
+        r2=r2, rmse=math.sqrt(cross_ms), n=int(data.d.size),
         trim=float(theta[1]), trim_ci95=(float(theta[1]) - Z95 * se_c,
                                          float(theta[1]) + Z95 * se_c),
         maxlags=lags, robust_value=float(robust[0]) / lam, n_outliers=n_out, attenuation=lam,
     )
+
+
+@njit(cache=True, nogil=True)
+def _cross_ms(psi: FloatArray, d: FloatArray, v_air: FloatArray, fit_v: bool,
+              theta: FloatArray, r: FloatArray) -> float:
+    """Mean square of the residuals across the air velocity, divided by V (rad^2): the
+    sideslip error ``(cos phi r_east - sin phi r_north) / V``."""
+    acc = 0.0
+    for i in range(psi.size):
+        vv = theta[2] if fit_v else v_air[i]
+        phi = psi[i] + theta[0] * d[i] + theta[1]
+        c = (math.cos(phi) * r[i, 1] - math.sin(phi) * r[i, 0]) / vv
+        acc += c * c
+    return acc / max(psi.size, 1)
+
+
+@njit(cache=True, nogil=True)
+def _count_outliers(r: FloatArray, limit: float) -> int:
+    """Rows of ``r`` (n, 2) with a component beyond ``limit`` in size."""
+    out = 0
+    for i in range(r.shape[0]):
+        if abs(r[i, 0]) > limit or abs(r[i, 1]) > limit:
+            out += 1
+    return out
+
+
+def _median(x: FloatArray) -> float:
+    """Median of the 1-d ``x``, partitioned in place (``x`` is scratch), as
+    ``np.median``."""
+    m = x.size
+    if m == 0:
+        return math.nan
+    half = m // 2
+    if m % 2:
+        x.partition(half)
+        return float(x[half])
+    x.partition((half - 1, half))
+    return float(np.mean(x[half - 1:half + 1]))
 
 
 def logged_mean(t: FloatArray, wx: FloatArray, wy: FloatArray, rows: NDArray[np.int64],
@@ -421,12 +432,15 @@ def logged_mean(t: FloatArray, wx: FloatArray, wy: FloatArray, rows: NDArray[np.
     (``n_rows``: rows of the table; the HAC sums run over the span of ``rows`` only)."""
     w = np.column_stack([np.asarray(wx, float)[rows], np.asarray(wy, float)[rows]])
     ok = np.all(np.isfinite(w), axis=1)
-    rows, w = rows[ok], w[ok]
+    if not ok.all():
+        rows, w = rows[ok], w[ok]
+    del ok
     n = int(rows.size)
     if n < 2:
         return WindEstimate(math.nan, math.nan, NAN_COV, SOURCE_LOGGED, n)
     mean = w.mean(axis=0)
-    r = w - mean
+    r = w
+    r -= mean  # in place: w is this function's own copy
     # the sums only pair rows within the rows' span: index that span, not the whole log
     lo = int(rows.min())
     span = int(rows.max()) - lo + 1
