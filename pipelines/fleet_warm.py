@@ -65,6 +65,7 @@ MODULES: tuple[str, ...] = (
     "sttlog.cli.options",
     "sttlog.cli.progressbar",
     "pyarrow.pandas_compat",
+    "numpy.fft",
 )
 #: Imported too when the logs' recordings are written (rerun).
 RECORDING_MODULES: tuple[str, ...] = ("sttlog.report.recording",)
