@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import gc
-import importlib
 import json
-import threading
 import time
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
@@ -49,31 +47,6 @@ class WrittenOutputs:
 
     paths: Mapping[str, Path]
     timings: Mapping[str, float]
-#: The module that writes recording.rrd (it imports Rerun: some 500 modules, a third of a
-#: second).
-RECORDING_MODULE = "sttlog.report.recording"
-
-
-def import_recording_in_background() -> threading.Thread:
-    """Start importing the recording's module (and Rerun) in a thread of its own.
-
-    A command that will write a recording calls this once the analysis' own imports are
-    done (numpy, pandas and pyarrow, which Rerun shares, are then loaded: no two threads
-    import the same package at once). The import then runs while the log is read and
-    identified, much of which runs outside the GIL (the readers' decompression and
-    compiled loops, numpy's array loops): on two cores it hides most of Rerun's import.
-    :func:`write_outputs` waits for it (Python's lock on the module being imported). An
-    import that fails here fails again, with its own error, where the recording is written.
-    """
-    def run() -> None:
-        with contextlib.suppress(Exception):
-            importlib.import_module(RECORDING_MODULE)
-
-    th = threading.Thread(target=run, name="sttlog-import-rerun", daemon=True)
-    th.start()
-    return th
-
-
 @contextlib.contextmanager
 def _collector_paused() -> Iterator[None]:
     """Python's cyclic garbage collector off for a block (and back on as it was after).
@@ -146,7 +119,7 @@ def write_outputs(
     timings["report"] = time.perf_counter() - t0
     release()  # the page's strings back to the OS before the recording (sttlog.memory)
     if recording:
-        save_recording = importlib.import_module(RECORDING_MODULE).save_recording
+        from sttlog.report.recording import save_recording
 
         t0 = time.perf_counter()
         say("rerun", 0, 1)

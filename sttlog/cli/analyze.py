@@ -102,13 +102,11 @@ def analyze_command(
         TimeElapsedColumn,
     )
 
-    from sttlog.analysis.outputs import import_recording_in_background, write_outputs
+    from sttlog.analysis.outputs import write_outputs
     from sttlog.analysis.pipeline import analyze
 
     if not log.exists():
         raise InputError(f"log {log} not found")
-    if recording:
-        import_recording_in_background()  # Rerun's imports while the log is read
     reader_doc, config_dmax = opt.split_config(config)
     reader_doc = opt.with_msg_paths(reader_doc, msg_path)
     reader_doc = opt.with_window(reader_doc, start, end)
