@@ -38,6 +38,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from sttlog.jit import njit
+
 FloatArray = NDArray[np.float64]
 
 #: Font of every text (the stylesheet's).
@@ -53,6 +55,72 @@ MARGIN = {"left": 64.0, "right": 14.0, "top": 26.0, "bottom": 40.0, "gap": 34.0}
 _ids = itertools.count()
 
 
+@njit(cache=True, nogil=True)
+def _envelope(x: FloatArray, y: FloatArray, columns: int) -> NDArray[np.int64]:
+    n = x.size
+    first = -1
+    last = -1
+    gaps = 0
+    for i in range(n):
+        if math.isfinite(x[i]) and math.isfinite(y[i]):
+            if first < 0:
+                first = i
+            last = i
+        elif i > 0 and math.isfinite(x[i - 1]) and math.isfinite(y[i - 1]):
+            gaps += 1
+    if first < 0:
+        return np.zeros(0, dtype=np.int64)
+    lo = x[first]
+    hi = x[last]
+    span = hi - lo if hi > lo else 1.0
+    runs = 0  # columns entered (more than ``columns`` only if x is not ascending)
+    cur = -1
+    for i in range(n):
+        if math.isfinite(x[i]) and math.isfinite(y[i]):
+            c = min(int((x[i] - lo) / span * columns), columns - 1)
+            if c != cur:
+                runs += 1
+                cur = c
+    out = np.empty(4 * runs + gaps, dtype=np.int64)
+    m = 0
+    cur = -1
+    start = end = imin = imax = -1
+    ymin = ymax = 0.0
+    prev_ok = False
+    for i in range(n):
+        ok = math.isfinite(x[i]) and math.isfinite(y[i])
+        if ok:
+            c = min(int((x[i] - lo) / span * columns), columns - 1)
+            if c != cur:  # a new column: the last one's four samples
+                if cur >= 0:
+                    out[m] = start
+                    out[m + 1] = end
+                    out[m + 2] = imin
+                    out[m + 3] = imax
+                    m += 4
+                cur = c
+                start = end = imin = imax = i
+                ymin = ymax = y[i]
+            else:
+                end = i
+                if y[i] < ymin:  # the first sample at the column's minimum
+                    ymin = y[i]
+                    imin = i
+                if y[i] > ymax:
+                    ymax = y[i]
+                    imax = i
+        elif prev_ok:  # the first missing sample of a gap
+            out[m] = i
+            m += 1
+        prev_ok = ok
+    out[m] = start
+    out[m + 1] = end
+    out[m + 2] = imin
+    out[m + 3] = imax
+    m += 4
+    return np.unique(out[:m])
+
+
 def envelope(x: FloatArray, y: FloatArray, columns: int) -> NDArray[np.intp]:
     """Indices of the samples that draw series ``y(x)`` at ``columns`` pixel columns.
 
@@ -60,7 +128,8 @@ def envelope(x: FloatArray, y: FloatArray, columns: int) -> NDArray[np.intp]:
     than four samples per column, each column keeps its first, last, lowest and highest
     sample, and the first missing sample of each gap (so the line still breaks there);
     the line drawn through them lights the same pixel columns, from the same lowest to the
-    same highest value, as the line through every sample.
+    same highest value, as the line through every sample. One compiled pass, no
+    full-length temporaries (a 10-h log's series are 1.8 M samples).
 
     Returns
     -------
@@ -70,27 +139,22 @@ def envelope(x: FloatArray, y: FloatArray, columns: int) -> NDArray[np.intp]:
     n = x.size
     if n <= 4 * columns:
         return np.arange(n)
-    ok = np.isfinite(x) & np.isfinite(y)
-    idx = np.flatnonzero(ok)
-    if idx.size == 0:
-        return idx
-    xs, ys = x[idx], y[idx]
-    lo, hi = xs[0], xs[-1]
-    span = hi - lo if hi > lo else 1.0
-    col = np.minimum(((xs - lo) / span * columns).astype(np.intp), columns - 1)
-    starts = np.flatnonzero(np.r_[True, col[1:] != col[:-1]])
-    ends = np.r_[starts[1:], xs.size] - 1
-    run = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, xs.size]))
-    ymin = np.minimum.reduceat(ys, starts)
-    ymax = np.maximum.reduceat(ys, starts)
-    # the first sample of each run equal to its minimum / maximum
-    at_min = np.flatnonzero(ys == ymin[run])
-    at_max = np.flatnonzero(ys == ymax[run])
-    first_min = at_min[np.r_[True, run[at_min][1:] != run[at_min][:-1]]]
-    first_max = at_max[np.r_[True, run[at_max][1:] != run[at_max][:-1]]]
-    keep = idx[np.concatenate([starts, ends, first_min, first_max])]
-    gaps = np.flatnonzero(~ok[1:] & ok[:-1]) + 1  # first missing sample of each gap
-    return np.unique(np.concatenate([keep, gaps]))
+    k = _envelope(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(y, dtype=float),
+                  int(columns))
+    return np.asarray(k, dtype=np.intp)
+
+
+@njit(cache=True, nogil=True)
+def _finite_range(a: FloatArray) -> tuple[float, float]:
+    lo = math.inf
+    hi = -math.inf
+    for v in a:
+        if math.isfinite(v):
+            lo = min(lo, v)
+            hi = max(hi, v)
+    if lo > hi:
+        return math.nan, math.nan
+    return lo, hi
 
 
 def nice_ticks(lo: float, hi: float, target: int, integer: bool = False) -> FloatArray:
@@ -178,11 +242,11 @@ class _Item:
 
 
 def _extent(x: Any, y: Any) -> tuple[float, float, float, float]:
-    xa = np.asarray(x, dtype=float).ravel() if x is not None else np.zeros(0)
-    ya = np.asarray(y, dtype=float).ravel() if y is not None else np.zeros(0)
-    xa, ya = xa[np.isfinite(xa)], ya[np.isfinite(ya)]
-    return (float(xa.min()) if xa.size else math.nan, float(xa.max()) if xa.size else math.nan,
-            float(ya.min()) if ya.size else math.nan, float(ya.max()) if ya.size else math.nan)
+    """The finite range of x and of y: (xmin, xmax, ymin, ymax), NaN where none."""
+    xa = np.ascontiguousarray(x, dtype=float).ravel() if x is not None else np.zeros(0)
+    ya = np.ascontiguousarray(y, dtype=float).ravel() if y is not None else np.zeros(0)
+    (x0, x1), (y0, y1) = _finite_range(xa), _finite_range(ya)
+    return float(x0), float(x1), float(y0), float(y1)
 
 
 @dataclass

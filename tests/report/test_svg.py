@@ -105,3 +105,41 @@ def test_ticks_are_round_numbers_inside_the_range():
     assert tick_labels(np.array([0.0, 0.25, 0.5])) == ["0.00", "0.25", "0.50"]
     assert tick_labels(np.array([0.0, 500.0, 1000.0])) == ["0", "500", "1000"]
     assert nice_ticks(0.0, 98.0, 10, integer=True).tolist() == list(range(0, 100, 10))
+
+
+def _envelope_numpy(x, y, columns):
+    """The envelope in numpy, as sttlog had it before the compiled pass (the reference)."""
+    if x.size <= 4 * columns:
+        return np.arange(x.size)
+    ok = np.isfinite(x) & np.isfinite(y)
+    idx = np.flatnonzero(ok)
+    if idx.size == 0:
+        return idx
+    xs, ys = x[idx], y[idx]
+    span = xs[-1] - xs[0] if xs[-1] > xs[0] else 1.0
+    col = np.minimum(((xs - xs[0]) / span * columns).astype(np.intp), columns - 1)
+    starts = np.flatnonzero(np.r_[True, col[1:] != col[:-1]])
+    ends = np.r_[starts[1:], xs.size] - 1
+    run = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, xs.size]))
+    at_min = np.flatnonzero(ys == np.minimum.reduceat(ys, starts)[run])
+    at_max = np.flatnonzero(ys == np.maximum.reduceat(ys, starts)[run])
+    first_min = at_min[np.r_[True, run[at_min][1:] != run[at_min][:-1]]]
+    first_max = at_max[np.r_[True, run[at_max][1:] != run[at_max][:-1]]]
+    keep = idx[np.concatenate([starts, ends, first_min, first_max])]
+    gaps = np.flatnonzero(~ok[1:] & ok[:-1]) + 1
+    return np.unique(np.concatenate([keep, gaps]))
+
+
+def test_the_compiled_envelope_equals_the_numpy_one():
+    # ties (rounded values), gaps in y and in x, one column, many columns
+    rng = np.random.default_rng(5)
+    for trial in range(200):
+        n, columns = int(rng.integers(10, 20_000)), int(rng.integers(1, 600))
+        x = np.sort(rng.normal(size=n)) * rng.uniform(0.1, 100.0)
+        y = rng.normal(size=n).round(int(rng.integers(0, 3)))
+        if trial % 3 == 0:
+            y[rng.random(n) < 0.2] = np.nan
+        if trial % 5 == 0:
+            x[rng.random(n) < 0.1] = np.nan
+        np.testing.assert_array_equal(envelope(x, y, columns), _envelope_numpy(x, y, columns))
+    assert envelope(np.arange(100.0), np.full(100, np.nan), 10).size == 0
