@@ -136,6 +136,16 @@ def _median_abs(e: FloatArray, guess: float = 0.0) -> float:
     return float(a[half]) if m % 2 else float(np.mean(a[half - 1:half + 1]))
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _huber_weight(z: float, t: float) -> tuple[float, float]:
+    """Huber's IRLS weight of the scaled residual ``z`` and its rho(z) (the deviance term),
+    threshold ``t``."""
+    a = abs(z)
+    if a <= t:
+        return 1.0, 0.5 * z * z
+    return t / max(a, 1e-300), t * a - 0.5 * t * t
+
+
 @njit(cache=True, nogil=True)
 def _irls_equations(X: FloatArray, y: FloatArray, e: FloatArray, scale: float,
                     t: float) -> tuple[FloatArray, FloatArray, float]:
@@ -149,14 +159,8 @@ def _irls_equations(X: FloatArray, y: FloatArray, e: FloatArray, scale: float,
     if k == 2:  # a line: the sums in scalars (registers), the same arithmetic
         a00 = a01 = a10 = a11 = r0 = r1 = 0.0
         for i in range(n):
-            z = e[i] / scale
-            a = abs(z)
-            if a <= t:
-                w = 1.0
-                dev += 0.5 * z * z
-            else:
-                w = t / max(a, 1e-300)
-                dev += t * a - 0.5 * t * t
+            w, d = _huber_weight(e[i] / scale, t)
+            dev += d
             x0 = X[i, 0]
             x1 = X[i, 1]
             xw0 = x0 * w
@@ -171,14 +175,8 @@ def _irls_equations(X: FloatArray, y: FloatArray, e: FloatArray, scale: float,
         rhs[0], rhs[1] = r0, r1
         return a_mat, rhs, dev
     for i in range(n):
-        z = e[i] / scale
-        a = abs(z)
-        if a <= t:
-            w = 1.0
-            dev += 0.5 * z * z
-        else:
-            w = t / max(a, 1e-300)
-            dev += t * a - 0.5 * t * t
+        w, d = _huber_weight(e[i] / scale, t)
+        dev += d
         for p in range(k):
             xw = X[i, p] * w
             rhs[p] += xw * y[i]

@@ -319,6 +319,19 @@ class Implausible:
 
 
 @njit(cache=True, nogil=True)
+def _insert_sorted(buf: np.ndarray, c: int, v: float) -> int:
+    """Insert ``v`` into the sorted ``buf[:c]`` if it is finite; the new count."""
+    if not math.isfinite(v):
+        return c
+    p = c
+    while p > 0 and buf[p - 1] > v:
+        buf[p] = buf[p - 1]
+        p -= 1
+    buf[p] = v
+    return c + 1
+
+
+@njit(cache=True, nogil=True)
 def _running_median(x: np.ndarray, h: int) -> np.ndarray:
     """Median of the finite values of each window ``x[i-h : i+h+1]`` (clipped at the ends),
     the mean of the two middle ones when their count is even; NaN where there is none.
@@ -331,25 +344,11 @@ def _running_median(x: np.ndarray, h: int) -> np.ndarray:
     buf = np.empty(2 * h + 1)
     c = 0  # finite values in buf, sorted
     for j in range(min(h, n)):  # the first window's right half, before its centre moves
-        v = x[j]
-        if math.isfinite(v):
-            p = c
-            while p > 0 and buf[p - 1] > v:
-                buf[p] = buf[p - 1]
-                p -= 1
-            buf[p] = v
-            c += 1
+        c = _insert_sorted(buf, c, x[j])
     for i in range(n):
         j = i + h
         if j < n:  # the value entering at the right
-            v = x[j]
-            if math.isfinite(v):
-                p = c
-                while p > 0 and buf[p - 1] > v:
-                    buf[p] = buf[p - 1]
-                    p -= 1
-                buf[p] = v
-                c += 1
+            c = _insert_sorted(buf, c, x[j])
         j = i - h - 1
         if j >= 0:  # the value leaving at the left
             v = x[j]
