@@ -20,6 +20,7 @@ from pipelines.fleet_warm import (
     warm_worker,
 )
 from sttlog.analysis.pipeline import AnalyzeOptions
+from sttlog.jit import compiled
 from tests.fresh import run_fresh
 
 MISSING = "sttlog_no_such_module"
@@ -129,8 +130,18 @@ def test_warm_workers_warm_each_worker_and_a_failed_warm_up_loses_no_log(
     assert list(imported.values()) == [True, True]
 
 
+@pytest.mark.skipif(not compiled(), reason="STTLOG_NO_JIT=1: the kernels run as plain "
+                    "Python, there is no numba cache to load")
 def test_the_cached_kernels_load_once():
-    from sttlog.jit import load_cached
-
-    assert load_cached() >= 0
-    assert load_cached() == 0  # every cached version is loaded: nothing left to load
+    # a fresh process compiles (or loads) wrap_pi_scalar by calling it, so its cache holds
+    # the float64 version; the next fresh process loads it without calling it, once
+    first = run_fresh("from sttlog.angles import wrap_pi_scalar; wrap_pi_scalar(4.0)")
+    assert first.returncode == 0, first.stderr
+    probe = ("import json; import sttlog.angles as a; from sttlog.jit import load_cached\n"
+             "n1 = load_cached(); n2 = load_cached()\n"
+             "print(json.dumps([n1, n2, [str(s) for s in a.wrap_pi_scalar.signatures]]))")
+    proc = run_fresh(probe)
+    assert proc.returncode == 0, proc.stderr
+    n1, n2, sigs = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert n1 >= 1 and n2 == 0
+    assert "(float64,)" in sigs
