@@ -93,8 +93,7 @@ def _box_smooth(x: FloatArray, lags: int) -> FloatArray:
     """:func:`smooth` of the columns of ``x`` (n, m): the Bartlett kernel of width L is a
     box of L + 1 samples convolved with itself over L + 1, so the smoothing is two running
     box sums (the second over the last L + 1 values of the first, held in a ring), both
-    compensated so that a long series keeps full precision; the same sums as
-    :func:`_triangle_long_run_sum`, with O(L) scratch."""
+    compensated so that a long series keeps full precision, with O(L) scratch."""
     n, m = x.shape
     L = lags
     out = np.empty((n, m))
@@ -136,35 +135,27 @@ def _fast_len(n: int) -> int:
 
 
 
+@njit(cache=True, nogil=True)
+def _triangle_long_run_sum(full: FloatArray, lags: int) -> FloatArray:
+    """``full^T smooth(full, lags)`` (m, m): each column smoothed by :func:`_box_smooth`
+    in turn (one column of scratch, not the smoothed series) and summed against all."""
+    n, m = full.shape
+    out = np.zeros((m, m))
+    col = np.empty((n, 1))
+    for a in range(m):
+        col[:, 0] = full[:, a]
+        h = _box_smooth(col, lags) if lags > 0 else col
+        for k in range(n):
+            for b in range(m):
+                out[b, a] += full[k, b] * h[k, 0]
+    return out
+
+
 def scatter_rows(values: FloatArray, rows: NDArray[np.int64], n_rows: int) -> FloatArray:
     """(n, ...) values at table ``rows`` -> (n_rows, ...) with zeros elsewhere."""
     v = np.asarray(values, dtype=float)
     out = np.zeros((n_rows, *v.shape[1:]))
     out[rows] = v
-    return out
-
-
-@njit(cache=True, nogil=True)
-def _triangle_long_run_sum(full: FloatArray, lags: int) -> FloatArray:
-    """``full^T smooth(full, lags)`` (m, m) in O(n): the Bartlett kernel of width L is a
-    box of L + 1 samples convolved with itself over L + 1, so ``smooth`` is two running
-    box sums (by prefix sums, zeros outside the span)."""
-    n, m = full.shape
-    L = max(lags, 0)
-    out = np.zeros((m, m))
-    s = np.zeros(n + 1)
-    c = np.zeros(n + L + 1)  # prefix sums of the first box sum, c1[q], q = -L .. n - 1
-    for a in range(m):
-        for i in range(n):
-            s[i + 1] = s[i] + full[i, a]
-        for q in range(-L, n):
-            hi = min(q + L, n - 1) + 1
-            lo = max(q, 0)
-            c[q + L + 1] = c[q + L] + (s[hi] - s[lo] if hi > lo else 0.0)
-        for k in range(n):
-            h = (c[k + L + 1] - c[k]) / (L + 1.0)
-            for b in range(m):
-                out[b, a] += full[k, b] * h
     return out
 
 
@@ -182,11 +173,8 @@ def long_run_sum(values: FloatArray, rows: NDArray[np.int64], n_rows: int,
 
 def long_run_sum_of_series(full: FloatArray, lags: int) -> FloatArray:
     """``HAC(x, x)`` (m, m) of an (n, m) series on consecutive rows (zeros for rows
-    without a sample): ``full^T smooth(full, lags)``, symmetrised.
-
-    By prefix sums at every length: O(n m^2) time and no memory beyond ``full``, 4-6x
-    faster than the FFT smoothing on a 10-h log's 1.8 M rows (which also needs the
-    complex spectra, several times the series)."""
+    without a sample): ``full^T smooth(full, lags)``, symmetrised
+    (:func:`_triangle_long_run_sum`: O(n m^2), one smoothed column held at a time)."""
     out = _triangle_long_run_sum(np.ascontiguousarray(full, dtype=float), max(int(lags), 0))
     return 0.5 * (out + out.T)
 
