@@ -139,18 +139,20 @@ def _signal_std(x: np.ndarray, noise_std: float) -> float:
     return math.sqrt(max(float(np.nanvar(x)) - noise_std**2, 0.0))
 
 
-def _coefficient(fit: LinearFit, noise_var: float) -> Coefficient:
-    """Coefficient from an OLS fit, corrected for the attenuation by deflection noise.
+def _coefficient(fit: LinearFit, x: np.ndarray, y: np.ndarray, noise_var: float
+                 ) -> Coefficient:
+    """Coefficient from an OLS fit of the samples ``x, y``, corrected for the attenuation
+    by deflection noise.
 
     With x = s + e (e noise of variance noise_var) the OLS slope tends to
     a * var(s) / var(x); dividing by lambda = 1 - noise_var / var(x) removes that bias
     (errors-in-variables, method of moments). lambda is kept in [0.5, 1].
     """
-    var_x = float(np.var(fit.x))
+    var_x = float(np.var(x))
     lam = 1.0 - noise_var / var_x if var_x > 0.0 else 1.0
     lam = min(1.0, max(0.5, lam))
     value = fit.slope / lam
-    xm, ym = float(np.mean(fit.x)), float(np.mean(fit.y))
+    xm, ym = float(np.mean(x)), float(np.mean(y))
     trim = ym - value * xm
     shift = trim - fit.intercept
     return Coefficient(
@@ -318,7 +320,7 @@ def _identify(log: FlightLog, delta_max: float | None, delta_max_source: str,
     else:
         threshold = float(quasi_steady_rate)
         threshold_source = "argument"
-    steady, rate = quasi_steady(delta_eff, reg.dt, threshold)
+    steady, _ = quasi_steady(delta_eff, reg.dt, threshold)  # the rate: FitData.delta_rate
     sel = steady & np.isfinite(reg.psi_dot)
     n_sel = int(sel.sum())
     selection = Selection(threshold, threshold_source, n_total, n_valid, n_sel)
@@ -335,15 +337,15 @@ def _identify(log: FlightLog, delta_max: float | None, delta_max_source: str,
         )
     noise_var = sigma**2 * noise_gain(reg.dt, lag.lag_s, lag.model)
 
-    psi_rows = np.flatnonzero(sel)
-    psi_fit = fit_line(x_sel, reg.psi_dot[sel])
-    a_psi = _coefficient(psi_fit, noise_var)
+    y_sel = reg.psi_dot[sel]
+    psi_fit = fit_line(x_sel, y_sel)
+    a_psi = _coefficient(psi_fit, x_sel, y_sel, noise_var)
+    del y_sel
     warnings += _fit_warnings("a_psi", a_psi, psi_fit)
 
     flight_wind, flight_note = _flight_wind(log, reg, delta_eff, sel, a_psi.attenuation)
     a_beta: Coefficient | None = None
     beta_fit: LinearFit | None = None
-    beta_rows = None
     beta, beta_source = reg.beta, BETA_LOGGED
     if reg.beta is None and flight_wind is not None:
         a_beta = flight_wind.a_beta
@@ -370,14 +372,16 @@ def _identify(log: FlightLog, delta_max: float | None, delta_max_source: str,
             )
             a_beta = None
         else:
-            beta_rows = np.flatnonzero(bsel)
-            beta_fit = fit_line(delta_eff[bsel], beta[bsel])
+            x_b, y_b = delta_eff[bsel], beta[bsel]
+            beta_fit = fit_line(x_b, y_b)
             if beta_source == BETA_LOGGED:
-                a_beta = _coefficient(beta_fit, noise_var)
+                a_beta = _coefficient(beta_fit, x_b, y_b, noise_var)
                 warnings += _fit_warnings("a_beta", a_beta, beta_fit)
             else:
                 assert a_beta is not None
                 warnings += _fit_warnings("a_beta", a_beta, beta_fit)
+            del x_b, y_b
+        del bsel
 
     logged_wind, comparison = _logged_wind(reg, sel, flight_wind)
     if comparison is not None and not comparison.agree:
@@ -470,9 +474,8 @@ def _identify(log: FlightLog, delta_max: float | None, delta_max_source: str,
         )
 
     data = FitData(
-        regressors=reg, delta_eff=delta_eff, delta_rate=rate, selected=sel,
-        psi_fit=psi_fit, beta_fit=beta_fit, psi_rows=psi_rows, beta_rows=beta_rows, lag=lag,
-        beta=beta, beta_source=beta_source,
+        regressors=reg, delta_eff=delta_eff, selected=sel, psi_fit=psi_fit,
+        beta_fit=beta_fit, lag=lag, beta=beta, beta_source=beta_source,
     )
     return Identification(
         a_psi=a_psi,

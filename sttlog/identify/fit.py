@@ -269,9 +269,12 @@ class LinearFit:
     robust_slope, robust_intercept : float, Huber RLM estimates.
     robust_slope_ci95 : (lo, hi), RLM 95% interval (not autocorrelation-corrected).
     outliers : (n,) bool, |RLM residual| > OUTLIER_Z robust scales.
-    x, y, residuals : (n,) arrays of the samples used and their OLS residuals.
     cov : (2, 2) HAC covariance of (intercept, slope).
     t_crit : float, two-sided 95% t quantile used for the intervals.
+
+    The samples themselves are not kept (on a ten-hour log the two fits' x, y and
+    residuals were 82 MB): whoever fitted them has them, and :meth:`residuals` gives
+    their OLS residuals again, equal to the fit's own.
     """
 
     slope: float
@@ -288,11 +291,17 @@ class LinearFit:
     robust_intercept: float
     robust_slope_ci95: tuple[float, float]
     outliers: BoolArray
-    x: FloatArray
-    y: FloatArray
-    residuals: FloatArray
     cov: FloatArray
     t_crit: float
+
+    def residuals(self, x: FloatArray, y: FloatArray) -> FloatArray:
+        """OLS residuals ``y - (intercept + slope x)`` of the fitted samples ``x, y`` (n,),
+        computed as :func:`ols` computed them (``y - X b``, ``X = [1, x]``), so equal to
+        the residuals the fit was made with."""
+        x = np.asarray(x, dtype=float)
+        X = np.column_stack([np.ones_like(x), x])
+        return np.asarray(np.asarray(y, dtype=float) - X @ np.array([self.intercept,
+                                                                     self.slope]))
 
     def band(self, xq: FloatArray) -> tuple[FloatArray, FloatArray]:
         """95% confidence band (lo, hi) of the fitted line at ``xq``, from the HAC covariance."""
@@ -372,9 +381,6 @@ def fit_line(x: FloatArray, y: FloatArray, *, maxlags: int | None = None) -> Lin
         robust_slope_ci95=(float(rob.params[1] - Z95 * rse[1]),
                            float(rob.params[1] + Z95 * rse[1])),
         outliers=np.asarray(np.abs(rob.resid) > OUTLIER_Z * scale, dtype=bool),
-        x=x,
-        y=y,
-        residuals=resid,
         cov=cov,
         t_crit=t_crit,
     )

@@ -193,10 +193,9 @@ def joint_coefficients(ident: Identification) -> JointCoefficients:
     n_common = 0
     sd_d = 0.0
     d = ident.data
-    if d is not None and b is not None and d.beta_rows is not None and d.beta_fit is not None:
-        in_psi = np.zeros(len(d.selected), dtype=bool)
-        in_psi[d.psi_rows] = True
-        rows = d.beta_rows[in_psi[d.beta_rows]]  # both sorted row indices: their common ones
+    beta_rows = d.beta_rows if d is not None else None
+    if d is not None and b is not None and beta_rows is not None and d.beta_fit is not None:
+        rows = beta_rows[d.selected[beta_rows]]  # the rows common to both fits
         reg = d.regressors
         # the beta the fit used: from the logged wind, or from the flight's own wind
         beta = d.beta if d.beta is not None else reg.beta

@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from sttlog.identify.bands import AirspeedBands
 from sttlog.identify.fit import LinearFit
 from sttlog.identify.lag import LagEstimate
-from sttlog.identify.regressors import Regressors
+from sttlog.identify.regressors import Regressors, sg_derivative
 from sttlog.identify.windstats import (
     SOURCE_FLIGHT,
     ConstancyTest,
@@ -227,17 +227,38 @@ class Selection:
 
 
 @dataclass(frozen=True)
+class FitSamples:
+    """The samples of one line fit (``FitData.psi_samples``, ``FitData.beta_samples``).
+
+    Attributes
+    ----------
+    rows : (n_fit,) int, row indices into the table, increasing.
+    x : (n_fit,) rad, lag-corrected deflection at those rows.
+    y : (n_fit,) psi_dot (rad/s) or beta (rad) at those rows.
+    residuals : (n_fit,) OLS residuals of the fit (units of y).
+    """
+
+    rows: NDArray[np.int64]
+    x: NDArray[np.float64]
+    y: NDArray[np.float64]
+    residuals: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
 class FitData:
     """Arrays behind an identification, kept for the report (not part of the JSON).
+
+    Only the full-length series the fits were made from are kept; each fit's own samples
+    (rows, x, y, residuals) and the deflection rate are derived from them when asked
+    (:meth:`psi_samples`, :meth:`beta_samples`, :attr:`delta_rate`), equal to what the
+    fits used: on a ten-hour log that is 123 MB not held for the rest of the analysis.
 
     Attributes
     ----------
     regressors : Regressors
     delta_eff : (n,) rad, lag-corrected deflection.
-    delta_rate : (n,) rad/s, its derivative.
     selected : (n,) bool, quasi-steady and finite (psi_dot fit).
     psi_fit, beta_fit : LinearFit (beta_fit None without wind).
-    psi_rows, beta_rows : (n_fit,) int, row indices (into the table) of each fit's samples.
     lag : LagEstimate
     beta : (n,) rad or None, the sideslip the beta fit used: formed with the logged wind
         (``regressors.beta``) or, without a wind topic, with the flight's own wind.
@@ -246,15 +267,46 @@ class FitData:
 
     regressors: Regressors
     delta_eff: NDArray[np.float64]
-    delta_rate: NDArray[np.float64]
     selected: NDArray[np.bool_]
     psi_fit: LinearFit
     beta_fit: LinearFit | None
-    psi_rows: NDArray[np.int64]
-    beta_rows: NDArray[np.int64] | None
     lag: LagEstimate
     beta: NDArray[np.float64] | None = None
     beta_source: str = "logged wind"
+
+    @property
+    def delta_rate(self) -> NDArray[np.float64]:
+        """(n,) rad/s, the derivative of ``delta_eff`` the quasi-steady selection used
+        (:func:`sttlog.identify.select.quasi_steady`), computed again."""
+        return sg_derivative(self.delta_eff, self.regressors.dt)
+
+    @property
+    def psi_rows(self) -> NDArray[np.int64]:
+        """(n_fit,) row indices of the psi_dot fit's samples: the selected rows."""
+        return np.flatnonzero(self.selected)
+
+    @property
+    def beta_rows(self) -> NDArray[np.int64] | None:
+        """(n_fit,) row indices of the beta fit's samples (selected, beta finite), or None
+        without a beta fit."""
+        if self.beta_fit is None or self.beta is None:
+            return None
+        return np.flatnonzero(self.selected & np.isfinite(self.beta))
+
+    def psi_samples(self) -> FitSamples:
+        """The psi_dot fit's samples (eq. 17): delta_eff and psi_dot on :attr:`psi_rows`,
+        with the fit's residuals."""
+        rows = self.psi_rows
+        x, y = self.delta_eff[rows], self.regressors.psi_dot[rows]
+        return FitSamples(rows, x, y, self.psi_fit.residuals(x, y))
+
+    def beta_samples(self) -> FitSamples | None:
+        """The beta fit's samples (eq. 18), or None without a beta fit."""
+        rows = self.beta_rows
+        if rows is None or self.beta is None or self.beta_fit is None:
+            return None
+        x, y = self.delta_eff[rows], self.beta[rows]
+        return FitSamples(rows, x, y, self.beta_fit.residuals(x, y))
 
 
 @dataclass(frozen=True)

@@ -173,8 +173,9 @@ def report_sections(ident: Identification, log: FlightLog) -> ReportSections:
 
     figs: dict[str, str] = {}
     cap: dict[str, str] = {}
+    psi_samples = data.psi_samples()
     figs["psi_dot_scatter"] = figures.scatter_fit(
-        data.psi_fit, data.delta_eff, reg.psi_dot, value=ident.a_psi.value,
+        data.psi_fit, psi_samples, data.delta_eff, reg.psi_dot, value=ident.a_psi.value,
         trim=ident.a_psi.trim, ci95=ident.a_psi.ci95, ylabel="psi_dot (rad/s)",
         name="a_psi", unit="1/s",
     )
@@ -182,19 +183,24 @@ def report_sections(ident: Identification, log: FlightLog) -> ReportSections:
         "Yaw rate against lag-corrected deflection (eq. 17): least-squares line and its "
         "95% band (HAC; narrower than the line when the data are good)."
     )
+    res_series = [("psi_dot", reg.t[psi_samples.rows], psi_samples.residuals, "rad/s")]
+    del psi_samples  # one fit's samples at a time (derived, FitData.psi_samples)
     beta = data.beta if data.beta is not None else reg.beta
-    if ident.a_beta is not None and data.beta_fit is not None and beta is not None:
+    beta_samples = data.beta_samples()
+    if (ident.a_beta is not None and data.beta_fit is not None and beta is not None
+            and beta_samples is not None):
         figs["beta_scatter"] = figures.scatter_fit(
-            data.beta_fit, data.delta_eff, beta, value=ident.a_beta.value,
+            data.beta_fit, beta_samples, data.delta_eff, beta, value=ident.a_beta.value,
             trim=ident.a_beta.trim, ci95=ident.a_beta.ci95, ylabel="beta (rad)",
             name="a_beta", unit="",
         )
         cap["beta_scatter"] = (f"Sideslip (formed with {data.beta_source}) against "
                                "lag-corrected deflection (eq. 18), fit and band.")
-    res_series = [("psi_dot", reg.t[data.psi_rows], data.psi_fit.residuals, "rad/s")]
-    if data.beta_fit is not None and data.beta_rows is not None:
-        res_series.append(("beta", reg.t[data.beta_rows], data.beta_fit.residuals, "rad"))
+    if data.beta_fit is not None and beta_samples is not None:
+        res_series.append(("beta", reg.t[beta_samples.rows], beta_samples.residuals, "rad"))
+    del beta_samples
     figs["residuals"] = figures.residuals_over_time(res_series)
+    del res_series
     cap["residuals"] = "Residuals over time: structure or drift means the model misses something."
     predicted = ident.a_psi.value * data.delta_eff + ident.a_psi.trim
     figs["psi_dot_time"] = figures.measured_vs_predicted(

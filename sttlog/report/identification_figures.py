@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sttlog.identify.fit import LinearFit
+from sttlog.identify.result import FitSamples
 from sttlog.report.plotting import C_DATA, C_FIT, C_GREEN, C_OTHER, C_OUT
 from sttlog.report.svg import Figure
 
@@ -25,6 +26,7 @@ WIDTH_PX = 1000
 
 def scatter_fit(
     fit: LinearFit,
+    samples: FitSamples,
     x_all: FloatArray,
     y_all: FloatArray,
     *,
@@ -38,9 +40,10 @@ def scatter_fit(
 ) -> str:
     """Scatter of y against the lag-corrected deflection with the fit and its 95% band.
 
-    ``x_all, y_all`` (all valid samples, grey), ``fit.x, fit.y`` (quasi-steady samples,
-    blue, outliers orange); the line is ``value * x + trim`` (attenuation-corrected), the
-    band is the HAC 95% band of the line; ``y_scale`` converts y for display (e.g. to deg).
+    ``x_all, y_all`` (all valid samples, grey), ``samples.x, samples.y`` (the fit's
+    quasi-steady samples, blue, outliers orange); the line is ``value * x + trim``
+    (attenuation-corrected), the band is the HAC 95% band of the line; ``y_scale``
+    converts y for display (e.g. to deg).
     Every sample is painted (no thinning).
     """
     fig = Figure(WIDTH_PX / 2, 420)
@@ -48,12 +51,13 @@ def scatter_fit(
     k = np.isfinite(x_all) & np.isfinite(y_all)
     ax.dots(x_all[k], y_all[k] * y_scale, C_OTHER, label="not quasi-steady")
     inl = ~fit.outliers
-    ax.dots(fit.x[inl], fit.y[inl] * y_scale, C_DATA, alpha=0.5,
+    sx, sy = samples.x, samples.y
+    ax.dots(sx[inl], sy[inl] * y_scale, C_DATA, alpha=0.5,
             label=f"quasi-steady (n = {fit.n})")
     if fit.outliers.any():
-        ax.markers(fit.x[~inl], fit.y[~inl] * y_scale, C_OUT, r=3.0, marker="x",
+        ax.markers(sx[~inl], sy[~inl] * y_scale, C_OUT, r=3.0, marker="x",
                    label=f"robust-fit outliers ({int(fit.outliers.sum())})")
-    xq = np.linspace(float(np.min(fit.x)), float(np.max(fit.x)), 200)
+    xq = np.linspace(float(np.min(sx)), float(np.max(sx)), 200)
     lo, hi = fit.band(xq)
     shift = value * xq + trim - (fit.slope * xq + fit.intercept)
     ax.band(xq, (lo + shift) * y_scale, (hi + shift) * y_scale, C_FIT, alpha=0.35,
