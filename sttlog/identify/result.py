@@ -138,8 +138,8 @@ class FlightWind:
         a = self.arrays
         sp = self._rows_span(row_start, row_end)
         pos = sp.positions
-        t0 = float(a.t[pos[0]]) if pos.size else math.nan
-        t1 = float(a.t[pos[-1]]) if pos.size else math.nan
+        t0 = a.time_at(int(pos[0])) if pos.size else math.nan
+        t1 = a.time_at(int(pos[-1])) if pos.size else math.nan
         return segment_wind(a, sp, source=SOURCE_FLIGHT, t_start=t0, t_end=t1)
 
     def _rows_span(self, row_start: int, row_end: int) -> RowSpan:
@@ -159,7 +159,7 @@ class FlightWind:
             sp = self._rows_span(i0, i1)
             pos = sp.positions
             if pos.size:
-                segs.append((sp, float(a.t[pos[0]]), float(a.t[pos[-1]])))
+                segs.append((sp, a.time_at(int(pos[0])), a.time_at(int(pos[-1]))))
         return constancy_test(a, segs, alpha=alpha, over=over)
 
     def to_json(self) -> dict[str, Any]:

@@ -156,41 +156,6 @@ class _Signals:
         return _Data(self.psi[rows], self.d[rows], self.vx[rows], self.vy[rows],
                      None if self.v_air is None else self.v_air[rows])
 
-    def e(self, theta: FloatArray, rows: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
-        """Instantaneous wind e = v - V u(phi) (n, 2) and de/dtheta (n, 2, p) at ``rows``."""
-        return _wind_terms(self.psi, self.d, self.vx, self.vy,
-                           np.zeros(0) if self.v_air is None else self.v_air,
-                           self.v_air is None, np.asarray(theta, dtype=float), rows)
-
-
-@njit(cache=True, nogil=True)
-def _wind_terms(psi: FloatArray, d: FloatArray, vx: FloatArray, vy: FloatArray,
-                v_air: FloatArray, fit_v: bool, theta: FloatArray, rows: NDArray[np.int64]
-                ) -> tuple[FloatArray, FloatArray]:
-    """e = v - V u(phi), phi = psi + a_beta d + c_beta (eqs. 22-25), (n, 2) m/s, and
-    de/dtheta (n, 2, p) with u_perp = (-sin phi, cos phi): -V d u_perp, -V u_perp[, -u]
-    at the table ``rows`` (one pass, each cosine and sine once).
-    V = theta[2] when ``fit_v``, else ``v_air``."""
-    n = rows.size
-    p = 3 if fit_v else 2
-    e = np.empty((n, 2))
-    de = np.empty((n, 2, p))
-    for j in range(n):
-        i = rows[j]
-        vv = theta[2] if fit_v else v_air[i]
-        phi = psi[i] + theta[0] * d[i] + theta[1]
-        c = math.cos(phi)
-        s = math.sin(phi)
-        e[j, 0] = vx[i] - vv * c
-        e[j, 1] = vy[i] - vv * s
-        de[j, 0, 0] = (vv * d[i]) * s
-        de[j, 1, 0] = -(vv * d[i]) * c
-        de[j, 0, 1] = vv * s
-        de[j, 1, 1] = -vv * c
-        if fit_v:
-            de[j, 0, 2] = -c
-            de[j, 1, 2] = -s
-    return e, de
 
 
 def _start(data: _Data, labels: NDArray[np.int64], k: int) -> FloatArray:
@@ -334,10 +299,12 @@ def fit_flight_wind(
 def _arrays(all_data: _Signals, rows_valid: NDArray[np.int64], fit_mask: BoolArray, t: FloatArray,
             n_rows: int, theta: FloatArray, rows_fit: NDArray[np.int64], h_fit_full: FloatArray,
             cov: FloatArray, lags: int) -> WindArrays:
-    e, de = all_data.e(theta, rows_valid)
-    return WindArrays(rows=rows_valid, t=t[rows_valid], n_rows=n_rows, e=e, de=de,
-                      h_theta=h_fit_full[rows_valid], cov_theta=cov, lags=lags,
-                      fitted=fit_mask[rows_valid])
+    sig = all_data
+    return WindArrays(rows=rows_valid, t_table=t, n_rows=n_rows, psi=sig.psi, d=sig.d,
+                      vx=sig.vx, vy=sig.vy,
+                      v_air=np.zeros(0) if sig.v_air is None else sig.v_air,
+                      theta=np.array(theta, dtype=float), h_theta=h_fit_full[rows_valid],
+                      cov_theta=cov, lags=lags, fitted=fit_mask[rows_valid])
 
 
 def _span_masks(arr: WindArrays, spans: list[tuple[float, float]], *, fitted_only: bool
@@ -345,14 +312,15 @@ def _span_masks(arr: WindArrays, spans: list[tuple[float, float]], *, fitted_onl
     """The windows ``spans`` ([t0, t1), s) as row spans of ``arr`` (:func:`span_of`), with
     the times of their first and last rows."""
     out = []
+    t = arr.t
     for a, b in spans:
-        lo, hi = (int(i) for i in np.searchsorted(arr.t, [a, b], side="left"))  # t sorted
+        lo, hi = (int(i) for i in np.searchsorted(t, [a, b], side="left"))  # t sorted
         if hi <= lo:
             continue
         sp = span_of(arr, lo, hi, fitted_only=fitted_only)
         if sp.mask.any():
             pos = sp.positions
-            out.append((sp, float(arr.t[pos[0]]), float(arr.t[pos[-1]])))
+            out.append((sp, float(t[pos[0]]), float(t[pos[-1]])))
     return out
 
 

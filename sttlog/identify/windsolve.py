@@ -56,11 +56,12 @@ ARMIJO = 1e-4
 
 
 @njit(cache=True, nogil=True)
-def _terms(c: float, s: float, d: float, v0: float, v1: float, vv: float, fit_v: bool,
-           de: FloatArray) -> tuple[float, float]:
+def sample_terms(c: float, s: float, d: float, v0: float, v1: float, vv: float, fit_v: bool,
+                 de: FloatArray) -> tuple[float, float]:
     """e = v - V u(phi) of one sample (eqs. 22-25), ``c, s = cos phi, sin phi``, and
-    de/dtheta into ``de`` (2, p), the same arithmetic as
-    :func:`sttlog.identify.wind._wind_terms`."""
+    de/dtheta into ``de`` (2, p): -V d u_perp, -V u_perp[, -u], u_perp = (-sin phi,
+    cos phi). The one place of this arithmetic: the fit, its covariance and the segment
+    means (:func:`sttlog.identify.windstats.wind_row`) all form e and de here."""
     de[0, 0] = (vv * d) * s
     de[1, 0] = -(vv * d) * c
     de[0, 1] = vv * s
@@ -89,7 +90,7 @@ def _window_means(psi: FloatArray, d: FloatArray, v: FloatArray, v_air: FloatArr
         s = math.sin(phi)
         cs[i, 0] = c
         cs[i, 1] = s
-        e0, e1 = _terms(c, s, d[i], v[i, 0], v[i, 1], vv, fit_v, de)
+        e0, e1 = sample_terms(c, s, d[i], v[i, 0], v[i, 1], vv, fit_v, de)
         w = labels[i]
         cnt[w] += 1.0
         me[w, 0] += e0
@@ -238,7 +239,7 @@ def _residuals(d: FloatArray, v: FloatArray, v_air: FloatArray, fit_v: bool,
     with_infl = influence.shape[0] > 0
     for i in range(n):
         vv = theta[2] if fit_v else v_air[i]
-        e0, e1 = _terms(cs[i, 0], cs[i, 1], d[i], v[i, 0], v[i, 1], vv, fit_v, de)
+        e0, e1 = sample_terms(cs[i, 0], cs[i, 1], d[i], v[i, 0], v[i, 1], vv, fit_v, de)
         w = labels[i]
         r0 = e0 - me[w, 0]
         r1 = e1 - me[w, 1]

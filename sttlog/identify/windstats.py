@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from sttlog.distributions import Z95, chi2_sf
 from sttlog.identify.hac import _triangle_long_run_sum
+from sttlog.identify.windsolve import sample_terms
 from sttlog.jit import njit
 from sttlog.jsonsafe import json_num
 
@@ -196,17 +197,58 @@ class WindEstimate:
         return out
 
 
+@njit(cache=True, nogil=True)
+def wind_row(psi: FloatArray, d: FloatArray, vx: FloatArray, vy: FloatArray,
+             v_air: FloatArray, fit_v: bool, theta: FloatArray, i: int, de: FloatArray
+             ) -> tuple[float, float, float, float, float]:
+    """Table row ``i``'s instantaneous wind e = v - V u(phi), phi = psi + a_beta d + c_beta
+    (eqs. 22-25), m/s, with ``cos phi``, ``sin phi`` and V (``theta[2]`` when ``fit_v``,
+    else ``v_air[i]``): ``(e_north, e_east, cos phi, sin phi, V)``; de/dtheta (2, p) into
+    ``de`` (:func:`sttlog.identify.windsolve.sample_terms`, the fit's own arithmetic)."""
+    vv = theta[2] if fit_v else v_air[i]
+    phi = psi[i] + theta[0] * d[i] + theta[1]
+    c = math.cos(phi)
+    s = math.sin(phi)
+    e0, e1 = sample_terms(c, s, d[i], vx[i], vy[i], vv, fit_v, de)
+    return e0, e1, c, s, vv
+
+
+@njit(cache=True, nogil=True)
+def wind_terms(psi: FloatArray, d: FloatArray, vx: FloatArray, vy: FloatArray,
+               v_air: FloatArray, fit_v: bool, theta: FloatArray, rows: NDArray[np.int64]
+               ) -> tuple[FloatArray, FloatArray]:
+    """e = v - V u(phi) (n, 2) m/s and de/dtheta (n, 2, p) at the table ``rows``
+    (:func:`wind_row`; one pass, each cosine and sine once)."""
+    n = rows.size
+    p = 3 if fit_v else 2
+    e = np.empty((n, 2))
+    de = np.empty((n, 2, p))
+    for j in range(n):
+        e0, e1, _, _, _ = wind_row(psi, d, vx, vy, v_air, fit_v, theta, rows[j], de[j])
+        e[j, 0] = e0
+        e[j, 1] = e1
+    return e, de
+
+
 @dataclass(frozen=True)
 class WindArrays:
     """What segment means of the flight's wind need, on the rows where it is defined.
 
+    The instantaneous wind e and its derivative de/dtheta are not held (on a ten-hour log
+    they were 86-115 MB): every segment mean forms them again from the signals and theta
+    (:func:`wind_row`, the same arithmetic as the fit's, so the same bits); the signals
+    are the table's columns or the identification's own series, shared, not copied.
+
     Attributes
     ----------
     rows : (m,) int, table rows with a valid instantaneous wind (finite v, psi, delta, V).
-    t : (m,) s.
+    t_table : (n_rows,) s, the table's time base (``t`` gives it on ``rows``).
     n_rows : int, rows of the table (the HAC sums run on the full row index).
-    e : (m, 2) m/s, instantaneous wind ``v - V (cos phi, sin phi)`` at the fitted theta.
-    de : (m, 2, p), its derivative by theta = (a_beta, c_beta[, V]).
+    psi : (n_rows,) rad, heading, unwrapped (as the fit used it).
+    d : (n_rows,) rad, lag-corrected deflection.
+    vx, vy : (n_rows,) m/s, ground velocity north / east.
+    v_air : (n_rows,) m/s, the logged airspeed the fit used, or (0,) when V was fitted.
+    theta : (p,) the fitted (a_beta, c_beta[, V]) (rad/rad, rad[, m/s]).
     h_theta : (m, p), Bartlett-smoothed influence of theta (``sum_l w(|k-l|) psi_l``, the
         fit's influence psi_l being zero off the fitted rows): gives the cross-covariance
         of a segment's noise with theta.
@@ -216,34 +258,75 @@ class WindArrays:
     """
 
     rows: NDArray[np.int64]
-    t: FloatArray
+    t_table: FloatArray
     n_rows: int
-    e: FloatArray
-    de: FloatArray
+    psi: FloatArray
+    d: FloatArray
+    vx: FloatArray
+    vy: FloatArray
+    v_air: FloatArray
+    theta: FloatArray
     h_theta: FloatArray
     cov_theta: FloatArray
     lags: int
     fitted: BoolArray
 
+    @property
+    def fit_v(self) -> bool:
+        """True when V was fitted (theta has 3 entries), not logged."""
+        return bool(self.theta.size == 3)
+
+    @property
+    def t(self) -> FloatArray:
+        """(m,) s, the times of ``rows`` (a new array)."""
+        return self.t_table[self.rows]
+
+    def time_at(self, position: int) -> float:
+        """Time (s) of the ``position``-th of ``rows``."""
+        return float(self.t_table[self.rows[position]])
+
+    def terms(self, positions: NDArray[np.int64] | None = None
+              ) -> tuple[FloatArray, FloatArray]:
+        """e (k, 2) m/s and de/dtheta (k, 2, p) at these positions of ``rows`` (all when
+        None), formed again (:func:`wind_terms`)."""
+        rows = self.rows if positions is None else self.rows[positions]
+        return wind_terms(self.psi, self.d, self.vx, self.vy, self.v_air, self.fit_v,
+                          self.theta, np.ascontiguousarray(rows, dtype=np.int64))
+
+    @property
+    def e(self) -> FloatArray:
+        """(m, 2) m/s, instantaneous wind ``v - V (cos phi, sin phi)`` at the fitted theta
+        (formed again, :meth:`terms`)."""
+        return self.terms()[0]
+
+    @property
+    def de(self) -> FloatArray:
+        """(m, 2, p), de/dtheta, theta = (a_beta, c_beta[, V]) (formed again)."""
+        return self.terms()[1]
+
 
 @njit(cache=True, nogil=True)
-def _segment_moments(e: FloatArray, de: FloatArray, h: FloatArray, rows: NDArray[np.int64],
-                     lo: NDArray[np.int64], hi: NDArray[np.int64], offs: NDArray[np.int64],
-                     mask: BoolArray, lags: int
+def _segment_moments(psi: FloatArray, d: FloatArray, vx: FloatArray, vy: FloatArray,
+                     v_air: FloatArray, fit_v: bool, theta: FloatArray, h: FloatArray,
+                     rows: NDArray[np.int64], lo: NDArray[np.int64], hi: NDArray[np.int64],
+                     offs: NDArray[np.int64], mask: BoolArray, lags: int
                      ) -> tuple[NDArray[np.int64], FloatArray, FloatArray, FloatArray,
                                 FloatArray]:
     """Of each segment s (positions ``lo[s] .. hi[s] - 1`` held by ``mask[offs[s]:]``):
     rows n, mean e (2,), ``HAC(r, r) / n^2`` (2, 2) of r = e - mean on the rows' span with
     bandwidth ``min(lags, n // 2)``, mean de (2, p) and ``r^T h / n`` (2, p); zeros where
-    n < 2. One pass per segment, no copies of the arrays."""
+    n < 2. e and de of each held row formed once (:func:`wind_row`), kept for the segment
+    only; no copies of the arrays."""
     k = lo.size
-    p = de.shape[2]
+    p = h.shape[1]
     cnt = np.zeros(k, dtype=np.int64)
     mean = np.zeros((k, 2))
     lrv = np.zeros((k, 2, 2))
     g = np.zeros((k, 2, p))
     c = np.zeros((k, 2, p))
+    dej = np.zeros((2, p))
     for s in range(k):
+        buf = np.empty((hi[s] - lo[s], 5))  # e0, e1, cos, sin, V of the held rows
         n = 0
         m0 = 0.0
         m1 = 0.0
@@ -254,9 +337,16 @@ def _segment_moments(e: FloatArray, de: FloatArray, h: FloatArray, rows: NDArray
                 if n == 0:
                     rmin = rows[j]
                 rmax = rows[j]
+                e0, e1, cc, ss, vv = wind_row(psi, d, vx, vy, v_air, fit_v, theta, rows[j],
+                                              dej)
+                buf[n, 0] = e0
+                buf[n, 1] = e1
+                buf[n, 2] = cc
+                buf[n, 3] = ss
+                buf[n, 4] = vv
                 n += 1
-                m0 += e[j, 0]
-                m1 += e[j, 1]
+                m0 += e0
+                m1 += e1
         cnt[s] = n
         if n < 2:
             continue
@@ -265,24 +355,28 @@ def _segment_moments(e: FloatArray, de: FloatArray, h: FloatArray, rows: NDArray
         mean[s, 0] = m0
         mean[s, 1] = m1
         full = np.zeros((rmax - rmin + 1, 2))
+        q = 0
         for j in range(lo[s], hi[s]):
             if mask[offs[s] + j - lo[s]]:
-                r0 = e[j, 0] - m0
-                r1 = e[j, 1] - m1
+                r0 = buf[q, 0] - m0
+                r1 = buf[q, 1] - m1
+                i = rows[j]
+                sample_terms(buf[q, 2], buf[q, 3], d[i], vx[i], vy[i], buf[q, 4], fit_v, dej)
+                q += 1
                 full[rows[j] - rmin, 0] = r0
                 full[rows[j] - rmin, 1] = r1
                 for a in range(p):
-                    g[s, 0, a] += de[j, 0, a]
-                    g[s, 1, a] += de[j, 1, a]
+                    g[s, 0, a] += dej[0, a]
+                    g[s, 1, a] += dej[1, a]
                     c[s, 0, a] += r0 * h[j, a]
                     c[s, 1, a] += r1 * h[j, a]
         out = _triangle_long_run_sum(full, max(0, min(lags, n // 2)))
         for a in range(2):
             for b in range(2):
                 lrv[s, a, b] = 0.5 * (out[a, b] + out[b, a]) / (n * n)
-            for q in range(p):
-                g[s, a, q] /= n
-                c[s, a, q] /= n
+            for qq in range(p):
+                g[s, a, qq] /= n
+                c[s, a, qq] /= n
     return cnt, mean, lrv, g, c
 
 
@@ -294,8 +388,8 @@ def _moments(arr: WindArrays, spans: Sequence[RowSpan]
     offs = np.concatenate([[0], np.cumsum(hi - lo)[:-1]]).astype(np.int64)
     mask = (np.concatenate([sp.mask for sp in spans]) if spans
             else np.zeros(0, dtype=bool)).astype(bool)
-    return _segment_moments(np.ascontiguousarray(arr.e), np.ascontiguousarray(arr.de),
-                            np.ascontiguousarray(arr.h_theta),
+    return _segment_moments(arr.psi, arr.d, arr.vx, arr.vy, arr.v_air, arr.fit_v,
+                            arr.theta, np.ascontiguousarray(arr.h_theta),
                             np.ascontiguousarray(arr.rows, dtype=np.int64), lo, hi, offs,
                             mask, int(arr.lags))
 
@@ -413,8 +507,10 @@ def constancy_test(arr: WindArrays, segments: Sequence[tuple[Segment, float, flo
         for sp in spans:
             union[sp.lo:sp.hi] |= sp.mask
         n_all = int(union.sum())
-        w_all = arr.e[union].mean(axis=0)
-        g_all = arr.de[union].mean(axis=0)
+        e_u, de_u = arr.terms(np.flatnonzero(union))
+        w_all = e_u.mean(axis=0)
+        g_all = de_u.mean(axis=0)
+        del e_u, de_u
     dg = g - g_all
     cov = _psd_many(lrv * (1.0 - n / n_all)[:, None, None]
                     + dg @ arr.cov_theta @ np.swapaxes(dg, 1, 2))
