@@ -495,6 +495,58 @@ def _stroke(st: dict[str, Any]) -> str:
     return s
 
 
+@njit(cache=True, nogil=True)
+def _mark(grid: NDArray[np.bool_], wm: int, w: int, h: int, size: int, px: float,
+          py: float) -> None:
+    """Cover the ``size`` px square at pixel (px, py) of a ``w`` x ``h`` area on ``grid``
+    (rows of ``wm`` = w + 2 size, a margin of ``size`` px all round), if it touches it."""
+    lo = size // 2
+    hi = size - lo  # a square from -lo to hi - 1 px around the point
+    fx = math.floor(px)
+    fy = math.floor(py)
+    if fx >= -hi and fx < w + lo and fy >= -hi and fy < h + lo:
+        base = (int(fy) + size) * wm + (int(fx) + size)
+        for dx in range(-lo, hi):
+            for dy in range(-lo, hi):
+                grid[base + (dy * wm + dx)] = True
+
+
+@njit(cache=True, nogil=True)
+def _cover(x: FloatArray, y: FloatArray, x0: float, sx: float, bx: float, y0: float,
+           sy: float, byh: float, by: float, joined: bool, w: int, h: int, size: int
+           ) -> NDArray[np.bool_]:
+    """The pixels a layer of points covers, in one pass and no full-length temporaries.
+
+    Each finite point (x, y) (data units) goes to the plot area's pixels as
+    :class:`_Map` puts it, ``px = (bx + (x - x0) sx) - bx``, ``py = (by + bh - (y - y0) sy)
+    - by`` (``byh`` = by + bh), and covers a ``size`` px square; with ``joined`` (a
+    track) the gap to the previous finite point is filled too, a point every pixel:
+    ``ceil(max(|dx|, |dy|))`` steps (at most 4000) at fractions k / steps. Returns the
+    (h + 2 size) x (w + 2 size) grid, flattened, with a margin of ``size`` px."""
+    wm = w + 2 * size
+    grid = np.zeros((h + 2 * size) * wm, dtype=np.bool_)
+    have = False
+    qx = 0.0
+    qy = 0.0
+    for i in range(x.size):
+        px = (bx + (x[i] - x0) * sx) - bx
+        py = (byh - (y[i] - y0) * sy) - by
+        ok = math.isfinite(px) and math.isfinite(py)
+        if ok:
+            _mark(grid, wm, w, h, size, px, py)
+            if joined and have:
+                dx = px - qx
+                dy = py - qy
+                steps = int(min(math.ceil(max(abs(dx), abs(dy))), 4000.0))
+                for k in range(steps):
+                    f = k / steps
+                    _mark(grid, wm, w, h, size, qx + f * dx, qy + f * dy)
+        have = ok
+        qx = px
+        qy = py
+    return grid
+
+
 class _Raster:
     """Premultiplied RGBA bitmap of a plot area."""
 
@@ -502,20 +554,14 @@ class _Raster:
         self.w, self.h = w, h
         self.img = np.zeros((h, w, 4), dtype=np.float32)
 
-    def paint(self, px: FloatArray, py: FloatArray, color: str, size: int,
-              alpha: float) -> None:
-        ok = np.isfinite(px) & np.isfinite(py)
-        ix = np.floor(px[ok]).astype(np.int64)
-        iy = np.floor(py[ok]).astype(np.int64)
-        lo, hi = size // 2, size - size // 2  # a square from -lo to hi - 1 px around each
-        inside = (ix >= -hi) & (ix < self.w + lo) & (iy >= -hi) & (iy < self.h + lo)
-        # the pixels this layer covers, on a grid with a margin of ``size`` px all round
+    def paint(self, x: Any, y: Any, m: _Map, color: str, size: int, alpha: float, *,
+              joined: bool = False) -> None:
+        """Paint the points (x, y), data units placed by ``m``, as ``size`` px squares
+        of ``color`` over the bitmap (``joined``: a track, the gaps between consecutive
+        points filled; :func:`_cover`)."""
+        grid = _cover(np.asarray(x, dtype=float), np.asarray(y, dtype=float), m.x0, m.sx,
+                      m.bx, m.y0, m.sy, m.by + m.bh, m.by, joined, self.w, self.h, size)
         wm = self.w + 2 * size
-        base = (iy[inside] + size) * wm + (ix[inside] + size)
-        grid = np.zeros((self.h + 2 * size) * wm, dtype=bool)
-        for dx in range(-lo, hi):
-            for dy in range(-lo, hi):
-                grid[base + (dy * wm + dx)] = True
         mask = grid.reshape(-1, wm)[size:size + self.h, size:size + self.w].ravel()
         r, g, b, _ = rgba(color)
         src = np.array([r / 255 * alpha, g / 255 * alpha, b / 255 * alpha, alpha], np.float32)
@@ -530,24 +576,6 @@ class _Raster:
         out[on, :3] = np.clip(np.rint(px[:, :3] / px[:, 3:4] * 255), 0, 255)
         out[on, 3] = np.clip(np.rint(px[:, 3] * 255), 0, 255)
         return base64.b64encode(png_bytes(out.reshape(self.h, self.w, 4))).decode("ascii")
-
-
-def _fill_gaps(px: FloatArray, py: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Points every pixel along a polyline (consecutive finite samples joined)."""
-    ok = np.isfinite(px) & np.isfinite(py)
-    if px.size < 2:
-        return px[ok], py[ok]
-    seg = ok[1:] & ok[:-1]
-    dx, dy = np.diff(px), np.diff(py)
-    steps = np.where(seg, np.ceil(np.maximum(np.abs(dx), np.abs(dy))), 0).astype(np.int64)
-    steps = np.minimum(steps, 4000)
-    n = int(steps.sum())
-    if n == 0:
-        return px[ok], py[ok]
-    src = np.repeat(np.arange(steps.size), steps)
-    first = np.cumsum(steps) - steps
-    frac = (np.arange(n) - first[src]) / steps[src]
-    return (np.r_[px[ok], px[src] + frac * dx[src]], np.r_[py[ok], py[src] + frac * dy[src]])
 
 
 def _render(ax: Axes, lim: tuple[float, float, float, float], uid: str) -> str:
@@ -572,10 +600,8 @@ def _render(ax: Axes, lim: tuple[float, float, float, float], uid: str) -> str:
         st, d = it.style, it.data
         if it.kind in ("dots", "trace"):
             raster = raster or _Raster(math.ceil(bw), math.ceil(bh))
-            px, py = m.px(d[0]) - bx, m.py(d[1]) - by
-            if it.kind == "trace":
-                px, py = _fill_gaps(px, py)
-            raster.paint(px, py, st["color"], st["size"], st["alpha"])
+            raster.paint(d[0], d[1], m, st["color"], st["size"], st["alpha"],
+                         joined=it.kind == "trace")
             continue
         if raster is not None:  # keep the drawing order: flush the bitmap below this item
             out.append(_image(raster, ax.box))
