@@ -143,3 +143,72 @@ def test_the_compiled_envelope_equals_the_numpy_one():
             x[rng.random(n) < 0.1] = np.nan
         np.testing.assert_array_equal(envelope(x, y, columns), _envelope_numpy(x, y, columns))
     assert envelope(np.arange(100.0), np.full(100, np.nan), 10).size == 0
+
+
+def _fill_gaps_numpy(px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The former numpy gap filling of a track (points every pixel between consecutive
+    finite samples), the reference of svg._cover."""
+    ok = np.isfinite(px) & np.isfinite(py)
+    if px.size < 2:
+        return px[ok], py[ok]
+    seg = ok[1:] & ok[:-1]
+    dx, dy = np.diff(px), np.diff(py)
+    steps = np.where(seg, np.ceil(np.maximum(np.abs(dx), np.abs(dy))), 0).astype(np.int64)
+    steps = np.minimum(steps, 4000)
+    n = int(steps.sum())
+    if n == 0:
+        return px[ok], py[ok]
+    src = np.repeat(np.arange(steps.size), steps)
+    first = np.cumsum(steps) - steps
+    frac = (np.arange(n) - first[src]) / steps[src]
+    return (np.r_[px[ok], px[src] + frac * dx[src]], np.r_[py[ok], py[src] + frac * dy[src]])
+
+
+def _cover_numpy(x, y, m, joined: bool, w: int, h: int, size: int) -> np.ndarray:
+    """The former numpy painter's covered pixels (placement by _Map, squares of ``size``
+    px), the reference of svg._cover."""
+    px, py = m.px(x) - m.bx, m.py(y) - m.by
+    if joined:
+        px, py = _fill_gaps_numpy(px, py)
+    ok = np.isfinite(px) & np.isfinite(py)
+    ix = np.floor(px[ok]).astype(np.int64)
+    iy = np.floor(py[ok]).astype(np.int64)
+    lo, hi = size // 2, size - size // 2
+    inside = (ix >= -hi) & (ix < w + lo) & (iy >= -hi) & (iy < h + lo)
+    wm = w + 2 * size
+    base = (iy[inside] + size) * wm + (ix[inside] + size)
+    grid = np.zeros((h + 2 * size) * wm, dtype=bool)
+    for dx in range(-lo, hi):
+        for dy in range(-lo, hi):
+            grid[base + (dy * wm + dx)] = True
+    return grid
+
+
+def test_the_compiled_painter_equals_the_numpy_one():
+    # tracks and clouds, inside and beyond the plot area, gaps (NaN), long jumps (the
+    # 4000-step cap), squares of 1-3 px: the same pixels as the numpy painter
+    from sttlog.report.svg import _cover, _Map
+
+    rng = np.random.default_rng(6)
+    lit = 0
+    for trial in range(120):
+        n = int(rng.integers(1, 5_000))
+        w, h = int(rng.integers(5, 400)), int(rng.integers(5, 300))
+        box = (float(rng.uniform(0, 80)), float(rng.uniform(0, 40)), w - 0.3, h - 0.6)
+        m = _Map(box, (-1.0, 1.0, -2.0, 3.0))
+        if trial % 2:  # a wandering track
+            x = np.cumsum(rng.normal(0, 0.02 * (1 + trial % 7), n))
+            y = np.cumsum(rng.normal(0, 0.05, n))
+        else:  # a cloud over and beyond the area
+            x, y = rng.uniform(-1.5, 1.5, n), rng.uniform(-3.0, 4.0, n)
+        if trial % 3 == 0:
+            x[rng.random(n) < 0.1] = np.nan
+        if trial % 11 == 0 and n > 2:
+            x[n // 2] = 1e4  # a jump far beyond 4000 px
+        joined, size = bool(trial % 2), int(rng.integers(1, 4))
+        got = _cover(x, y, m.x0, m.sx, m.bx, m.y0, m.sy, m.by + m.bh, m.by, joined, w, h,
+                     size)
+        want = _cover_numpy(x, y, m, joined, w, h, size)
+        np.testing.assert_array_equal(got, want)
+        lit += int(got.any())
+    assert lit > 100  # the cases painted something to compare
