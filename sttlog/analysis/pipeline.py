@@ -293,6 +293,7 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
     t0 = time.perf_counter()
     xy = np.column_stack([log.table["x"].to_numpy(float), log.table["y"].to_numpy(float)])
     results = replan_legs(cut, model, xy, opt, say)
+    del xy  # (n, 2): not needed after the re-planning
     timings["replan"] = time.perf_counter() - t0
     release()  # the stage's temporaries back to the OS (sttlog.memory)
     timings.update(rigorous_timings(results))

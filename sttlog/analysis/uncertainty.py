@@ -142,8 +142,10 @@ class Uncertainty:
     winds : each leg's :class:`WindEstimate`.
     n_draws, seed : the draws.
     models : (n_draws, 4) drawn V, a_psi, a_beta, delta_max.
-    wind_draws : (n_legs, n_draws, 2) drawn winds, m/s.
-    solutions : (n_legs, n_draws, 5) fast-planner solutions (candidate, time, phi1,
+    wind_draws : (n_legs, k, 2) the drawn winds of each leg's first k = min(n_draws,
+        :data:`BAND_PATHS`) draws, m/s: those :meth:`band` draws (the intervals used all
+        n_draws; a ten-hour log's whole draws were 56 MB held for nothing).
+    solutions : (n_legs, k, 5) their fast-planner solutions (candidate, time, phi1,
         middle, phi3; see :func:`sttlog.planning.fast.solve_batch`).
     states : each leg's (start, end) flown states, for :meth:`band`.
     """
@@ -162,10 +164,11 @@ class Uncertainty:
     states: tuple[tuple[tuple[float, float, float], tuple[float, float, float]], ...] = ()
 
     def band(self, leg: int, k: int = BAND_PATHS) -> list[Plan]:
-        """Up to ``k`` drawn plans of leg ``leg`` (position in ``legs``), for drawing."""
+        """Up to ``k`` drawn plans of leg ``leg`` (position in ``legs``), for drawing: of
+        its first :data:`BAND_PATHS` draws, the ones kept."""
         start, end = self.states[leg]
         out = []
-        for j in range(min(k, self.n_draws)):
+        for j in range(min(k, self.solutions.shape[1])):
             ci, t, p1, pm, p3 = self.solutions[leg, j]
             if ci < 0 or not math.isfinite(t):
                 continue
@@ -284,8 +287,10 @@ def propagate(
                    if coef_cov[k, k] > 0)
     if any(np.any(np.asarray(w.cov, float)) for w in winds):
         varied += ("wind",)
+    del times, lost_draws
+    k = min(n_draws, BAND_PATHS)  # what band() draws; the rest served the intervals only
     return Uncertainty(tuple(legs), total, coefficients, varied, tuple(winds), n_draws,
-                       seed, models, wind_draws, sol,
+                       seed, models, wind_draws[:, :k].copy(), sol[:, :k].copy(),
                        tuple((r.leg.start, r.leg.end) for r in results))
 
 

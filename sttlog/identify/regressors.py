@@ -141,6 +141,13 @@ def has_wind(table: pd.DataFrame) -> bool:
     return bool(np.any(np.isfinite(table["wx"].to_numpy()) & np.isfinite(table["wy"].to_numpy())))
 
 
+def _read_only(column: FloatArray) -> FloatArray:
+    """A read-only view of a table column (the regressors share the table's memory)."""
+    v = column.view()
+    v.flags.writeable = False
+    return v
+
+
 def build_regressors(table: pd.DataFrame, *, use_r: bool = True) -> Regressors:
     """Form psi_dot, beta and airspeed from a FlightLog table (eqs. 17-18, 22-23).
 
@@ -157,21 +164,22 @@ def build_regressors(table: pd.DataFrame, *, use_r: bool = True) -> Regressors:
     Returns
     -------
     Regressors
-        beta = wrap(atan2(vy - wy, vx - wx) - psi); None when no wind is logged.
+        beta = wrap(atan2(vy - wy, vx - wx) - psi); None when no wind is logged. Where
+        every sample has a measured r (an airspeed), ``psi_dot`` (``airspeed``) is a
+        read-only view of the table's column, not a copy.
     """
     t = table["t"].to_numpy(dtype=float)
     dt = sample_interval(t)
     psi = unwrap(table["psi"].to_numpy(dtype=float))
     r = table["r"].to_numpy(dtype=float) if use_r else np.full(t.size, np.nan)
-    derived = sg_derivative(psi, dt)
     measured = np.isfinite(r)
-    psi_dot = np.where(measured, r, derived)
-    if measured.all():
-        source = PSI_DOT_MEASURED
+    if measured.all():  # the table's own column, not a copy (read-only)
+        psi_dot, source = _read_only(r), PSI_DOT_MEASURED
     elif not measured.any():
-        source = PSI_DOT_DERIVED
+        psi_dot, source = sg_derivative(psi, dt), PSI_DOT_DERIVED
     else:
-        source = PSI_DOT_MIXED
+        psi_dot, source = np.where(measured, r, sg_derivative(psi, dt)), PSI_DOT_MIXED
+    del measured
 
     vx = table["vx"].to_numpy(dtype=float)
     vy = table["vy"].to_numpy(dtype=float)
@@ -180,7 +188,9 @@ def build_regressors(table: pd.DataFrame, *, use_r: bool = True) -> Regressors:
     ax, ay = vx - wx, vy - wy
     air = np.hypot(ax, ay)
     airspeed = table["airspeed"].to_numpy(dtype=float)
-    airspeed = np.where(np.isfinite(airspeed), airspeed, air)
+    logged = np.isfinite(airspeed)
+    airspeed = _read_only(airspeed) if logged.all() else np.where(logged, airspeed, air)
+    del logged
 
     beta: FloatArray | None = None
     if has_wind(table):
