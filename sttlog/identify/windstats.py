@@ -315,8 +315,9 @@ def _segment_moments(psi: FloatArray, d: FloatArray, vx: FloatArray, vy: FloatAr
     """Of each segment s (positions ``lo[s] .. hi[s] - 1`` held by ``mask[offs[s]:]``):
     rows n, mean e (2,), ``HAC(r, r) / n^2`` (2, 2) of r = e - mean on the rows' span with
     bandwidth ``min(lags, n // 2)``, mean de (2, p) and ``r^T h / n`` (2, p); zeros where
-    n < 2. e and de of each held row formed once (:func:`wind_row`), kept for the segment
-    only; no copies of the arrays."""
+    n < 2. e and de of each held row formed once (:func:`wind_row`): de summed at once, e
+    kept on the rows' span (the one scratch array, which the long-run sum needs anyway)
+    and demeaned in place; no copies of the arrays."""
     k = lo.size
     p = h.shape[1]
     cnt = np.zeros(k, dtype=np.int64)
@@ -326,48 +327,50 @@ def _segment_moments(psi: FloatArray, d: FloatArray, vx: FloatArray, vy: FloatAr
     c = np.zeros((k, 2, p))
     dej = np.zeros((2, p))
     for s in range(k):
-        buf = np.empty((hi[s] - lo[s], 5))  # e0, e1, cos, sin, V of the held rows
+        first = -1
+        last = -1
+        for j in range(lo[s], hi[s]):
+            if mask[offs[s] + j - lo[s]]:
+                if first < 0:
+                    first = j
+                last = j
+        if first < 0:
+            continue
+        rmin = rows[first]
+        # e of each held row at its place on the rows' span (zeros between), then r = e - mean
+        full = np.zeros((rows[last] - rmin + 1, 2))
         n = 0
         m0 = 0.0
         m1 = 0.0
-        rmin = 0
-        rmax = 0
-        for j in range(lo[s], hi[s]):
+        for j in range(first, last + 1):
             if mask[offs[s] + j - lo[s]]:
-                if n == 0:
-                    rmin = rows[j]
-                rmax = rows[j]
-                e0, e1, cc, ss, vv = wind_row(psi, d, vx, vy, v_air, fit_v, theta, rows[j],
-                                              dej)
-                buf[n, 0] = e0
-                buf[n, 1] = e1
-                buf[n, 2] = cc
-                buf[n, 3] = ss
-                buf[n, 4] = vv
+                e0, e1, _, _, _ = wind_row(psi, d, vx, vy, v_air, fit_v, theta, rows[j], dej)
+                full[rows[j] - rmin, 0] = e0
+                full[rows[j] - rmin, 1] = e1
                 n += 1
                 m0 += e0
                 m1 += e1
+                for a in range(p):
+                    g[s, 0, a] += dej[0, a]
+                    g[s, 1, a] += dej[1, a]
         cnt[s] = n
         if n < 2:
+            for a in range(p):
+                g[s, 0, a] = 0.0
+                g[s, 1, a] = 0.0
             continue
         m0 /= n
         m1 /= n
         mean[s, 0] = m0
         mean[s, 1] = m1
-        full = np.zeros((rmax - rmin + 1, 2))
-        q = 0
-        for j in range(lo[s], hi[s]):
+        for j in range(first, last + 1):
             if mask[offs[s] + j - lo[s]]:
-                r0 = buf[q, 0] - m0
-                r1 = buf[q, 1] - m1
-                i = rows[j]
-                sample_terms(buf[q, 2], buf[q, 3], d[i], vx[i], vy[i], buf[q, 4], fit_v, dej)
-                q += 1
-                full[rows[j] - rmin, 0] = r0
-                full[rows[j] - rmin, 1] = r1
+                q = rows[j] - rmin
+                r0 = full[q, 0] - m0
+                r1 = full[q, 1] - m1
+                full[q, 0] = r0
+                full[q, 1] = r1
                 for a in range(p):
-                    g[s, 0, a] += dej[0, a]
-                    g[s, 1, a] += dej[1, a]
                     c[s, 0, a] += r0 * h[j, a]
                     c[s, 1, a] += r1 * h[j, a]
         out = _triangle_long_run_sum(full, max(0, min(lags, n // 2)))
