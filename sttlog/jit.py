@@ -158,9 +158,11 @@ def njit(**options: Any) -> Any:
     return cached
 
 
-def load_cached() -> int:
+def load_cached(modules: tuple[str, ...] = ()) -> int:
     """Load now every compiled version in numba's cache of every kernel made by
-    :func:`njit` with ``cache=True`` in the modules imported so far, without calling them.
+    :func:`njit` with ``cache=True`` in the modules imported so far, without calling them;
+    with ``modules`` (names or package prefixes, e.g. ``("sttlog.planning",)``) only those
+    modules' kernels.
 
     A kernel's first call loads its machine code from the cache (or compiles it); this does
     those loads up front, e.g. when a fleet worker starts (pipelines/fleet_warm.py), so
@@ -178,6 +180,9 @@ def load_cached() -> int:
         return 0
     loaded = 0
     for dispatcher in tuple(_cached_kernels):
+        module = getattr(dispatcher.py_func, "__module__", "") or ""
+        if modules and not any(module == m or module.startswith(m + ".") for m in modules):
+            continue
         try:
             cache = dispatcher._cache
             index = cache._cache_file._load_index()

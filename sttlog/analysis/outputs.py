@@ -16,12 +16,16 @@ import time
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from sttlog.analysis.pipeline import Analysis, Progress
 from sttlog.analysis.tables import coefficients_json, leg_rows, legs_csv, mission_json
 from sttlog.atomic import write_text
 from sttlog.errors import InputError
 from sttlog.memory import release
+
+if TYPE_CHECKING:
+    from sttlog.report.recorder import Recorder
 
 #: Output file names in the analysis folder.
 FILES = {
@@ -42,7 +46,9 @@ class WrittenOutputs:
     ----------
     paths : key of :data:`FILES` -> path written.
     timings : wall-clock seconds of the writing stages, "report" and (when the recording
-        was written) "rerun".
+        was written) "rerun"; with a :class:`~sttlog.report.recorder.Recorder` "rerun" is
+        the time from handing the recording to the child to its end (it overlaps the
+        report).
     """
 
     paths: Mapping[str, Path]
@@ -71,6 +77,7 @@ def write_outputs(
     spawn: bool = False,
     connect: str | None = None,
     progress: Progress | None = None,
+    recorder: Recorder | None = None,
 ) -> WrittenOutputs:
     """Write the analysis files into ``out_dir`` (created if needed), each atomically.
 
@@ -81,6 +88,11 @@ def write_outputs(
     recording : also write recording.rrd (Rerun); ``spawn`` / ``connect`` also show it
         in a viewer.
     progress : called with (stage, done, total) for "report" and "rerun".
+    recorder : a child process started before the log was read
+        (:class:`~sttlog.report.recorder.Recorder`): it writes recording.rrd while this
+        process writes the report, if the log is short enough
+        (:meth:`~sttlog.report.recorder.Recorder.fits`); otherwise it is closed and the
+        recording written here. Either way the file is the same.
 
     Returns
     -------
@@ -103,6 +115,17 @@ def write_outputs(
     paths: dict[str, Path] = {}
     timings: dict[str, float] = {}
     rows = leg_rows(analysis)
+    in_child = recording and recorder is not None and recorder.fits(len(analysis.log.table))
+    if recorder is not None and not in_child:
+        recorder.close()
+    recording_args: dict[str, Any] = {
+        "log": analysis.log, "results": analysis.results, "ident": analysis.identification,
+        "spawn": spawn, "connect": connect, "waypoints": analysis.cut.waypoints,
+        "uncertainty": analysis.uncertainty, "mission": analysis.mission}
+    if in_child:  # first: the child records while the other files are written
+        assert recorder is not None
+        t_rec = time.perf_counter()
+        recorder.submit(out / FILES["recording"], **recording_args)
     paths["coefficients"] = write_text(
         out / FILES["coefficients"],
         json.dumps(coefficients_json(analysis), indent=2, allow_nan=False) + "\n")
@@ -118,17 +141,17 @@ def write_outputs(
         paths["report"] = write_text(out / FILES["report"], render_analysis_report(analysis))
     timings["report"] = time.perf_counter() - t0
     release()  # the page's strings back to the OS before the recording (sttlog.memory)
-    if recording:
+    if in_child:
+        assert recorder is not None
+        say("rerun", 0, 1)
+        paths["recording"] = recorder.result()
+        timings["rerun"] = time.perf_counter() - t_rec
+    elif recording:
         from sttlog.report.recording import save_recording
 
         t0 = time.perf_counter()
         say("rerun", 0, 1)
         with _collector_paused():
-            paths["recording"] = save_recording(out / FILES["recording"], analysis.log,
-                                                analysis.results, analysis.identification,
-                                                spawn=spawn, connect=connect,
-                                                waypoints=analysis.cut.waypoints,
-                                                uncertainty=analysis.uncertainty,
-                                                mission=analysis.mission)
+            paths["recording"] = save_recording(out / FILES["recording"], **recording_args)
         timings["rerun"] = time.perf_counter() - t0
     return WrittenOutputs(paths, timings)

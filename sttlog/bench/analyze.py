@@ -10,9 +10,14 @@ Two measurements, each the median over ``repeats`` runs (outputs to a temporary 
   when the stage starts and reading ``VmHWM`` when it ends;
 * **new process**: ``sttlog analyze LOG --out TMP`` as a user runs it, so Python's
   start-up, the imports and the numba cache load count (bytecode cached, as for an
-  installed package: :func:`sttlog.bench.startup.user_env`): wall and CPU time, and the child's
-  own peak RSS (its ``VmHWM`` at exit; ``ru_maxrss`` of a child would include the
-  parent's pages it was forked from).
+  installed package: :func:`sttlog.bench.startup.user_env`): wall and CPU time (of the
+  process and its children: the recording's, :mod:`sttlog.report.recorder`), the
+  process's own peak RSS (its ``VmHWM`` at exit; ``ru_maxrss`` of a child would include
+  the parent's pages it was forked from), and the peak of the whole process tree's
+  memory: the sum of each process's PSS (its private pages, and its share of the pages
+  it shares with the others: pages shared after a fork are counted once), sampled every
+  10 ms from ``/proc/PID/smaps_rollup`` (Linux) in one more run of its own (the sampling
+  takes CPU that the timed runs must not lose).
 
 The load average is reported with the times: on a shared machine it moves them more than
 anything else. Never run by the test suite.
@@ -26,6 +31,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -95,25 +101,74 @@ def _in_process_once(path: Path, acceptance_radius: float) -> tuple[dict[str, fl
         return times, peaks.peaks, len(flight.table), len(a.results)
 
 
-def _new_process_once(path: Path, acceptance_radius: float) -> dict[str, float]:
-    """Wall s, CPU s and peak RSS (MB) of one ``sttlog analyze`` in a new process."""
+def _tree_pss_mb(root: int) -> float:
+    """Sum of the PSS of process ``root`` and its descendants now, MB (0 off Linux)."""
+    total_kb, todo, seen = 0, [root], set()
+    while todo:
+        pid = todo.pop()
+        if pid in seen:
+            continue
+        seen.add(pid)
+        try:
+            with open(f"/proc/{pid}/smaps_rollup") as fh:
+                for line in fh:
+                    if line.startswith("Pss:"):
+                        total_kb += int(line.split()[1])
+                        break
+            for task in os.listdir(f"/proc/{pid}/task"):
+                with open(f"/proc/{pid}/task/{task}/children") as fh:
+                    todo.extend(int(c) for c in fh.read().split())
+        except (OSError, ValueError):
+            continue  # the process ended meanwhile
+    return total_kb / 1024.0
+
+
+class _TreePeak:
+    """The peak of :func:`_tree_pss_mb` of a running process, sampled by a thread."""
+
+    def __init__(self, pid: int, every_s: float = 0.01) -> None:
+        self.peak = 0.0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, args=(pid, every_s), daemon=True)
+        self._thread.start()
+
+    def _run(self, pid: int, every_s: float) -> None:
+        while not self._stop.wait(every_s):
+            self.peak = max(self.peak, _tree_pss_mb(pid))
+
+    def stop(self) -> float:
+        self._stop.set()
+        self._thread.join()
+        return self.peak
+
+
+def _new_process_once(path: Path, acceptance_radius: float,
+                      tree: bool = False) -> dict[str, float]:
+    """Wall s, CPU s and peak RSS (MB) of one ``sttlog analyze`` in a new process; with
+    ``tree`` the process tree's peak PSS (MB) too."""
     with tempfile.TemporaryDirectory(prefix="sttlog-bench-") as tmp:
         argv = [sys.executable, "-P", "-c", CHILD, "analyze", str(path), "--out",
                 str(Path(tmp) / "out"), "--acceptance-radius", repr(acceptance_radius)]
         r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
-        proc = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                              check=False, text=True, env=user_env())
+        proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                text=True, env=user_env())
+        sampler = _TreePeak(proc.pid) if tree else None
+        _, stderr = proc.communicate()
         wall = time.perf_counter() - t0
+        pss = sampler.stop() if sampler is not None else 0.0
         r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
-        last = [ln for ln in proc.stderr.strip().splitlines() if "STTLOG_VMHWM" not in ln]
+        last = [ln for ln in stderr.strip().splitlines() if "STTLOG_VMHWM" not in ln]
         raise InputError(f"sttlog analyze {path} failed (exit {proc.returncode}): "
                          f"{last[-1] if last else ''}")
-    hwm = [ln.split()[1] for ln in proc.stderr.splitlines() if ln.startswith("STTLOG_VMHWM_KB")]
+    hwm = [ln.split()[1] for ln in stderr.splitlines() if ln.startswith("STTLOG_VMHWM_KB")]
     cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
-    return {"wall_s": wall, "cpu_s": cpu,
-            "peak_rss_mb": int(hwm[-1]) / 1024.0 if hwm else float("nan")}
+    out = {"wall_s": wall, "cpu_s": cpu,
+           "peak_rss_mb": int(hwm[-1]) / 1024.0 if hwm else float("nan")}
+    if tree:
+        out["peak_tree_pss_mb"] = pss if pss > 0 else float("nan")
+    return out
 
 
 def run_analyze_bench(log: str | Path, repeats: int = 3, acceptance_radius: float = 25.0,
@@ -150,10 +205,11 @@ def run_analyze_bench(log: str | Path, repeats: int = 3, acceptance_radius: floa
         "load_average_before": list(load_before)}
     if new_process:
         procs = [_new_process_once(path, acceptance_radius) for _ in range(repeats)]
+        sampled = _new_process_once(path, acceptance_radius, tree=True)
         result["new_process"] = {
-            **{k: statistics.median(p[k] for p in procs) for k in ("wall_s", "cpu_s",
-                                                                    "peak_rss_mb")},
-            "runs": procs}
+            **{k: statistics.median(p[k] for p in procs)
+               for k in ("wall_s", "cpu_s", "peak_rss_mb")},
+            "peak_tree_pss_mb": sampled["peak_tree_pss_mb"], "runs": procs}
     result["load_average_after"] = list(os.getloadavg())
     return result
 
@@ -179,7 +235,8 @@ def format_analyze_bench(r: dict[str, Any]) -> str:
     if "new_process" in r:
         n = r["new_process"]
         lines.append(f"  new process   {n['wall_s']:7.3f} s wall, {n['cpu_s']:.3f} s CPU, "
-                     f"peak RSS {n['peak_rss_mb']:.0f} MB (target 2.5 x {r['log_mb']:.1f} MB "
+                     f"peak RSS {n['peak_rss_mb']:.0f} MB, with the recording's process "
+                     f"{n['peak_tree_pss_mb']:.0f} MB PSS (target 2.5 x {r['log_mb']:.1f} MB "
                      f"+ 250 MB = {2.5 * r['log_mb'] + 250:.0f} MB); runs: "
                      + ", ".join(f"{x['wall_s']:.2f}" for x in n["runs"]))
     lines.append("  load average before {:.2f} {:.2f} {:.2f}, after {:.2f} {:.2f} {:.2f}".format(

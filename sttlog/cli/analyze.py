@@ -104,6 +104,7 @@ def analyze_command(
 
     from sttlog.analysis.outputs import write_outputs
     from sttlog.analysis.pipeline import analyze
+    from sttlog.report.recorder import recorder as recording_process
 
     if not log.exists():
         raise InputError(f"log {log} not found")
@@ -118,9 +119,12 @@ def analyze_command(
         waypoints=waypoints, rigorous=rigorous, dubins=dubins)
     out_dir = opt.out_folder(out if out is not None else opt.default_out_dir(log), log)
     console = Console(stderr=True)
-    with Progress(TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(),
-                  TimeElapsedColumn(), console=console, transient=False,
-                  disable=not sys.stderr.isatty()) as bar:
+    # the recording's child is forked before the progress bar starts its thread: it
+    # imports Rerun while this process reads and analyses (sttlog.report.recorder)
+    with recording_process(recording) as child, \
+            Progress(TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(),
+                     TimeElapsedColumn(), console=console, transient=False,
+                     disable=not sys.stderr.isatty()) as bar:
         tasks: dict[str, TaskID] = {}
 
         def progress(stage: str, done: int, total: int) -> None:
@@ -131,9 +135,14 @@ def analyze_command(
         progress("load", 0, 1)
         flight = opt.load_log(log, reader_doc, topics, opt.required_roles(opts), bar=bar)
         progress("load", 1, 1)
+        if child is not None and not child.fits(len(flight.table)):
+            child.close()  # a long log: recorded here, and the child's memory freed now
+            child = None
+        elif child is not None:
+            child.prepare()  # Rerun imported in the child during the identification
         result = analyze(flight, opts, progress)
         written = write_outputs(result, out_dir, recording=recording, spawn=spawn,
-                                connect=connect, progress=progress)
+                                connect=connect, progress=progress, recorder=child)
         for stage in ("report", "rerun"):
             if stage in tasks:
                 progress(stage, 1, 1)

@@ -145,3 +145,23 @@ def test_the_cached_kernels_load_once():
     n1, n2, sigs = json.loads(proc.stdout.strip().splitlines()[-1])
     assert n1 >= 1 and n2 == 0
     assert "(float64,)" in sigs
+
+
+@pytest.mark.skipif(not compiled(), reason="STTLOG_NO_JIT=1: the kernels run as plain "
+                    "Python, there is no numba cache to load")
+def test_load_cached_of_some_modules_loads_only_theirs():
+    # wrap_pi_scalar's float64 version is in the cache (a fresh process called it); asked
+    # for sttlog.angles only, load_cached loads it and nothing of the other modules
+    # imported (the planners', whose cached versions the suite has made as well)
+    first = run_fresh("from sttlog.angles import wrap_pi_scalar; wrap_pi_scalar(4.0)")
+    assert first.returncode == 0, first.stderr
+    probe = ("import json; import sttlog.angles as a; import sttlog.planning.rigorous\n"
+             "from sttlog.jit import load_cached, _cached_kernels\n"
+             "n = load_cached(('sttlog.angles',))\n"
+             "mods = sorted({d.py_func.__module__ for d in _cached_kernels if d.overloads})\n"
+             "print(json.dumps([n, mods, len(_cached_kernels)]))")
+    proc = run_fresh(probe)
+    assert proc.returncode == 0, proc.stderr
+    n, mods, kernels = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert n >= 1 and mods == ["sttlog.angles"]
+    assert kernels > 5  # the planners' kernels were there to be loaded, and were not

@@ -1,0 +1,315 @@
+"""The Rerun recording written by a child process, beside the rest of the analysis.
+
+Importing Rerun takes 0.4-0.6 s of a one-hour log's analysis and writing its recording
+0.5-0.6 s, both on one core while the other idles. :class:`Recorder` forks a child
+before the log is read (and before any thread starts); told to (:meth:`Recorder.prepare`,
+once the log is read) it imports Rerun (:mod:`sttlog.report.recording`) while the parent
+analyses, then waits. :meth:`Recorder.submit` sends it what
+:func:`~sttlog.report.recording.save_recording` takes -- pickled (protocol 5), the numpy
+buffers written to the pipe as they are, not copied into the pickle -- and the child
+writes recording.rrd (atomically, as in process) while the parent writes the report;
+:meth:`Recorder.result` waits for it and raises the child's error, if any, in the parent.
+
+The child is used only where it pays and is safe:
+
+* ``os.fork`` exists (not on Windows) and the process has one thread at the fork (a
+  thread holding a lock at the fork would hold it for ever in the child);
+* the log is short enough (:data:`MAX_ROWS`): the child holds its own copy of what it is
+  sent, so a long log is recorded in process, where the recording reuses the analysis'
+  memory (a ten-hour log's peak would otherwise grow by the copy).
+
+Otherwise :meth:`Recorder.start` returns None, or :meth:`Recorder.fits` says no and the
+caller records in process: the recording is the same either way.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import pickle
+import struct
+import sys
+import threading
+import traceback
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+from sttlog.errors import SttlogError
+from sttlog.jit import load_cached
+
+#: Samples of a log (rows of the FlightLog's table) above which the recording is written
+#: in process: about 3.3 h at 50 Hz, where the child's copy of the inputs is ~0.1 GB.
+MAX_ROWS = 600_000
+
+#: Modules of the compiled kernels the recording calls (the planned paths' sampling).
+RECORDING_KERNELS = ("sttlog.planning",)
+
+_HEADER = struct.Struct("<QQ")  # pickle length, number of out-of-band buffers
+_LENGTH = struct.Struct("<Q")
+
+
+class RecorderError(SttlogError):
+    """The recording's child process failed without an error of its own (it died)."""
+
+
+def _write_all(fd: int, data: memoryview | bytes) -> None:
+    view = memoryview(data).cast("B")
+    while view:
+        n = os.write(fd, view)
+        view = view[n:]
+
+
+def _read_exact(fd: int, n: int) -> bytearray | None:
+    """``n`` bytes from ``fd``; None at end of file (the other side closed)."""
+    buf = bytearray(n)
+    view = memoryview(buf)
+    got = 0
+    while got < n:
+        k = os.readv(fd, [view[got:]])
+        if k == 0:
+            return None
+        got += k
+    return buf
+
+
+def _send(fd: int, obj: object) -> None:
+    """Pickle ``obj`` to ``fd``: a header, the pickle, then each out-of-band buffer."""
+    _write_parts(fd, _parts(obj))
+
+
+def _parts(obj: object) -> list[memoryview | bytes]:
+    """What :func:`_send` writes for ``obj``, in order (the buffers not copied)."""
+    buffers: list[pickle.PickleBuffer] = []
+    data = pickle.dumps(obj, protocol=5, buffer_callback=buffers.append)
+    parts: list[memoryview | bytes] = [_HEADER.pack(len(data), len(buffers)), data]
+    for b in buffers:
+        raw = b.raw()
+        parts += [_LENGTH.pack(raw.nbytes), raw]
+    return parts
+
+
+def _write_parts(fd: int, parts: list[memoryview | bytes]) -> None:
+    for part in parts:
+        _write_all(fd, part)
+
+
+def _receive(fd: int) -> Any:
+    """What :func:`_send` wrote; raises EOFError when the other side closed first."""
+    head = _read_exact(fd, _HEADER.size)
+    if head is None:
+        raise EOFError
+    n, k = _HEADER.unpack(head)
+    data = _read_exact(fd, n)
+    buffers = []
+    for _ in range(k):
+        size = _read_exact(fd, _LENGTH.size)
+        raw = None if size is None else _read_exact(fd, _LENGTH.unpack(size)[0])
+        if data is None or raw is None:
+            raise EOFError
+        buffers.append(raw)
+    if data is None:
+        raise EOFError
+    return pickle.loads(data, buffers=buffers)
+
+
+def _child(inbox: int, outbox: int) -> None:
+    """The child's whole life: import, wait for the job, write, answer, exit."""
+    status = 0
+    try:
+        # the parent's stdio objects hold its unwritten text in their buffers: the child
+        # must never flush them (it would print that text twice), so it gets its own;
+        # Ctrl-C (the whole process group's) stays a KeyboardInterrupt, which removes the
+        # half-written file and ends the child
+        sys.stdout = open(os.devnull, "w")
+        sys.stderr = open(os.dup(2), "w", buffering=1)
+        # wait for the word to import Rerun (Recorder.prepare) or for the job itself
+        go = _read_exact(inbox, 1)
+        if go is None:
+            return  # nothing to record: the parent stopped or chose to record itself
+        try:
+            from sttlog.report.recording import save_recording
+        except BaseException as err:  # reported when the job comes
+            failed: BaseException | None = err
+        else:
+            failed = None
+            # the compiled path sampling the recording calls, loaded while waiting (in
+            # process the analysis has loaded it already)
+            load_cached(RECORDING_KERNELS)
+        try:
+            job = _receive(inbox)
+        except EOFError:
+            return  # nothing to record: the parent stopped or chose to record itself
+        try:
+            if failed is not None:
+                raise failed
+            path, kwargs = job
+            answer: tuple[str, object] = ("ok", str(save_recording(path, **kwargs)))
+        except BaseException as err:
+            answer = ("error", _portable(err))
+        _send(outbox, answer)
+    except BaseException:
+        status = 1
+    finally:
+        os._exit(status)
+
+
+def _portable(err: BaseException) -> BaseException:
+    """``err`` if it survives pickling (sttlog's errors do), else a RecorderError with
+    its traceback."""
+    try:
+        pickle.loads(pickle.dumps(err))
+        return err
+    except Exception:
+        text = "".join(traceback.format_exception(err)).rstrip()
+        return RecorderError(f"writing the Rerun recording failed:\n{text}")
+
+
+class Recorder:
+    """A forked child that writes one Rerun recording (module docstring).
+
+    Use :meth:`start` (None where a child cannot be used), then either :meth:`submit` and
+    :meth:`result`, or :meth:`close` to let the child go unused; :func:`recorder` does
+    the closing in every case.
+    """
+
+    def __init__(self, pid: int, to_child: int, from_child: int) -> None:
+        self._pid = pid
+        self._to_child: int | None = to_child
+        self._from_child: int | None = from_child
+        self._submitted = False
+        self._prepared = False
+        self._sender: threading.Thread | None = None
+
+    @classmethod
+    def start(cls) -> Recorder | None:
+        """Fork the child; None where that is not possible or not safe (module docstring)."""
+        if not hasattr(os, "fork") or threading.active_count() != 1:
+            return None
+        inbox, to_child = os.pipe()
+        from_child, outbox = os.pipe()
+        try:
+            pid = os.fork()
+        except OSError:
+            for fd in (inbox, to_child, from_child, outbox):
+                os.close(fd)
+            return None
+        if pid == 0:  # the child
+            os.close(to_child)
+            os.close(from_child)
+            _child(inbox, outbox)  # never returns
+        os.close(inbox)
+        os.close(outbox)
+        return cls(pid, to_child, from_child)
+
+    @staticmethod
+    def fits(n_rows: int) -> bool:
+        """Whether a log of ``n_rows`` samples is recorded in the child (:data:`MAX_ROWS`)."""
+        return n_rows <= MAX_ROWS
+
+    def prepare(self) -> None:
+        """Let the child import Rerun now (it waits for this, or for :meth:`submit`): best
+        once the log is read, whose reader keeps both cores busy, while the
+        identification keeps one."""
+        if self._to_child is None or self._prepared:
+            return
+        self._prepared = True
+        try:
+            _write_all(self._to_child, b"i")
+        except BrokenPipeError:
+            pass  # the child died: result() says so
+
+    def submit(self, path: str | os.PathLike[str], **kwargs: Any) -> None:
+        """Send the child ``save_recording(path, **kwargs)``; it starts at once."""
+        if self._to_child is None or self._submitted:
+            raise RuntimeError("this recorder has been used")
+        self.prepare()
+        self._submitted = True
+        # pickled here (milliseconds: the arrays are not copied), written by a thread: the
+        # pipe takes ~0.1 s for a one-hour log's 60 MB, in system calls that release the
+        # GIL, while this thread goes on to the report
+        parts = _parts((Path(path), kwargs))
+        self._sender = threading.Thread(target=self._send_parts, args=(parts,),
+                                        name="sttlog-recorder-send", daemon=True)
+        self._sender.start()
+
+    def _send_parts(self, parts: list[memoryview | bytes]) -> None:
+        fd = self._to_child
+        assert fd is not None
+        try:
+            _write_parts(fd, parts)
+        except OSError:
+            pass  # the child died (broken pipe): result() says so
+        finally:
+            os.close(fd)
+            self._to_child = None
+
+    def result(self) -> Path:
+        """Wait for the recording; its path, or the child's error raised here."""
+        if not self._submitted or self._from_child is None:
+            raise RuntimeError("nothing was submitted to this recorder")
+        self._join_sender()
+        try:
+            answer = _receive(self._from_child)
+        except EOFError:
+            answer = None
+        finally:
+            os.close(self._from_child)
+            self._from_child = None
+        status = self._reap()
+        if answer is None:
+            raise RecorderError(
+                f"the process writing the Rerun recording ended without a result "
+                f"({_describe(status)}); the other outputs were written; run again, or "
+                "without the recording", setting="recording")
+        kind, value = answer
+        if kind == "error":
+            assert isinstance(value, BaseException)
+            raise value
+        return Path(str(value))
+
+    def _join_sender(self) -> None:
+        if self._sender is not None:
+            self._sender.join()
+            self._sender = None
+
+    def close(self) -> None:
+        """Let the child go (it exits when its input closes) and reap it."""
+        self._join_sender()
+        for name in ("_to_child", "_from_child"):
+            fd = getattr(self, name)
+            if fd is not None:
+                os.close(fd)
+                setattr(self, name, None)
+        if self._pid:
+            self._reap()
+
+    def _reap(self) -> int:
+        pid, self._pid = self._pid, 0
+        if not pid:
+            return 0
+        while True:
+            try:
+                return os.waitpid(pid, 0)[1]
+            except InterruptedError:
+                continue
+            except ChildProcessError:
+                return 0
+
+
+def _describe(status: int) -> str:
+    if os.WIFSIGNALED(status):
+        return f"killed by signal {os.WTERMSIG(status)}"
+    return f"exit status {os.waitstatus_to_exitcode(status)}"
+
+
+@contextlib.contextmanager
+def recorder(enabled: bool = True) -> Iterator[Recorder | None]:
+    """A :class:`Recorder` for a block (None when ``enabled`` is false or a child cannot
+    be used), closed and reaped when the block ends, whatever happens in it."""
+    rec = Recorder.start() if enabled else None
+    try:
+        yield rec
+    finally:
+        if rec is not None:
+            rec.close()
