@@ -102,7 +102,7 @@ def analyze_command(
         TimeElapsedColumn,
     )
 
-    from sttlog.analysis.outputs import write_outputs
+    from sttlog.analysis.outputs import FILES, write_outputs
     from sttlog.analysis.pipeline import analyze
     from sttlog.report.recorder import recorder as recording_process
 
@@ -138,8 +138,9 @@ def analyze_command(
         if child is not None and not child.fits(len(flight.table)):
             child.close()  # a long log: recorded here, and the child's memory freed now
             child = None
-        elif child is not None:
-            child.prepare()  # Rerun imported in the child during the identification
+        elif child is not None and recording:
+            # the child imports Rerun and records the log's part during the analysis
+            child.begin(out_dir / FILES["recording"], flight, spawn=spawn, connect=connect)
         result = analyze(flight, opts, progress)
         written = write_outputs(result, out_dir, recording=recording, spawn=spawn,
                                 connect=connect, progress=progress, recorder=child)

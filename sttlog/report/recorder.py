@@ -2,13 +2,17 @@
 
 Importing Rerun takes 0.4-0.6 s of a one-hour log's analysis and writing its recording
 0.5-0.6 s, both on one core while the other idles. :class:`Recorder` forks a child
-before the log is read (and before any thread starts); told to (:meth:`Recorder.prepare`,
-once the log is read) it imports Rerun (:mod:`sttlog.report.recording`) while the parent
-analyses, then waits. :meth:`Recorder.submit` sends it what
-:func:`~sttlog.report.recording.save_recording` takes -- pickled (protocol 5), the numpy
-buffers written to the pipe as they are, not copied into the pickle -- and the child
-writes recording.rrd (atomically, as in process) while the parent writes the report;
-:meth:`Recorder.result` waits for it and raises the child's error, if any, in the parent.
+before the log is read (and before any thread starts). Once the log is read,
+:meth:`Recorder.begin` sends it the log: the child imports Rerun
+(:mod:`sttlog.report.recording`) and writes the log's part of the recording (the flown
+track, the deflection, the logged wind, the speeds) while the parent analyses.
+:meth:`Recorder.submit` sends it the rest of what
+:func:`~sttlog.report.recording.save_recording` takes, and the child writes the analysis'
+part (the fits' signals, the legs' plans, the mission) and closes the file (atomically,
+as in process) while the parent writes the report; :meth:`Recorder.result` waits for it
+and raises the child's error, if any, in the parent. What is sent is pickled (protocol
+5, the numpy buffers written to the pipe as they are, not copied into the pickle) and
+written by a thread, so that the parent goes on at once.
 
 The child is used only where it pays and is safe:
 
@@ -114,7 +118,8 @@ def _receive(fd: int) -> Any:
 
 
 def _child(inbox: int, outbox: int) -> None:
-    """The child's whole life: import, wait for the job, write, answer, exit."""
+    """The child's whole life: wait for the word, import, write the two parts of the
+    recording as they come, answer, exit."""
     status = 0
     try:
         # the parent's stdio objects hold its unwritten text in their buffers: the child
@@ -123,35 +128,57 @@ def _child(inbox: int, outbox: int) -> None:
         # half-written file and ends the child
         sys.stdout = open(os.devnull, "w")
         sys.stderr = open(os.dup(2), "w", buffering=1)
-        # wait for the word to import Rerun (Recorder.prepare) or for the job itself
-        go = _read_exact(inbox, 1)
-        if go is None:
+        # wait for the word to import Rerun (Recorder.prepare) or for the first part
+        if _read_exact(inbox, 1) is None:
             return  # nothing to record: the parent stopped or chose to record itself
-        try:
-            from sttlog.report.recording import save_recording
-        except BaseException as err:  # reported when the job comes
-            failed: BaseException | None = err
-        else:
-            failed = None
-            # the compiled path sampling the recording calls, loaded while waiting (in
-            # process the analysis has loaded it already)
-            load_cached(RECORDING_KERNELS)
-        try:
-            job = _receive(inbox)
-        except EOFError:
-            return  # nothing to record: the parent stopped or chose to record itself
-        try:
-            if failed is not None:
-                raise failed
-            path, kwargs = job
-            answer: tuple[str, object] = ("ok", str(save_recording(path, **kwargs)))
-        except BaseException as err:
-            answer = ("error", _portable(err))
-        _send(outbox, answer)
+        _answer(outbox, _record(inbox))
     except BaseException:
         status = 1
     finally:
         os._exit(status)
+
+
+def _record(inbox: int) -> tuple[str, object] | None:
+    """Import, then write what comes: ("flight", path, options, log), then ("analysis",
+    kwargs). The answer to send, or None when the parent stopped first (the half-written
+    file removed)."""
+    try:
+        from sttlog.report.recording import RecordingFile
+    except BaseException as err:
+        return ("error", _portable(err))
+    # the compiled path sampling the recording calls, loaded while waiting (in process
+    # the analysis has loaded it already)
+    load_cached(RECORDING_KERNELS)
+    try:
+        _, path, options, log = _receive(inbox)
+    except EOFError:
+        return None
+    failed: BaseException | None = None
+    rec = None
+    try:
+        rec = RecordingFile(path, **options)
+        rec.log_flight(log)
+    except BaseException as err:  # the file is removed; the error is the answer
+        failed = err
+    try:
+        _, kwargs = _receive(inbox)
+    except EOFError:
+        if rec is not None:
+            rec.abort()
+        return None
+    try:
+        if failed is not None:
+            raise failed
+        assert rec is not None
+        rec.log_analysis(log, **kwargs)
+        return ("ok", str(rec.close()))
+    except BaseException as err:
+        return ("error", _portable(err))
+
+
+def _answer(outbox: int, answer: tuple[str, object] | None) -> None:
+    if answer is not None:
+        _send(outbox, answer)
 
 
 def _portable(err: BaseException) -> BaseException:
@@ -179,6 +206,7 @@ class Recorder:
         self._from_child: int | None = from_child
         self._submitted = False
         self._prepared = False
+        self._begun: Path | None = None
         self._sender: threading.Thread | None = None
 
     @classmethod
@@ -219,21 +247,48 @@ class Recorder:
         except BrokenPipeError:
             pass  # the child died: result() says so
 
-    def submit(self, path: str | os.PathLike[str], **kwargs: Any) -> None:
-        """Send the child ``save_recording(path, **kwargs)``; it starts at once."""
-        if self._to_child is None or self._submitted:
+    def begin(self, path: str | os.PathLike[str], log: Any, *,
+              recording_id: str | None = None, spawn: bool = False,
+              connect: str | None = None) -> None:
+        """Send the child the log: it opens the recording at ``path`` (a
+        :class:`~sttlog.report.recording.RecordingFile`) and writes the log's part while
+        the analysis runs."""
+        if self._to_child is None or self._begun:
             raise RuntimeError("this recorder has been used")
         self.prepare()
+        self._begun = Path(path)
+        self._send_async(("flight", Path(path), {"recording_id": recording_id,
+                                                   "spawn": spawn, "connect": connect}, log))
+
+    def submit(self, path: str | os.PathLike[str], log: Any, results: Any, ident: Any = None,
+               *, recording_id: str | None = None, spawn: bool = False,
+               connect: str | None = None, waypoints: Any = None, uncertainty: Any = None,
+               mission: Any = None) -> None:
+        """Send the child the analysis (``save_recording``'s arguments): it writes the rest
+        of the recording and closes it; :meth:`result` waits for it. Begins first if
+        :meth:`begin` was not called."""
+        if self._begun is None:
+            self.begin(path, log, recording_id=recording_id, spawn=spawn, connect=connect)
+        elif self._begun != Path(path):
+            raise ValueError(f"this recorder began {self._begun}, not {path}")
+        if self._to_child is None or self._submitted:
+            raise RuntimeError("this recorder has been used")
         self._submitted = True
+        self._send_async(("analysis", {"results": results, "ident": ident,
+                                        "waypoints": waypoints, "uncertainty": uncertainty,
+                                        "mission": mission}), last=True)
+
+    def _send_async(self, obj: object, last: bool = False) -> None:
         # pickled here (milliseconds: the arrays are not copied), written by a thread: the
         # pipe takes ~0.1 s for a one-hour log's 60 MB, in system calls that release the
-        # GIL, while this thread goes on to the report
-        parts = _parts((Path(path), kwargs))
-        self._sender = threading.Thread(target=self._send_parts, args=(parts,),
+        # GIL, while this thread goes on
+        self._join_sender()
+        parts = _parts(obj)
+        self._sender = threading.Thread(target=self._send_parts, args=(parts, last),
                                         name="sttlog-recorder-send", daemon=True)
         self._sender.start()
 
-    def _send_parts(self, parts: list[memoryview | bytes]) -> None:
+    def _send_parts(self, parts: list[memoryview | bytes], last: bool) -> None:
         fd = self._to_child
         assert fd is not None
         try:
@@ -241,8 +296,9 @@ class Recorder:
         except OSError:
             pass  # the child died (broken pipe): result() says so
         finally:
-            os.close(fd)
-            self._to_child = None
+            if last:
+                os.close(fd)
+                self._to_child = None
 
     def result(self) -> Path:
         """Wait for the recording; its path, or the child's error raised here."""
@@ -274,7 +330,8 @@ class Recorder:
             self._sender = None
 
     def close(self) -> None:
-        """Let the child go (it exits when its input closes) and reap it."""
+        """Let the child go (it exits when its input closes, removing a recording begun
+        and not submitted) and reap it."""
         self._join_sender()
         for name in ("_to_child", "_from_child"):
             fd = getattr(self, name)

@@ -128,8 +128,6 @@ def blueprint() -> rrb.Blueprint:
 
 
 def _log_static(out: Chunks, waypoints: np.ndarray, legs: Sequence[Leg]) -> None:
-    out.static("description", components(rr.TextDocument(DESCRIPTION,
-                                                      media_type=rr.MediaType.MARKDOWN)))
     wp = np.asarray(waypoints, dtype=float).reshape(-1, 2)
     if len(wp):
         out.static("world/waypoints", components(rr.Points2D(
@@ -249,12 +247,14 @@ def signal_regressors(log: FlightLog, ident) -> Regressors:
     return log_regressors(log)
 
 
-def _log_signals(out: Chunks, log: FlightLog,
-                 ident) -> None:
+def _log_deflection(out: Chunks, log: FlightLog) -> None:
     tab = log.table
-    t = tab["t"].to_numpy(float)
-    _series(out, "signals/delta_r", t, tab["delta_r"].to_numpy(float), "delta_r",
-            COLORS["fast"])
+    _series(out, "signals/delta_r", tab["t"].to_numpy(float), tab["delta_r"].to_numpy(float),
+            "delta_r", COLORS["fast"])
+
+
+def _log_signals(out: Chunks, log: FlightLog, ident) -> None:
+    """The yaw rate and sideslip the identification used, and their predictions."""
     reg = signal_regressors(log, ident)
     delta_eff = reg.delta_r
     if ident is not None and ident.data is not None:
@@ -290,16 +290,21 @@ def _steps(spans: Sequence[tuple[float, float, float]]) -> tuple[np.ndarray, np.
     return t, y
 
 
-def _log_wind(out: Chunks, log: FlightLog,
-              results: Sequence[LegResult], ident) -> None:
-    """The wind history: logged, the flight's own per window (95% band), per leg."""
+def _log_logged_wind(out: Chunks, log: FlightLog) -> None:
+    """The log's own wind, m/s."""
     tab = log.table
     t = tab["t"].to_numpy(float)
+    for col, name in (("wx", "north"), ("wy", "east")):
+        _series(out, f"signals/wind/{name}/logged", t, tab[col].to_numpy(float),
+                f"{name}: logged", COLORS["flown"])
+
+
+def _log_wind(out: Chunks, results: Sequence[LegResult], ident) -> None:
+    """The wind history besides the logged one: the flight's own per window (95% band),
+    and the wind of each leg."""
     fw = getattr(ident, "flight_wind", None) if ident is not None else None
-    for comp, col, name in ((0, "wx", "north"), (1, "wy", "east")):
+    for comp, name in ((0, "north"), (1, "east")):
         base = f"signals/wind/{name}"
-        _series(out, f"{base}/logged", t, tab[col].to_numpy(float), f"{name}: logged",
-                COLORS["flown"])
         if fw is not None and fw.windows:
             ws = [w for w in fw.windows if np.isfinite(w.value[comp])]
             for key, off, label in (("flight", 0.0, "flight's own"),
@@ -327,23 +332,120 @@ def _log_speeds(out: Chunks, log: FlightLog) -> None:
             "wind speed", COLORS["wind"], finite=wx + wy)
 
 
-def _fill(rec: rr.RecordingStream, log: FlightLog, results: Sequence[LegResult], ident,
-          plan_rate_hz: float, waypoints: np.ndarray | None = None,
-          uncertainty: Uncertainty | None = None,
-          mission: MissionPlan | None = None) -> rr.RecordingStream:
-    out = Chunks(rec)
-    _log_static(out, log.waypoints if waypoints is None else waypoints,
-                [r.leg for r in results])
-    # the full-rate series first: Rerun encodes them for the file (its own thread) while
-    # the legs' paths are sampled
-    _log_flown(out, log)
-    _log_signals(out, log, ident)
-    _log_wind(out, log, results, ident)
-    _log_speeds(out, log)
-    log_legs(out, results, plan_rate_hz, uncertainty)
-    log_mission(out, mission, results[0].leg.t_start if results else 0.0, plan_rate_hz)
-    out.send()
-    return rec
+class RecordingFile:
+    """A recording.rrd being written, in two parts: what the log alone gives
+    (:meth:`log_flight`: the flown track, the deflection, the logged wind, the speeds) and
+    what the analysis adds (:meth:`log_analysis`), then :meth:`close`. The parts may come
+    at different times (:mod:`sttlog.report.recorder` sends the first while the analysis
+    runs); the file is the same.
+
+    It is written to a temporary file beside ``path`` (the folder made if missing) and
+    renamed to ``path`` by :meth:`close`; :meth:`abort` removes it (and the folder, if this
+    made it and it is still empty). With ``spawn`` a viewer is started as well, with
+    ``connect`` (a Rerun gRPC URL such as rerun+http://127.0.0.1:9876/proxy) the data
+    also streams to a running viewer; a viewer that cannot be reached is reported by
+    :meth:`close`, after the file is written.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], *, recording_id: str | None = None,
+                 spawn: bool = False, connect: str | None = None) -> None:
+        self.path = Path(path)
+        self._connect = connect
+        self._unreachable = _unreachable(connect) if connect else None
+        self._made_folder = not self.path.parent.exists()
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._tmp = self.path.with_name(f".{self.path.name}.tmp")
+        rec = rr.RecordingStream("sttlog", recording_id=recording_id)
+        sinks: list = [rr.FileSink(str(self._tmp))]
+        if spawn:
+            rec.spawn(connect=False)  # start a viewer; the GrpcSink below streams to it
+            sinks.append(rr.GrpcSink())
+        if connect and not self._unreachable:
+            sinks.append(rr.GrpcSink(connect))
+        try:
+            rec.set_sinks(*sinks, default_blueprint=blueprint())
+            self._rec: rr.RecordingStream | None = rec
+            self._out = Chunks(rec)
+            self._out.static("description", components(rr.TextDocument(
+                DESCRIPTION, media_type=rr.MediaType.MARKDOWN)))
+        except BaseException:
+            self._rec = rec
+            self.abort()
+            raise
+
+    def _guarded(self, fill: Callable[[Chunks], None]) -> None:
+        if self._rec is None:
+            raise RuntimeError(f"the recording {self.path} is closed")
+        try:
+            fill(self._out)
+        except BaseException:
+            self.abort()
+            raise
+
+    def log_flight(self, log: FlightLog) -> None:
+        """The log's own series: the flown track and vehicle, the deflection, the logged
+        wind, the speeds (the full-rate series first: Rerun encodes them for the file in
+        its own thread while the rest is made)."""
+        def fill(out: Chunks) -> None:
+            _log_flown(out, log)
+            _log_deflection(out, log)
+            _log_logged_wind(out, log)
+            _log_speeds(out, log)
+            out.send()
+
+        self._guarded(fill)
+
+    def log_analysis(self, log: FlightLog, results: Sequence[LegResult], ident=None, *,
+                     waypoints: np.ndarray | None = None,
+                     uncertainty: Uncertainty | None = None,
+                     mission: MissionPlan | None = None,
+                     plan_rate_hz: float = 10.0) -> None:
+        """What the analysis adds: the mission and leg winds, the fits' signals, the wind
+        estimates, the legs' plans and bands, the mission optimum (module docstring)."""
+        def fill(out: Chunks) -> None:
+            _log_static(out, log.waypoints if waypoints is None else waypoints,
+                        [r.leg for r in results])
+            _log_signals(out, log, ident)
+            _log_wind(out, results, ident)
+            log_legs(out, results, plan_rate_hz, uncertainty)
+            log_mission(out, mission, results[0].leg.t_start if results else 0.0,
+                        plan_rate_hz)
+            out.send()
+
+        self._guarded(fill)
+
+    def close(self) -> Path:
+        """Flush, rename the file to ``path`` and return it; then raise the unreachable
+        viewer's error, if ``connect`` named one."""
+        if self._rec is None:
+            raise RuntimeError(f"the recording {self.path} is closed")
+        try:
+            self._rec.flush()
+            self._rec.disconnect()
+            os.replace(self._tmp, self.path)
+        except BaseException:
+            self.abort()
+            raise
+        self._rec = None
+        if self._unreachable:
+            # Rerun's gRPC client waits for a viewer that is not there (a flush never
+            # returns): the file is written without the stream, then the user is told
+            raise InputError(
+                f"the Rerun viewer at {self._connect} cannot be reached ({self._unreachable}); "
+                f"{self.path} was written: open it with `rerun {self.path}`, or start the "
+                "viewer (`rerun`) before streaming to it", setting="connect")
+        return self.path
+
+    def abort(self) -> None:
+        """Stop writing and remove the temporary file (and the folder this made, if empty)."""
+        rec, self._rec = self._rec, None
+        if rec is not None:
+            with contextlib.suppress(Exception):
+                rec.disconnect()
+        self._tmp.unlink(missing_ok=True)
+        if self._made_folder:
+            with contextlib.suppress(OSError):
+                self.path.parent.rmdir()  # only if empty
 
 
 def save_recording(
@@ -359,27 +461,25 @@ def save_recording(
     uncertainty: Uncertainty | None = None,
     mission: MissionPlan | None = None,
 ) -> Path:
-    """Write the analysis to an .rrd file atomically (temporary file, then rename).
+    """Write the analysis to an .rrd file atomically (temporary file, then rename): both
+    parts of a :class:`RecordingFile` at once.
 
     ``uncertainty`` (the analysis' Monte Carlo) adds each leg's band of drawn paths.
-
     With ``spawn`` a viewer is started as well, with ``connect`` (a Rerun gRPC URL such as
     rerun+http://127.0.0.1:9876/proxy) the data also streams to a running viewer.
     ``mission``: the mission optimum to show (world/mission), timed from the first leg's
     start.
+
+    Raises
+    ------
+    InputError
+        ``connect`` names a viewer that cannot be reached (the file is written first).
     """
-    target = Path(path)
-    fill = (log, results, ident, 10.0, waypoints, uncertainty, mission)
-    unreachable = _unreachable(connect) if connect else None
-    _write(target, recording_id, spawn, None if unreachable else connect, fill)
-    if unreachable:
-        # Rerun's gRPC client waits for a viewer that is not there (a flush never returns):
-        # the file is written without the stream, then the user is told
-        raise InputError(
-            f"the Rerun viewer at {connect} cannot be reached ({unreachable}); {target} was "
-            f"written: open it with `rerun {target}`, or start the viewer (`rerun`) before "
-            "streaming to it", setting="connect")
-    return target
+    rec = RecordingFile(path, recording_id=recording_id, spawn=spawn, connect=connect)
+    rec.log_flight(log)
+    rec.log_analysis(log, results, ident, waypoints=waypoints, uncertainty=uncertainty,
+                     mission=mission)
+    return rec.close()
 
 
 def _unreachable(url: str, timeout_s: float = 3.0) -> str | None:
@@ -394,26 +494,3 @@ def _unreachable(url: str, timeout_s: float = 3.0) -> str | None:
             return None
     except OSError as err:
         return f"{u.hostname}:{port}: {err.strerror or err}"
-
-
-def _write(target: Path, recording_id: str | None, spawn: bool, connect: str | None,
-           fill: tuple) -> None:
-    tmp = target.with_name(f".{target.name}.tmp")
-    rec = rr.RecordingStream("sttlog", recording_id=recording_id)
-    sinks: list = [rr.FileSink(str(tmp))]
-    if spawn:
-        rec.spawn(connect=False)  # start a viewer; the GrpcSink below streams to it
-        sinks.append(rr.GrpcSink())
-    if connect:
-        sinks.append(rr.GrpcSink(connect))
-    rec.set_sinks(*sinks, default_blueprint=blueprint())
-    try:
-        _fill(rec, *fill)
-        rec.flush()
-        rec.disconnect()
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(Exception):
-            rec.disconnect()
-        tmp.unlink(missing_ok=True)
-        raise

@@ -95,6 +95,19 @@ for name, limit in (("outputs_child", rmod.MAX_ROWS), ("outputs_long", 10)):
         gone = True
     report[name] = {"files": sorted(p.name for p in (out / name).iterdir()),
                     "timings": sorted(w.timings), "child_gone": gone}
+# 6. begun (the log's part written during the analysis), then the analysis fails: the
+#    half-written file and the folder the child made are removed
+child = rmod.Recorder.start()
+child.begin(out / "abandoned" / "recording.rrd", log)
+child.close()
+report["abandoned_left"] = (out / "abandoned").exists()
+
+# 7. begun, then submitted: the same file as in process
+child = rmod.Recorder.start()
+child.begin(out / "two_parts.rrd", log, recording_id="same")
+child.submit(out / "two_parts.rrd", **kwargs)
+report["two_parts"] = str(child.result())
+child.close()
 report["threads_at_end"] = threading.active_count()
 print(json.dumps(report))
 """
@@ -143,6 +156,22 @@ def test_the_child_writes_the_recording_written_in_process(child_run):
             n_values += len(values)
     assert n_values > 1000
     assert not list(out.glob(".*.tmp"))
+
+
+def test_the_two_parts_make_the_same_recording(child_run):
+    report, out = child_run
+    assert Path(report["two_parts"]) == out / "two_parts.rrd"
+    two, here = _columns(out / "two_parts.rrd"), _columns(out / "here.rrd")
+    assert set(two) == set(here)
+    for key, cols in here.items():
+        for name, values in cols.items():
+            if name != "RecordingInfo:start_time":
+                assert two[key][name] == values, (key, name)
+
+
+def test_a_recording_begun_and_abandoned_leaves_nothing(child_run):
+    report, _ = child_run
+    assert report["abandoned_left"] is False
 
 
 def test_the_childs_error_is_raised_in_the_parent_with_its_setting(child_run):
@@ -242,9 +271,10 @@ def test_sttlog_analyze_records_in_the_child(tmp_path):
     out = tmp_path / "out"
     proc = subprocess.run([sys.executable, "-c", CLI_PROBE, str(root / "sample_logs/demo.mcap"),
                            str(out)], capture_output=True, text=True, timeout=600,
-                          env={**os.environ, "PYTHONPATH": str(root)}, check=False)
+                          env={**os.environ, "PYTHONPATH": str(root), "COLUMNS": "400"},
+                          check=False)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert f"SUBMITTED {out / 'recording.rrd'}" in proc.stdout
-    assert "recording.rrd" in proc.stdout.split("SUBMITTED")[0]  # the CLI's "wrote" line
+    assert f"wrote {out / 'recording.rrd'}" in proc.stdout  # the CLI says so
     assert (out / "recording.rrd").stat().st_size > 10_000
     assert not list(out.glob(".*.tmp"))
