@@ -156,24 +156,28 @@ def _record(inbox: int) -> tuple[str, object] | None:
     failed: BaseException | None = None
     rec = None
     try:
-        rec = RecordingFile(path, **options)
-        rec.log_flight(log)
-    except BaseException as err:  # the file is removed; the error is the answer
-        failed = err
-    try:
-        _, kwargs = _receive(inbox)
-    except EOFError:
+        try:
+            rec = RecordingFile(path, **options)
+            rec.log_flight(log)
+        except Exception as err:  # the file is removed; the error is the answer
+            failed = err
+        try:
+            _, kwargs = _receive(inbox)
+        except EOFError:
+            return None  # the parent stopped before the analysis was done
+        try:
+            if failed is not None:
+                raise failed
+            assert rec is not None
+            rec.log_analysis(log, **kwargs)
+            return ("ok", str(rec.close()))
+        except Exception as err:
+            return ("error", _portable(err))
+    finally:
         if rec is not None:
-            rec.abort()
-        return None
-    try:
-        if failed is not None:
-            raise failed
-        assert rec is not None
-        rec.log_analysis(log, **kwargs)
-        return ("ok", str(rec.close()))
-    except BaseException as err:
-        return ("error", _portable(err))
+            # nothing once closed; else the half-written file goes (Ctrl-C too); the
+            # folder is the parent's (Recorder.begin made it)
+            rec.abort(folder=False)
 
 
 def _answer(outbox: int, answer: tuple[str, object] | None) -> None:
@@ -207,6 +211,7 @@ class Recorder:
         self._submitted = False
         self._prepared = False
         self._begun: Path | None = None
+        self._made_folder = False
         self._sender: threading.Thread | None = None
 
     @classmethod
@@ -257,6 +262,10 @@ class Recorder:
             raise RuntimeError("this recorder has been used")
         self.prepare()
         self._begun = Path(path)
+        # the folder is made here, not in the child: only this process knows when no
+        # other file will be written into it (recorder() removes it then, if empty)
+        self._made_folder = not self._begun.parent.exists()
+        self._begun.parent.mkdir(parents=True, exist_ok=True)
         self._send_async(("flight", Path(path), {"recording_id": recording_id,
                                                    "spawn": spawn, "connect": connect}, log))
 
@@ -363,10 +372,18 @@ def _describe(status: int) -> str:
 @contextlib.contextmanager
 def recorder(enabled: bool = True) -> Iterator[Recorder | None]:
     """A :class:`Recorder` for a block (None when ``enabled`` is false or a child cannot
-    be used), closed and reaped when the block ends, whatever happens in it."""
+    be used), closed and reaped when the block ends, whatever happens in it; when the block
+    fails, the folder :meth:`Recorder.begin` made goes too, if nothing was written in it."""
     rec = Recorder.start() if enabled else None
     try:
         yield rec
+    except BaseException:
+        if rec is not None:
+            rec.close()
+            if rec._made_folder and rec._begun is not None:
+                with contextlib.suppress(OSError):
+                    rec._begun.parent.rmdir()  # only if empty
+        raise
     finally:
         if rec is not None:
             rec.close()

@@ -436,14 +436,15 @@ class RecordingFile:
                 "viewer (`rerun`) before streaming to it", setting="connect")
         return self.path
 
-    def abort(self) -> None:
-        """Stop writing and remove the temporary file (and the folder this made, if empty)."""
+    def abort(self, *, folder: bool = True) -> None:
+        """Stop writing and remove the temporary file, and (``folder``) the folder this
+        made, if it is empty."""
         rec, self._rec = self._rec, None
         if rec is not None:
             with contextlib.suppress(Exception):
                 rec.disconnect()
         self._tmp.unlink(missing_ok=True)
-        if self._made_folder:
+        if folder and self._made_folder:
             with contextlib.suppress(OSError):
                 self.path.parent.rmdir()  # only if empty
 

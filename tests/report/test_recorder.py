@@ -97,10 +97,17 @@ for name, limit in (("outputs_child", rmod.MAX_ROWS), ("outputs_long", 10)):
                     "timings": sorted(w.timings), "child_gone": gone}
 # 6. begun (the log's part written during the analysis), then the analysis fails: the
 #    half-written file and the folder the child made are removed
-child = rmod.Recorder.start()
-child.begin(out / "abandoned" / "recording.rrd", log)
-child.close()
+try:
+    with rmod.recorder() as child:
+        child.begin(out / "abandoned" / "recording.rrd", log)
+        raise RuntimeError("the analysis failed")
+except RuntimeError:
+    pass
 report["abandoned_left"] = (out / "abandoned").exists()
+child = rmod.Recorder.start()  # closed without the block failing: the folder is kept
+child.begin(out / "kept" / "recording.rrd", log)
+child.close()
+report["kept"] = sorted(p.name for p in (out / "kept").iterdir())
 
 # 7. begun, then submitted: the same file as in process
 child = rmod.Recorder.start()
@@ -172,6 +179,7 @@ def test_the_two_parts_make_the_same_recording(child_run):
 def test_a_recording_begun_and_abandoned_leaves_nothing(child_run):
     report, _ = child_run
     assert report["abandoned_left"] is False
+    assert report["kept"] == []  # the half-written file removed
 
 
 def test_the_childs_error_is_raised_in_the_parent_with_its_setting(child_run):
