@@ -114,7 +114,6 @@ def write_outputs(
     say = progress or (lambda stage, done, total: None)
     paths: dict[str, Path] = {}
     timings: dict[str, float] = {}
-    rows = leg_rows(analysis)
     in_child = recording and recorder is not None and recorder.fits(len(analysis.log.table))
     if recorder is not None and not in_child:
         recorder.close()
@@ -122,24 +121,37 @@ def write_outputs(
         "log": analysis.log, "results": analysis.results, "ident": analysis.identification,
         "spawn": spawn, "connect": connect, "waypoints": analysis.cut.waypoints,
         "uncertainty": analysis.uncertainty, "mission": analysis.mission}
-    if in_child:  # first: the child records while the other files are written
+
+    def tables() -> None:
+        rows = leg_rows(analysis)
+        paths["coefficients"] = write_text(
+            out / FILES["coefficients"],
+            json.dumps(coefficients_json(analysis), indent=2, allow_nan=False) + "\n")
+        paths["legs_json"] = write_text(out / FILES["legs_json"],
+                                         json.dumps(rows, indent=2, allow_nan=False) + "\n")
+        paths["legs_csv"] = write_text(out / FILES["legs_csv"], legs_csv(rows))
+        paths["mission"] = write_text(out / FILES["mission"],
+                                      json.dumps(mission_json(analysis), indent=2,
+                                                 allow_nan=False) + "\n")
+
+    if in_child:
+        # the child records first, while the report and then the tables are written here
+        # (the tables last: they fill the wait for the child)
         assert recorder is not None
         t_rec = time.perf_counter()
         recorder.submit(out / FILES["recording"], **recording_args)
-    paths["coefficients"] = write_text(
-        out / FILES["coefficients"],
-        json.dumps(coefficients_json(analysis), indent=2, allow_nan=False) + "\n")
-    paths["legs_json"] = write_text(out / FILES["legs_json"],
-                                     json.dumps(rows, indent=2, allow_nan=False) + "\n")
-    paths["legs_csv"] = write_text(out / FILES["legs_csv"], legs_csv(rows))
-    paths["mission"] = write_text(out / FILES["mission"],
-                                  json.dumps(mission_json(analysis), indent=2,
-                                             allow_nan=False) + "\n")
+    else:
+        tables()
     t0 = time.perf_counter()
     say("report", 0, 1)
-    with _collector_paused():
-        paths["report"] = write_text(out / FILES["report"], render_analysis_report(analysis))
-    timings["report"] = time.perf_counter() - t0
+    try:
+        with _collector_paused():
+            paths["report"] = write_text(out / FILES["report"],
+                                         render_analysis_report(analysis))
+        timings["report"] = time.perf_counter() - t0
+    finally:
+        if in_child:
+            tables()  # also when the report failed: the tables are not lost
     release()  # the page's strings back to the OS before the recording (sttlog.memory)
     if in_child:
         assert recorder is not None
@@ -154,4 +166,4 @@ def write_outputs(
         with _collector_paused():
             paths["recording"] = save_recording(out / FILES["recording"], **recording_args)
         timings["rerun"] = time.perf_counter() - t0
-    return WrittenOutputs(paths, timings)
+    return WrittenOutputs({k: paths[k] for k in FILES if k in paths}, timings)

@@ -40,11 +40,41 @@ class Section:
     html: str
 
 
+class _Bytecode(jinja2.FileSystemBytecodeCache):
+    """jinja2's compiled templates kept beside the templates (``templates/__pycache__``,
+    as Python keeps its bytecode): compiling the five templates from source took 0.09 s of
+    every new process's first report. Keyed by each template's source (an edited template
+    is compiled anew) and written atomically by jinja2; where the folder cannot be written
+    (a read-only install), templates are compiled each time, as without it."""
+
+    def dump_bytecode(self, bucket: jinja2.bccache.Bucket) -> None:
+        try:
+            super().dump_bytecode(bucket)
+        except OSError:
+            pass
+
+    def load_bytecode(self, bucket: jinja2.bccache.Bucket) -> None:
+        try:
+            super().load_bytecode(bucket)
+        except Exception:  # unreadable, cut short, of another Python: compiled anew
+            bucket.reset()
+
+
+def _bytecode_cache() -> jinja2.BytecodeCache | None:
+    folder = Path(str(resources.files("sttlog.report").joinpath("templates"))) / "__pycache__"
+    try:
+        folder.mkdir(exist_ok=True)
+    except OSError:
+        return None
+    return _Bytecode(str(folder), "jinja2-%s.cache")
+
+
 @lru_cache(maxsize=1)
 def environment() -> jinja2.Environment:
     """The jinja2 environment of the report templates (autoescaping, strict undefined)."""
     return jinja2.Environment(
         loader=jinja2.PackageLoader("sttlog.report", "templates"),
+        bytecode_cache=_bytecode_cache(),
         autoescape=jinja2.select_autoescape(["html", "j2"]),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
