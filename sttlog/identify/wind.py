@@ -258,9 +258,7 @@ def fit_flight_wind(
     one = np.zeros(rows_fit.size, dtype=np.int64)
     theta = _solve(data, one, 1, _start(data, one, 1))
     r, h, cov, lags = _covariance(data, rows_fit, n_rows, one, 1, theta)
-    # e and de held while the windows are averaged (several passes), dropped at the end
-    arrays = _arrays(all_data, rows_valid, fit_mask, tt, n_rows, theta, rows_fit, h, cov,
-                     lags).holding_terms()
+    arrays = _arrays(all_data, rows_valid, fit_mask, tt, n_rows, theta, rows_fit, h, cov, lags)
     del h  # (n_rows, p): the arrays hold it on their rows
     test = constancy_test(arrays, _span_masks(arrays, spans, fitted_only=True), alpha=alpha,
                           over="windows")
@@ -273,13 +271,12 @@ def fit_flight_wind(
         win = round(window_s / float(np.median(np.diff(tt)))) if tt.size > 1 else 0
         r, h, cov, lags = _covariance(data, rows_fit, n_rows, labels, k, theta, min_lags=win)
         arrays = _arrays(all_data, rows_valid, fit_mask, tt, n_rows, theta, rows_fit, h, cov,
-                         lags).holding_terms()
+                         lags)
         del h
         model = WIND_PER_WINDOW
     wind = segment_wind(arrays, arrays.fitted, t_start=float(tt[rows_fit[0]]),
                         t_end=float(tt[rows_fit[-1]]))
     windows = tuple(segment_winds(arrays, _span_masks(arrays, spans, fitted_only=False)))
-    arrays = arrays.released()  # the held e and de served the windows only
 
     a_beta = _a_beta(data, labels, k, theta, r, cov, lags, attenuation)
     fit_v = v_air is None

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -270,18 +270,6 @@ class WindArrays:
     cov_theta: FloatArray
     lags: int
     fitted: BoolArray
-    held: tuple[FloatArray, FloatArray] | None = field(default=None, repr=False,
-                                                       compare=False)
-
-    def holding_terms(self) -> WindArrays:
-        """These arrays with e and de/dtheta formed once and held (``held``), for a stage
-        that takes many segment means of them (the identification's windows); the same
-        numbers as formed row by row. :meth:`released` drops them again."""
-        return self if self.held is not None else replace(self, held=self.terms())
-
-    def released(self) -> WindArrays:
-        """These arrays without held terms."""
-        return self if self.held is None else replace(self, held=None)
 
     @property
     def fit_v(self) -> bool:
@@ -301,9 +289,6 @@ class WindArrays:
               ) -> tuple[FloatArray, FloatArray]:
         """e (k, 2) m/s and de/dtheta (k, 2, p) at these positions of ``rows`` (all when
         None), formed again (:func:`wind_terms`)."""
-        if self.held is not None:
-            e, de = self.held
-            return (e, de) if positions is None else (e[positions], de[positions])
         rows = self.rows if positions is None else self.rows[positions]
         return wind_terms(self.psi, self.d, self.vx, self.vy, self.v_air, self.fit_v,
                           self.theta, np.ascontiguousarray(rows, dtype=np.int64))
@@ -322,19 +307,17 @@ class WindArrays:
 
 @njit(cache=True, nogil=True)
 def _segment_moments(psi: FloatArray, d: FloatArray, vx: FloatArray, vy: FloatArray,
-                     v_air: FloatArray, fit_v: bool, theta: FloatArray, e: FloatArray,
-                     de: FloatArray, h: FloatArray, rows: NDArray[np.int64],
-                     lo: NDArray[np.int64], hi: NDArray[np.int64], offs: NDArray[np.int64],
-                     mask: BoolArray, lags: int
+                     v_air: FloatArray, fit_v: bool, theta: FloatArray, h: FloatArray,
+                     rows: NDArray[np.int64], lo: NDArray[np.int64], hi: NDArray[np.int64],
+                     offs: NDArray[np.int64], mask: BoolArray, lags: int
                      ) -> tuple[NDArray[np.int64], FloatArray, FloatArray, FloatArray,
                                 FloatArray]:
     """Of each segment s (positions ``lo[s] .. hi[s] - 1`` held by ``mask[offs[s]:]``):
     rows n, mean e (2,), ``HAC(r, r) / n^2`` (2, 2) of r = e - mean on the rows' span with
     bandwidth ``min(lags, n // 2)``, mean de (2, p) and ``r^T h / n`` (2, p); zeros where
-    n < 2. e and de of each held row read from ``e``, ``de`` when they are given (held,
-    all positions), else formed once (:func:`wind_row`): de summed at once, e kept on the
-    rows' span (the one scratch array, which the long-run sum needs anyway) and demeaned
-    in place; no copies of the arrays."""
+    n < 2. e and de of each held row formed once (:func:`wind_row`): de summed at once, e
+    kept on the rows' span (the one scratch array, which the long-run sum needs anyway)
+    and demeaned in place; no copies of the arrays."""
     k = lo.size
     p = h.shape[1]
     cnt = np.zeros(k, dtype=np.int64)
@@ -343,7 +326,6 @@ def _segment_moments(psi: FloatArray, d: FloatArray, vx: FloatArray, vy: FloatAr
     g = np.zeros((k, 2, p))
     c = np.zeros((k, 2, p))
     dej = np.zeros((2, p))
-    given = e.shape[0] > 0
     for s in range(k):
         first = -1
         last = -1
@@ -362,15 +344,7 @@ def _segment_moments(psi: FloatArray, d: FloatArray, vx: FloatArray, vy: FloatAr
         m1 = 0.0
         for j in range(first, last + 1):
             if mask[offs[s] + j - lo[s]]:
-                if given:
-                    e0 = e[j, 0]
-                    e1 = e[j, 1]
-                    for a in range(p):
-                        dej[0, a] = de[j, 0, a]
-                        dej[1, a] = de[j, 1, a]
-                else:
-                    e0, e1, _, _, _ = wind_row(psi, d, vx, vy, v_air, fit_v, theta, rows[j],
-                                               dej)
+                e0, e1, _, _, _ = wind_row(psi, d, vx, vy, v_air, fit_v, theta, rows[j], dej)
                 full[rows[j] - rmin, 0] = e0
                 full[rows[j] - rmin, 1] = e1
                 n += 1
@@ -417,10 +391,8 @@ def _moments(arr: WindArrays, spans: Sequence[RowSpan]
     offs = np.concatenate([[0], np.cumsum(hi - lo)[:-1]]).astype(np.int64)
     mask = (np.concatenate([sp.mask for sp in spans]) if spans
             else np.zeros(0, dtype=bool)).astype(bool)
-    p = arr.theta.size
-    e, de = arr.held if arr.held is not None else (np.zeros((0, 2)), np.zeros((0, 2, p)))
     return _segment_moments(arr.psi, arr.d, arr.vx, arr.vy, arr.v_air, arr.fit_v,
-                            arr.theta, e, de, np.ascontiguousarray(arr.h_theta),
+                            arr.theta, np.ascontiguousarray(arr.h_theta),
                             np.ascontiguousarray(arr.rows, dtype=np.int64), lo, hi, offs,
                             mask, int(arr.lags))
 

@@ -110,10 +110,6 @@ def test_segment_moments_equal_the_numpy_ones(idents, case):
              RowSpan(m // 2, m, np.random.default_rng(1).random(m - m // 2) < 0.7),
              RowSpan(10, 11, np.ones(1, dtype=bool))]  # one row: zeros
     n, mean, lrv, g, c = _moments(a, spans)
-    held = a.holding_terms()  # e and de formed once and read: the same bits
-    assert held.held is not None and a.held is None and held.released().held is None
-    for got, want in zip(_moments(held, spans), (n, mean, lrv, g, c), strict=True):
-        np.testing.assert_array_equal(got, want)
     for k, sp in enumerate(spans):
         pos = sp.positions
         assert n[k] == pos.size
