@@ -75,23 +75,25 @@ def available_workers() -> int:
 
 
 @contextlib.contextmanager
-def _scipy_hidden() -> Iterator[None]:
-    """``import scipy`` fails inside the block (unless scipy is imported already)."""
-    hide = "scipy" not in sys.modules
+def module_hidden(name: str) -> Iterator[None]:
+    """``import name`` fails inside the block (unless it is imported already), so that an
+    optional import of a library (numba's of scipy, pandas' of pyarrow) is skipped; after
+    the block the module imports as usual."""
+    hide = name not in sys.modules
     if hide:
-        sys.modules["scipy"] = None  # type: ignore[assignment]  # "import scipy" fails
+        sys.modules[name] = None  # type: ignore[assignment]  # "import name" fails
     try:
         yield
     finally:
-        if hide and "scipy" in sys.modules and sys.modules["scipy"] is None:
-            del sys.modules["scipy"]
+        if hide and name in sys.modules and sys.modules[name] is None:
+            del sys.modules[name]
 
 
 def _import_numba() -> None:
     """Import numba without its import of scipy (module docstring)."""
     if "numba" in sys.modules:
         return
-    with _scipy_hidden():
+    with module_hidden("scipy"):
         import numba  # noqa: F401
 
 
@@ -118,7 +120,7 @@ def _kernel_cache() -> Any:
                 # docstring): scipy hidden, it finds none, which only np.cov/np.corrcoef
                 # inside a kernel would use (no kernel does: a structure test checks that
                 # no kernel calls BLAS); a later compile of np.dot would import it itself
-                with _scipy_hidden(), self._guard_against_spurious_io_errors():
+                with module_hidden("scipy"), self._guard_against_spurious_io_errors():
                     return self._load_overload(sig, target_context)
 
         _kernel_cache_cls = _KernelCache

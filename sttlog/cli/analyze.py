@@ -102,8 +102,14 @@ def analyze_command(
         TimeElapsedColumn,
     )
 
-    from sttlog.analysis.outputs import FILES, write_outputs
-    from sttlog.analysis.pipeline import analyze
+    from sttlog.jit import module_hidden
+
+    # pandas imports pyarrow when it is installed (35 MB and 0.05-0.1 s), for features
+    # the analysis does not use; Rerun, which needs it, runs in the recording's child,
+    # which imports pyarrow itself (sttlog.report.recorder)
+    with module_hidden("pyarrow"):
+        from sttlog.analysis.outputs import FILES, write_outputs
+        from sttlog.analysis.pipeline import analyze
     from sttlog.report.recorder import recorder as recording_process
 
     if not log.exists():

@@ -268,6 +268,7 @@ except SystemExit as e:
 else:
     code = 0
 print("SUBMITTED", *submitted)
+print("IN PARENT", "pyarrow" in sys.modules, "rerun" in sys.modules)
 sys.exit(code)
 """
 
@@ -283,6 +284,8 @@ def test_sttlog_analyze_records_in_the_child(tmp_path):
                           check=False)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert f"SUBMITTED {out / 'recording.rrd'}" in proc.stdout
+    # the analysing process imported neither Rerun nor pyarrow (pandas' optional import)
+    assert "IN PARENT False False" in proc.stdout
     assert f"wrote {out / 'recording.rrd'}" in proc.stdout  # the CLI says so
     assert (out / "recording.rrd").stat().st_size > 10_000
     assert not list(out.glob(".*.tmp"))
