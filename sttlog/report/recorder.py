@@ -333,6 +333,14 @@ class Recorder:
             raise value
         return Path(str(value))
 
+    def discard(self) -> None:
+        """:meth:`close`, and remove the folder :meth:`begin` made if nothing is in it (the
+        analysis failed: no other file will be written)."""
+        self.close()
+        if self._made_folder and self._begun is not None:
+            with contextlib.suppress(OSError):
+                self._begun.parent.rmdir()  # only if empty
+
     def _join_sender(self) -> None:
         if self._sender is not None:
             self._sender.join()
@@ -379,10 +387,7 @@ def recorder(enabled: bool = True) -> Iterator[Recorder | None]:
         yield rec
     except BaseException:
         if rec is not None:
-            rec.close()
-            if rec._made_folder and rec._begun is not None:
-                with contextlib.suppress(OSError):
-                    rec._begun.parent.rmdir()  # only if empty
+            rec.discard()
         raise
     finally:
         if rec is not None:
