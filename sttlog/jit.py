@@ -27,6 +27,14 @@ context itself before it compiles, and saves to the same cache. Other numba func
 the process (none in sttlog) keep numba's own cache. If numba's cache classes change shape
 (another numba version), the kernels keep numba's cache (:func:`_light_cache` checks).
 
+A cached kernel is stale when a kernel it calls, in another module, has changed: numba
+keys a kernel's cache entry on its own bytecode and file only, and keeps serving the
+callee's old machine code inlined into the caller (a one-hour log's covariances differed
+in their last digits from a fresh compile, after ``hac._box_smooth`` was rewritten). So
+every kernel's cache key also holds :func:`kernel_sources_digest`, a hash of the source
+of every sttlog module that defines kernels: editing one compiles every kernel again,
+once. An installed sttlog, whose files do not change, loads its cache as before.
+
 ``import numba`` imports scipy only to check its version (numba/__init__.py); numba needs
 scipy for linear algebra, which no kernel uses, and loads it then by itself (when a
 compile refreshes the target). :func:`_import_numba` imports numba with scipy hidden, so
@@ -37,9 +45,12 @@ a command that only plans (``sttlog plan-mission``) loads no scipy; a later
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 import sys
 from collections.abc import Iterator
+from functools import cache
+from pathlib import Path
 from typing import Any
 
 _python = bool(os.environ.get("STTLOG_NO_JIT"))
@@ -97,6 +108,24 @@ def _import_numba() -> None:
         import numba  # noqa: F401
 
 
+def sources_digest(root: Path) -> str:
+    """sha256 of the text of every module under ``root`` that defines a kernel (its source
+    holds ``njit(``), with their paths relative to ``root``."""
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        text = path.read_bytes()
+        if b"njit(" in text:
+            h.update(path.relative_to(root).as_posix().encode() + b"\0" + text + b"\0")
+    return h.hexdigest()
+
+
+@cache
+def kernel_sources_digest() -> str:
+    """:func:`sources_digest` of the sttlog package, once per process (module docstring:
+    a stale cached caller of a changed kernel)."""
+    return sources_digest(Path(__file__).resolve().parent)
+
+
 def _kernel_cache() -> Any:
     """The cache class of the kernels: numba's FunctionCache, loading without the full
     target refresh (module docstring); None where numba's classes differ."""
@@ -122,6 +151,11 @@ def _kernel_cache() -> Any:
                 # no kernel calls BLAS); a later compile of np.dot would import it itself
                 with module_hidden("scipy"), self._guard_against_spurious_io_errors():
                     return self._load_overload(sig, target_context)
+
+            def _index_key(self, sig: Any, codegen: Any) -> Any:
+                # numba's key (signature, CPU, the kernel's own bytecode), and the source
+                # of every kernel it may call (module docstring)
+                return (*super()._index_key(sig, codegen), kernel_sources_digest())
 
         _kernel_cache_cls = _KernelCache
     return _kernel_cache_cls or None

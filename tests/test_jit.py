@@ -73,3 +73,31 @@ def test_available_workers_honours_numba_num_threads(monkeypatch):
     assert available_workers() == 1
     monkeypatch.setenv("NUMBA_NUM_THREADS", "not a number")
     assert available_workers() == cores
+
+
+def _tree(root, kernel: str, other: str) -> None:
+    (root / "pkg").mkdir(parents=True, exist_ok=True)
+    (root / "pkg" / "kern.py").write_text(kernel)
+    (root / "pkg" / "other.py").write_text(other)
+
+
+def test_the_sources_digest_follows_the_kernel_modules_only(tmp_path):
+    kernel = "@njit(cache=True)\ndef f(x):\n    return x + 1\n"
+    _tree(tmp_path / "a", kernel, "A = 1\n")
+    _tree(tmp_path / "b", kernel, "A = 2\n")  # another module changed: same digest
+    _tree(tmp_path / "c", kernel.replace("x + 1", "x + 2"), "A = 1\n")  # a kernel changed
+    a, b, c = (jit.sources_digest(tmp_path / n) for n in "abc")
+    assert a == b and a != c and len(a) == 64
+
+
+@pytest.mark.skipif(not COMPILED, reason="the kernels run as plain Python "
+                    "(STTLOG_NO_JIT=1): there is no numba cache")
+def test_a_kernels_cache_key_holds_the_sources_digest():
+    from sttlog.angles import wrap_pi_scalar
+
+    wrap_pi_scalar(4.0)
+    sig = wrap_pi_scalar.signatures[0]
+    key = wrap_pi_scalar._cache._index_key(sig, wrap_pi_scalar.targetctx.codegen())
+    assert key[-1] == jit.kernel_sources_digest()
+    assert jit.kernel_sources_digest() == jit.sources_digest(
+        __import__("pathlib").Path(jit.__file__).resolve().parent)
