@@ -13,9 +13,10 @@ Two measurements, each the median over ``repeats`` runs (outputs to a temporary 
   installed package: :func:`sttlog.bench.startup.user_env`): wall and CPU time (of the
   process and its children: the recording's, :mod:`sttlog.report.recorder`), the
   process's own peak RSS (its ``VmHWM`` at exit; ``ru_maxrss`` of a child would include
-  the parent's pages it was forked from), and the peak of the whole process tree's
-  memory: the sum of each process's PSS (its private pages, and its share of the pages
-  it shares with the others: pages shared after a fork are counted once), sampled every
+  the parent's pages it was forked from), and the peaks of the process tree's memory:
+  the largest process's RSS, and the sum of each process's PSS (its private pages, and
+  its share of the pages it shares with the others: pages shared after a fork are
+  counted once), sampled every
   10 ms from ``/proc/PID/smaps_rollup`` (Linux) in one more run of its own (the sampling
   takes CPU that the timed runs must not lose).
 
@@ -101,9 +102,10 @@ def _in_process_once(path: Path, acceptance_radius: float) -> tuple[dict[str, fl
         return times, peaks.peaks, len(flight.table), len(a.results)
 
 
-def _tree_pss_mb(root: int) -> float:
-    """Sum of the PSS of process ``root`` and its descendants now, MB (0 off Linux)."""
-    total_kb, todo, seen = 0, [root], set()
+def _tree_memory_mb(root: int) -> tuple[float, float]:
+    """The sum of the PSS of process ``root`` and its descendants now, and the largest
+    RSS among them, MB (0 off Linux)."""
+    total_kb, largest_kb, todo, seen = 0, 0, [root], set()
     while todo:
         pid = todo.pop()
         if pid in seen:
@@ -112,7 +114,9 @@ def _tree_pss_mb(root: int) -> float:
         try:
             with open(f"/proc/{pid}/smaps_rollup") as fh:
                 for line in fh:
-                    if line.startswith("Pss:"):
+                    if line.startswith("Rss:"):
+                        largest_kb = max(largest_kb, int(line.split()[1]))
+                    elif line.startswith("Pss:"):
                         total_kb += int(line.split()[1])
                         break
             for task in os.listdir(f"/proc/{pid}/task"):
@@ -120,26 +124,28 @@ def _tree_pss_mb(root: int) -> float:
                     todo.extend(int(c) for c in fh.read().split())
         except (OSError, ValueError):
             continue  # the process ended meanwhile
-    return total_kb / 1024.0
+    return total_kb / 1024.0, largest_kb / 1024.0
 
 
 class _TreePeak:
-    """The peak of :func:`_tree_pss_mb` of a running process, sampled by a thread."""
+    """The peaks of :func:`_tree_memory_mb` of a running process, sampled by a thread:
+    ``pss`` (the processes together) and ``largest`` (the largest one's RSS)."""
 
     def __init__(self, pid: int, every_s: float = 0.01) -> None:
-        self.peak = 0.0
+        self.pss = self.largest = 0.0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, args=(pid, every_s), daemon=True)
         self._thread.start()
 
     def _run(self, pid: int, every_s: float) -> None:
         while not self._stop.wait(every_s):
-            self.peak = max(self.peak, _tree_pss_mb(pid))
+            pss, largest = _tree_memory_mb(pid)
+            self.pss, self.largest = max(self.pss, pss), max(self.largest, largest)
 
-    def stop(self) -> float:
+    def stop(self) -> tuple[float, float]:
         self._stop.set()
         self._thread.join()
-        return self.peak
+        return self.pss, self.largest
 
 
 def _new_process_once(path: Path, acceptance_radius: float,
@@ -156,7 +162,7 @@ def _new_process_once(path: Path, acceptance_radius: float,
         sampler = _TreePeak(proc.pid) if tree else None
         _, stderr = proc.communicate()
         wall = time.perf_counter() - t0
-        pss = sampler.stop() if sampler is not None else 0.0
+        pss, largest = sampler.stop() if sampler is not None else (0.0, 0.0)
         r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
         last = [ln for ln in stderr.strip().splitlines() if "STTLOG_VMHWM" not in ln]
@@ -168,6 +174,7 @@ def _new_process_once(path: Path, acceptance_radius: float,
            "peak_rss_mb": int(hwm[-1]) / 1024.0 if hwm else float("nan")}
     if tree:
         out["peak_tree_pss_mb"] = pss if pss > 0 else float("nan")
+        out["peak_largest_rss_mb"] = largest if largest > 0 else float("nan")
     return out
 
 
@@ -209,7 +216,8 @@ def run_analyze_bench(log: str | Path, repeats: int = 3, acceptance_radius: floa
         result["new_process"] = {
             **{k: statistics.median(p[k] for p in procs)
                for k in ("wall_s", "cpu_s", "peak_rss_mb")},
-            "peak_tree_pss_mb": sampled["peak_tree_pss_mb"], "runs": procs}
+            "peak_tree_pss_mb": sampled["peak_tree_pss_mb"],
+            "peak_largest_rss_mb": sampled["peak_largest_rss_mb"], "runs": procs}
     result["load_average_after"] = list(os.getloadavg())
     return result
 
@@ -235,8 +243,10 @@ def format_analyze_bench(r: dict[str, Any]) -> str:
     if "new_process" in r:
         n = r["new_process"]
         lines.append(f"  new process   {n['wall_s']:7.3f} s wall, {n['cpu_s']:.3f} s CPU, "
-                     f"peak RSS {n['peak_rss_mb']:.0f} MB, with the recording's process "
-                     f"{n['peak_tree_pss_mb']:.0f} MB PSS (target 2.5 x {r['log_mb']:.1f} MB "
+                     f"peak RSS {n['peak_rss_mb']:.0f} MB; with the recording's process: "
+                     f"largest {n.get('peak_largest_rss_mb', float('nan')):.0f} MB RSS, "
+                     f"together {n['peak_tree_pss_mb']:.0f} MB PSS "
+                     f"(target 2.5 x {r['log_mb']:.1f} MB "
                      f"+ 250 MB = {2.5 * r['log_mb'] + 250:.0f} MB); runs: "
                      + ", ".join(f"{x['wall_s']:.2f}" for x in n["runs"]))
     lines.append("  load average before {:.2f} {:.2f} {:.2f}, after {:.2f} {:.2f} {:.2f}".format(
