@@ -255,6 +255,12 @@ import sys
 from sttlog.report import recorder as rmod
 
 submitted = []
+begun = []
+_begin = rmod.Recorder.begin
+def begin(self, path, log, **kwargs):
+    begun.append(str(path))
+    return _begin(self, path, log, **kwargs)
+rmod.Recorder.begin = begin
 _submit = rmod.Recorder.submit
 def submit(self, path, **kwargs):
     submitted.append(str(path))
@@ -262,11 +268,12 @@ def submit(self, path, **kwargs):
 rmod.Recorder.submit = submit
 from sttlog.cli import main
 try:
-    main(prog_name="sttlog", args=["analyze", sys.argv[1], "--out", sys.argv[2]])
+    main(prog_name="sttlog", args=["analyze", sys.argv[1], "--out", sys.argv[2], *sys.argv[3:]])
 except SystemExit as e:
     code = e.code
 else:
     code = 0
+print("BEGUN", *begun)
 print("SUBMITTED", *submitted)
 print("IN PARENT", "pyarrow" in sys.modules, "rerun" in sys.modules)
 sys.exit(code)
@@ -289,3 +296,22 @@ def test_sttlog_analyze_records_in_the_child(tmp_path):
     assert f"wrote {out / 'recording.rrd'}" in proc.stdout  # the CLI says so
     assert (out / "recording.rrd").stat().st_size > 10_000
     assert not list(out.glob(".*.tmp"))
+
+
+def test_a_failed_analysis_leaves_no_folder_and_no_file(tmp_path):
+    # the child began the recording (the log's part) in the folder the parent made; the
+    # analysis then fails (no waypoint passed within 1 cm): both go, the error is the CLI's
+    if not hasattr(os, "fork"):
+        pytest.skip("no os.fork here (Windows): the recording is always written in process")
+    root = Path(__file__).resolve().parents[2]
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-c", CLI_PROBE, str(root / "sample_logs/demo.mcap"),
+                           str(out), "--acceptance-radius", "0.01"], capture_output=True,
+                          text=True, timeout=600, check=False,
+                          env={**os.environ, "PYTHONPATH": str(root), "COLUMNS": "400"})
+    assert proc.returncode == 2, proc.stderr[-3000:]
+    assert "no leg to analyse" in proc.stderr
+    assert f"BEGUN {out / 'recording.rrd'}" in proc.stdout
+    assert "SUBMITTED\n" in proc.stdout  # nothing was submitted
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
