@@ -199,9 +199,10 @@ def _portable(err: BaseException) -> BaseException:
 class Recorder:
     """A forked child that writes one Rerun recording (module docstring).
 
-    Use :meth:`start` (None where a child cannot be used), then either :meth:`submit` and
-    :meth:`result`, or :meth:`close` to let the child go unused; :func:`recorder` does
-    the closing in every case.
+    Use :meth:`start` (None where a child cannot be used), then :meth:`begin` once the log
+    is read (optional: :meth:`submit` begins if it was not), :meth:`submit` and
+    :meth:`result`; or :meth:`close` to let the child go unused. :func:`recorder` does the
+    closing in every case.
     """
 
     def __init__(self, pid: int, to_child: int, from_child: int) -> None:
@@ -241,7 +242,7 @@ class Recorder:
         return n_rows <= MAX_ROWS
 
     def prepare(self) -> None:
-        """Let the child import Rerun now (it waits for this, or for :meth:`submit`): best
+        """Let the child import Rerun now (it waits for this; :meth:`begin` does it): best
         once the log is read, whose reader keeps both cores busy, while the
         identification keeps one."""
         if self._to_child is None or self._prepared:
