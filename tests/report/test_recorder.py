@@ -280,6 +280,7 @@ sys.exit(code)
 """
 
 
+@pytest.mark.slow
 def test_sttlog_analyze_records_in_the_child(tmp_path):
     if not hasattr(os, "fork"):
         pytest.skip("no os.fork here (Windows): the recording is always written in process")
@@ -298,6 +299,7 @@ def test_sttlog_analyze_records_in_the_child(tmp_path):
     assert not list(out.glob(".*.tmp"))
 
 
+@pytest.mark.slow
 def test_a_failed_analysis_leaves_no_folder_and_no_file(tmp_path):
     # the child began the recording (the log's part) in the folder the parent made; the
     # analysis then fails (no waypoint passed within 1 cm): both go, the error is the CLI's
