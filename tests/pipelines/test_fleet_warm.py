@@ -130,19 +130,25 @@ def test_warm_workers_warm_each_worker_and_a_failed_warm_up_loses_no_log(
     assert list(imported.values()) == [True, True]
 
 
+def _after_wrap_pi_cached(probe: str) -> list:
+    """The last line (JSON) of ``probe`` run in a fresh process, after another fresh
+    process has called wrap_pi_scalar (so its float64 version is in numba's cache)."""
+    first = run_fresh("from sttlog.angles import wrap_pi_scalar; wrap_pi_scalar(4.0)")
+    assert first.returncode == 0, first.stderr
+    proc = run_fresh(probe)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
 @pytest.mark.skipif(not compiled(), reason="STTLOG_NO_JIT=1: the kernels run as plain "
                     "Python, there is no numba cache to load")
 def test_the_cached_kernels_load_once():
     # a fresh process compiles (or loads) wrap_pi_scalar by calling it, so its cache holds
     # the float64 version; the next fresh process loads it without calling it, once
-    first = run_fresh("from sttlog.angles import wrap_pi_scalar; wrap_pi_scalar(4.0)")
-    assert first.returncode == 0, first.stderr
-    probe = ("import json; import sttlog.angles as a; from sttlog.jit import load_cached\n"
-             "n1 = load_cached(); n2 = load_cached()\n"
-             "print(json.dumps([n1, n2, [str(s) for s in a.wrap_pi_scalar.signatures]]))")
-    proc = run_fresh(probe)
-    assert proc.returncode == 0, proc.stderr
-    n1, n2, sigs = json.loads(proc.stdout.strip().splitlines()[-1])
+    n1, n2, sigs = _after_wrap_pi_cached(
+        "import json; import sttlog.angles as a; from sttlog.jit import load_cached\n"
+        "n1 = load_cached(); n2 = load_cached()\n"
+        "print(json.dumps([n1, n2, [str(s) for s in a.wrap_pi_scalar.signatures]]))")
     assert n1 >= 1 and n2 == 0
     assert "(float64,)" in sigs
 
@@ -153,15 +159,11 @@ def test_load_cached_of_some_modules_loads_only_theirs():
     # wrap_pi_scalar's float64 version is in the cache (a fresh process called it); asked
     # for sttlog.angles only, load_cached loads it and nothing of the other modules
     # imported (the planners', whose cached versions the suite has made as well)
-    first = run_fresh("from sttlog.angles import wrap_pi_scalar; wrap_pi_scalar(4.0)")
-    assert first.returncode == 0, first.stderr
-    probe = ("import json; import sttlog.angles as a; import sttlog.planning.rigorous\n"
-             "from sttlog.jit import load_cached, _cached_kernels\n"
-             "n = load_cached(('sttlog.angles',))\n"
-             "mods = sorted({d.py_func.__module__ for d in _cached_kernels if d.overloads})\n"
-             "print(json.dumps([n, mods, len(_cached_kernels)]))")
-    proc = run_fresh(probe)
-    assert proc.returncode == 0, proc.stderr
-    n, mods, kernels = json.loads(proc.stdout.strip().splitlines()[-1])
+    n, mods, kernels = _after_wrap_pi_cached(
+        "import json; import sttlog.angles as a; import sttlog.planning.rigorous\n"
+        "from sttlog.jit import load_cached, _cached_kernels\n"
+        "n = load_cached(('sttlog.angles',))\n"
+        "mods = sorted({d.py_func.__module__ for d in _cached_kernels if d.overloads})\n"
+        "print(json.dumps([n, mods, len(_cached_kernels)]))")
     assert n >= 1 and mods == ["sttlog.angles"]
     assert kernels > 5  # the planners' kernels were there to be loaded, and were not

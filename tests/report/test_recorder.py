@@ -280,16 +280,22 @@ sys.exit(code)
 """
 
 
-@pytest.mark.slow
-def test_sttlog_analyze_records_in_the_child(tmp_path):
+def _analyze_demo(out: Path, *flags: str) -> subprocess.CompletedProcess[str]:
+    """``sttlog analyze sample_logs/demo.mcap --out OUT FLAGS`` in a fresh process (one
+    thread: the child is used), through :data:`CLI_PROBE`."""
     if not hasattr(os, "fork"):
         pytest.skip("no os.fork here (Windows): the recording is always written in process")
     root = Path(__file__).resolve().parents[2]
-    out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-c", CLI_PROBE, str(root / "sample_logs/demo.mcap"),
-                           str(out)], capture_output=True, text=True, timeout=600,
+    return subprocess.run([sys.executable, "-c", CLI_PROBE, str(root / "sample_logs/demo.mcap"),
+                           str(out), *flags], capture_output=True, text=True, timeout=600,
                           env={**os.environ, "PYTHONPATH": str(root), "COLUMNS": "400"},
                           check=False)
+
+
+@pytest.mark.slow
+def test_sttlog_analyze_records_in_the_child(tmp_path):
+    out = tmp_path / "out"
+    proc = _analyze_demo(out)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert f"SUBMITTED {out / 'recording.rrd'}" in proc.stdout
     # the analysing process imported neither Rerun nor pyarrow (pandas' optional import)
@@ -303,14 +309,8 @@ def test_sttlog_analyze_records_in_the_child(tmp_path):
 def test_a_failed_analysis_leaves_no_folder_and_no_file(tmp_path):
     # the child began the recording (the log's part) in the folder the parent made; the
     # analysis then fails (no waypoint passed within 1 cm): both go, the error is the CLI's
-    if not hasattr(os, "fork"):
-        pytest.skip("no os.fork here (Windows): the recording is always written in process")
-    root = Path(__file__).resolve().parents[2]
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-c", CLI_PROBE, str(root / "sample_logs/demo.mcap"),
-                           str(out), "--acceptance-radius", "0.01"], capture_output=True,
-                          text=True, timeout=600, check=False,
-                          env={**os.environ, "PYTHONPATH": str(root), "COLUMNS": "400"})
+    proc = _analyze_demo(out, "--acceptance-radius", "0.01")
     assert proc.returncode == 2, proc.stderr[-3000:]
     assert "no leg to analyse" in proc.stderr
     assert f"BEGUN {out / 'recording.rrd'}" in proc.stdout
