@@ -233,8 +233,13 @@ def _model(log: FlightLog, ident: Identification | None, given: Coefficients
 
 
 def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
-            progress: Progress | None = None) -> Analysis:
+            progress: Progress | None = None,
+            identified: Callable[[Identification | None], None] | None = None) -> Analysis:
     """Identify, cut legs and re-plan every leg of ``log``.
+
+    ``identified``, if given, is called with the identification (None when it was
+    skipped or failed) as soon as it exists, before the legs: `sttlog analyze` hands it to
+    the recording's child then (:mod:`sttlog.report.recorder`).
 
     Identification is skipped when a_psi, a_beta and delta_max are all given and the log
     has no deflection data (``Analysis.identification_skipped`` says so).
@@ -275,6 +280,8 @@ def analyze(log: FlightLog, options: AnalyzeOptions | None = None,
     timings["identify"] = time.perf_counter() - t0
     release()  # the stage's temporaries back to the OS (sttlog.memory)
     say("identify", 1, 1)
+    if identified is not None:
+        identified(ident)
 
     t0 = time.perf_counter()
     cut = cut_legs(log, opt.waypoints, opt.acceptance_radius,

@@ -147,7 +147,8 @@ def analyze_command(
         elif child is not None and recording:
             # the child imports Rerun and records the log's part during the analysis
             child.begin(out_dir / FILES["recording"], flight, spawn=spawn, connect=connect)
-        result = analyze(flight, opts, progress)
+        result = analyze(flight, opts, progress,
+                         identified=child.identified if child is not None else None)
         written = write_outputs(result, out_dir, recording=recording, spawn=spawn,
                                 connect=connect, progress=progress, recorder=child)
         for stage in ("report", "rerun"):

@@ -6,10 +6,12 @@ before the log is read (and before any thread starts). Once the log is read,
 :meth:`Recorder.begin` sends it the log: the child imports Rerun
 (:mod:`sttlog.report.recording`) and writes the log's part of the recording (the flown
 track, the deflection, the logged wind, the speeds) while the parent analyses.
+:meth:`Recorder.identified` sends it the identification as soon as it exists, and the
+child draws the fits' signals and the flight's own wind while the legs are re-planned.
 :meth:`Recorder.submit` sends it the rest of what
-:func:`~sttlog.report.recording.save_recording` takes, and the child writes the analysis'
-part (the fits' signals, the legs' plans, the mission) and closes the file (atomically,
-as in process) while the parent writes the report; :meth:`Recorder.result` waits for it
+:func:`~sttlog.report.recording.save_recording` takes, and the child writes the
+re-planning's part (the legs' plans and bands, the mission) and closes the file
+(atomically, as in process) while the parent writes the report; :meth:`Recorder.result` waits for it
 and raises the child's error, if any, in the parent. What is sent is pickled (protocol
 5, the numpy buffers written to the pipe as they are, not copied into the pickle) and
 written by a thread, so that the parent goes on at once.
@@ -139,9 +141,9 @@ def _child(inbox: int, outbox: int) -> None:
 
 
 def _record(inbox: int) -> tuple[str, object] | None:
-    """Import, then write what comes: ("flight", path, options, log), then ("analysis",
-    kwargs). The answer to send, or None when the parent stopped first (the half-written
-    file removed)."""
+    """Import, then write what comes: ("flight", path, options, log), then optionally
+    ("identification", ident), then ("analysis", kwargs). The answer to send, or None when
+    the parent stopped first (the half-written file removed)."""
     try:
         from sttlog.report.recording import RecordingFile
     except BaseException as err:
@@ -161,15 +163,30 @@ def _record(inbox: int) -> tuple[str, object] | None:
             rec.log_flight(log)
         except Exception as err:  # the file is removed; the error is the answer
             failed = err
-        try:
-            _, kwargs = _receive(inbox)
-        except EOFError:
-            return None  # the parent stopped before the analysis was done
+        identified = False
+        while True:
+            try:
+                message = _receive(inbox)
+            except EOFError:
+                return None  # the parent stopped before the analysis was done
+            if message[0] == "identification":
+                if failed is None and rec is not None:
+                    try:
+                        rec.log_identification(log, message[1])
+                        identified = True
+                    except Exception as err:
+                        failed = err
+                continue
+            kwargs = message[1]
+            break
         try:
             if failed is not None:
                 raise failed
             assert rec is not None
-            rec.log_analysis(log, **kwargs)
+            ident = kwargs.pop("ident")
+            if not identified:
+                rec.log_identification(log, ident)
+            rec.log_plans(log, **kwargs)
             return ("ok", str(rec.close()))
         except Exception as err:
             return ("error", _portable(err))
@@ -213,6 +230,7 @@ class Recorder:
         self._prepared = False
         self._begun: Path | None = None
         self._made_folder = False
+        self._identified = False
         self._sender: threading.Thread | None = None
 
     @classmethod
@@ -270,6 +288,15 @@ class Recorder:
         self._send_async(("flight", Path(path), {"recording_id": recording_id,
                                                    "spawn": spawn, "connect": connect}, log))
 
+    def identified(self, ident: Any) -> None:
+        """Send the child the identification (``analyze``'s ``identified``): it draws the
+        fits' signals and the flight's own wind while the legs are re-planned. Nothing
+        before :meth:`begin`."""
+        if self._begun is None or self._to_child is None or self._submitted:
+            return
+        self._identified = True
+        self._send_async(("identification", ident))
+
     def submit(self, path: str | os.PathLike[str], log: Any, results: Any, ident: Any = None,
                *, recording_id: str | None = None, spawn: bool = False,
                connect: str | None = None, waypoints: Any = None, uncertainty: Any = None,
@@ -284,6 +311,8 @@ class Recorder:
         if self._to_child is None or self._submitted:
             raise RuntimeError("this recorder has been used")
         self._submitted = True
+        if self._identified:
+            ident = None  # the child has it (identified): not sent twice
         self._send_async(("analysis", {"results": results, "ident": ident,
                                         "waypoints": waypoints, "uncertainty": uncertainty,
                                         "mission": mission}), last=True)

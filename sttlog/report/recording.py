@@ -299,23 +299,30 @@ def _log_logged_wind(out: Chunks, log: FlightLog) -> None:
                 f"{name}: logged", COLORS["flown"])
 
 
-def _log_wind(out: Chunks, results: Sequence[LegResult], ident) -> None:
-    """The wind history besides the logged one: the flight's own per window (95% band),
-    and the wind of each leg."""
+def _log_flight_wind(out: Chunks, ident) -> None:
+    """The flight's own wind per window, with its 95% band (m/s)."""
     fw = getattr(ident, "flight_wind", None) if ident is not None else None
+    if fw is None or not fw.windows:
+        return
     for comp, name in ((0, "north"), (1, "east")):
-        base = f"signals/wind/{name}"
-        if fw is not None and fw.windows:
-            ws = [w for w in fw.windows if np.isfinite(w.value[comp])]
-            for key, off, label in (("flight", 0.0, "flight's own"),
-                                    ("flight_lo95", -1.0, "flight's own, 95% low"),
-                                    ("flight_hi95", 1.0, "flight's own, 95% high")):
-                ts, ys = _steps([(w.t_start, w.t_end, w.value[comp] + off * Z95 * w.std[comp])
-                                 for w in ws])
-                _series(out, f"{base}/{key}", ts, ys, f"{name}: {label}", COLORS["optimal"])
-        if results:
-            ts, ys = _steps([(r.leg.t_start, r.leg.t_end, r.leg.wind[comp]) for r in results])
-            _series(out, f"{base}/leg", ts, ys, f"{name}: leg (re-planned in)", COLORS["wind"])
+        ws = [w for w in fw.windows if np.isfinite(w.value[comp])]
+        for key, off, label in (("flight", 0.0, "flight's own"),
+                                ("flight_lo95", -1.0, "flight's own, 95% low"),
+                                ("flight_hi95", 1.0, "flight's own, 95% high")):
+            ts, ys = _steps([(w.t_start, w.t_end, w.value[comp] + off * Z95 * w.std[comp])
+                             for w in ws])
+            _series(out, f"signals/wind/{name}/{key}", ts, ys, f"{name}: {label}",
+                    COLORS["optimal"])
+
+
+def _log_leg_wind(out: Chunks, results: Sequence[LegResult]) -> None:
+    """The wind each leg was re-planned in (m/s), a step per leg."""
+    if not results:
+        return
+    for comp, name in ((0, "north"), (1, "east")):
+        ts, ys = _steps([(r.leg.t_start, r.leg.t_end, r.leg.wind[comp]) for r in results])
+        _series(out, f"signals/wind/{name}/leg", ts, ys, f"{name}: leg (re-planned in)",
+                COLORS["wind"])
 
 
 def _log_speeds(out: Chunks, log: FlightLog) -> None:
@@ -333,10 +340,11 @@ def _log_speeds(out: Chunks, log: FlightLog) -> None:
 
 
 class RecordingFile:
-    """A recording.rrd being written, in two parts: what the log alone gives
-    (:meth:`log_flight`: the flown track, the deflection, the logged wind, the speeds) and
-    what the analysis adds (:meth:`log_analysis`), then :meth:`close`. The parts may come
-    at different times (:mod:`sttlog.report.recorder` sends the first while the analysis
+    """A recording.rrd being written, in parts: what the log alone gives
+    (:meth:`log_flight`: the flown track, the deflection, the logged wind, the speeds),
+    what the identification adds (:meth:`log_identification`) and what the re-planning
+    adds (:meth:`log_plans`; the two: :meth:`log_analysis`), then :meth:`close`. The parts
+    may come at different times (:mod:`sttlog.report.recorder` sends the first while the analysis
     runs); the file is the same.
 
     It is written to a temporary file beside ``path`` (the folder made if missing) and
@@ -395,24 +403,43 @@ class RecordingFile:
 
         self._guarded(fill)
 
-    def log_analysis(self, log: FlightLog, results: Sequence[LegResult], ident=None, *,
-                     waypoints: np.ndarray | None = None,
-                     uncertainty: Uncertainty | None = None,
-                     mission: MissionPlan | None = None,
-                     plan_rate_hz: float = 10.0) -> None:
-        """What the analysis adds: the mission and leg winds, the fits' signals, the wind
-        estimates, the legs' plans and bands, the mission optimum (module docstring)."""
+    def log_identification(self, log: FlightLog, ident=None) -> None:
+        """What the identification adds: the yaw rate and sideslip its fits used with
+        their predictions, and the flight's own wind (``ident`` None: the log's
+        regressors alone)."""
+        def fill(out: Chunks) -> None:
+            _log_signals(out, log, ident)
+            _log_flight_wind(out, ident)
+            out.send()
+
+        self._guarded(fill)
+
+    def log_plans(self, log: FlightLog, results: Sequence[LegResult], *,
+                  waypoints: np.ndarray | None = None,
+                  uncertainty: Uncertainty | None = None,
+                  mission: MissionPlan | None = None, plan_rate_hz: float = 10.0) -> None:
+        """What the re-planning adds: the mission and the legs' winds, the legs' plans and
+        bands, the mission optimum (module docstring)."""
         def fill(out: Chunks) -> None:
             _log_static(out, log.waypoints if waypoints is None else waypoints,
                         [r.leg for r in results])
-            _log_signals(out, log, ident)
-            _log_wind(out, results, ident)
+            _log_leg_wind(out, results)
             log_legs(out, results, plan_rate_hz, uncertainty)
             log_mission(out, mission, results[0].leg.t_start if results else 0.0,
                         plan_rate_hz)
             out.send()
 
         self._guarded(fill)
+
+    def log_analysis(self, log: FlightLog, results: Sequence[LegResult], ident=None, *,
+                     waypoints: np.ndarray | None = None,
+                     uncertainty: Uncertainty | None = None,
+                     mission: MissionPlan | None = None,
+                     plan_rate_hz: float = 10.0) -> None:
+        """What the analysis adds: :meth:`log_identification`, then :meth:`log_plans`."""
+        self.log_identification(log, ident)
+        self.log_plans(log, results, waypoints=waypoints, uncertainty=uncertainty,
+                       mission=mission, plan_rate_hz=plan_rate_hz)
 
     def close(self) -> Path:
         """Flush, rename the file to ``path`` and return it; then raise the unreachable

@@ -112,6 +112,7 @@ report["kept"] = sorted(p.name for p in (out / "kept").iterdir())
 # 7. begun, then submitted: the same file as in process
 child = rmod.Recorder.start()
 child.begin(out / "two_parts.rrd", log, recording_id="same")
+child.identified(a.identification)  # the fits' signals drawn before the plans come
 child.submit(out / "two_parts.rrd", **kwargs)
 report["two_parts"] = str(child.result())
 child.close()
@@ -165,7 +166,7 @@ def test_the_child_writes_the_recording_written_in_process(child_run):
     assert not list(out.glob(".*.tmp"))
 
 
-def test_the_two_parts_make_the_same_recording(child_run):
+def test_the_recording_in_three_parts_is_the_same(child_run):
     report, out = child_run
     assert Path(report["two_parts"]) == out / "two_parts.rrd"
     two, here = _columns(out / "two_parts.rrd"), _columns(out / "here.rrd")
@@ -261,6 +262,12 @@ def begin(self, path, log, **kwargs):
     begun.append(str(path))
     return _begin(self, path, log, **kwargs)
 rmod.Recorder.begin = begin
+identified = []
+_identified = rmod.Recorder.identified
+def identified_(self, ident):
+    identified.append(ident is not None)
+    return _identified(self, ident)
+rmod.Recorder.identified = identified_
 _submit = rmod.Recorder.submit
 def submit(self, path, **kwargs):
     submitted.append(str(path))
@@ -274,6 +281,7 @@ except SystemExit as e:
 else:
     code = 0
 print("BEGUN", *begun)
+print("IDENTIFIED", *identified)
 print("SUBMITTED", *submitted)
 print("IN PARENT", "pyarrow" in sys.modules, "rerun" in sys.modules)
 sys.exit(code)
@@ -298,6 +306,7 @@ def test_sttlog_analyze_records_in_the_child(tmp_path):
     proc = _analyze_demo(out)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert f"SUBMITTED {out / 'recording.rrd'}" in proc.stdout
+    assert "IDENTIFIED True\n" in proc.stdout  # sent once, as soon as it existed
     # the analysing process imported neither Rerun nor pyarrow (pandas' optional import)
     assert "IN PARENT False False" in proc.stdout
     assert f"wrote {out / 'recording.rrd'}" in proc.stdout  # the CLI says so
