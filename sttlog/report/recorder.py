@@ -120,8 +120,8 @@ def _receive(fd: int) -> Any:
 
 
 def _child(inbox: int, outbox: int) -> None:
-    """The child's whole life: wait for the word, import, write the two parts of the
-    recording as they come, answer, exit."""
+    """The child's whole life: wait for the log, import, write the parts of the recording
+    as they come, answer, exit."""
     status = 0
     try:
         # the parent's stdio objects hold its unwritten text in their buffers: the child
@@ -130,10 +130,9 @@ def _child(inbox: int, outbox: int) -> None:
         # half-written file and ends the child
         sys.stdout = open(os.devnull, "w")
         sys.stderr = open(os.dup(2), "w", buffering=1)
-        # wait for the word to import Rerun (Recorder.prepare) or for the first part
-        if _read_exact(inbox, 1) is None:
-            return  # nothing to record: the parent stopped or chose to record itself
-        _answer(outbox, _record(inbox))
+        answer = _record(inbox)
+        if answer is not None:
+            _send(outbox, answer)
     except BaseException:
         status = 1
     finally:
@@ -141,20 +140,21 @@ def _child(inbox: int, outbox: int) -> None:
 
 
 def _record(inbox: int) -> tuple[str, object] | None:
-    """Import, then write what comes: ("flight", path, options, log), then optionally
-    ("identification", ident), then ("analysis", kwargs). The answer to send, or None when
-    the parent stopped first (the half-written file removed)."""
+    """Wait for ("flight", path, options, log) (Recorder.begin), import Rerun, then write
+    what comes: optionally ("identification", ident), then ("analysis", kwargs). The
+    answer to send, or None when the parent stopped first (the half-written file
+    removed)."""
+    try:
+        _, path, options, log = _receive(inbox)
+    except EOFError:
+        return None  # nothing to record: the parent stopped or chose to record itself
     try:
         from sttlog.report.recording import RecordingFile
     except BaseException as err:
         return ("error", _portable(err))
-    # the compiled path sampling the recording calls, loaded while waiting (in process
-    # the analysis has loaded it already)
+    # the compiled path sampling the recording calls, loaded while the analysis runs (in
+    # process the analysis has loaded it already)
     load_cached(RECORDING_KERNELS)
-    try:
-        _, path, options, log = _receive(inbox)
-    except EOFError:
-        return None
     failed: BaseException | None = None
     rec = None
     try:
@@ -197,11 +197,6 @@ def _record(inbox: int) -> tuple[str, object] | None:
             rec.abort(folder=False)
 
 
-def _answer(outbox: int, answer: tuple[str, object] | None) -> None:
-    if answer is not None:
-        _send(outbox, answer)
-
-
 def _portable(err: BaseException) -> BaseException:
     """``err`` if it survives pickling (sttlog's errors do), else a RecorderError with
     its traceback."""
@@ -227,7 +222,6 @@ class Recorder:
         self._to_child: int | None = to_child
         self._from_child: int | None = from_child
         self._submitted = False
-        self._prepared = False
         self._begun: Path | None = None
         self._made_folder = False
         self._identified = False
@@ -259,27 +253,15 @@ class Recorder:
         """Whether a log of ``n_rows`` samples is recorded in the child (:data:`MAX_ROWS`)."""
         return n_rows <= MAX_ROWS
 
-    def prepare(self) -> None:
-        """Let the child import Rerun now (it waits for this; :meth:`begin` does it): best
-        once the log is read, whose reader keeps both cores busy, while the
-        identification keeps one."""
-        if self._to_child is None or self._prepared:
-            return
-        self._prepared = True
-        try:
-            _write_all(self._to_child, b"i")
-        except BrokenPipeError:
-            pass  # the child died: result() says so
-
     def begin(self, path: str | os.PathLike[str], log: Any, *,
               recording_id: str | None = None, spawn: bool = False,
               connect: str | None = None) -> None:
         """Send the child the log: it opens the recording at ``path`` (a
         :class:`~sttlog.report.recording.RecordingFile`) and writes the log's part while
-        the analysis runs."""
+        the analysis runs. The child waits for this to import Rerun: best once the log is
+        read, whose reader keeps both cores busy, while the identification keeps one."""
         if self._to_child is None or self._begun:
             raise RuntimeError("this recorder has been used")
-        self.prepare()
         self._begun = Path(path)
         # the folder is made here, not in the child: only this process knows when no
         # other file will be written into it (recorder() removes it then, if empty)
